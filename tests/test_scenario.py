@@ -1,0 +1,352 @@
+"""Scenario validation, dotted keys, ``--set`` parsing (flexjoint.scenario)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from flexjoint.scenario import (
+    FIELD_KEYS,
+    FIELD_SPECS,
+    Endpoint,
+    Scenario,
+    ScenarioError,
+    parse_set_option,
+    parse_set_options,
+    validate_name,
+)
+
+BASE = Scenario()
+
+
+def test_defaults_are_table1():
+    s = Scenario()
+    assert s.L == (1.0, 1.0) and s.m == (2.0, 2.0) and s.I == (0.166, 0.166)
+    assert s.J == (2.0, 2.0) and s.k == (1e4, 1e4) and s.Lc == (0.5, 0.5)
+    assert s.tau_s == (104.0, 104.0) and s.omega_s == (5.6, 5.6)
+    assert s.payload == 2.0 and s.g == 0.0 and s.bounds == "speed"
+    assert s.R == (0.00961, 0.00961) and s.W1 == (0.0,) * 4 and s.W2 == (0.0,) * 4
+    assert (s.tol, s.bc_tol, s.max_nodes, s.nodes) == (1e-3, 1e-6, 20000, 101)
+    assert s.start_joints() == pytest.approx((math.radians(60), math.radians(-120)))
+    assert s.end_joints() == pytest.approx((math.radians(120), math.radians(-60)))
+
+
+def test_state_weights_interleave_w1_w2():
+    s = BASE.with_values({"weights.W1": [1, 3, 5, 7], "weights.W2": [2, 4, 6, 8]})
+    assert s.state_weights == tuple(float(i) for i in range(1, 9))
+
+
+def test_normalises_to_tuples_of_floats():
+    s = Scenario(k=[5000, np.float64(6000)], nodes=np.int64(50), max_nodes=1000.0)
+    assert s.k == (5000.0, 6000.0) and isinstance(s.k[0], float)
+    assert s.nodes == 50 and isinstance(s.nodes, int) and s.max_nodes == 1000
+    assert hash(s) == hash(Scenario(k=(5000.0, 6000.0), nodes=50, max_nodes=1000))
+
+
+def test_frozen():
+    with pytest.raises(AttributeError):
+        BASE.payload = 3.0
+
+
+def test_toml_dict_round_trip():
+    s = BASE.with_values({"motion.end": {"kind": "point", "point": [0, 1.73]},
+                          "weights.W2": [1, 1, 100, 100], "motion.ramp": 0.05})
+    assert Scenario.from_toml_dict(s.to_toml_dict()) == s
+
+
+def test_missing_keys_take_defaults():
+    assert Scenario.from_toml_dict({}) == Scenario()
+    s = Scenario.from_toml_dict({"arm": {"k": [5000, 5000]}})
+    assert s.k == (5000.0, 5000.0) and s.m == (2.0, 2.0)
+
+
+def test_with_values_examples():
+    s = BASE.with_values({"payload.mass": 3, "arm.k": [5000, 5000]})
+    assert s.payload == 3.0 and s.k == (5000.0, 5000.0)
+    assert BASE.payload == 2.0  # the original is untouched
+    assert BASE.with_values({"arm.k[1]": 7000}).k == (1e4, 7000.0)
+    assert BASE.with_values({"solver.tol": 1e-4}).tol == 1e-4
+    end = BASE.with_values({"motion.end.kind": "point", "motion.end.point": [0, 1.73]}).end
+    assert end == Endpoint("point", None, (0.0, 1.73), "down")
+
+
+def test_with_values_does_not_mutate_its_argument():
+    k = [5000, 5000]
+    table = {"kind": "joints", "joints_deg": [100, -50]}
+    BASE.with_values({"arm.k": k, "arm.k[0]": 1, "motion.end": table,
+                      "motion.end.joints_deg[0]": 90})
+    assert k == [5000, 5000] and table["joints_deg"] == [100, -50]
+
+
+def test_point_endpoint_uses_ik():
+    s = BASE.with_values({"motion.start": {"kind": "point", "point": [1, 0]},
+                          "motion.end": {"point": [0, 1.73], "elbow": "down"}})
+    assert np.degrees(s.start_joints()) == pytest.approx((60, -120), abs=1e-9)
+    assert np.degrees(s.end_joints()) == pytest.approx((120.12, -60.23), abs=0.01)
+
+
+def test_replace_validates():
+    assert BASE.replace(payload=5).payload == 5.0
+    with pytest.raises(ScenarioError) as e:
+        BASE.replace(payload=-1)
+    assert e.value.field == "payload.mass"
+    with pytest.raises(ScenarioError):
+        BASE.replace(nonsense=1)
+
+
+def test_error_message_format():
+    with pytest.raises(ScenarioError) as e:
+        BASE.with_values({"arm.k[1]": -5})
+    err = e.value
+    assert err.field == "arm.k[1]" and err.value == -5
+    assert str(err).startswith("arm.k[1] = -5 is not allowed: stiffness must be")
+    assert "1e9 N·m/rad" in str(err) and isinstance(err, ValueError)
+
+
+# Each rule: (values for with_values, field named in the error, text in the message)
+REJECTIONS = [
+    ({"arm.k[0]": 0}, "arm.k[0]", "> 0"),
+    ({"arm.k": [1e10, 1]}, "arm.k[0]", "1e9"),
+    ({"arm.k": [5000]}, "arm.k", "2 numbers"),
+    ({"arm.k": [1, 2, 3]}, "arm.k", "2 numbers"),
+    ({"arm.k": 5000}, "arm.k", "2 numbers"),
+    ({"arm.k": "5000,5000"}, "arm.k", "2 numbers"),
+    ({"arm.k": [True, 1]}, "arm.k[0]", "number"),
+    ({"arm.k": [float("nan"), 1]}, "arm.k[0]", "finite"),
+    ({"arm.k": [float("inf"), 1]}, "arm.k[0]", "finite"),
+    ({"arm.L[1]": 0}, "arm.L[1]", "> 0"),
+    ({"arm.L[0]": 11}, "arm.L[0]", "≤ 10 m"),
+    ({"arm.m[0]": -1}, "arm.m[0]", "kg"),
+    ({"arm.I[1]": -0.1}, "arm.I[1]", "≥ 0"),
+    ({"arm.Lc[1]": 1.5}, "arm.Lc[1]", "L2 = 1 m"),
+    ({"arm.J[0]": 0}, "arm.J[0]", "> 0"),
+    ({"payload.mass": -0.1}, "payload.mass", "≥ 0"),
+    ({"payload.mass": 1001}, "payload.mass", "1000 kg"),
+    ({"payload.mass": True}, "payload.mass", "number"),
+    ({"payload.mass": "3"}, "payload.mass", "number"),
+    ({"payload.mass": None}, "payload.mass", "number"),
+    ({"payload.mass": 10 ** 400}, "payload.mass", "finite"),
+    ({"environment.g": -9.81}, "environment.g", "≥ 0"),
+    ({"bounds.kind": "linear"}, "bounds.kind", '"constant" or "speed"'),
+    ({"bounds.tau_s[0]": 0}, "bounds.tau_s[0]", "> 0"),
+    ({"bounds.omega_s": [5.6, float("-inf")]}, "bounds.omega_s[1]", "finite"),
+    ({"weights.W1": [1, 1, 1]}, "weights.W1", "4 numbers"),
+    ({"weights.W2[3]": -1}, "weights.W2[3]", "≥ 0"),
+    ({"weights.R[1]": 0}, "weights.R[1]", "> 0"),
+    ({"weights.Wp": -1}, "weights.Wp", "≥ 0"),
+    ({"weights.Wv": float("nan")}, "weights.Wv", "finite"),
+    ({"motion.tf": 0}, "motion.tf", "> 0"),
+    ({"motion.ramp": 0.5}, "motion.ramp", "< tf/2 = 0.5 s"),
+    ({"motion.ramp": -0.01}, "motion.ramp", "≥ 0"),
+    ({"motion.tf": 0.08, "motion.ramp": 0.05}, "motion.ramp", "tf/2"),
+    ({"motion.start.kind": "angles"}, "motion.start.kind", '"joints" or "point"'),
+    ({"motion.start.joints_deg": [60]}, "motion.start.joints_deg", "2 numbers"),
+    ({"motion.start.joints_deg": [400, 0]}, "motion.start.joints_deg[0]", "360"),
+    ({"motion.end.kind": "point"}, "motion.end.point", "missing"),
+    ({"motion.end": {"kind": "point", "point": [3, 0]}}, "motion.end.point", "≤ r ≤"),
+    ({"motion.end": {"kind": "point", "point": [1, 0], "elbow": "left"}},
+     "motion.end.elbow", '"down" or "up"'),
+    ({"motion.end": {"kind": "joints"}}, "motion.end.joints_deg", "missing"),
+    ({"motion.end": {"kind": "joints", "joints_deg": [1, 2], "speed": 3}},
+     "motion.end.speed", "not a known key"),
+    ({"motion.end": 5}, "motion.end", "table"),
+    ({"motion.end.joints_deg": [60, -120]}, "motion.end", "differ from the start"),
+    ({"motion.end": {"kind": "point", "point": [1, 0]}}, "motion.end", "differ"),
+    ({"solver.tol": 0}, "solver.tol", "1e-8"),
+    ({"solver.tol": 0.5}, "solver.tol", "0.1"),
+    ({"solver.bc_tol": 1}, "solver.bc_tol", "0.01"),
+    ({"solver.max_nodes": 5}, "solver.max_nodes", "whole number ≥ 10"),
+    ({"solver.nodes": 101.5}, "solver.nodes", "whole number"),
+    ({"solver.nodes": True}, "solver.nodes", "whole number"),
+    ({"solver.nodes": 500, "solver.max_nodes": 100}, "solver.nodes", "solver.max_nodes"),
+    ({"search.step": 0}, "search.step", "> 0"),
+    ({"search.accuracy": -1}, "search.accuracy", "> 0"),
+    ({"search.start": -1}, "search.start", "≥ 0"),
+    ({"study.n": 1}, "study.n", "≥ 2"),
+    ({"study.n": 65}, "study.n", "64"),
+    ({"study.k_min": 2e5}, "study.k_min", "< study.k_max"),
+    ({"study.payload": -2}, "study.payload", "≥ 0"),
+    ({"meta.name": "../x"}, "meta.name", "a-z"),
+    ({"meta.name": "Table1"}, "meta.name", "a-z"),
+    ({"meta.name": ""}, "meta.name", "1 to 64"),
+    ({"meta.name": 7}, "meta.name", "a-z"),
+    ({"meta.title": "a\x00b"}, "meta.title", "control"),
+    ({"meta.title": "x" * 201}, "meta.title", "200"),
+    ({"meta.description": 3}, "meta.description", "text"),
+    ({"arm.spring": 1}, "arm.spring", "not a known key"),
+    ({"arm": {"k": [1, 1], "x": 2}}, "arm.x", "not a known key"),
+    ({"gravity": 9.81}, "gravity", "not a known key"),
+    ({"arm": [1, 2]}, "arm", "table"),
+    ({"arm.k.x": 1}, "arm.k.x", "not a table"),
+    ({"arm.k[2]": 1}, "arm.k[2]", "no element [2]"),
+    ({"arm..k": 1}, "arm..k", "dotted"),
+    ({3: 1}, "3", "dotted"),
+]
+
+
+@pytest.mark.parametrize("values, field, text", REJECTIONS,
+                         ids=[str(r[1]) + "-" + str(i) for i, r in enumerate(REJECTIONS)])
+def test_rejects_with_field_named(values, field, text):
+    with pytest.raises(ScenarioError) as e:
+        BASE.with_values(values)
+    assert e.value.field == field
+    assert str(e.value).startswith(field)
+    assert text in str(e.value)
+
+
+def test_from_toml_dict_rejects_unknown_table_and_non_tables():
+    with pytest.raises(ScenarioError, match="extra is not a known key"):
+        Scenario.from_toml_dict({"extra": {}})
+    with pytest.raises(ScenarioError) as e:
+        Scenario.from_toml_dict({"weights": 1})
+    assert e.value.field == "weights"
+    with pytest.raises(ScenarioError) as e:
+        Scenario.from_toml_dict([1, 2])
+    assert e.value.field == "file"
+
+
+def test_direct_construction_names_toml_key():
+    with pytest.raises(ScenarioError) as e:
+        Scenario(tf=-1)
+    assert e.value.field == "motion.tf"
+    with pytest.raises(ScenarioError) as e:
+        Scenario(start="somewhere")
+    assert e.value.field == "motion.start"
+    with pytest.raises(ScenarioError) as e:
+        Endpoint("point", point=(0, 500))
+    assert e.value.field == "endpoint.point[1]"
+
+
+def test_unreachable_endpoint_on_construction():
+    with pytest.raises(ScenarioError) as e:
+        Scenario(end=Endpoint("point", point=(2.5, 0.0)))
+    assert e.value.field == "motion.end.point" and "|L1 − L2| ≤ r ≤ L1 + L2" in str(e.value)
+
+
+def test_same_angles_written_differently_still_same_pose():
+    with pytest.raises(ScenarioError) as e:
+        BASE.with_values({"motion.end": {"kind": "point", "point": [1.0, 0.0]}})
+    assert e.value.field == "motion.end"
+    # A full turn of joint 1 back to the same pose is a real motion, not the same angles.
+    assert BASE.with_values({"motion.end.joints_deg": [-300, -120]}).end_joints()[0] == \
+        pytest.approx(math.radians(-300))
+
+
+def test_validate_name():
+    assert validate_name("case41a_least-effort") == "case41a_least-effort"
+    for bad in ["", "a" * 65, "-x", "a/b", "a\\b", "..", "a..b", "<b>", "a b", "\x00",
+                "Caps", "é", None]:
+        with pytest.raises(ScenarioError) as e:
+            validate_name(bad)
+        assert e.value.field == "meta.name"
+
+
+def test_field_tables_cover_every_field():
+    import dataclasses
+    names = {f.name for f in dataclasses.fields(Scenario)}
+    assert set(FIELD_KEYS) == names
+    numeric = {k for k in FIELD_KEYS.values()} - {
+        "meta.name", "meta.title", "meta.description", "bounds.kind",
+        "motion.start", "motion.end"}
+    assert numeric == set(FIELD_SPECS)
+
+
+# ------------------------------------------------------------------ --set parsing
+@pytest.mark.parametrize("text, expected", [
+    ("arm.k=5000,5000", ("arm.k", [5000, 5000])),
+    ("arm.k = 5000, 5000", ("arm.k", [5000, 5000])),
+    ("arm.k=[5000, 6000.5]", ("arm.k", [5000, 6000.5])),
+    ("payload.mass=3", ("payload.mass", 3)),
+    ("payload.mass=2.5", ("payload.mass", 2.5)),
+    ("arm.k[1]=1e4", ("arm.k[1]", 1e4)),
+    ("bounds.kind=constant", ("bounds.kind", "constant")),
+    ('bounds.kind="speed"', ("bounds.kind", "speed")),
+    ("motion.end.point=0,1.73", ("motion.end.point", [0, 1.73])),
+    ("meta.title=My run = fast", ("meta.title", "My run = fast")),
+    ('motion.end={kind = "point", point = [0, 1.73]}',
+     ("motion.end", {"kind": "point", "point": [0, 1.73]})),
+    ("payload.mass=nan", ("payload.mass", None)),
+])
+def test_parse_set_option(text, expected):
+    key, value = parse_set_option(text)
+    assert key == expected[0]
+    if expected[1] is None:
+        assert math.isnan(value)
+    else:
+        assert value == expected[1]
+
+
+def test_parsed_options_feed_with_values():
+    s = BASE.with_values(parse_set_options(["arm.k=5000,5000", "bounds.kind=constant",
+                                            "payload.mass=11.3"]))
+    assert (s.k, s.bounds, s.payload) == ((5000.0, 5000.0), "constant", 11.3)
+    with pytest.raises(ScenarioError) as e:
+        BASE.with_values(parse_set_options(["payload.mass=nan"]))
+    assert e.value.field == "payload.mass"
+
+
+@pytest.mark.parametrize("text", ["arm.k", "=5", "arm.k=", "a b=1", "x=1\ny=2",
+                                  "__import__('os').system('true')=1", 5])
+def test_parse_set_option_rejects(text):
+    with pytest.raises(ScenarioError):
+        parse_set_option(text)
+
+
+def test_parse_set_option_never_evaluates():
+    key, value = parse_set_option("payload.mass=__import__('os').getcwd()")
+    assert value == "__import__('os').getcwd()"
+    with pytest.raises(ScenarioError):
+        BASE.with_values({key: value})
+
+
+# ------------------------------------------------------------------ property tests
+_KEYS = st.sampled_from(sorted(FIELD_KEYS.values())) | st.sampled_from([
+    "arm.k[0]", "arm.k[1]", "weights.W2[3]", "motion.end.point", "motion.end.kind",
+    "motion.start.joints_deg", "motion.end.elbow", "arm", "motion", "meta",
+]) | st.text(max_size=12) | st.integers() | st.none()
+_SCALARS = (st.none() | st.booleans() | st.integers() | st.floats()
+            | st.text(max_size=8) | st.binary(max_size=4) | st.complex_numbers()
+            | st.sampled_from(["constant", "speed", "joints", "point", "down", "up"]))
+_VALUES = st.recursive(
+    _SCALARS,
+    lambda inner: st.lists(inner, max_size=5) | st.tuples(inner, inner)
+    | st.dictionaries(st.sampled_from(["kind", "point", "joints_deg", "elbow", "k", "x"])
+                      | st.text(max_size=4), inner, max_size=4),
+    max_leaves=10)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.dictionaries(_KEYS, _VALUES, max_size=4))
+def test_with_values_gives_scenario_or_scenario_error(values):
+    try:
+        s = BASE.with_values(values)
+    except ScenarioError as e:
+        assert isinstance(e.field, str) and str(e)
+    else:
+        assert isinstance(s, Scenario)
+        assert Scenario.from_toml_dict(s.to_toml_dict()) == s
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.dictionaries(st.sampled_from(["meta", "arm", "motion", "weights", "x"])
+                       | st.text(max_size=5), _VALUES, max_size=3))
+def test_from_toml_dict_gives_scenario_or_scenario_error(d):
+    try:
+        s = Scenario.from_toml_dict(d)
+    except ScenarioError:
+        pass
+    else:
+        assert isinstance(s, Scenario)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.text(max_size=30))
+def test_parse_set_option_gives_pair_or_scenario_error(text):
+    try:
+        key, _ = parse_set_option(text)
+    except ScenarioError:
+        pass
+    else:
+        assert isinstance(key, str) and key
