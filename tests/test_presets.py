@@ -1,0 +1,265 @@
+"""Preset files: shipped presets, user presets, uploads, atomic saves (flexjoint.presets)."""
+
+import multiprocessing
+import os
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from flexjoint import presets
+from flexjoint.presets import (
+    DEFAULT_PRESET,
+    delete_user_preset,
+    list_presets,
+    load_preset,
+    save_preset,
+    scenario_from_toml_bytes,
+    scenario_to_toml,
+    shipped_preset_dir,
+    user_preset_dir,
+)
+from flexjoint.scenario import Scenario, ScenarioError
+
+SHIPPED = sorted(p.stem for p in shipped_preset_dir().glob("*.toml"))
+
+
+@pytest.fixture(autouse=True)
+def user_dir(tmp_path, monkeypatch):
+    folder = tmp_path / "user-presets"
+    monkeypatch.setenv("FLEXJOINT_USER_PRESETS", str(folder))
+    return folder
+
+
+def test_user_dir_from_environment(user_dir, monkeypatch):
+    assert user_preset_dir() == user_dir
+    monkeypatch.delenv("FLEXJOINT_USER_PRESETS")
+    assert user_preset_dir().parts[-4:] == (".local", "share", "flexjoint", "presets")
+
+
+def test_expected_presets_are_shipped():
+    assert DEFAULT_PRESET == "table1_base"
+    for name in ["table1_base", "case41a_least_effort", "case41b_least_vibration",
+                 "case42a_max_payload_least_effort", "case42b_max_payload_least_vibration",
+                 "stiffness_study", "vertical_plane_demo"]:
+        assert name in SHIPPED
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_preset_loads_and_round_trips(name):
+    s = load_preset(name)
+    assert s.name == name and s.title
+    text = scenario_to_toml(s)
+    assert text.startswith("#") and "N*m/rad" in text  # the units header
+    assert scenario_from_toml_bytes(text.encode()) == s
+    raw = tomllib.loads((shipped_preset_dir() / f"{name}.toml").read_text())
+    assert raw["meta"]["name"] == name
+    # every key is written out in the shipped file, none left to defaults
+    assert set(raw) == set(s.to_toml_dict())
+    for table, keys in s.to_toml_dict().items():
+        assert set(raw[table]) == set(keys), table
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_preset_documents_units(name):
+    text = (shipped_preset_dir() / f"{name}.toml").read_text()
+    for unit in ["m", "kg", "kg*m^2", "N*m/rad", "N*m", "rad/s", "s", "degrees"]:
+        assert f" {unit}" in text
+
+
+def test_shipped_values_match_the_paper():
+    base = load_preset("table1_base")
+    assert base == Scenario().replace(name="table1_base", title=base.title,
+                                      description=base.description)
+    a = load_preset("case41a_least_effort")
+    b = load_preset("case41b_least_vibration")
+    assert a.ramp == b.ramp == 0.05 and a.bounds == b.bounds == "speed"
+    assert a.W1 == a.W2 == (0.0,) * 4 and a.R == (0.00961, 0.00961)
+    assert b.W1 == (1.0,) * 4 and b.W2 == (1.0, 1.0, 100.0, 100.0)
+    for name in ["case42a_max_payload_least_effort", "case42b_max_payload_least_vibration"]:
+        c = load_preset(name)
+        assert c.k == (5000.0, 5000.0) and c.bounds == "constant" and c.tau_s == (104.0, 104.0)
+        assert (c.search_start, c.search_step, c.search_accuracy) == (0.0, 1.0, 0.01)
+    st = load_preset("stiffness_study")
+    assert (st.study_k_min, st.study_k_max, st.study_n, st.study_payload) == (500, 1e5, 8, 2)
+    v = load_preset("vertical_plane_demo")
+    assert v.g == 9.81 and v.payload == 1.0 and v.bounds == "constant"
+    for name in SHIPPED:
+        s = load_preset(name)
+        assert (s.start.joints_deg, s.end.joints_deg, s.tf) == ((60, -120), (120, -60), 1)
+
+
+def test_list_presets(user_dir):
+    rows = list_presets()
+    assert [r[0] for r in rows] == SHIPPED and all(r[2] for r in rows)
+    save_preset(load_preset("table1_base").replace(title="Mine"), "mine")
+    user_dir.joinpath("broken.toml").write_text("[arm\n")
+    user_dir.joinpath("Bad Name.toml").write_text("")
+    user_dir.joinpath("table1_base.toml").write_text("")  # shadowing a shipped name
+    rows = list_presets()
+    assert rows[-2:] == [("broken", "broken (unreadable file)", False), ("mine", "Mine", False)]
+    assert [r[0] for r in rows].count("table1_base") == 1
+    assert load_preset("table1_base") == load_preset(DEFAULT_PRESET)
+
+
+def test_save_load_delete(user_dir):
+    s = load_preset("case41b_least_vibration").with_values({"payload.mass": 3.5})
+    path = save_preset(s, "my_case")
+    assert path == user_dir / "my_case.toml"
+    loaded = load_preset("my_case")
+    assert loaded == s.replace(name="my_case")
+    assert "[motion.start]" in path.read_text()
+    delete_user_preset("my_case")
+    assert not path.exists()
+    with pytest.raises(ScenarioError) as e:
+        load_preset("my_case")
+    assert e.value.field == "meta.name"
+    with pytest.raises(ScenarioError):
+        delete_user_preset("my_case")
+
+
+def test_save_uses_scenario_name_by_default(user_dir):
+    path = save_preset(Scenario().replace(name="from_meta"))
+    assert path.name == "from_meta.toml" and load_preset("from_meta").name == "from_meta"
+
+
+def test_load_takes_name_from_file_stem(user_dir):
+    user_dir.mkdir(parents=True)
+    text = scenario_to_toml(Scenario().replace(name="inside"))
+    user_dir.joinpath("outside.toml").write_text(text)
+    assert load_preset("outside").name == "outside"
+
+
+def test_invalid_user_file_error_names_preset_and_field(user_dir):
+    user_dir.mkdir(parents=True)
+    user_dir.joinpath("bad.toml").write_text("[arm]\nk = [-1, 1]\n")
+    with pytest.raises(ScenarioError) as e:
+        load_preset("bad")
+    assert e.value.field == "arm.k[0]" and "preset 'bad'" in str(e.value)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_preset_cannot_be_overwritten_or_deleted(name):
+    path = shipped_preset_dir() / f"{name}.toml"
+    before = path.read_bytes()
+    with pytest.raises(ScenarioError) as e:
+        save_preset(Scenario(), name)
+    assert e.value.field == "meta.name" and "shipped" in str(e.value)
+    with pytest.raises(ScenarioError):
+        delete_user_preset(name)
+    assert path.read_bytes() == before
+
+
+@pytest.mark.parametrize("name", ["../x", "a/b", "<b>", "\x00", "..", "/etc/passwd",
+                                  "a\\b", "x\n", "", "x" * 65, "UPPER", "name.toml"])
+def test_traversal_and_bad_names_rejected(name, user_dir):
+    for call in (lambda: save_preset(Scenario(), name), lambda: load_preset(name),
+                 lambda: delete_user_preset(name)):
+        with pytest.raises(ScenarioError) as e:
+            call()
+        assert e.value.field == "meta.name"
+    assert not user_dir.exists() or not any(user_dir.iterdir())
+
+
+# ------------------------------------------------------------------ uploads
+def test_upload_round_trip_and_defaults():
+    s = scenario_from_toml_bytes(b'[meta]\ntitle = "t"\n[arm]\nk = [5000, 5000]\n')
+    assert s.name == "custom" and s.title == "t" and s.k == (5000.0, 5000.0)
+    assert s.m == (2.0, 2.0)  # missing keys take Table 1 defaults
+    bom = "\ufeff[payload]\nmass = 4\n".encode()
+    assert scenario_from_toml_bytes(bom).payload == 4.0
+
+
+def test_upload_too_large_rejected():
+    data = b"# padding\n" * (2 * 1024 * 1024 // 10)
+    with pytest.raises(ScenarioError) as e:
+        scenario_from_toml_bytes(data)
+    assert e.value.field == "file" and "1 MiB" in str(e.value)
+
+
+@pytest.mark.parametrize("data", [b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", b"[arm]\x00",
+                                  b"\xff\xfe[\x00a\x00]\x00", b"title = \"\xe9\"\n"])
+def test_binary_or_non_utf8_upload_rejected(data):
+    with pytest.raises(ScenarioError) as e:
+        scenario_from_toml_bytes(data)
+    assert e.value.field == "file"
+    assert "UTF-8" in str(e.value)
+
+
+def test_malformed_toml_reports_line():
+    with pytest.raises(ScenarioError) as e:
+        scenario_from_toml_bytes(b'[meta]\ntitle = "x"\n[arm]\nk = [1,, 2]\nm = 1\n')
+    assert e.value.field == "file" and "line 4" in str(e.value)
+
+
+def test_upload_with_unknown_key_rejected():
+    with pytest.raises(ScenarioError) as e:
+        scenario_from_toml_bytes(b"[arm]\nspring = 3\n")
+    assert e.value.field == "arm.spring"
+
+
+def test_upload_rejects_non_bytes():
+    with pytest.raises(ScenarioError):
+        scenario_from_toml_bytes(12)
+
+
+# ------------------------------------------------------------------ atomic saves
+def _save_many(folder, payloads, barrier):
+    os.environ["FLEXJOINT_USER_PRESETS"] = str(folder)
+    barrier.wait()
+    base = Scenario()
+    for mass in payloads:
+        save_preset(base.with_values({"payload.mass": mass, "meta.title": "x" * 150}), "race")
+
+
+def test_concurrent_saves_from_two_processes_leave_a_valid_file(user_dir):
+    ctx = multiprocessing.get_context("fork")
+    barrier = ctx.Barrier(2)
+    first, second = [float(i) for i in range(40)], [100.0 + i for i in range(40)]
+    procs = [ctx.Process(target=_save_many, args=(user_dir, p, barrier))
+             for p in (first, second)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(60)
+    assert [p.exitcode for p in procs] == [0, 0]
+    s = load_preset("race")
+    assert s.payload in (first[-1], second[-1])
+    leftovers = [p.name for p in user_dir.iterdir() if p.name not in ("race.toml", ".lock")]
+    assert leftovers == []
+
+
+def test_failed_save_leaves_old_file_intact(user_dir, monkeypatch):
+    old = save_preset(Scenario().replace(payload=1.0), "keep")
+    before = old.read_bytes()
+
+    def half_then_fail(handle, text):
+        handle.write(text[: len(text) // 2])
+        handle.flush()
+        raise OSError("disk full (simulated)")
+
+    monkeypatch.setattr(presets, "_write_text", half_then_fail)
+    with pytest.raises(OSError, match="simulated"):
+        save_preset(Scenario().replace(payload=9.0), "keep")
+    assert old.read_bytes() == before
+    assert load_preset("keep").payload == 1.0
+    assert sorted(p.name for p in user_dir.iterdir()) == [".lock", "keep.toml"]
+
+
+def test_failed_first_save_leaves_nothing(user_dir, monkeypatch):
+    def fail(handle, text):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(presets, "_write_text", fail)
+    with pytest.raises(KeyboardInterrupt):
+        save_preset(Scenario(), "never")
+    assert [p.name for p in user_dir.iterdir()] == [".lock"]
+    assert "never" not in [r[0] for r in list_presets()]
+
+
+def test_readme_toml_example_is_a_valid_preset():
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    block = re.search(r"```toml\n(.*?)```", readme, re.S).group(1)
+    s = scenario_from_toml_bytes(block.encode())
+    assert s.name == "my_case" and s.end.kind == "point"
