@@ -1,0 +1,296 @@
+"""Symbolic derivation of the two-link flexible-joint arm and its optimal-control conditions.
+
+Everything here is sympy; nothing is numeric. The steps follow the paper:
+
+* energies of links, motors, payload, gravity and springs → Lagrange's equations → the
+  flexible-joint model of eq. 2, ``D(q1) q1'' + C + G + K (q1 − q2) = 0``, ``J q2'' + K (q2 − q1) = U``;
+* the paper's state variables ``x1 .. x8`` (eq. 26) and state space (eq. 29);
+* the Hamiltonian (eq. 32), the *exact* costate equations ``ψ' = −∂H/∂x`` (eq. 14; the printed
+  eq. 33 omits terms, kept here as :attr:`Derivation.printed_eq33` for comparison);
+* the optimal control from ``∂H/∂u = 0`` (eq. 34) and its saturation (eqs. 22, 35, 36 with the
+  motor speeds ``x2``, ``x4`` in the speed–torque line);
+* the rigid arm (stiffness → ∞, motor inertia added to the links), 4 states and 4 costates.
+
+All physical parameters stay symbols, so one derivation serves every scenario;
+:func:`derive` caches it for the process. The numeric kernels are generated from it in
+:mod:`flexjoint.kernels`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import sympy as sp
+
+__all__ = ["PARAM_NAMES", "Derivation", "derive", "hand_model"]
+
+#: Order of the flat parameter vector every generated kernel takes (see :func:`kernels.param_vector`).
+PARAM_NAMES = (
+    "L1", "L2", "m1", "m2", "I1", "I2", "Lc1", "Lc2", "J1", "J2", "k1", "k2",
+    "mp", "g", "r1", "r2", "w1", "w2", "w3", "w4", "w5", "w6", "w7", "w8",
+    "tau1", "tau2", "om1", "om2",
+)
+
+
+def _symbols():
+    p = {name: sp.Symbol(name, real=True) for name in PARAM_NAMES}
+    for name in ("L1", "L2", "m1", "m2", "J1", "J2", "k1", "k2", "r1", "r2", "tau1", "tau2", "om1", "om2"):
+        p[name] = sp.Symbol(name, positive=True)
+    for name in ("I1", "I2", "Lc1", "Lc2", "mp", "g") + tuple(f"w{i}" for i in range(1, 9)):
+        p[name] = sp.Symbol(name, nonnegative=True)
+    return p
+
+
+@dataclass
+class Derivation:
+    """The derived model, keyed by the paper's equation numbers.
+
+    Attributes (all sympy objects)
+    ------------------------------
+    params : dict name → Symbol, in :data:`PARAM_NAMES` order.
+    x, psi, u : Matrix (8,1), (8,1), (2,1) — states x1..x8, costates x9..x16, torques u1, u2.
+    energies : dict with ``T_links``, ``T_motors``, ``V_gravity``, ``V_spring`` (in link / motor angles).
+    D, C, G, K, J : eq. 2 terms in the paper's state variables (eq. 27): D (2,2), C (2,1), G (2,1).
+    f : Matrix (8,1), state space eq. 29, ``x' = f(x, u)``.
+    L : running cost eq. 31.  H : Hamiltonian eq. 32.
+    costate_rhs : Matrix (8,1), exact ``ψ' = −∂H/∂x`` (eq. 14 applied to eq. 32).
+    printed_eq33 : Matrix (8,1), the costate equations as printed in the paper.
+    u_star : Matrix (2,1), unconstrained optimal control from ``∂H/∂u = 0`` (eq. 34).
+    u_upper, u_lower : dict bound kind ("constant", "speed") → Matrix (2,1) (eqs. 22, 36).
+    rigid : dict of the rigid arm's ``x``, ``psi``, ``D``, ``f``, ``L``, ``H``, ``costate_rhs``, ``u_star``.
+    """
+
+    params: dict
+    x: sp.Matrix
+    psi: sp.Matrix
+    u: sp.Matrix
+    energies: dict
+    link_equations: sp.Matrix
+    motor_equations: sp.Matrix
+    D: sp.Matrix
+    C: sp.Matrix
+    G: sp.Matrix
+    K: sp.Matrix
+    J: sp.Matrix
+    f: sp.Matrix
+    L: sp.Expr
+    H: sp.Expr
+    costate_rhs: sp.Matrix
+    printed_eq33: sp.Matrix
+    u_star: sp.Matrix
+    u_upper: dict
+    u_lower: dict
+    rigid: dict = field(default_factory=dict)
+
+    def equations(self, gravity: bool = True, bounds: str = "speed") -> list[tuple[str, str, str]]:
+        """The derivation as ``(equation number, title, LaTeX)`` rows for display.
+
+        ``gravity=False`` substitutes ``g = 0`` (motion in the horizontal plane, as in every case
+        of the paper); ``bounds`` picks the constant (±τs) or speed–torque (eq. 36) bounds.
+        """
+        return derivation_steps(self, gravity=gravity, bounds=bounds)
+
+
+def _lagrange(Lag, coords, t):
+    """Euler–Lagrange expressions d/dt ∂L/∂q' − ∂L/∂q for each coordinate (a list)."""
+    return [sp.diff(sp.diff(Lag, sp.diff(q, t)), t) - sp.diff(Lag, q) for q in coords]
+
+
+def hand_model(p):
+    """The paper's printed eqs. 27–28 (D, C, G in x1..x8), typed in by hand, for checking.
+
+    Returns ``(D, C, G)`` as sympy matrices in the symbols ``x1 .. x8`` and the parameters ``p``.
+    """
+    x = sp.symbols("x1:9", real=True)
+    a1 = p["I1"] + p["m1"] * p["Lc1"] ** 2 + (p["m2"] + p["mp"]) * p["L1"] ** 2
+    a2 = p["I2"] + p["m2"] * p["Lc2"] ** 2 + p["mp"] * p["L2"] ** 2
+    a3 = p["L1"] * (p["m2"] * p["Lc2"] + p["mp"] * p["L2"])
+    a4 = p["m1"] * p["Lc1"] + (p["m2"] + p["mp"]) * p["L1"]
+    a5 = p["m2"] * p["Lc2"] + p["mp"] * p["L2"]
+    c2, s2 = sp.cos(x[2] + x[6]), sp.sin(x[2] + x[6])
+    w1, w2 = x[1] + x[5], x[3] + x[7]
+    D = sp.Matrix([[a1 + a2 + 2 * a3 * c2, a2 + a3 * c2], [a2 + a3 * c2, a2]])
+    C = sp.Matrix([-a3 * s2 * (2 * w1 * w2 + w2 ** 2), a3 * s2 * w1 ** 2])
+    G = p["g"] * sp.Matrix([a4 * sp.cos(x[0] + x[4]) + a5 * sp.cos(x[0] + x[4] + x[2] + x[6]),
+                            a5 * sp.cos(x[0] + x[4] + x[2] + x[6])])
+    return D, C, G
+
+
+def _flexible(p):
+    t = sp.Symbol("t", real=True)
+    th1, th2, th3, th4 = (sp.Function(f"theta{i}", real=True)(t) for i in range(1, 5))
+    d = lambda q: sp.diff(q, t)  # noqa: E731 - short local alias for time derivative
+
+    # Positions: link 1 centre, link 2 centre, tip (payload). θ3 is link 2 relative to link 1.
+    c1 = sp.Matrix([p["Lc1"] * sp.cos(th1), p["Lc1"] * sp.sin(th1)])
+    e1 = sp.Matrix([p["L1"] * sp.cos(th1), p["L1"] * sp.sin(th1)])
+    c2 = e1 + sp.Matrix([p["Lc2"] * sp.cos(th1 + th3), p["Lc2"] * sp.sin(th1 + th3)])
+    tip = e1 + sp.Matrix([p["L2"] * sp.cos(th1 + th3), p["L2"] * sp.sin(th1 + th3)])
+    # squared speed of a point, simplified while it is small (sin² + cos² = 1), so that
+    # Lagrange's equations below come out in cos θ3, sin θ3 without a costly trigsimp
+    v2 = lambda r: sp.trigsimp(sp.expand((d(r).T * d(r))[0]))  # noqa: E731
+
+    T_links = (sp.Rational(1, 2) * p["m1"] * v2(c1) + sp.Rational(1, 2) * p["I1"] * d(th1) ** 2
+               + sp.Rational(1, 2) * p["m2"] * v2(c2) + sp.Rational(1, 2) * p["I2"] * (d(th1) + d(th3)) ** 2
+               + sp.Rational(1, 2) * p["mp"] * v2(tip))
+    T_motors = sp.Rational(1, 2) * (p["J1"] * d(th2) ** 2 + p["J2"] * d(th4) ** 2)
+    V_gravity = p["g"] * (p["m1"] * c1[1] + p["m2"] * c2[1] + p["mp"] * tip[1])
+    V_spring = sp.Rational(1, 2) * (p["k1"] * (th1 - th2) ** 2 + p["k2"] * (th3 - th4) ** 2)
+    Lag = T_links + T_motors - V_gravity - V_spring
+
+    # Lagrange's equations: links carry no external torque, motors carry U (eq. 1).
+    link_eqs = sp.Matrix(_lagrange(Lag, [th1, th3], t))
+    motor_eqs = sp.Matrix(_lagrange(Lag, [th2, th4], t))
+
+    # Paper's state variables (eq. 26): substitute link = motor + deflection.
+    x = sp.Matrix(sp.symbols("x1:9", real=True))
+    psi = sp.Matrix(sp.symbols("x9:17", real=True))
+    u = sp.Matrix(sp.symbols("u1 u2", real=True))
+    q1dd = sp.Matrix(sp.symbols("qdd1 qdd3", real=True))  # link accelerations, placeholders
+    to_x = {
+        sp.diff(th1, t, 2): q1dd[0], sp.diff(th3, t, 2): q1dd[1],
+        d(th1): x[1] + x[5], d(th3): x[3] + x[7], d(th2): x[1], d(th4): x[3],
+    }
+    to_x2 = {th1: x[0] + x[4], th3: x[2] + x[6], th2: x[0], th4: x[2]}
+    link_x = link_eqs.subs(to_x).subs(to_x2)
+    D = link_x.jacobian(q1dd).applyfunc(lambda e: sp.collect(sp.expand(e), [p["mp"], p["m2"]]))
+    rest = link_x.subs({q1dd[0]: 0, q1dd[1]: 0}).applyfunc(sp.expand)
+    K = sp.diag(p["k1"], p["k2"])
+    spring = K * sp.Matrix([x[4], x[6]])
+    G = (rest.subs({x[1]: 0, x[3]: 0, x[5]: 0, x[7]: 0}) - spring).applyfunc(
+        lambda e: sp.collect(sp.expand(e), p["g"]))
+    C = (rest - G - spring).applyfunc(lambda e: sp.factor(sp.expand(e)))
+    Jm = sp.diag(p["J1"], p["J2"])
+
+    # State space (eq. 29): motor accelerations from the motor equations, link accelerations
+    # q1'' = −D⁻¹ (C + G + K [x5, x7]); deflection accelerations are their difference.
+    motor_acc = Jm.inv() * (u + spring)
+    detD = sp.factor(sp.simplify(D.det()))
+    Dinv = sp.Matrix([[D[1, 1], -D[0, 1]], [-D[1, 0], D[0, 0]]]) / detD
+    link_acc = -Dinv * (C + G + spring)
+    f = sp.Matrix([x[1], motor_acc[0], x[3], motor_acc[1],
+                   x[5], link_acc[0] - motor_acc[0], x[7], link_acc[1] - motor_acc[1]])
+
+    w = [p[f"w{i}"] for i in range(1, 9)]
+    Lcost = sp.Rational(1, 2) * (p["r1"] * u[0] ** 2 + p["r2"] * u[1] ** 2
+                                 + sum(wi * xi ** 2 for wi, xi in zip(w, x)))
+    H = Lcost + (psi.T * f)[0]
+    costate_rhs = sp.Matrix([-sp.diff(H, xi) for xi in x])
+    dHdu = sp.Matrix([sp.diff(H, ui) for ui in u])
+    sol = sp.solve(list(dHdu), list(u), dict=True)[0]
+    u_star = sp.Matrix([sp.simplify(sol[u[0]]), sp.simplify(sol[u[1]])])
+
+    # Saturation (eqs. 22, 23, 36): the speed–torque line acts on the MOTOR speed x2, x4
+    # (eq. 36 prints the deflection rates x6, x8 — a misprint).
+    u_upper = {
+        "constant": sp.Matrix([p["tau1"], p["tau2"]]),
+        "speed": sp.Matrix([p["tau1"] - p["tau1"] / p["om1"] * x[1], p["tau2"] - p["tau2"] / p["om2"] * x[3]]),
+    }
+    u_lower = {
+        "constant": sp.Matrix([-p["tau1"], -p["tau2"]]),
+        "speed": sp.Matrix([-p["tau1"] - p["tau1"] / p["om1"] * x[1], -p["tau2"] - p["tau2"] / p["om2"] * x[3]]),
+    }
+
+    # The costate equations as printed (eq. 33), with P = 1/det D and d_ij in x.
+    P = 1 / detD
+    d11, d12, d22 = D[0, 0], D[0, 1], D[1, 1]
+    X = list(x) + list(psi)  # X[i] is the paper's x_{i+1}
+    printed = sp.Matrix([
+        -w[0] * X[0],
+        -w[1] * X[1] - X[8],
+        -w[2] * X[2],
+        -w[3] * X[3] - X[10],
+        -w[4] * X[4] + P * p["k1"] * (X[13] * d22 - X[15] * d12) - p["k1"] * (X[9] - X[13]) / p["J1"],
+        -w[5] * X[5] - X[12],
+        -w[6] * X[6] + P * p["k2"] * (X[15] * d11 - X[13] * d12) - p["k2"] * (X[11] - X[15]) / p["J1"],
+        -w[7] * X[7] - X[14],
+    ])
+    energies = {"T_links": T_links, "T_motors": T_motors, "V_gravity": V_gravity, "V_spring": V_spring,
+                "Lagrangian": Lag, "coordinates": (th1, th2, th3, th4), "t": t}
+    return dict(params=p, x=x, psi=psi, u=u, energies=energies, link_equations=link_eqs,
+                motor_equations=motor_eqs, D=D, C=C, G=G, K=K, J=Jm, f=f, L=Lcost, H=H,
+                costate_rhs=costate_rhs, printed_eq33=printed, u_star=u_star,
+                u_upper=u_upper, u_lower=u_lower)
+
+
+def _rigid(p, D, C, G):
+    """Rigid arm: q1 = q2, motor inertia added to the links: (D + J) q'' + C + G = U."""
+    y = sp.Matrix(sp.symbols("y1:5", real=True))          # θ1, θ1', θ3, θ3'
+    lam = sp.Matrix(sp.symbols("y5:9", real=True))        # costates
+    u = sp.Matrix(sp.symbols("u1 u2", real=True))
+    x = sp.symbols("x1:9", real=True)
+    to_rigid = {x[0]: y[0], x[1]: y[1], x[2]: y[2], x[3]: y[3], x[4]: 0, x[5]: 0, x[6]: 0, x[7]: 0}
+    M = (D + sp.diag(p["J1"], p["J2"])).subs(to_rigid)
+    Cr, Gr = C.subs(to_rigid), G.subs(to_rigid)
+    detM = sp.factor(sp.simplify(M.det()))
+    Minv = sp.Matrix([[M[1, 1], -M[0, 1]], [-M[1, 0], M[0, 0]]]) / detM
+    acc = Minv * (u - Cr - Gr)
+    f = sp.Matrix([y[1], acc[0], y[3], acc[1]])
+    w = [p[f"w{i}"] for i in (1, 2, 3, 4)]
+    Lcost = sp.Rational(1, 2) * (p["r1"] * u[0] ** 2 + p["r2"] * u[1] ** 2
+                                 + sum(wi * yi ** 2 for wi, yi in zip(w, y)))
+    H = Lcost + (lam.T * f)[0]
+    costate_rhs = sp.Matrix([-sp.diff(H, yi) for yi in y])
+    # ∂H/∂u = R u + M⁻ᵀ [λ2, λ4] = 0  (M symmetric)
+    u_star = -sp.diag(1 / p["r1"], 1 / p["r2"]) * Minv * sp.Matrix([lam[1], lam[3]])
+    u_upper = {
+        "constant": sp.Matrix([p["tau1"], p["tau2"]]),
+        "speed": sp.Matrix([p["tau1"] - p["tau1"] / p["om1"] * y[1], p["tau2"] - p["tau2"] / p["om2"] * y[3]]),
+    }
+    u_lower = {
+        "constant": sp.Matrix([-p["tau1"], -p["tau2"]]),
+        "speed": sp.Matrix([-p["tau1"] - p["tau1"] / p["om1"] * y[1], -p["tau2"] - p["tau2"] / p["om2"] * y[3]]),
+    }
+    return dict(x=y, psi=lam, u=u, D=M, C=Cr, G=Gr, f=f, L=Lcost, H=H, costate_rhs=costate_rhs,
+                u_star=u_star, u_upper=u_upper, u_lower=u_lower)
+
+
+@lru_cache(maxsize=1)
+def derive() -> Derivation:
+    """Derive the model once per process (cached); see the module docstring for the steps."""
+    p = _symbols()
+    flex = _flexible(p)
+    der = Derivation(**flex)
+    der.rigid = _rigid(p, der.D, der.C, der.G)
+    return der
+
+
+def derivation_steps(der: Derivation, gravity: bool = True, bounds: str = "speed"):
+    """Rows ``(eq, title, latex)`` of the derivation, in the paper's order (see :meth:`Derivation.equations`)."""
+    sub = {} if gravity else {der.params["g"]: 0}
+    lx = lambda e: sp.latex(e.subs(sub) if hasattr(e, "subs") else e)  # noqa: E731
+    X = list(der.x) + list(der.psi)
+    rows = []
+    e = der.energies
+    rows.append(("energies", "Kinetic energy of the links and payload", r"T_\ell = " + lx(sp.simplify(e["T_links"]))))
+    rows.append(("energies", "Kinetic energy of the motor rotors", r"T_m = " + lx(e["T_motors"])))
+    rows.append(("energies", "Potential energy: gravity", r"V_g = " + lx(e["V_gravity"])))
+    rows.append(("energies", "Potential energy: joint springs", r"V_k = " + lx(e["V_spring"])))
+    rows.append(("2", "Link equations (Lagrange): D(q_1)\\ddot q_1 + C + G + K(q_1 - q_2) = 0", r"D = " + lx(der.D)))
+    rows.append(("2", "Velocity terms", r"C = " + lx(der.C)))
+    rows.append(("2", "Gravity terms", r"G = " + lx(der.G)))
+    rows.append(("2", "Motor equations: J\\ddot q_2 + K(q_2 - q_1) = U", r"K = " + lx(der.K) + r",\quad J = " + lx(der.J)))
+    rows.append(("26", "State variables", r"x_1=\theta_2,\ x_2=\dot\theta_2,\ x_3=\theta_4,\ x_4=\dot\theta_4,\ "
+                 r"x_5=\theta_1-\theta_2,\ x_6=\dot x_5,\ x_7=\theta_3-\theta_4,\ x_8=\dot x_7"))
+    for i in range(8):
+        rows.append(("29", f"State equation for x{i + 1}", rf"\dot x_{{{i + 1}}} = " + lx(der.f[i])))
+    rows.append(("31", "Running cost", r"L = " + lx(der.L)))
+    rows.append(("32", "Hamiltonian", r"H = L + \sum_{i=1}^{8} x_{i+8}\,\dot x_i"))
+    for i in range(8):
+        rows.append(("33-exact", f"Costate x{i + 9} = −∂H/∂x{i + 1} (exact)",
+                     rf"\dot x_{{{i + 9}}} = " + lx(der.costate_rhs[i])))
+        rows.append(("33-printed", f"Costate x{i + 9} as printed in eq. 33",
+                     rf"\dot x_{{{i + 9}}} = " + lx(der.printed_eq33[i])))
+    rows.append(("34", "Optimal control, ∂H/∂u = 0", r"u_1 = " + lx(der.u_star[0]) + r",\quad u_2 = " + lx(der.u_star[1])))
+    up, lo = der.u_upper[bounds], der.u_lower[bounds]
+    rows.append(("36" if bounds == "speed" else "22", "Torque bounds (motor speeds x2, x4)",
+                 r"U^+ = " + lx(up) + r",\quad U^- = " + lx(lo)))
+    rows.append(("35", "Saturated control law",
+                 r"U_i = \min\left(U_i^+, \max\left(U_i^-, u_i\right)\right)"))
+    r = der.rigid
+    rows.append(("rigid", "Rigid arm (k → ∞): (D + J)\\ddot q + C + G = U", r"M = " + lx(r["D"])))
+    for i in range(4):
+        rows.append(("rigid", f"Rigid state equation y{i + 1}", rf"\dot y_{{{i + 1}}} = " + lx(r["f"][i])))
+    rows.append(("rigid", "Rigid optimal control", r"u = " + lx(r["u_star"])))
+    del X
+    return rows

@@ -1,0 +1,229 @@
+"""Numeric kernels generated from the symbolic derivation.
+
+Each kernel is Python/NumPy source printed from sympy after common sub-expression elimination
+(CSE), compiled once per process and cached. Kernels are vectorised over mesh nodes: a state
+array has shape ``(n, m)`` (row = variable in :mod:`flexjoint.layout` order, column = node) and
+the parameters arrive as one flat tuple in :data:`flexjoint.derivation.PARAM_NAMES` order,
+flattened once per solve (:func:`param_vector`), never looked up in a dict in the hot loop.
+
+Kernels of the flexible arm (``Y = [x1..x8, x9..x16]``, shape (16, m); ``u`` shape (2, m)):
+
+``control(Y, p) -> (u_star (2,m), du_star_dY (2,16,m), lower (2,m), upper (2,m), dlower_dY, dupper_dY)``
+    eq. 34 and the bounds of eq. 22 (constant) or eq. 36 (speed–torque line on the motor speeds);
+    one kernel per bound kind.
+``rhs(Y, u, p) -> F (16,m)``
+    state equations (eq. 29) stacked on the exact costate equations ``ψ' = −∂H/∂x``.
+``jac(Y, u, p) -> (dF_dY (16,16,m), dF_du (16,2,m))``
+    analytic partial derivatives at fixed ``u``. The total Jacobian with the saturated control law is
+    assembled in :func:`total_jacobian`: a clipped control contributes no costate derivative, only
+    the bound's own state derivative.
+
+The same is generated for the rigid arm (``Y`` shape (8, m), 4 states + 4 costates).
+
+The generated source is our own text printed from sympy — never user input — and is compiled
+with :func:`compile`/:func:`exec` in a private namespace that holds only ``numpy``.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import tempfile
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import sympy as sp
+from sympy.printing.numpy import NumPyPrinter
+
+from .derivation import PARAM_NAMES, derive
+
+__all__ = ["Kernels", "kernels", "param_vector", "total_jacobian", "generate_source", "saturate"]
+
+
+class _Printer(NumPyPrinter):
+    """NumPy printer that writes ``x**2`` as ``x*x`` (cheaper than ``power`` on arrays)."""
+
+    def _print_Pow(self, expr, rational=False):
+        base, e = expr.as_base_exp()
+        if e.is_Integer and 1 < int(e) <= 4:
+            b = self.parenthesize(base, 1000)
+            # parenthesised: the Mul printer may put this under a "/" (x/y**2 → x/(y*y))
+            return "(" + "*".join([b] * int(e)) + ")"
+        if e == -1:
+            return f"1.0/{self.parenthesize(base, 1000)}"
+        if e.is_Integer and -4 <= int(e) < -1:
+            b = self.parenthesize(base, 1000)
+            return "1.0/(" + "*".join([b] * (-int(e))) + ")"
+        return super()._print_Pow(expr, rational=rational)
+
+
+def generate_source(name: str, args: list[tuple[str, list]], outputs: list[tuple[tuple, list]],
+                    params: list) -> str:
+    """Print a vectorised NumPy function computing several sympy arrays with shared CSE.
+
+    Parameters
+    ----------
+    name : function name.
+    args : ``[(argname, [sym, ...]), ...]`` — each argument is an array whose row ``i`` is ``sym[i]``.
+    outputs : ``[(shape, flat list of expressions), ...]``; each output gets a trailing node axis,
+        so an output of shape ``(16, 16)`` is returned as an array ``(16, 16, m)``.
+    params : parameter symbols, unpacked from the flat tuple ``p`` (scalars).
+
+    Zero entries are skipped (outputs start as zeros); constant entries broadcast over nodes.
+    """
+    pr = _Printer({"fully_qualified_modules": True, "allow_unknown_functions": False})
+    flat = [e for _, exprs in outputs for e in exprs]
+    nz = [i for i, e in enumerate(flat) if e != 0]
+    reps, reduced = sp.cse([flat[i] for i in nz], symbols=sp.numbered_symbols("_c"), optimizations="basic")
+    lines = [f"def {name}({', '.join(a for a, _ in args)}, p):"]
+    lines.append(f"    ({', '.join(str(s) for s in params)},) = p")
+    for a, syms in args:
+        lines.append(f"    {', '.join(str(s) for s in syms)}, = {a}")
+    lines.append(f"    _m = {args[0][0]}.shape[-1]")
+    for s, e in reps:
+        lines.append(f"    {s} = {pr.doprint(e)}")
+    offset = 0
+    where = {i: r for i, r in zip(nz, reduced)}
+    outs = []
+    for k, (shape, exprs) in enumerate(outputs):
+        lines.append(f"    _o{k} = numpy.zeros({tuple(shape) + ('_m',)})".replace("'_m'", "_m"))
+        for j in range(len(exprs)):
+            if offset + j in where:
+                idx = np.unravel_index(j, shape)
+                lines.append(f"    _o{k}[{', '.join(str(int(i)) for i in idx)}] = {pr.doprint(where[offset + j])}")
+        offset += len(exprs)
+        outs.append(f"_o{k}")
+    lines.append(f"    return {', '.join(outs)}" + ("," if len(outs) == 1 else ""))
+    return "\n".join(lines) + "\n"
+
+
+def _compile(src: str, name: str) -> Callable:
+    namespace = {"numpy": np}
+    exec(compile(src, f"<flexjoint generated {name}>", "exec"), namespace)  # our sympy-printed source only
+    fn = namespace[name]
+    fn.source = src
+    return fn
+
+
+def _flat(M: sp.Matrix) -> list:
+    return list(M) if isinstance(M, sp.MatrixBase) else [M]
+
+
+def _model_sources() -> dict[str, str]:
+    """Generate every kernel's source text from the derivation."""
+    der = derive()
+    params = [der.params[n] for n in PARAM_NAMES]
+    src = {}
+    for label, m in (("flex", None), ("rigid", der.rigid)):
+        if m is None:
+            x, psi, u, f, cost = der.x, der.psi, der.u, der.f, der.costate_rhs
+            u_star, u_up, u_lo = der.u_star, der.u_upper, der.u_lower
+        else:
+            x, psi, u, f, cost = m["x"], m["psi"], m["u"], m["f"], m["costate_rhs"]
+            u_star, u_up, u_lo = m["u_star"], m["u_upper"], m["u_lower"]
+        Y = sp.Matrix(list(x) + list(psi))
+        n = Y.shape[0]
+        F = sp.Matrix(list(f) + list(cost))
+        src[f"{label}_rhs"] = generate_source(f"{label}_rhs", [("Y", list(Y)), ("u", list(u))],
+                                              [((n,), _flat(F))], params)
+        src[f"{label}_jac"] = generate_source(
+            f"{label}_jac", [("Y", list(Y)), ("u", list(u))],
+            [((n, n), _flat(F.jacobian(Y))), ((n, 2), _flat(F.jacobian(u)))], params)
+        for kind in ("constant", "speed"):
+            outs = [((2,), _flat(u_star)), ((2, n), _flat(u_star.jacobian(Y))),
+                    ((2,), _flat(u_lo[kind])), ((2,), _flat(u_up[kind])),
+                    ((2, n), _flat(u_lo[kind].jacobian(Y))), ((2, n), _flat(u_up[kind].jacobian(Y)))]
+            src[f"{label}_control_{kind}"] = generate_source(f"{label}_control_{kind}", [("Y", list(Y))], outs, params)
+        G = der.G if m is None else m["G"]
+        src[f"{label}_gravity"] = generate_source(f"{label}_gravity", [("Y", list(Y))], [((2,), _flat(G))], params)
+    return src
+
+
+def _cache_dir() -> Path:
+    return Path(os.environ.get("FLEXJOINT_CACHE", Path(tempfile.gettempdir()) / "flexjoint-cache"))
+
+
+def _source_key() -> str:
+    """Hash of the code that determines the generated source (derivation + this module + sympy)."""
+    h = hashlib.sha256(sp.__version__.encode())
+    for mod in ("derivation.py", "kernels.py"):
+        h.update((Path(__file__).parent / mod).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _load_sources() -> dict[str, str]:
+    """Generated sources, from the on-disk cache when its key matches (derivation takes seconds)."""
+    path = _cache_dir() / f"kernels-{_source_key()}.pkl"
+    try:
+        with open(path, "rb") as fh:
+            data = pickle.load(fh)
+        if isinstance(data, dict) and all(isinstance(v, str) for v in data.values()):
+            return data
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError):
+        pass
+    src = _model_sources()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile("wb", dir=path.parent, delete=False) as fh:
+            pickle.dump(src, fh)
+        os.replace(fh.name, path)
+    except OSError:
+        pass  # a read-only cache folder only costs the derivation time next start
+    return src
+
+
+@dataclass(frozen=True)
+class Kernels:
+    """Compiled kernels of one model (flexible or rigid); see the module docstring for signatures."""
+
+    n: int
+    rhs: Callable
+    jac: Callable
+    control: dict  # bound kind -> kernel
+    gravity: Callable  # G(q) of eq. 27, (2, m)
+
+
+@lru_cache(maxsize=1)
+def kernels() -> dict[str, Kernels]:
+    """``{"flex": Kernels, "rigid": Kernels}``, compiled once per process."""
+    src = _load_sources()
+    out = {}
+    for label, n in (("flex", 16), ("rigid", 8)):
+        out[label] = Kernels(
+            n=n,
+            rhs=_compile(src[f"{label}_rhs"], f"{label}_rhs"),
+            jac=_compile(src[f"{label}_jac"], f"{label}_jac"),
+            control={k: _compile(src[f"{label}_control_{k}"], f"{label}_control_{k}") for k in ("constant", "speed")},
+            gravity=_compile(src[f"{label}_gravity"], f"{label}_gravity"),
+        )
+    return out
+
+
+def param_vector(scenario, payload: float | None = None, stiffness=None) -> tuple[float, ...]:
+    """Flatten a scenario into the kernels' parameter tuple (:data:`PARAM_NAMES` order)."""
+    s = scenario
+    k = s.k if stiffness is None else stiffness
+    w = s.state_weights
+    vals = dict(
+        L1=s.L[0], L2=s.L[1], m1=s.m[0], m2=s.m[1], I1=s.I[0], I2=s.I[1], Lc1=s.Lc[0], Lc2=s.Lc[1],
+        J1=s.J[0], J2=s.J[1], k1=k[0], k2=k[1], mp=s.payload if payload is None else payload, g=s.g,
+        r1=s.R[0], r2=s.R[1], tau1=s.tau_s[0], tau2=s.tau_s[1], om1=s.omega_s[0], om2=s.omega_s[1],
+        **{f"w{i + 1}": w[i] for i in range(8)},
+    )
+    return tuple(float(vals[n]) for n in PARAM_NAMES)
+
+
+def saturate(u_star, lower, upper):
+    """Clip the unconstrained control to its bounds (eq. 22/35); returns ``(u, low_active, high_active)``."""
+    lo_act = u_star <= lower
+    hi_act = u_star >= upper
+    u = np.where(lo_act, lower, np.where(hi_act, upper, u_star))
+    return u, lo_act, hi_act
+
+
+def total_jacobian(dF_dY, dF_du, du_dY):
+    """Total Jacobian ``dF/dY = ∂F/∂Y + ∂F/∂u · du/dY`` for arrays ``(n,n,m)``, ``(n,2,m)``, ``(2,n,m)``."""
+    return dF_dY + np.einsum("iak,ajk->ijk", dF_du, du_dY)

@@ -1,0 +1,441 @@
+"""Single solve of the optimal-control problem (paper eqs. 7–22, 29–36) by collocation.
+
+The necessary conditions form a two-point boundary value problem — 8 states and 8 costates,
+16 boundary conditions (start and end states fixed, eq. 37) — solved with
+:func:`scipy.integrate.solve_bvp` (the same 4th-order collocation algorithm as MATLAB's ``bvp4c``
+used by the paper) with the analytic Jacobian of :mod:`flexjoint.kernels`.
+
+Unknown vector at a mesh node (shape (16,) — columns of ``Y`` shape (16, m)):
+``Y = [x1 … x8, x9 … x16]``, states in :mod:`flexjoint.layout` order, then their costates.
+
+A solve never raises on non-convergence: :class:`Solution` carries ``success``, an integer
+``status`` and a plain-language ``message``. Only invalid arguments raise ``ValueError``.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_bvp
+
+from . import kinematics
+from .kernels import kernels, param_vector, saturate, total_jacobian
+
+__all__ = ["Solution", "solve", "solve_rigid", "boundary_states", "static_torque", "ControlLaw",
+           "STATUS_MESSAGES"]
+
+#: Plain-language reasons, by status. 0–3 are solve_bvp's own; 4–6 are ours.
+STATUS_MESSAGES = {
+    0: "converged: the collocation residual and all boundary conditions meet the requested tolerances",
+    1: ("did not converge: the mesh cap was reached before the residual met the tolerance. Near the "
+        "maximum payload this means the torque bounds barely allow the motion; otherwise raise "
+        "solver.max_nodes or loosen solver.tol"),
+    2: ("did not converge: the Newton iteration met a singular Jacobian — typically the torques sit on "
+        "their bounds so long that the costates no longer steer the motion (payload too large for the "
+        "bounds, or a poor initial guess)"),
+    3: "did not converge: the requested tolerance is below what double precision can resolve on this mesh",
+    4: "did not converge: the integration produced NaN or infinite values (the iteration diverged)",
+    5: "stopped: the time budget for this solve ran out before it converged",
+    6: "did not converge: the boundary conditions are not met to solver.bc_tol",
+}
+
+
+class _Abort(Exception):
+    """Raised inside the right-hand side to stop solve_bvp with a status of ours."""
+
+    def __init__(self, status):
+        super().__init__(status)
+        self.status = status
+
+
+@dataclass
+class ControlLaw:
+    """Which torque law the right-hand side uses.
+
+    ``ramp = 0``: the saturated optimal law (eqs. 22/35). ``ramp > 0``: the modified law of eq. 24 —
+    linear ramps from the static-equilibrium torque ``u0`` to ``u11 = U(t1)`` on ``[0, t1]`` and from
+    ``u12 = U(t2)`` to ``uf`` on ``[t2, tf]``, the saturated optimal law between.
+    """
+
+    ramp: float = 0.0
+    u0: np.ndarray | None = None
+    uf: np.ndarray | None = None
+    u11: np.ndarray | None = None
+    u12: np.ndarray | None = None
+
+
+@dataclass
+class Solution:
+    """Result of one solve.
+
+    Arrays are sampled on a uniform output grid ``t`` (shape (m,)); the collocation mesh itself is
+    ``mesh`` (``nodes`` points). ``x`` has shape (8, m) (flexible: :mod:`flexjoint.layout`) or (4, m)
+    (rigid: θ1, θ1', θ3, θ3'); ``costate`` the same; ``u``, ``u_lower``, ``u_upper`` (2, m);
+    ``link_angles`` (2, m) = [θ1, θ3]; ``tip`` (2, m) end-effector x, y; ``elbow`` (2, m).
+    """
+
+    success: bool
+    status: int
+    message: str
+    model: str
+    t: np.ndarray
+    x: np.ndarray
+    costate: np.ndarray
+    u: np.ndarray
+    u_star: np.ndarray
+    u_lower: np.ndarray
+    u_upper: np.ndarray
+    link_angles: np.ndarray
+    tip: np.ndarray
+    elbow: np.ndarray
+    cost: dict
+    bc_residual: float
+    collocation_residual: float
+    nodes: int
+    mesh: np.ndarray
+    wall_time: float
+    payload: float
+    stiffness: tuple
+    scenario: object = None
+    sol: object = field(default=None, repr=False)
+    law: ControlLaw | None = None
+    first_pass: "Solution | None" = field(default=None, repr=False)
+
+    @property
+    def peak_deflection(self) -> tuple[float, float]:
+        """max |x5|, max |x7| (rad); zero for the rigid arm."""
+        if self.model == "rigid":
+            return (0.0, 0.0)
+        return float(np.max(np.abs(self.x[4]))), float(np.max(np.abs(self.x[6])))
+
+    @property
+    def peak_deflection_rate(self) -> tuple[float, float]:
+        """max |x6|, max |x8| (rad/s)."""
+        if self.model == "rigid":
+            return (0.0, 0.0)
+        return float(np.max(np.abs(self.x[5]))), float(np.max(np.abs(self.x[7]))),
+
+    @property
+    def vibration_rms(self) -> float:
+        """RMS over time of the deflection states x5..x8 together (rad, rad/s mixed as in the cost)."""
+        if self.model == "rigid":
+            return 0.0
+        return float(np.sqrt(np.trapezoid(np.sum(self.x[4:8] ** 2, axis=0), self.t) / (self.t[-1] - self.t[0])))
+
+    @property
+    def peak_torque(self) -> tuple[float, float]:
+        return float(np.max(np.abs(self.u[0]))), float(np.max(np.abs(self.u[1])))
+
+    @property
+    def bound_margin(self) -> float:
+        """Smallest distance of the torques to their bounds over the motion, N·m (≤ 0: on a bound)."""
+        return float(np.min(np.minimum(self.u_upper - self.u, self.u - self.u_lower)))
+
+    def table(self) -> dict[str, np.ndarray]:
+        """Every time series as named columns (for CSV export)."""
+        from .layout import RIGID_STATE_NAMES, STATE_NAMES
+        names = STATE_NAMES if self.model == "flexible" else RIGID_STATE_NAMES
+        cols = {"t": self.t}
+        for i, n in enumerate(names):
+            cols[n] = self.x[i]
+        for i in range(self.costate.shape[0]):
+            cols[f"costate_{names[i]}"] = self.costate[i]
+        for j in range(2):
+            cols[f"u{j + 1}"] = self.u[j]
+            cols[f"u{j + 1}_lower"] = self.u_lower[j]
+            cols[f"u{j + 1}_upper"] = self.u_upper[j]
+        cols["theta1"], cols["theta3"] = self.link_angles
+        cols["tip_x"], cols["tip_y"] = self.tip
+        cols["elbow_x"], cols["elbow_y"] = self.elbow
+        return cols
+
+
+def _gravity_torque(p, theta1, theta3):
+    """G(q) of eq. 27 at link angles (θ1, θ3), shape (2, m), from the generated kernel."""
+    theta1 = np.atleast_1d(np.asarray(theta1, float))
+    theta3 = np.atleast_1d(np.asarray(theta3, float))
+    Y = np.zeros((16, theta1.size))
+    Y[0], Y[2] = theta1, theta3  # zero deflection: motor angle = link angle
+    return kernels()["flex"].gravity(Y, p)[0]
+
+
+def static_torque(scenario, theta, payload=None):
+    """Static-equilibrium torques U = G(q) at link angles ``theta = (θ1, θ3)`` (zero when g = 0)."""
+    p = param_vector(scenario, payload=payload)
+    return _gravity_torque(p, theta[0], theta[1])[:, 0]
+
+
+def boundary_states(scenario, payload=None, stiffness=None, model="flexible"):
+    """Start and end states (eq. 37) as arrays; with gravity the rest states carry the static
+    spring deflection ``x5 = −G1/k1``, ``x7 = −G2/k2`` (motor angle = link angle − deflection)."""
+    k = scenario.k if stiffness is None else stiffness
+    p = param_vector(scenario, payload=payload, stiffness=k)
+    out = []
+    for q in (scenario.start_joints(), scenario.end_joints()):
+        if model == "rigid":
+            out.append(np.array([q[0], 0.0, q[1], 0.0]))
+            continue
+        G = _gravity_torque(p, q[0], q[1])[:, 0]
+        d5, d7 = -G[0] / k[0], -G[1] / k[1]
+        out.append(np.array([q[0] - d5, 0.0, q[1] - d7, 0.0, d5, 0.0, d7, 0.0]))
+    return out[0], out[1]
+
+
+def _quintic(s):
+    """Rest-to-rest blend 10s³ − 15s⁴ + 6s⁵ and its derivative (per unit s)."""
+    return s ** 3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2
+
+
+def _initial_guess(x0, xf, t, n):
+    """States: quintic rest-to-rest blend of the boundary states; costates: zero."""
+    tf = t[-1]
+    s = t / tf
+    b, db = _quintic(s)
+    Y = np.zeros((n, t.size))
+    half = n // 2
+    Y[:half] = x0[:, None] + (xf - x0)[:, None] * b
+    # velocities consistent with the blended angles
+    for ang, vel in ((0, 1), (2, 3)):
+        Y[vel] = (xf[ang] - x0[ang]) * db / tf
+    return Y
+
+
+def _rigid_guess(scenario, payload, stiffness, x0, xf, nodes, time_budget):
+    """Initial guess for the flexible BVP from the rigid arm's solution (cheap: 8 unknowns).
+
+    States: link angles and speeds of the rigid optimum; the deflection is the quasi-static one of
+    the motor equation, ``δ = (J q'' − u)/k`` (eq. 2 with ``q2 ≈ q1``), motor angle = link − δ.
+    Costates: as k → ∞ the link costates carry over, the control law ``u = (ψ6 − ψ2)/(r J)``
+    fixes the deflection-rate costates and ``ψ5 ≈ −ψ6'`` (the x6 line of ψ' = −∂H/∂x without
+    the small velocity-coupling terms). Returns ``(mesh, Y)`` or ``None`` if the rigid solve fails.
+    """
+    rigid = _run("rigid", scenario, payload=payload, stiffness=None, guess=None, law=ControlLaw(),
+                 time_budget=time_budget, samples=3)
+    if not rigid.success:
+        return None
+    t = np.linspace(0.0, float(scenario.tf), max(int(nodes), 2 * rigid.nodes))
+    Yr = rigid.sol.sol(t)
+    prob = _Problem("rigid", scenario.bounds, param_vector(scenario, payload=payload), None, None,
+                    ControlLaw(), float(scenario.tf), None)
+    u = prob.torques(t, Yr)[0]
+    acc = prob.K.rhs(Yr, u, prob.p)[0][[1, 3]]
+    J = np.asarray(scenario.J, float)[:, None]
+    k = np.asarray(stiffness, float)[:, None]
+    r = np.asarray(scenario.R, float)[:, None]
+    delta = (J * acc - u) / k
+    ddelta = np.gradient(delta, t, axis=1)
+    Y = np.zeros((16, t.size))
+    Y[0], Y[1] = Yr[0] - delta[0], Yr[1] - ddelta[0]
+    Y[2], Y[3] = Yr[2] - delta[1], Yr[3] - ddelta[1]
+    Y[4], Y[5], Y[6], Y[7] = delta[0], ddelta[0], delta[1], ddelta[1]
+    lam = Yr[4:]
+    Y[8], Y[9], Y[10], Y[11] = lam
+    Y[13] = lam[1] + (r * J * u)[0]
+    Y[15] = lam[3] + (r * J * u)[1]
+    Y[12] = -np.gradient(Y[13], t)
+    Y[14] = -np.gradient(Y[15], t)
+    Y[:8, 0], Y[:8, -1] = x0, xf
+    return t, Y
+
+
+class _Problem:
+    """The BVP's callables for one model, bound kind, parameter set and control law."""
+
+    def __init__(self, model, kind, p, x0, xf, law: ControlLaw, tf, deadline):
+        self.K = kernels()["flex" if model == "flexible" else "rigid"]
+        self.control = self.K.control[kind]
+        self.p, self.x0, self.xf, self.law, self.tf = p, x0, xf, law, tf
+        self.n = self.K.n
+        self.half = self.n // 2
+        self.deadline = deadline
+
+    def torques(self, t, Y, with_jacobian=False):
+        u_star, du_star, lo, hi, dlo, dhi = self.control(Y, self.p)
+        u, lo_act, hi_act = saturate(u_star, lo, hi)
+        du = None
+        if with_jacobian:
+            du = np.where(lo_act[:, None, :], dlo, np.where(hi_act[:, None, :], dhi, du_star))
+        law = self.law
+        if law.ramp > 0:
+            t1, t2 = law.ramp, self.tf - law.ramp
+            a = t < t1
+            b = t > t2
+            r1 = law.u0[:, None] + (law.u11 - law.u0)[:, None] * (t / t1)
+            r2 = law.u12[:, None] + (law.uf - law.u12)[:, None] * ((t - t2) / (self.tf - t2))
+            u = np.where(a, r1, np.where(b, r2, u))
+            if with_jacobian:
+                du = np.where((a | b)[None, None, :], 0.0, du)
+        return u, u_star, lo, hi, du
+
+    def _check(self, F):
+        if not np.all(np.isfinite(F)):
+            raise _Abort(4)
+        if self.deadline is not None and time.perf_counter() > self.deadline:
+            raise _Abort(5)
+
+    def fun(self, t, Y):
+        u = self.torques(t, Y)[0]
+        F = self.K.rhs(Y, u, self.p)[0]
+        self._check(F)
+        return F
+
+    def fun_jac(self, t, Y):
+        u, _, _, _, du = self.torques(t, Y, with_jacobian=True)
+        A, B = self.K.jac(Y, u, self.p)
+        Jt = total_jacobian(A, B, du)
+        self._check(Jt)
+        return Jt
+
+    def bc(self, ya, yb):
+        h = self.half
+        return np.concatenate([ya[:h] - self.x0, yb[:h] - self.xf])
+
+    def bc_jac(self, ya, yb):
+        h, n = self.half, self.n
+        dya = np.zeros((n, n))
+        dyb = np.zeros((n, n))
+        dya[np.arange(h), np.arange(h)] = 1.0
+        dyb[h + np.arange(h), np.arange(h)] = 1.0
+        return dya, dyb
+
+
+def _outputs(prob: _Problem, sol, model, scenario, payload, stiffness, samples):
+    t = np.linspace(0.0, prob.tf, samples)
+    Y = sol.sol(t)
+    u, u_star, lo, hi, _ = prob.torques(t, Y)
+    h = prob.half
+    x, lam = Y[:h], Y[h:]
+    if model == "flexible":
+        links = np.vstack([x[0] + x[4], x[2] + x[6]])
+    else:
+        links = np.vstack([x[0], x[2]])
+    elbow, tip = kinematics.forward_kinematics(links[0], links[1], scenario.L)
+    pv = prob.p
+    from .derivation import PARAM_NAMES
+    idx = {n: i for i, n in enumerate(PARAM_NAMES)}
+    r = np.array([pv[idx["r1"]], pv[idx["r2"]]])
+    w = np.array([pv[idx[f"w{i}"]] for i in range(1, h + 1)])
+    effort = 0.5 * np.trapezoid(r @ (u * u), t)
+    state = 0.5 * np.trapezoid(w @ (x * x), t)
+    return dict(t=t, x=x, costate=lam, u=u, u_star=u_star, u_lower=lo, u_upper=hi, link_angles=links,
+                tip=np.asarray(tip), elbow=np.asarray(elbow),
+                cost={"effort": float(effort), "state": float(state), "total": float(effort + state)})
+
+
+def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, samples, tol=None, max_nodes=None):
+    start = time.perf_counter()
+    payload = scenario.payload if payload is None else float(payload)
+    stiffness = tuple(scenario.k) if stiffness is None else tuple(float(v) for v in stiffness)
+    p = param_vector(scenario, payload=payload, stiffness=stiffness)
+    x0, xf = boundary_states(scenario, payload=payload, stiffness=stiffness, model=model)
+    tf = float(scenario.tf)
+    deadline = None if time_budget is None else start + float(time_budget)
+    prob = _Problem(model, scenario.bounds, p, x0, xf, law, tf, deadline)
+    n = prob.n
+    if guess is not None and getattr(guess, "sol", None) is not None and guess.model == model:
+        mesh = guess.sol.x * (tf / guess.sol.x[-1])
+        Y0 = guess.sol.sol(guess.sol.x)
+        Y0[: n // 2, 0], Y0[: n // 2, -1] = x0, xf
+    else:
+        g = None
+        if model == "flexible":
+            g = _rigid_guess(scenario, payload, stiffness, x0, xf, scenario.nodes, time_budget)
+        if g is None:
+            mesh = np.linspace(0.0, tf, int(scenario.nodes))
+            Y0 = _initial_guess(x0, xf, mesh, n)
+        else:
+            mesh, Y0 = g
+    status, sol = 0, None
+    try:
+        with np.errstate(all="ignore"):
+            sol = solve_bvp(prob.fun, prob.bc, mesh, Y0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
+                            tol=float(scenario.tol if tol is None else tol),
+                            max_nodes=int(scenario.max_nodes if max_nodes is None else max_nodes),
+                            bc_tol=float(scenario.bc_tol))
+        status = int(sol.status)
+    except _Abort as exc:
+        status = exc.status
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError):
+        status = 2
+    wall = time.perf_counter() - start
+    if sol is None:
+        return _failed(model, status, wall, payload, stiffness, scenario, law)
+    bc_res = float(np.max(np.abs(prob.bc(sol.y[:, 0], sol.y[:, -1]))))
+    if status == 0 and bc_res > scenario.bc_tol:
+        status = 6
+    out = _outputs(prob, sol, model, scenario, payload, stiffness, samples)
+    if not np.all(np.isfinite(out["x"])):
+        return _failed(model, 4, wall, payload, stiffness, scenario, law)
+    return Solution(success=status == 0, status=status, message=STATUS_MESSAGES.get(status, sol.message),
+                    model=model, bc_residual=bc_res,
+                    collocation_residual=float(np.max(sol.rms_residuals)) if sol.rms_residuals.size else 0.0,
+                    nodes=int(sol.x.size), mesh=sol.x, wall_time=wall, payload=payload, stiffness=stiffness,
+                    scenario=scenario, sol=sol, law=law, **out)
+
+
+def _failed(model, status, wall, payload, stiffness, scenario, law):
+    e = np.zeros((2, 0))
+    n = 8 if model == "flexible" else 4
+    return Solution(success=False, status=status, message=STATUS_MESSAGES[status], model=model,
+                    t=np.zeros(0), x=np.zeros((n, 0)), costate=np.zeros((n, 0)), u=e, u_star=e, u_lower=e,
+                    u_upper=e, link_angles=e, tip=e, elbow=e, cost={"effort": np.nan, "state": np.nan,
+                                                                     "total": np.nan},
+                    bc_residual=np.inf, collocation_residual=np.inf, nodes=0, mesh=np.zeros(0),
+                    wall_time=wall, payload=payload, stiffness=stiffness, scenario=scenario, law=law)
+
+
+def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = None,
+          modified_law: bool | None = None, ramp: float | None = None, time_budget: float | None = None,
+          samples: int = 401, tol=None, max_nodes=None) -> Solution:
+    """Solve the flexible-joint optimal-control problem of ``scenario``.
+
+    Parameters
+    ----------
+    scenario : :class:`flexjoint.scenario.Scenario` (validated).
+    payload, stiffness : override the scenario's payload (kg) and joint stiffness (N·m/rad, 2-tuple).
+    guess : a previous :class:`Solution` to warm-start from (its mesh and all 16 unknowns).
+    modified_law : use the modified control law of eq. 24 (default: on when ``scenario.ramp > 0``).
+    ramp : ramp length in s for eq. 24 (default ``scenario.ramp``, 0.05 s in the paper).
+    time_budget : seconds after which the solve stops with status 5.
+    samples : points of the uniform output grid.
+
+    Returns
+    -------
+    Solution — never raises for non-convergence; ``success``/``status``/``message`` say what happened.
+    With the modified law the first (unmodified) pass is kept in ``first_pass``.
+    """
+    ramp = float(scenario.ramp if ramp is None else ramp)
+    if modified_law is None:
+        modified_law = ramp > 0
+    if modified_law and not (0 < ramp < scenario.tf / 2):
+        raise ValueError(f"motion.ramp = {ramp} is not allowed: the ramp must be > 0 and < tf/2 = {scenario.tf / 2} s")
+    kw = dict(payload=payload, stiffness=stiffness, time_budget=time_budget, samples=samples, tol=tol,
+              max_nodes=max_nodes)
+    first = _run("flexible", scenario, guess=guess, law=ControlLaw(), **kw)
+    if not modified_law or not first.success:
+        return first
+    q0, qf = scenario.start_joints(), scenario.end_joints()
+    pl = first.payload
+    u0, uf = static_torque(scenario, q0, pl), static_torque(scenario, qf, pl)
+    t1, t2 = ramp, scenario.tf - ramp
+    u11 = np.array([np.interp(t1, first.t, first.u[j]) for j in range(2)])
+    u12 = np.array([np.interp(t2, first.t, first.u[j]) for j in range(2)])
+    law = ControlLaw(ramp=ramp, u0=u0, uf=uf, u11=u11, u12=u12)
+    if time_budget is not None:
+        kw["time_budget"] = max(time_budget - first.wall_time, 1e-3)
+    second = _run("flexible", scenario, guess=first, law=law, **kw)
+    second.first_pass = first
+    second.wall_time += first.wall_time
+    return second
+
+
+def solve_rigid(scenario, *, payload=None, guess: Solution | None = None, time_budget=None,
+                samples: int = 401, tol=None, max_nodes=None) -> Solution:
+    """Solve the same problem for the rigid arm (stiffness → ∞, motor inertia added to the links).
+
+    States ``[θ1, θ1', θ3, θ3']``, weights ``w1..w4`` on them, the same torque bounds on the motor
+    (= link) speeds. Same return conventions as :func:`solve`.
+    """
+    return _run("rigid", scenario, payload=payload, stiffness=None, guess=guess, law=ControlLaw(),
+                time_budget=time_budget, samples=samples, tol=tol, max_nodes=max_nodes)
