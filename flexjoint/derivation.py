@@ -81,6 +81,7 @@ class Derivation:
     u_upper: dict
     u_lower: dict
     rigid: dict = field(default_factory=dict)
+    maxload: dict = field(default_factory=dict)
 
     def equations(self, gravity: bool = True, bounds: str = "speed") -> list[tuple[str, str, str]]:
         """The derivation as ``(equation number, title, LaTeX)`` rows for display.
@@ -252,7 +253,62 @@ def derive() -> Derivation:
     flex = _flexible(p)
     der = Derivation(**flex)
     der.rigid = _rigid(p, der.D, der.C, der.G)
+    der.maxload = {
+        "flexible": maximum_payload_problem(p, der.x, der.psi, der.u, der.f, (1, 3)),
+        "rigid": maximum_payload_problem(p, der.rigid["x"], der.rigid["psi"], der.rigid["u"], der.rigid["f"], (1, 3)),
+    }
     return der
+
+
+def maximum_payload_problem(p, x, psi, u, f, speed_rows):
+    """Necessary conditions of the regularised maximum-payload problem (robust mode).
+
+    Problem: minimise ``J_ε = −mp + ε ∫ L̃ dt`` over torque histories within the bounds, with the
+    payload ``mp`` an unknown constant. The bounds are built in by writing each torque as
+    ``u_i = c_i(x) + τ_i s_i`` with ``|s_i| < 1`` (``c_i = 0`` for constant bounds,
+    ``c_i = −(τ_i/ω_i)·(motor speed)`` for the speed–torque line of eq. 36), and
+    ``L̃ = Σ_i r_i τ_i² φ(s_i) + ½ Σ_j w_j x_j²`` is the paper's running cost (eq. 31) with its
+    quadratic effort ``½ r u²`` replaced by the entropy barrier ``φ(s) = ½[(1+s)ln(1+s) + (1−s)ln(1−s)]``
+    (``r τ² φ(s) ≈ ½ r u²`` for small torques, infinite at the bounds).
+
+    Pontryagin: ``H = ε L̃ + ψᵀ f``; ``∂H/∂s = 0`` gives the smooth law ``s_i = −tanh(σ_i / (ε r_i τ_i))``
+    with the switching function ``σ_i = ψᵀ ∂f/∂u_i``; ``ψ' = −∂H/∂x`` at fixed ``s``; the payload's
+    condition ``∂J/∂mp = 0`` is ``∫ ψᵀ ∂f/∂mp dt = 1``, carried by the extra state
+    ``z' = ψᵀ ∂f/∂mp``, ``z(0) = 0``, ``z(tf) = 1``. As ``ε → 0`` the payload rises to the largest one
+    for which an admissible torque history exists (the feasibility limit) and ``s`` tends to the
+    bang–bang law; every solution with ``ε > 0`` is strictly admissible, so its payload is a proven
+    lower bound of the maximum.
+
+    Returns a dict per bound kind ("constant", "speed") of: ``Y`` (state, costate, z symbols),
+    ``F`` (right-hand side), ``dF_dp`` (derivative by ``mp``), ``s`` and ``u`` (torque law), plus
+    ``eps`` (the ε symbol) and ``mp``.
+    """
+    n = len(x)
+    eps = sp.Symbol("eps", positive=True)
+    z = sp.Symbol("z", real=True)
+    s = sp.Matrix(sp.symbols("s1 s2", real=True))
+    tau = sp.Matrix([p["tau1"], p["tau2"]])
+    r = [p["r1"], p["r2"]]
+    w = [p[f"w{i}"] for i in range(1, n + 1)]
+    sigma = (psi.T * f.jacobian(u)).T  # switching functions ψᵀ ∂f/∂u (f is affine in u)
+    s_law = sp.Matrix([-sp.tanh(sigma[i] / (eps * r[i] * tau[i])) for i in range(2)])
+    out = {"eps": eps, "mp": p["mp"], "z": z}
+    for kind in ("constant", "speed"):
+        if kind == "constant":
+            c = sp.Matrix([0, 0])
+        else:
+            c = sp.Matrix([-tau[0] / p["om1"] * x[speed_rows[0]], -tau[1] / p["om2"] * x[speed_rows[1]]])
+        u_of = c + sp.Matrix([tau[0] * s[0], tau[1] * s[1]])
+        fs = f.subs({u[0]: u_of[0], u[1]: u_of[1]})
+        # H without the barrier: the barrier depends on s only, so it drops out of ∂H/∂x
+        Hs = eps * sp.Rational(1, 2) * sum(wi * xi ** 2 for wi, xi in zip(w, x)) + (psi.T * fs)[0]
+        costate = sp.Matrix([-sp.diff(Hs, xi) for xi in x])
+        zdot = (psi.T * fs.diff(p["mp"]))[0]
+        law = {s[0]: s_law[0], s[1]: s_law[1]}
+        F = sp.Matrix(list(fs) + list(costate) + [zdot]).subs(law)
+        out[kind] = {"Y": list(x) + list(psi) + [z], "F": F, "dF_dp": F.diff(p["mp"]),
+                     "s": s_law, "u": u_of.subs(law), "sigma": sigma, "c": c}
+    return out
 
 
 def derivation_steps(der: Derivation, gravity: bool = True, bounds: str = "speed"):

@@ -139,6 +139,21 @@ def _model_sources() -> dict[str, str]:
             src[f"{label}_control_{kind}"] = generate_source(f"{label}_control_{kind}", [("Y", list(Y))], outs, params)
         G = der.G if m is None else m["G"]
         src[f"{label}_gravity"] = generate_source(f"{label}_gravity", [("Y", list(Y))], [((2,), _flat(G))], params)
+        src[f"{label}_dfdp"] = generate_source(f"{label}_dfdp", [("Y", list(Y)), ("u", list(u))],
+                                               [((n // 2,), _flat(f.diff(der.params["mp"])))], params)
+        ml = der.maxload["flexible" if m is None else "rigid"]
+        for kind in ("constant", "speed"):
+            prob = ml[kind]
+            Yml = sp.Matrix(prob["Y"])
+            nml = Yml.shape[0]
+            name = f"{label}_maxload_{kind}"
+            src[name + "_rhs"] = generate_source(name + "_rhs", [("Y", list(Yml))], [((nml,), _flat(prob["F"]))],
+                                                 params + [ml["eps"]])
+            src[name + "_jac"] = generate_source(
+                name + "_jac", [("Y", list(Yml))],
+                [((nml, nml), _flat(prob["F"].jacobian(Yml))), ((nml, 1), _flat(prob["dF_dp"]))], params + [ml["eps"]])
+            src[name + "_torque"] = generate_source(name + "_torque", [("Y", list(Yml))], [((2,), _flat(prob["u"]))],
+                                                    params + [ml["eps"]])
     return src
 
 
@@ -184,6 +199,8 @@ class Kernels:
     jac: Callable
     control: dict  # bound kind -> kernel
     gravity: Callable  # G(q) of eq. 27, (2, m)
+    dfdp: Callable  # ∂f/∂mp at fixed torques, (n/2, m)
+    maxload: dict  # bound kind -> {"rhs", "jac", "torque"} of the regularised maximum-payload problem
 
 
 @lru_cache(maxsize=1)
@@ -198,6 +215,9 @@ def kernels() -> dict[str, Kernels]:
             jac=_compile(src[f"{label}_jac"], f"{label}_jac"),
             control={k: _compile(src[f"{label}_control_{k}"], f"{label}_control_{k}") for k in ("constant", "speed")},
             gravity=_compile(src[f"{label}_gravity"], f"{label}_gravity"),
+            dfdp=_compile(src[f"{label}_dfdp"], f"{label}_dfdp"),
+            maxload={k: {part: _compile(src[f"{label}_maxload_{k}_{part}"], f"{label}_maxload_{k}_{part}")
+                         for part in ("rhs", "jac", "torque")} for k in ("constant", "speed")},
         )
     return out
 

@@ -20,6 +20,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 
 from . import kinematics
+from .derivation import PARAM_NAMES
 from .kernels import kernels, param_vector, saturate, total_jacobian
 
 __all__ = ["Solution", "solve", "solve_rigid", "boundary_states", "static_torque", "ControlLaw",
@@ -240,7 +241,15 @@ def _rigid_guess(scenario, payload, stiffness, x0, xf, nodes, time_budget):
 
 
 class _Problem:
-    """The BVP's callables for one model, bound kind, parameter set and control law."""
+    """The BVP's callables for one model, bound kind, parameter set and control law.
+
+    The motion is split into phases ``[(t_a, t_b, law), ...]`` — one phase for the optimal law,
+    three for the modified law of eq. 24 (ramp, optimal, ramp), so that the torque's jumps at
+    ``t1``, ``t2`` fall on phase boundaries instead of inside a collocation interval. Each phase is
+    mapped to ``τ ∈ [0, 1]`` (``t = t_a + τ (t_b − t_a)``) and the phases are stacked:
+    ``Z`` has shape ``(n·P, m)``, rows ``n·j … n·j + n − 1`` are phase ``j``'s ``Y``. States and
+    costates are continuous across phase boundaries (no interior constraint).
+    """
 
     def __init__(self, model, kind, p, x0, xf, law: ControlLaw, tf, deadline):
         self.K = kernels()["flex" if model == "flexible" else "rigid"]
@@ -249,20 +258,34 @@ class _Problem:
         self.n = self.K.n
         self.half = self.n // 2
         self.deadline = deadline
+        if law.ramp > 0:
+            t1, t2 = law.ramp, tf - law.ramp
+            self.phases = [(0.0, t1, "ramp_start"), (t1, t2, "optimal"), (t2, tf, "ramp_end")]
+        else:
+            self.phases = [(0.0, tf, "optimal")]
 
-    def torques(self, t, Y, with_jacobian=False):
+    def torques(self, t, Y, with_jacobian=False, phase="optimal"):
+        """Torques at physical times ``t`` (m,) for unknowns ``Y`` (n, m).
+
+        Returns ``(u, u_star, lower, upper, du_dY)``; ``du_dY`` (2, n, m) only with ``with_jacobian``.
+        ``phase`` "ramp_start"/"ramp_end" applies eq. 24's prescribed ramps (no dependence on Y);
+        "auto" picks by time.
+        """
         u_star, du_star, lo, hi, dlo, dhi = self.control(Y, self.p)
         u, lo_act, hi_act = saturate(u_star, lo, hi)
         du = None
         if with_jacobian:
             du = np.where(lo_act[:, None, :], dlo, np.where(hi_act[:, None, :], dhi, du_star))
         law = self.law
-        if law.ramp > 0:
+        if law.ramp > 0 and phase != "optimal":
             t1, t2 = law.ramp, self.tf - law.ramp
-            a = t < t1
-            b = t > t2
             r1 = law.u0[:, None] + (law.u11 - law.u0)[:, None] * (t / t1)
             r2 = law.u12[:, None] + (law.uf - law.u12)[:, None] * ((t - t2) / (self.tf - t2))
+            if phase == "auto":
+                a, b = t < t1, t > t2
+            else:
+                a = np.full(t.shape, phase == "ramp_start")
+                b = np.full(t.shape, phase == "ramp_end")
             u = np.where(a, r1, np.where(b, r2, u))
             if with_jacobian:
                 du = np.where((a | b)[None, None, :], 0.0, du)
@@ -274,36 +297,92 @@ class _Problem:
         if self.deadline is not None and time.perf_counter() > self.deadline:
             raise _Abort(5)
 
-    def fun(self, t, Y):
-        u = self.torques(t, Y)[0]
-        F = self.K.rhs(Y, u, self.p)[0]
-        self._check(F)
-        return F
+    def fun(self, tau, Z):
+        n = self.n
+        out = np.empty_like(Z)
+        for j, (ta, tb, kind) in enumerate(self.phases):
+            Y = Z[n * j:n * (j + 1)]
+            u = self.torques(ta + tau * (tb - ta), Y, phase=kind)[0]
+            out[n * j:n * (j + 1)] = (tb - ta) * self.K.rhs(Y, u, self.p)[0]
+        self._check(out)
+        return out
 
-    def fun_jac(self, t, Y):
-        u, _, _, _, du = self.torques(t, Y, with_jacobian=True)
-        A, B = self.K.jac(Y, u, self.p)
-        Jt = total_jacobian(A, B, du)
-        self._check(Jt)
-        return Jt
+    def fun_jac(self, tau, Z):
+        n, P = self.n, len(self.phases)
+        out = np.zeros((n * P, n * P, Z.shape[1]))
+        for j, (ta, tb, kind) in enumerate(self.phases):
+            Y = Z[n * j:n * (j + 1)]
+            u, _, _, _, du = self.torques(ta + tau * (tb - ta), Y, with_jacobian=True, phase=kind)
+            A, B = self.K.jac(Y, u, self.p)
+            out[n * j:n * (j + 1), n * j:n * (j + 1)] = (tb - ta) * total_jacobian(A, B, du)
+        self._check(out)
+        return out
 
-    def bc(self, ya, yb):
-        h = self.half
-        return np.concatenate([ya[:h] - self.x0, yb[:h] - self.xf])
+    def bc(self, za, zb):
+        """Start states, continuity of all unknowns at each phase boundary, end states."""
+        n, h, P = self.n, self.half, len(self.phases)
+        parts = [za[:h] - self.x0]
+        for j in range(P - 1):
+            parts.append(zb[n * j:n * (j + 1)] - za[n * (j + 1):n * (j + 2)])
+        parts.append(zb[n * (P - 1):n * (P - 1) + h] - self.xf)
+        return np.concatenate(parts)
 
-    def bc_jac(self, ya, yb):
-        h, n = self.half, self.n
-        dya = np.zeros((n, n))
-        dyb = np.zeros((n, n))
-        dya[np.arange(h), np.arange(h)] = 1.0
-        dyb[h + np.arange(h), np.arange(h)] = 1.0
-        return dya, dyb
+    def bc_jac(self, za, zb):
+        n, h, P = self.n, self.half, len(self.phases)
+        N = n * P
+        dza, dzb = np.zeros((N, N)), np.zeros((N, N))
+        dza[np.arange(h), np.arange(h)] = 1.0
+        for j in range(P - 1):
+            rows = h + n * j + np.arange(n)
+            dzb[rows, n * j + np.arange(n)] = 1.0
+            dza[rows, n * (j + 1) + np.arange(n)] = -1.0
+        dzb[N - h + np.arange(h), n * (P - 1) + np.arange(h)] = 1.0
+        return dza, dzb
+
+    # --- mapping between the stacked τ-form and physical time ---
+    def stack(self, tau, trajectory):
+        """Stacked unknowns ``Z`` on the τ-mesh from a callable ``trajectory(t) -> Y``."""
+        return np.vstack([trajectory(ta + tau * (tb - ta)) for ta, tb, _ in self.phases])
+
+    def evaluate(self, sol, t):
+        """Physical-time unknowns ``Y`` (n, len(t)) and phase labels from a solve_bvp solution."""
+        n = self.n
+        Y = np.empty((n, t.size))
+        labels = np.empty(t.size, dtype=object)
+        for j, (ta, tb, kind) in enumerate(self.phases):
+            sel = (t >= ta) & (t <= tb) if j == len(self.phases) - 1 else (t >= ta) & (t < tb)
+            if np.any(sel):
+                Y[:, sel] = sol.sol((t[sel] - ta) / (tb - ta))[n * j:n * (j + 1)]
+                labels[sel] = kind
+        return Y, labels
+
+    def physical_mesh(self, sol):
+        return np.concatenate([ta + sol.x * (tb - ta) if j == 0 else ta + sol.x[1:] * (tb - ta)
+                               for j, (ta, tb, _) in enumerate(self.phases)])
 
 
-def _outputs(prob: _Problem, sol, model, scenario, payload, stiffness, samples):
+class _Trajectory:
+    """A solved trajectory in physical time: ``traj(t) -> Y`` (n, len(t)) and its mesh ``x``."""
+
+    def __init__(self, prob: _Problem, sol):
+        self.prob, self.bvp = prob, sol
+        self.x = prob.physical_mesh(sol)
+        self.tau = sol.x
+
+    def sol(self, t):
+        return self.prob.evaluate(self.bvp, np.atleast_1d(np.asarray(t, float)))[0]
+
+
+def _outputs(prob: _Problem, traj: _Trajectory, model, scenario, samples):
     t = np.linspace(0.0, prob.tf, samples)
-    Y = sol.sol(t)
-    u, u_star, lo, hi, _ = prob.torques(t, Y)
+    # phase boundaries sampled from both sides so the ramps' end points are exact
+    t = np.unique(np.concatenate([t, [ta for ta, _, _ in prob.phases]]))
+    Y, labels = prob.evaluate(traj.bvp, t)
+    u = np.empty((2, t.size))
+    u_star, lo, hi = np.empty_like(u), np.empty_like(u), np.empty_like(u)
+    for kind in set(labels):
+        sel = labels == kind
+        u[:, sel], u_star[:, sel], lo[:, sel], hi[:, sel], _ = prob.torques(t[sel], Y[:, sel], phase=kind)
     h = prob.half
     x, lam = Y[:h], Y[h:]
     if model == "flexible":
@@ -311,11 +390,9 @@ def _outputs(prob: _Problem, sol, model, scenario, payload, stiffness, samples):
     else:
         links = np.vstack([x[0], x[2]])
     elbow, tip = kinematics.forward_kinematics(links[0], links[1], scenario.L)
-    pv = prob.p
-    from .derivation import PARAM_NAMES
-    idx = {n: i for i, n in enumerate(PARAM_NAMES)}
-    r = np.array([pv[idx["r1"]], pv[idx["r2"]]])
-    w = np.array([pv[idx[f"w{i}"]] for i in range(1, h + 1)])
+    pv = dict(zip(PARAM_NAMES, prob.p))
+    r = np.array([pv["r1"], pv["r2"]])
+    w = np.array([pv[f"w{i}"] for i in range(1, h + 1)])
     effort = 0.5 * np.trapezoid(r @ (u * u), t)
     state = 0.5 * np.trapezoid(w @ (x * x), t)
     return dict(t=t, x=x, costate=lam, u=u, u_star=u_star, u_lower=lo, u_upper=hi, link_angles=links,
@@ -334,22 +411,28 @@ def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, sample
     prob = _Problem(model, scenario.bounds, p, x0, xf, law, tf, deadline)
     n = prob.n
     if guess is not None and getattr(guess, "sol", None) is not None and guess.model == model:
-        mesh = guess.sol.x * (tf / guess.sol.x[-1])
-        Y0 = guess.sol.sol(guess.sol.x)
-        Y0[: n // 2, 0], Y0[: n // 2, -1] = x0, xf
+        # warm start: reuse the previous mesh (as τ of the longest phase) and all unknowns
+        ta, tb, _ = max(prob.phases, key=lambda ph: ph[1] - ph[0])
+        tp = guess.sol.x * (tf / guess.sol.x[-1])
+        inside = tp[(tp > ta) & (tp < tb)]
+        tau = np.unique(np.concatenate([[0.0, 1.0], (inside - ta) / (tb - ta)]))
+        scale = guess.sol.x[-1] / tf
+        Z0 = prob.stack(tau, lambda t: guess.sol.sol(t * scale))
     else:
         g = None
         if model == "flexible":
             g = _rigid_guess(scenario, payload, stiffness, x0, xf, scenario.nodes, time_budget)
         if g is None:
             mesh = np.linspace(0.0, tf, int(scenario.nodes))
-            Y0 = _initial_guess(x0, xf, mesh, n)
-        else:
-            mesh, Y0 = g
+            g = (mesh, _initial_guess(x0, xf, mesh, n))
+        tau = g[0] / tf
+        Z0 = prob.stack(tau, lambda t: _interp_columns(g[0], g[1], t))
+    Z0[:n // 2, 0] = x0
+    Z0[-n:-n // 2, -1] = xf
     status, sol = 0, None
     try:
         with np.errstate(all="ignore"):
-            sol = solve_bvp(prob.fun, prob.bc, mesh, Y0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
+            sol = solve_bvp(prob.fun, prob.bc, tau, Z0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
                             tol=float(scenario.tol if tol is None else tol),
                             max_nodes=int(scenario.max_nodes if max_nodes is None else max_nodes),
                             bc_tol=float(scenario.bc_tol))
@@ -364,14 +447,20 @@ def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, sample
     bc_res = float(np.max(np.abs(prob.bc(sol.y[:, 0], sol.y[:, -1]))))
     if status == 0 and bc_res > scenario.bc_tol:
         status = 6
-    out = _outputs(prob, sol, model, scenario, payload, stiffness, samples)
+    traj = _Trajectory(prob, sol)
+    out = _outputs(prob, traj, model, scenario, samples)
     if not np.all(np.isfinite(out["x"])):
         return _failed(model, 4, wall, payload, stiffness, scenario, law)
     return Solution(success=status == 0, status=status, message=STATUS_MESSAGES.get(status, sol.message),
                     model=model, bc_residual=bc_res,
                     collocation_residual=float(np.max(sol.rms_residuals)) if sol.rms_residuals.size else 0.0,
-                    nodes=int(sol.x.size), mesh=sol.x, wall_time=wall, payload=payload, stiffness=stiffness,
-                    scenario=scenario, sol=sol, law=law, **out)
+                    nodes=int(traj.x.size), mesh=traj.x, wall_time=wall, payload=payload, stiffness=stiffness,
+                    scenario=scenario, sol=traj, law=law, **out)
+
+
+def _interp_columns(tg, Yg, t):
+    """Linear interpolation of every row of ``Yg`` (n, len(tg)) at times ``t``."""
+    return np.vstack([np.interp(t, tg, row) for row in Yg])
 
 
 def _failed(model, status, wall, payload, stiffness, scenario, law):
