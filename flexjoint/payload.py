@@ -159,16 +159,37 @@ class _MaxLoad:
     Unknowns at a node: ``Y = [x (h), ψ (h), z]`` (n = 2h + 1); parameter ``[mp]``.
     """
 
-    def __init__(self, scenario, model, stiffness, eps, deadline):
+    def __init__(self, scenario, model, stiffness, eps, deadline, rate_weight_floor=0.0):
         self.K = kernels()["flex" if model == "flexible" else "rigid"]
         self.ml = self.K.maxload[scenario.bounds]
         self.model, self.scenario, self.stiffness = model, scenario, stiffness
         self.h = self.K.n // 2
         self.n = self.K.n + 1
         self.base = list(param_vector(scenario, stiffness=stiffness))
+        for name in ("w6", "w8") if model == "flexible" else ():
+            i = PARAM_NAMES.index(name)
+            self.base[i] = max(self.base[i], float(rate_weight_floor))
         self.eps = float(eps)
         self.deadline = deadline
         self._bc_cache = {}
+
+    def set_speed_scale(self, factor):
+        """Scale the no-load speeds ω_s by ``factor`` (∞ → constant bounds): the bound homotopy."""
+        for name, w in (("om1", self.scenario.omega_s[0]), ("om2", self.scenario.omega_s[1])):
+            self.base[PARAM_NAMES.index(name)] = float(w) * float(factor)
+
+    def solve(self, mesh, Y, p, tol, max_nodes):
+        """One solve_bvp call; returns ``(status, sol)`` — never raises."""
+        try:
+            with np.errstate(all="ignore"):
+                sol = solve_bvp(self.fun, self.bc, mesh, Y, p=p, fun_jac=self.fun_jac, bc_jac=self.bc_jac,
+                                tol=tol, max_nodes=max_nodes, bc_tol=float(self.scenario.bc_tol))
+            ok = sol.status == 0 and bool(np.all(np.isfinite(sol.p)))
+            return (0 if ok else (sol.status or 4)), sol
+        except _Abort as exc:
+            return exc.status, None
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError):
+            return 2, None
 
     def params(self, mp):
         q = list(self.base)
@@ -253,10 +274,10 @@ def _gap(ml, sol):
     return ml.eps * float(np.trapezoid(integrand, t))
 
 
-def _start_guess(scenario, model, payload, stiffness, time_budget):
+def _start_guess(scenario, model, payload, stiffness, time_budget, tol, remesh):
     """Least-effort solution at ``payload`` (bounds relaxed if needed) → initial Y, ε0 and mesh."""
     run = solve_rigid if model == "rigid" else solve
-    kw = {} if model == "rigid" else {"stiffness": stiffness, "modified_law": False}
+    kw = {"tol": tol} if model == "rigid" else {"stiffness": stiffness, "modified_law": False, "tol": tol}
     base = run(scenario, payload=payload, time_budget=time_budget, **kw)
     relaxed = False
     if not base.success:
@@ -268,7 +289,7 @@ def _start_guess(scenario, model, payload, stiffness, time_budget):
         if not base.success:
             return None
     K = kernels()["flex" if model == "flexible" else "rigid"]
-    t = base.sol.x
+    t = base.sol.x if remesh is None else np.linspace(0.0, float(scenario.tf), int(remesh))
     Yb = base.sol.sol(t)
     h = K.n // 2
     p = param_vector(scenario, payload=payload, stiffness=stiffness if model == "flexible" else None)
@@ -283,7 +304,41 @@ def _start_guess(scenario, model, payload, stiffness, time_budget):
     sens = float(np.trapezoid(integrand, t))
     eps0 = 1.0 / sens if sens > 1e-9 else 1.0
     Y = np.vstack([Yb[:h], eps0 * Yb[h:], eps0 * cumulative_trapezoid(integrand, t, initial=0.0)])
-    return t, Y, eps0, base
+    return t, Y, eps0, relaxed
+
+
+def _speed_homotopy(ml, mesh, Y, p, tol, max_nodes, result, progress, cancel):
+    """Continue from constant-like bounds (ω_s × 1e4) to the real speed–torque line at ε0."""
+    good = 1e4
+    targets = [1e4, 30.0, 8.0, 3.0, 1.5, 1.0]
+    i, tries = 0, 0
+    while i < len(targets):
+        if _cancelled(cancel):
+            return None
+        f = targets[i]
+        ml.set_speed_scale(f)
+        t0 = time.perf_counter()
+        status, sol = ml.solve(mesh, Y, p, tol, max(2 * mesh.size, 1000))
+        step = SearchStep(index=len(result.history), payload=float(sol.p[0]) if sol is not None else float("nan"),
+                          step=float(f), converged=status == 0, status=status,
+                          message=f"bringing in the speed–torque line: ω_s × {f:g}; " + STATUS_MESSAGES.get(status, ""),
+                          end_error=float("nan"), nodes=int(sol.x.size) if sol is not None else 0,
+                          wall_time=time.perf_counter() - t0, eps=ml.eps)
+        result.history.append(step)
+        if progress is not None:
+            progress(step)
+        if status == 0:
+            mesh, Y, p, good = sol.x, sol.y, sol.p, f
+            i += 1
+            tries = 0
+            continue
+        tries += 1
+        if tries > 3 or status == 5:
+            return None
+        targets.insert(i, math.sqrt(good * f))
+        del targets[i + 1]
+        targets.insert(i + 1, f)
+    return mesh, Y, p
 
 
 def _solution_from_maxload(ml: _MaxLoad, sol, scenario, samples=401) -> Solution:
@@ -313,9 +368,10 @@ def _solution_from_maxload(ml: _MaxLoad, sol, scenario, samples=401) -> Solution
                     wall_time=0.0, payload=mp, stiffness=tuple(ml.stiffness or ()), scenario=scenario, sol=None)
 
 
-def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e-3, shrink=0.5,
-                       max_steps=30, progress=None, cancel=None, time_budget=None, tol=1e-2,
-                       max_nodes=None, predictor=True, remesh=301) -> PayloadResult:
+def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e-3, shrink=0.7,
+                       max_steps=40, progress=None, cancel=None, time_budget=None, tol=3e-2,
+                       max_nodes=None, predictor=True, remesh=151,
+                       rate_weight_floor=10.0) -> PayloadResult:
     """Feasibility limit of the payload by the regularised maximum-payload BVP (see module docstring).
 
     Parameters
@@ -332,16 +388,26 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
     tol = float(scenario.tol if tol is None else tol)
     max_nodes = int(scenario.max_nodes if max_nodes is None else max_nodes)
     start_payload = float(scenario.search_start)
-    guess = _start_guess(scenario, model, start_payload, stiffness, time_budget)
+    guess = _start_guess(scenario, model, start_payload, stiffness, time_budget, tol, remesh)
     result = PayloadResult(method="robust", success=False, payload=float("nan"), reason="")
     if guess is None:
         result.reason = ("could not start: the least-effort problem did not converge at the start payload even "
                          "with relaxed torque bounds")
         result.wall_time = time.perf_counter() - t_start
         return result
-    mesh, Y, eps, _ = guess
-    ml = _MaxLoad(scenario, model, stiffness, eps, deadline)
+    mesh, Y, eps, relaxed = guess
+    ml = _MaxLoad(scenario, model, stiffness, eps, deadline, rate_weight_floor)
     p = np.array([start_payload])
+    if scenario.bounds == "speed":
+        # The start guess matches the constant-bound form (u = τ s); bring the speed–torque line in
+        # gradually at ε0: ω_s × 1e4 (≈ constant bounds) → ω_s.
+        done = _speed_homotopy(ml, mesh, Y, p, tol, max_nodes, result, progress, cancel)
+        if done is None:
+            result.reason = ("could not start: the speed–torque bounds could not be brought in at the start payload "
+                             "(homotopy from constant bounds did not converge)")
+            result.wall_time = time.perf_counter() - t_start
+            return result
+        mesh, Y, p = done
     best = None          # (sol, eps, gap) of the last converged step
     prev = None          # (sol, eps) of the one before, for the secant predictor
     log_step = -math.log(shrink)
@@ -353,19 +419,10 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
             break
         ml.eps = eps
         t0 = time.perf_counter()
-        status, sol = 0, None
         # a failing step should fail fast: cap its mesh growth
         cap = max_nodes if best is None else min(max_nodes, max(2 * best[0].x.size, 1000))
-        try:
-            with np.errstate(all="ignore"):
-                sol = solve_bvp(ml.fun, ml.bc, mesh, Y, p=p, fun_jac=ml.fun_jac, bc_jac=ml.bc_jac, tol=tol,
-                                max_nodes=cap, bc_tol=float(scenario.bc_tol))
-            status = int(sol.status)
-        except _Abort as exc:
-            status = exc.status
-        except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError):
-            status = 2
-        ok = status == 0 and sol is not None and bool(np.isfinite(sol.p[0]))
+        status, sol = ml.solve(mesh, Y, p, tol, cap)
+        ok = status == 0
         mp = float(sol.p[0]) if sol is not None else float("nan")
         gap = _gap(ml, sol) if ok else float("nan")
         end_error = float(np.max(np.abs(ml.bc(sol.y[:, 0], sol.y[:, -1], sol.p)))) if sol is not None else np.inf
@@ -413,6 +470,18 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
     else:
         result.reason = f"stopped after {max_steps} continuation steps"
     result.wall_time = time.perf_counter() - t_start
+    converged = result.reason.startswith("converged")
+    if relaxed and start_payload <= 0 and (best is None or not converged or best[0].p[0] + best[2] < 0):
+        # no least-effort motion within the bounds at 0 kg, and no admissible motion found from there
+        result.success = False
+        result.payload = 0.0
+        result.reason = (f"infeasible at 0 kg: the torque bounds cannot move the arm between the two points in "
+                         f"tf = {scenario.tf:g} s even with no payload — the least-effort motion at 0 kg needs "
+                         f"torques beyond the bounds and the maximum-payload continuation found no admissible "
+                         f"motion ({result.reason})")
+        if best is not None:
+            result.details = {"lower_bound": float(best[0].p[0]), "upper_bound": float(best[0].p[0] + best[2])}
+        return result
     if best is None:
         return result
     sol, eps_b, gap = best
@@ -421,15 +490,16 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
     result.details = {"lower_bound": mp, "upper_bound": mp + gap, "eps": eps_b, "gap": gap,
                       "start_payload": start_payload, "model": model, "stiffness": stiffness,
                       "steps": len(result.history)}
-    if mp < 0:
+    if mp + gap < 0:
         result.success = False
         result.payload = 0.0
         result.reason = ("infeasible at 0 kg: the torque bounds cannot move the arm between the two points in "
-                         f"tf = {scenario.tf:g} s even with no payload (the limit lies at {mp:.3f} kg)")
+                         f"tf = {scenario.tf:g} s even with no payload (the limit lies below 0 kg: "
+                         f"[{mp:.3f}, {mp + gap:.3f}] kg)")
         return result
     ml.eps = eps_b
     result.solution = _solution_from_maxload(ml, sol, scenario)
-    result.success = not result.reason.startswith(("the continuation stalled", "the time budget")) or True
+    result.success = converged
     if not result.reason.startswith("converged"):
         result.reason += f"; best certified bracket [{mp:.4f}, {mp + gap:.4f}] kg"
     return result

@@ -17,7 +17,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_bvp
+from scipy.integrate import solve_bvp, solve_ivp
 
 from . import kinematics
 from .derivation import PARAM_NAMES
@@ -64,6 +64,23 @@ class ControlLaw:
     uf: np.ndarray | None = None
     u11: np.ndarray | None = None
     u12: np.ndarray | None = None
+
+    def ramp_torque(self, t, tf, side=None):
+        """Prescribed ramp torques (2, len(t)) of eq. 24; NaN where the optimal law applies.
+
+        ``side="start"``/``"end"`` evaluates that ramp's line at every ``t`` (used by the ramp
+        integrations, which start exactly at ``t1``/``t2``).
+        """
+        t = np.atleast_1d(np.asarray(t, float))
+        out = np.full((2, t.size), np.nan)
+        if self.ramp <= 0:
+            return out
+        t1, t2 = self.ramp, tf - self.ramp
+        a = (t < t1) if side is None else np.full(t.shape, side == "start")
+        b = (t > t2) if side is None else np.full(t.shape, side == "end")
+        out[:, a] = self.u0[:, None] + (self.u11 - self.u0)[:, None] * (t[a] / t1)
+        out[:, b] = self.u12[:, None] + (self.uf - self.u12)[:, None] * ((t[b] - t2) / (tf - t2))
+        return out
 
 
 @dataclass
@@ -241,35 +258,29 @@ def _rigid_guess(scenario, payload, stiffness, x0, xf, nodes, time_budget):
 
 
 class _Problem:
-    """The BVP's callables for one model, bound kind, parameter set and control law.
+    """The BVP's callables for one model, bound kind, parameter set, on the interval ``[ta, tb]``.
 
-    The motion is split into phases ``[(t_a, t_b, law), ...]`` — one phase for the optimal law,
-    three for the modified law of eq. 24 (ramp, optimal, ramp), so that the torque's jumps at
-    ``t1``, ``t2`` fall on phase boundaries instead of inside a collocation interval. Each phase is
-    mapped to ``τ ∈ [0, 1]`` (``t = t_a + τ (t_b − t_a)``) and the phases are stacked:
-    ``Z`` has shape ``(n·P, m)``, rows ``n·j … n·j + n − 1`` are phase ``j``'s ``Y``. States and
-    costates are continuous across phase boundaries (no interior constraint).
+    The BVP always uses the saturated optimal law (eqs. 22/35). With the modified law of eq. 24 the
+    interval is ``[t1, t2]``: on the ramps the torque is prescribed, so the states there follow
+    from initial-value problems (:func:`_ramp_states`) and become this BVP's end states — the
+    torque's jumps at ``t1``, ``t2`` then fall on the ends of the collocation mesh, never inside it.
     """
 
-    def __init__(self, model, kind, p, x0, xf, law: ControlLaw, tf, deadline):
+    def __init__(self, model, kind, p, x0, xf, law: ControlLaw, tf, deadline, interval=None):
         self.K = kernels()["flex" if model == "flexible" else "rigid"]
         self.control = self.K.control[kind]
         self.p, self.x0, self.xf, self.law, self.tf = p, x0, xf, law, tf
         self.n = self.K.n
         self.half = self.n // 2
         self.deadline = deadline
-        if law.ramp > 0:
-            t1, t2 = law.ramp, tf - law.ramp
-            self.phases = [(0.0, t1, "ramp_start"), (t1, t2, "optimal"), (t2, tf, "ramp_end")]
-        else:
-            self.phases = [(0.0, tf, "optimal")]
+        self.interval = (0.0, tf) if interval is None else interval
 
-    def torques(self, t, Y, with_jacobian=False, phase="optimal"):
-        """Torques at physical times ``t`` (m,) for unknowns ``Y`` (n, m).
+    def torques(self, t, Y, with_jacobian=False, phase="auto"):
+        """Torques at times ``t`` (m,) for unknowns ``Y`` (n, m).
 
         Returns ``(u, u_star, lower, upper, du_dY)``; ``du_dY`` (2, n, m) only with ``with_jacobian``.
-        ``phase`` "ramp_start"/"ramp_end" applies eq. 24's prescribed ramps (no dependence on Y);
-        "auto" picks by time.
+        ``phase="auto"`` applies eq. 24's prescribed ramps at ``t < t1`` and ``t > t2`` when the
+        law has ramps; ``"optimal"`` never does.
         """
         u_star, du_star, lo, hi, dlo, dhi = self.control(Y, self.p)
         u, lo_act, hi_act = saturate(u_star, lo, hi)
@@ -278,17 +289,11 @@ class _Problem:
             du = np.where(lo_act[:, None, :], dlo, np.where(hi_act[:, None, :], dhi, du_star))
         law = self.law
         if law.ramp > 0 and phase != "optimal":
-            t1, t2 = law.ramp, self.tf - law.ramp
-            r1 = law.u0[:, None] + (law.u11 - law.u0)[:, None] * (t / t1)
-            r2 = law.u12[:, None] + (law.uf - law.u12)[:, None] * ((t - t2) / (self.tf - t2))
-            if phase == "auto":
-                a, b = t < t1, t > t2
-            else:
-                a = np.full(t.shape, phase == "ramp_start")
-                b = np.full(t.shape, phase == "ramp_end")
-            u = np.where(a, r1, np.where(b, r2, u))
+            ramp = law.ramp_torque(np.asarray(t, float), self.tf)
+            on = ~np.isnan(ramp[0])
+            u = np.where(on[None, :], ramp, u)
             if with_jacobian:
-                du = np.where((a | b)[None, None, :], 0.0, du)
+                du = np.where(on[None, None, :], 0.0, du)
         return u, u_star, lo, hi, du
 
     def _check(self, F):
@@ -297,92 +302,99 @@ class _Problem:
         if self.deadline is not None and time.perf_counter() > self.deadline:
             raise _Abort(5)
 
-    def fun(self, tau, Z):
-        n = self.n
-        out = np.empty_like(Z)
-        for j, (ta, tb, kind) in enumerate(self.phases):
-            Y = Z[n * j:n * (j + 1)]
-            u = self.torques(ta + tau * (tb - ta), Y, phase=kind)[0]
-            out[n * j:n * (j + 1)] = (tb - ta) * self.K.rhs(Y, u, self.p)[0]
-        self._check(out)
-        return out
+    def fun(self, t, Y):
+        u = self.torques(t, Y, phase="optimal")[0]
+        F = self.K.rhs(Y, u, self.p)[0]
+        self._check(F)
+        return F
 
-    def fun_jac(self, tau, Z):
-        n, P = self.n, len(self.phases)
-        out = np.zeros((n * P, n * P, Z.shape[1]))
-        for j, (ta, tb, kind) in enumerate(self.phases):
-            Y = Z[n * j:n * (j + 1)]
-            u, _, _, _, du = self.torques(ta + tau * (tb - ta), Y, with_jacobian=True, phase=kind)
-            A, B = self.K.jac(Y, u, self.p)
-            out[n * j:n * (j + 1), n * j:n * (j + 1)] = (tb - ta) * total_jacobian(A, B, du)
-        self._check(out)
-        return out
+    def fun_jac(self, t, Y):
+        u, _, _, _, du = self.torques(t, Y, with_jacobian=True, phase="optimal")
+        A, B = self.K.jac(Y, u, self.p)
+        Jt = total_jacobian(A, B, du)
+        self._check(Jt)
+        return Jt
 
-    def bc(self, za, zb):
-        """Start states, continuity of all unknowns at each phase boundary, end states."""
-        n, h, P = self.n, self.half, len(self.phases)
-        parts = [za[:h] - self.x0]
-        for j in range(P - 1):
-            parts.append(zb[n * j:n * (j + 1)] - za[n * (j + 1):n * (j + 2)])
-        parts.append(zb[n * (P - 1):n * (P - 1) + h] - self.xf)
-        return np.concatenate(parts)
+    def bc(self, ya, yb):
+        h = self.half
+        return np.concatenate([ya[:h] - self.x0, yb[:h] - self.xf])
 
-    def bc_jac(self, za, zb):
-        n, h, P = self.n, self.half, len(self.phases)
-        N = n * P
-        dza, dzb = np.zeros((N, N)), np.zeros((N, N))
-        dza[np.arange(h), np.arange(h)] = 1.0
-        for j in range(P - 1):
-            rows = h + n * j + np.arange(n)
-            dzb[rows, n * j + np.arange(n)] = 1.0
-            dza[rows, n * (j + 1) + np.arange(n)] = -1.0
-        dzb[N - h + np.arange(h), n * (P - 1) + np.arange(h)] = 1.0
-        return dza, dzb
+    def bc_jac(self, ya, yb):
+        h, n = self.half, self.n
+        dya = np.zeros((n, n))
+        dyb = np.zeros((n, n))
+        dya[np.arange(h), np.arange(h)] = 1.0
+        dyb[h + np.arange(h), np.arange(h)] = 1.0
+        return dya, dyb
 
-    # --- mapping between the stacked τ-form and physical time ---
-    def stack(self, tau, trajectory):
-        """Stacked unknowns ``Z`` on the τ-mesh from a callable ``trajectory(t) -> Y``."""
-        return np.vstack([trajectory(ta + tau * (tb - ta)) for ta, tb, _ in self.phases])
 
-    def evaluate(self, sol, t):
-        """Physical-time unknowns ``Y`` (n, len(t)) and phase labels from a solve_bvp solution."""
-        n = self.n
-        Y = np.empty((n, t.size))
-        labels = np.empty(t.size, dtype=object)
-        for j, (ta, tb, kind) in enumerate(self.phases):
-            sel = (t >= ta) & (t <= tb) if j == len(self.phases) - 1 else (t >= ta) & (t < tb)
-            if np.any(sel):
-                Y[:, sel] = sol.sol((t[sel] - ta) / (tb - ta))[n * j:n * (j + 1)]
-                labels[sel] = kind
-        return Y, labels
+def _ramp_ivp(prob: _Problem, Y_start, t_span):
+    """Integrate all 16 unknowns over a ramp with the prescribed torque (eq. 24), dense output."""
+    side = "start" if min(t_span) <= 0.0 else "end"
 
-    def physical_mesh(self, sol):
-        return np.concatenate([ta + sol.x * (tb - ta) if j == 0 else ta + sol.x[1:] * (tb - ta)
-                               for j, (ta, tb, _) in enumerate(self.phases)])
+    def f(t, y):
+        Y = y[:, None]
+        u = prob.law.ramp_torque(np.array([t]), prob.tf, side=side)
+        return prob.K.rhs(Y, u, prob.p)[0][:, 0]
+    return solve_ivp(f, t_span, Y_start, method="DOP853", rtol=1e-10, atol=1e-12, dense_output=True)
+
+
+def _ramp_states(prob: _Problem, x0, xf):
+    """States at ``t1`` (forward from x0) and ``t2`` (backward from xf) under the prescribed ramps.
+
+    On a ramp the torque does not depend on the costates, so the states follow from the state
+    equations alone (the costate rows are carried with zeros here and ignored).
+    """
+    h, n = prob.half, prob.n
+    t1, t2 = prob.law.ramp, prob.tf - prob.law.ramp
+    a = _ramp_ivp(prob, np.concatenate([x0, np.zeros(n - h)]), (0.0, t1))
+    b = _ramp_ivp(prob, np.concatenate([xf, np.zeros(n - h)]), (prob.tf, t2))
+    return a.y[:h, -1], b.y[:h, -1]
 
 
 class _Trajectory:
-    """A solved trajectory in physical time: ``traj(t) -> Y`` (n, len(t)) and its mesh ``x``."""
+    """A solved trajectory in physical time: ``traj.sol(t) -> Y`` (n, len(t)), mesh ``x``.
 
-    def __init__(self, prob: _Problem, sol):
-        self.prob, self.bvp = prob, sol
-        self.x = prob.physical_mesh(sol)
-        self.tau = sol.x
+    Without ramps it is the BVP solution itself; with ramps, the BVP on ``[t1, t2]`` joined to
+    the two ramp IVPs (integrated from the BVP's values at ``t1``, ``t2``, costates included).
+    """
+
+    def __init__(self, prob: _Problem, sol, ramps=None):
+        self.prob, self.bvp, self.ramps = prob, sol, ramps
+        if ramps is None:
+            self.x = sol.x
+        else:
+            self.x = np.concatenate([ramps[0].t[::-1][:-1], sol.x, ramps[1].t[1:]])
 
     def sol(self, t):
-        return self.prob.evaluate(self.bvp, np.atleast_1d(np.asarray(t, float)))[0]
+        t = np.atleast_1d(np.asarray(t, float))
+        if self.ramps is None:
+            return self.bvp.sol(t)
+        ta, tb = self.prob.interval
+        Y = np.empty((self.prob.n, t.size))
+        a, b, m = t < ta, t > tb, (t >= ta) & (t <= tb)
+        if np.any(m):
+            Y[:, m] = self.bvp.sol(t[m])
+        if np.any(a):
+            Y[:, a] = self.ramps[0].sol(t[a])
+        if np.any(b):
+            Y[:, b] = self.ramps[1].sol(t[b])
+        return Y
+
+    @property
+    def y(self):
+        return self.sol(self.x)
 
 
 def _outputs(prob: _Problem, traj: _Trajectory, model, scenario, samples):
     t = np.linspace(0.0, prob.tf, samples)
-    # phase boundaries sampled from both sides so the ramps' end points are exact
-    t = np.unique(np.concatenate([t, [ta for ta, _, _ in prob.phases]]))
-    Y, labels = prob.evaluate(traj.bvp, t)
-    u = np.empty((2, t.size))
-    u_star, lo, hi = np.empty_like(u), np.empty_like(u), np.empty_like(u)
-    for kind in set(labels):
-        sel = labels == kind
-        u[:, sel], u_star[:, sel], lo[:, sel], hi[:, sel], _ = prob.torques(t[sel], Y[:, sel], phase=kind)
+    if prob.law.ramp > 0:
+        # sample both sides of the torque jumps at t1, t2
+        t1, t2 = prob.interval
+        d = 1e-9 * prob.tf
+        t = np.unique(np.concatenate([t, [t1 - d, t1, t2, t2 + d]]))
+    Y = traj.sol(t)
+    u, u_star, lo, hi, _ = prob.torques(t, Y)
     h = prob.half
     x, lam = Y[:h], Y[h:]
     if model == "flexible":
@@ -410,29 +422,29 @@ def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, sample
     deadline = None if time_budget is None else start + float(time_budget)
     prob = _Problem(model, scenario.bounds, p, x0, xf, law, tf, deadline)
     n = prob.n
+    if law.ramp > 0:
+        prob.interval = (law.ramp, tf - law.ramp)
+        prob.x0, prob.xf = _ramp_states(prob, x0, xf)
+    ta, tb = prob.interval
     if guess is not None and getattr(guess, "sol", None) is not None and guess.model == model:
-        # warm start: reuse the previous mesh (as τ of the longest phase) and all unknowns
-        ta, tb, _ = max(prob.phases, key=lambda ph: ph[1] - ph[0])
+        # warm start: the previous mesh (inside this interval) and all unknowns
         tp = guess.sol.x * (tf / guess.sol.x[-1])
-        inside = tp[(tp > ta) & (tp < tb)]
-        tau = np.unique(np.concatenate([[0.0, 1.0], (inside - ta) / (tb - ta)]))
-        scale = guess.sol.x[-1] / tf
-        Z0 = prob.stack(tau, lambda t: guess.sol.sol(t * scale))
+        mesh = np.unique(np.concatenate([[ta, tb], tp[(tp > ta) & (tp < tb)]]))
+        Y0 = guess.sol.sol(mesh * (guess.sol.x[-1] / tf))
     else:
         g = None
         if model == "flexible":
             g = _rigid_guess(scenario, payload, stiffness, x0, xf, scenario.nodes, time_budget)
         if g is None:
-            mesh = np.linspace(0.0, tf, int(scenario.nodes))
-            g = (mesh, _initial_guess(x0, xf, mesh, n))
-        tau = g[0] / tf
-        Z0 = prob.stack(tau, lambda t: _interp_columns(g[0], g[1], t))
-    Z0[:n // 2, 0] = x0
-    Z0[-n:-n // 2, -1] = xf
+            m0 = np.linspace(0.0, tf, int(scenario.nodes))
+            g = (m0, _initial_guess(x0, xf, m0, n))
+        mesh = np.unique(np.concatenate([[ta, tb], g[0][(g[0] > ta) & (g[0] < tb)]]))
+        Y0 = _interp_columns(g[0], g[1], mesh)
+    Y0[: n // 2, 0], Y0[: n // 2, -1] = prob.x0, prob.xf
     status, sol = 0, None
     try:
         with np.errstate(all="ignore"):
-            sol = solve_bvp(prob.fun, prob.bc, tau, Z0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
+            sol = solve_bvp(prob.fun, prob.bc, mesh, Y0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
                             tol=float(scenario.tol if tol is None else tol),
                             max_nodes=int(scenario.max_nodes if max_nodes is None else max_nodes),
                             bc_tol=float(scenario.bc_tol))
@@ -441,20 +453,26 @@ def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, sample
         status = exc.status
     except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError):
         status = 2
-    wall = time.perf_counter() - start
     if sol is None:
-        return _failed(model, status, wall, payload, stiffness, scenario, law)
+        return _failed(model, status, time.perf_counter() - start, payload, stiffness, scenario, law)
     bc_res = float(np.max(np.abs(prob.bc(sol.y[:, 0], sol.y[:, -1]))))
+    ramps = None
+    if law.ramp > 0:
+        # costates (and states, for the record) on the ramps, from the BVP's values at t1 and t2
+        ramps = (_ramp_ivp(prob, sol.y[:, 0], (ta, 0.0)), _ramp_ivp(prob, sol.y[:, -1], (tb, tf)))
+        bc_res = max(bc_res, float(np.max(np.abs(ramps[0].y[: n // 2, -1] - x0))),
+                     float(np.max(np.abs(ramps[1].y[: n // 2, -1] - xf))))
     if status == 0 and bc_res > scenario.bc_tol:
         status = 6
-    traj = _Trajectory(prob, sol)
+    traj = _Trajectory(prob, sol, ramps)
     out = _outputs(prob, traj, model, scenario, samples)
+    wall = time.perf_counter() - start
     if not np.all(np.isfinite(out["x"])):
         return _failed(model, 4, wall, payload, stiffness, scenario, law)
     return Solution(success=status == 0, status=status, message=STATUS_MESSAGES.get(status, sol.message),
                     model=model, bc_residual=bc_res,
                     collocation_residual=float(np.max(sol.rms_residuals)) if sol.rms_residuals.size else 0.0,
-                    nodes=int(traj.x.size), mesh=traj.x, wall_time=wall, payload=payload, stiffness=stiffness,
+                    nodes=int(sol.x.size), mesh=traj.x, wall_time=wall, payload=payload, stiffness=stiffness,
                     scenario=scenario, sol=traj, law=law, **out)
 
 

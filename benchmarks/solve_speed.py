@@ -1,0 +1,106 @@
+"""Benchmark: case 4-1 single solve, generated kernels + analytic Jacobian vs a plain baseline.
+
+A — :func:`flexjoint.solve.solve` (CSE-generated vectorised kernels, analytic 16×16 Jacobian).
+B — the same BVP, same initial guess, same mesh and tolerances, but with the right-hand side
+    built by a plain ``sympy.lambdify`` of the derived expressions (no CSE) and ``solve_bvp``'s
+    default finite-difference Jacobian.
+
+Runs A and B alternately (A B A B …) in one process so machine drift hits both alike, and prints
+the median wall time of each and the median of the pairwise ratios B/A.
+
+    python benchmarks/solve_speed.py [--repeats 9] [--preset case41a_least_effort]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+import sympy as sp
+from scipy.integrate import solve_bvp
+
+from flexjoint import solve as S
+from flexjoint.derivation import PARAM_NAMES, derive
+from flexjoint.kernels import kernels, param_vector
+from flexjoint.presets import load_preset
+
+
+def baseline_problem(scenario):
+    """The plain formulation: lambdified expressions, no CSE, no analytic Jacobian."""
+    der = derive()
+    Y = list(der.x) + list(der.psi)
+    params = [der.params[n] for n in PARAM_NAMES]
+    F = list(der.f) + list(der.costate_rhs)
+    f_rhs = sp.lambdify([Y, list(der.u), params], F, modules="numpy", cse=False)
+    f_ustar = sp.lambdify([Y, params], list(der.u_star), modules="numpy", cse=False)
+    f_lo = sp.lambdify([Y, params], list(der.u_lower[scenario.bounds]), modules="numpy", cse=False)
+    f_hi = sp.lambdify([Y, params], list(der.u_upper[scenario.bounds]), modules="numpy", cse=False)
+    p = param_vector(scenario)
+    x0, xf = S.boundary_states(scenario)
+
+    def stack(rows, m):
+        return np.vstack([np.broadcast_to(np.asarray(r, float), (m,)) for r in rows])
+
+    def fun(t, y):
+        m = y.shape[1]
+        u = np.clip(stack(f_ustar(y, p), m), stack(f_lo(y, p), m), stack(f_hi(y, p), m))
+        return stack(f_rhs(y, u, p), m)
+
+    def bc(ya, yb):
+        return np.concatenate([ya[:8] - x0, yb[:8] - xf])
+
+    return fun, bc, x0, xf
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=9)
+    ap.add_argument("--preset", default="case41a_least_effort")
+    args = ap.parse_args(argv)
+    sc = load_preset(args.preset)
+    kernels()  # compile once (cached on disk), outside the timing
+    fun_b, bc_b, x0, xf = baseline_problem(sc)
+    mesh, Y0 = S._rigid_guess(sc, sc.payload, sc.k, x0, xf, sc.nodes, None)
+
+    def run_a():
+        t = time.perf_counter()
+        s = S.solve(sc, modified_law=False)
+        return time.perf_counter() - t, s.success, s.nodes
+
+    def run_b():
+        t = time.perf_counter()
+        # the baseline also starts from the rigid-arm guess, so only kernels and Jacobian differ
+        m, Yg = S._rigid_guess(sc, sc.payload, sc.k, x0, xf, sc.nodes, None)
+        with np.errstate(all="ignore"):
+            r = solve_bvp(fun_b, bc_b, m, Yg, tol=sc.tol, max_nodes=sc.max_nodes, bc_tol=sc.bc_tol)
+        return time.perf_counter() - t, r.status == 0, r.x.size
+
+    run_a(), run_b()  # warm-up
+    ta, tb, ratios = [], [], []
+    for _ in range(args.repeats):
+        a, oka, na = run_a()
+        b, okb, nb = run_b()
+        ta.append(a)
+        tb.append(b)
+        ratios.append(b / a)
+    print(f"case: {args.preset} (payload {sc.payload} kg, k = {sc.k[0]:g} N·m/rad, {sc.bounds} bounds, "
+          f"tol {sc.tol:g}), {args.repeats} pairs, A B alternating in one process")
+    print(f"A generated kernels + analytic Jacobian: median {statistics.median(ta) * 1e3:8.1f} ms  "
+          f"(min {min(ta) * 1e3:.1f}, max {max(ta) * 1e3:.1f}), converged={oka}, nodes={na}")
+    print(f"B lambdify + finite-difference Jacobian:  median {statistics.median(tb) * 1e3:8.1f} ms  "
+          f"(min {min(tb) * 1e3:.1f}, max {max(tb) * 1e3:.1f}), converged={okb}, nodes={nb}")
+    print(f"ratio B/A (pairwise): median {statistics.median(ratios):.2f}  "
+          f"(min {min(ratios):.2f}, max {max(ratios):.2f})")
+    # eq. 24 (the paper's case 4-1 uses it): two solves, the second a three-phase BVP
+    tm = []
+    for _ in range(max(3, args.repeats // 3)):
+        t = time.perf_counter()
+        s = S.solve(sc, modified_law=True, ramp=0.05)
+        tm.append(time.perf_counter() - t)
+    print(f"A with the modified law of eq. 24 (0.05 s ramps, two solves): median {statistics.median(tm) * 1e3:.1f} ms, "
+          f"converged={s.success}, nodes={s.nodes}")
+
+
+if __name__ == "__main__":
+    main()
