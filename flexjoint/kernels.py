@@ -77,7 +77,7 @@ def generate_source(name: str, args: list[tuple[str, list]], outputs: list[tuple
     pr = _Printer({"fully_qualified_modules": True, "allow_unknown_functions": False})
     flat = [e for _, exprs in outputs for e in exprs]
     nz = [i for i, e in enumerate(flat) if e != 0]
-    reps, reduced = sp.cse([flat[i] for i in nz], symbols=sp.numbered_symbols("_c"), optimizations="basic")
+    reps, reduced = sp.cse([flat[i] for i in nz], symbols=sp.numbered_symbols("_c"))
     lines = [f"def {name}({', '.join(a for a, _ in args)}, p):"]
     lines.append(f"    ({', '.join(str(s) for s in params)},) = p")
     for a, syms in args:

@@ -289,7 +289,8 @@ def _start_guess(scenario, model, payload, stiffness, time_budget, tol, remesh):
         if not base.success:
             return None
     K = kernels()["flex" if model == "flexible" else "rigid"]
-    t = base.sol.x if remesh is None else np.linspace(0.0, float(scenario.tf), int(remesh))
+    native = base.sol.x
+    t = native if remesh is None else np.linspace(0.0, float(scenario.tf), int(remesh))
     Yb = base.sol.sol(t)
     h = K.n // 2
     p = param_vector(scenario, payload=payload, stiffness=stiffness if model == "flexible" else None)
@@ -304,7 +305,11 @@ def _start_guess(scenario, model, payload, stiffness, time_budget, tol, remesh):
     sens = float(np.trapezoid(integrand, t))
     eps0 = 1.0 / sens if sens > 1e-9 else 1.0
     Y = np.vstack([Yb[:h], eps0 * Yb[h:], eps0 * cumulative_trapezoid(integrand, t, initial=0.0)])
-    return t, Y, eps0, relaxed
+    # the same guess on the least-effort solution's own mesh, tried if the coarse one fails
+    Yn = base.sol.sol(native)
+    zn = eps0 * np.interp(native, t, cumulative_trapezoid(integrand, t, initial=0.0))
+    fallback = (native, np.vstack([Yn[:h], eps0 * Yn[h:], zn]))
+    return t, Y, eps0, relaxed, fallback
 
 
 def _speed_homotopy(ml, mesh, Y, p, tol, max_nodes, result, progress, cancel):
@@ -387,15 +392,23 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
     deadline = None if time_budget is None else t_start + float(time_budget)
     tol = float(scenario.tol if tol is None else tol)
     max_nodes = int(scenario.max_nodes if max_nodes is None else max_nodes)
-    start_payload = float(scenario.search_start)
+    # The start solve seeds the continuation only; at exactly 0 kg the least-effort conditions of a
+    # horizontal arm with W = 0 make a poor (near-degenerate) start, so start from at least 1 kg.
+    start_payload = float(scenario.search_start) if scenario.search_start > 0 else 1.0
     guess = _start_guess(scenario, model, start_payload, stiffness, time_budget, tol, remesh)
+    if guess is not None and guess[3] and start_payload > 0:
+        # bounds too tight at the start payload: start from 0 kg instead (still relaxed if need be)
+        start_payload = 0.0
+        guess = _start_guess(scenario, model, start_payload, stiffness, time_budget, tol, remesh)
     result = PayloadResult(method="robust", success=False, payload=float("nan"), reason="")
     if guess is None:
         result.reason = ("could not start: the least-effort problem did not converge at the start payload even "
                          "with relaxed torque bounds")
         result.wall_time = time.perf_counter() - t_start
         return result
-    mesh, Y, eps, relaxed = guess
+    mesh, Y, eps, relaxed, fallback = guess
+    # first-step fallbacks: the least-effort mesh itself, then a stronger regularisation (3 ε0)
+    starts = [(fallback[0], fallback[1], eps), (fallback[0], fallback[1], 3.0 * eps)]
     ml = _MaxLoad(scenario, model, stiffness, eps, deadline, rate_weight_floor)
     p = np.array([start_payload])
     if scenario.bounds == "speed":
@@ -420,11 +433,16 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
         ml.eps = eps
         t0 = time.perf_counter()
         # a failing step should fail fast: cap its mesh growth
-        cap = max_nodes if best is None else min(max_nodes, max(2 * best[0].x.size, 1000))
+        cap = min(max_nodes, max(3 * mesh.size, 3000)) if best is None else min(max_nodes, max(2 * best[0].x.size, 1000))
         status, sol = ml.solve(mesh, Y, p, tol, cap)
         ok = status == 0
         mp = float(sol.p[0]) if sol is not None else float("nan")
         gap = _gap(ml, sol) if ok else float("nan")
+        if ok and best is not None and best[1] > eps:
+            # With state weights the certified part of the gap misses the state cost at the maximum;
+            # guard it with the remaining rise extrapolated from the last step (p linear in ε), × 2.
+            rise = (mp - float(best[0].p[0])) * eps / (best[1] - eps)
+            gap = max(gap, 2.0 * max(rise, 0.0))
         end_error = float(np.max(np.abs(ml.bc(sol.y[:, 0], sol.y[:, -1], sol.p)))) if sol is not None else np.inf
         step = SearchStep(index=k, payload=mp, step=float("nan"), converged=ok, status=status,
                           message=STATUS_MESSAGES.get(status, ""), end_error=end_error,
@@ -441,7 +459,7 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
                 prev = (best[0], best[1])
             best = (sol, eps, gap)
             failures = 0
-            if gap <= rel_gap * max(abs(mp), 1e-3):
+            if k > 0 and gap <= rel_gap * max(abs(mp), 1e-3):
                 result.reason = (f"converged: the maximum lies in [{mp:.4f}, {mp + gap:.4f}] kg "
                                  f"(certified gap {gap / max(abs(mp), 1e-9):.3%} ≤ {rel_gap:.3%})")
                 break
@@ -459,6 +477,10 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
             eps = new_eps
         else:
             failures += 1
+            if best is None and starts:
+                mesh, Y, eps = starts.pop(0)
+                p = np.array([start_payload])
+                continue
             if best is None or failures > 5:
                 result.reason = f"the continuation stalled at ε = {eps:.3g}: {STATUS_MESSAGES.get(status, '')}"
                 break
