@@ -1,0 +1,545 @@
+"""Altair charts of the results: the paper's figures and the search / study plots.
+
+Pure functions: a :class:`~flexjoint.solve.Solution` (or a mapping ``label -> Solution``
+for an overlay of cases, e.g. least effort against least vibration), a payload-search
+result or a stiffness study in, an :class:`altair.Chart` out.  Nothing here imports
+Streamlit; the pages render the charts and :mod:`flexjoint.export` turns them into PNG /
+SVG files.
+
+Figures follow M. Salehi, A. Nikoobin, "Optimal trajectory planning of flexible joint
+manipulator: maximum load carrying capacity – minimum vibration":
+
+* :func:`time_series` ``"deflection"`` — x5, x7 (Fig. 5), ``"deflection_rate"`` — x6, x8
+  (Fig. 6), ``"motor_speed"`` — x2, x4 (Fig. 7), ``"link_angle"`` — θ1 = x1 + x5,
+  θ3 = x3 + x7, ``"motor_angle"`` — x1, x3;
+* :func:`torque` — u1, u2 with their bounds (Fig. 8; eqs. 22, 35, 36);
+* :func:`workspace` — the end-effector path from start to end;
+* :func:`arm_scrubber` — the arm drawn at one instant, a range slider in the browser picks
+  the instant (an Altair parameter filtering a long-format pose table; no server round trip);
+* :func:`costates` — x9 … x16 (eq. 33, exact form);
+* :func:`search_history`, :func:`payload_vs_stiffness`, :func:`deflection_vs_stiffness`,
+  :func:`vibration_vs_stiffness` — maximum payload search (Fig. 3) and the stiffness study.
+
+State rows come from :mod:`flexjoint.layout` (x1..x8 in the paper's numbering).  Angles
+are shown in degrees, speeds of the motors in rad/s (the unit of the no-load speed ωs of
+the torque line, eq. 36), deflection rates in deg/s.  Every chart carries axis titles with
+units, a legend, the width of its container (``width="container"``; the exporter fixes a
+pixel width) and fonts big enough for a projector.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import altair as alt
+import numpy as np
+import pandas as pd
+
+from . import layout
+
+__all__ = [
+    "QUANTITIES",
+    "CASE_COLORS",
+    "as_cases",
+    "time_series",
+    "torque",
+    "workspace",
+    "arm_scrubber",
+    "pose_table",
+    "costates",
+    "search_history",
+    "payload_vs_stiffness",
+    "deflection_vs_stiffness",
+    "vibration_vs_stiffness",
+    "style",
+]
+
+#: Colours of up to six overlaid cases, in order (colour-blind safe, Tableau 10 subset).
+CASE_COLORS = ("#1f5fa8", "#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#666666")
+_HEIGHT = 360
+_TIME_TITLE = "time t (s)"
+_DEG = 180.0 / math.pi
+
+
+# quantity -> (figure, per joint: (state rows to add, symbol), axis title, unit factor, unit)
+QUANTITIES: dict[str, dict[str, Any]] = {
+    "deflection": dict(
+        figure="Fig. 5", what="deflection",
+        joints=((layout.DEFLECTION[0],), (layout.DEFLECTION[1],)),
+        symbols=("x5 = θ1 − θ2", "x7 = θ3 − θ4"), factor=_DEG, unit="deg"),
+    "deflection_rate": dict(
+        figure="Fig. 6", what="deflection rate",
+        joints=((layout.DEFLECTION_RATE[0],), (layout.DEFLECTION_RATE[1],)),
+        symbols=("x6 = dx5/dt", "x8 = dx7/dt"), factor=_DEG, unit="deg/s"),
+    "motor_speed": dict(
+        figure="Fig. 7", what="motor speed",
+        joints=((layout.MOTOR_SPEED[0],), (layout.MOTOR_SPEED[1],)),
+        symbols=("x2 = dθ2/dt", "x4 = dθ4/dt"), factor=1.0, unit="rad/s"),
+    "motor_angle": dict(
+        figure="", what="motor angle",
+        joints=((layout.MOTOR_ANGLE[0],), (layout.MOTOR_ANGLE[1],)),
+        symbols=("x1 = θ2", "x3 = θ4"), factor=_DEG, unit="deg"),
+    "link_angle": dict(
+        figure="", what="link angle",
+        joints=((layout.MOTOR_ANGLE[0], layout.DEFLECTION[0]),
+                (layout.MOTOR_ANGLE[1], layout.DEFLECTION[1])),
+        symbols=("θ1 = x1 + x5 (link 1)", "θ3 = x3 + x7 (link 2 relative to link 1)"),
+        factor=_DEG, unit="deg"),
+}
+
+
+def style(chart: alt.TopLevelMixin) -> alt.TopLevelMixin:
+    """Fonts and layout for projection: 14–17 px text, legend below the plot."""
+    return (chart
+            .configure_axis(labelFontSize=14, titleFontSize=15, titleFontWeight="normal",
+                            gridColor="#e4e4e4")
+            .configure_legend(labelFontSize=14, titleFontSize=14, orient="top",
+                              labelLimit=400, symbolStrokeWidth=3)
+            .configure_title(fontSize=17, anchor="start", subtitleFontSize=14,
+                             subtitleColor="#444444")
+            .configure_view(strokeWidth=0))
+
+
+def as_cases(cases: Any) -> dict[str, Any]:
+    """Normalise a Solution or a mapping ``label -> Solution`` to a dict of solved cases.
+
+    Cases without samples (a failed solve returns empty arrays) are left out.
+    """
+    if cases is None:
+        return {}
+    if not isinstance(cases, Mapping):
+        cases = {"this scenario": cases}
+    return {str(k): s for k, s in cases.items() if s is not None and np.size(s.t) > 0}
+
+
+def _color(labels: list[str], title: str | None = None) -> alt.Color:
+    return alt.Color("case:N", title=title,
+                     scale=alt.Scale(domain=labels, range=list(CASE_COLORS[:len(labels)])),
+                     legend=alt.Legend(title=title))
+
+
+def _empty(title: str) -> alt.Chart:
+    """A chart saying that there is nothing to show (keeps page layout stable)."""
+    frame = pd.DataFrame({"text": ["no converged result to show"]})
+    chart = (alt.Chart(frame).mark_text(fontSize=16, color="#666666")
+             .encode(text="text:N")
+             .properties(width="container", height=120, title=title))
+    return style(chart)
+
+
+def _joint_index(joint: int) -> int:
+    if joint not in (1, 2):
+        raise ValueError(f"joint = {joint!r} is not allowed: joint must be 1 or 2")
+    return joint - 1
+
+
+def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None) -> alt.Chart:
+    """One state quantity of one joint against time, one line per case.
+
+    Parameters
+    ----------
+    cases : Solution or mapping label -> Solution
+        Flexible-arm solutions (``x`` of shape (8, m)).
+    quantity : {"deflection", "deflection_rate", "motor_speed", "motor_angle", "link_angle"}
+        See :data:`QUANTITIES`.
+    joint : {1, 2}
+    figure : str, optional
+        Figure label for the title (default: the paper's figure of case 4-1, e.g. "Fig. 5");
+        "" for none.
+    """
+    if quantity not in QUANTITIES:
+        raise ValueError(f"quantity = {quantity!r} is not allowed: choose one of "
+                         f"{', '.join(QUANTITIES)}")
+    q = QUANTITIES[quantity]
+    j = _joint_index(joint)
+    rows, symbol = q["joints"][j], q["symbols"][j]
+    figure = q["figure"] if figure is None else figure
+    title = f"{figure + ' — ' if figure else ''}joint {joint}: {q['what']}"
+    cases = as_cases(cases)
+    if not cases:
+        return _empty(title)
+    frames = []
+    for label, sol in cases.items():
+        value = np.sum(sol.x[list(rows)], axis=0) * q["factor"]
+        frames.append(pd.DataFrame({"t": sol.t, "value": value, "case": label}))
+    data = pd.concat(frames, ignore_index=True)
+    labels = list(cases)
+    y_title = f"{symbol} ({q['unit']})"
+    chart = (alt.Chart(data, title=alt.Title(title))
+             .mark_line(strokeWidth=2.5)
+             .encode(x=alt.X("t:Q", title=_TIME_TITLE),
+                     y=alt.Y("value:Q", title=y_title),
+                     color=_color(labels),
+                     strokeDash=alt.StrokeDash("case:N", legend=None,
+                                               scale=alt.Scale(domain=labels,
+                                                               range=_dashes(len(labels)))),
+                     tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)",
+                                                                 format=".3f"),
+                              alt.Tooltip("value:Q", title=y_title, format=".4g")])
+             .properties(width="container", height=_HEIGHT))
+    return style(chart)
+
+
+def _dashes(n: int) -> list[list[int]]:
+    """Solid for the first case, dashed for the next ones (readable in black and white)."""
+    return [[1, 0], [8, 4], [2, 3], [12, 3, 2, 3], [4, 4], [1, 2]][:n]
+
+
+def torque(cases: Any, joint: int, figure: str | None = "Fig. 8") -> alt.Chart:
+    """Motor torque of one joint with its lower and upper bound (Fig. 8; eqs. 22, 35, 36).
+
+    Solid lines are the torques, thin dashed lines the bounds of the same case (with the
+    speed–torque line of eq. 36 the bounds move with the motor speed).
+    """
+    j = _joint_index(joint)
+    title = f"{figure + ' — ' if figure else ''}joint {joint}: torque u{joint} and its bounds"
+    cases = as_cases(cases)
+    if not cases:
+        return _empty(title)
+    frames = []
+    for label, sol in cases.items():
+        for series, values in (("torque", sol.u[j]), ("upper bound", sol.u_upper[j]),
+                               ("lower bound", sol.u_lower[j])):
+            frames.append(pd.DataFrame({"t": sol.t, "value": values, "case": label,
+                                        "series": series}))
+    data = pd.concat(frames, ignore_index=True)
+    labels = list(cases)
+    y_title = f"u{joint} (N·m)"
+    base = alt.Chart(data).encode(
+        x=alt.X("t:Q", title=_TIME_TITLE),
+        y=alt.Y("value:Q", title=y_title),
+        color=_color(labels),
+        detail="series:N",
+        tooltip=[alt.Tooltip("case:N"), alt.Tooltip("series:N"),
+                 alt.Tooltip("t:Q", title="t (s)", format=".3f"),
+                 alt.Tooltip("value:Q", title="N·m", format=".4g")])
+    torques = base.transform_filter(alt.datum.series == "torque").mark_line(strokeWidth=2.5)
+    bounds = (base.transform_filter(alt.datum.series != "torque")
+              .mark_line(strokeWidth=1.5, strokeDash=[6, 4], opacity=0.8))
+    chart = alt.layer(bounds, torques, title=alt.Title(
+        title, subtitle="solid: torque; dashed: lower and upper bound")).properties(
+        width="container", height=_HEIGHT)
+    return style(chart)
+
+
+def _reach(sol: Any) -> float:
+    L = getattr(sol.scenario, "L", (1.0, 1.0))
+    return float(L[0] + L[1])
+
+
+def _markers(cases: dict[str, Any]) -> pd.DataFrame:
+    first = next(iter(cases.values()))
+    return pd.DataFrame({
+        "x": [first.tip[0, 0], first.tip[0, -1], 0.0],
+        "y": [first.tip[1, 0], first.tip[1, -1], 0.0],
+        "marker": ["start (t = 0)", "end (t = tf)", "base joint"],
+    })
+
+
+_MARKER_SCALE = dict(domain=["start (t = 0)", "end (t = tf)", "base joint"],
+                     range=["#2ca02c", "#c0392b", "#333333"])
+_MARKER_SHAPES = dict(domain=["start (t = 0)", "end (t = tf)", "base joint"],
+                      range=["circle", "square", "triangle-up"])
+
+
+def _workspace_axes(reach: float) -> tuple[alt.X, alt.Y]:
+    domain = [-reach * 1.05, reach * 1.05]
+    return (alt.X("x:Q", title="x (m)", scale=alt.Scale(domain=domain, nice=False)),
+            alt.Y("y:Q", title="y (m)", scale=alt.Scale(domain=domain, nice=False)))
+
+
+def _reach_circle(reach: float) -> alt.Chart:
+    a = np.linspace(0.0, 2.0 * np.pi, 181)
+    circle = pd.DataFrame({"x": reach * np.cos(a), "y": reach * np.sin(a),
+                           "order": np.arange(a.size)})
+    x, y = _workspace_axes(reach)
+    return (alt.Chart(circle).mark_line(color="#bbbbbb", strokeDash=[3, 3], strokeWidth=1)
+            .encode(x=x, y=y, order="order:Q"))
+
+
+def workspace(cases: Any, size: int = 400) -> alt.Chart:
+    """End-effector path in the workspace (m), start and end marked, reach circle dashed.
+
+    The plot is square (``size`` px) so that the path is not distorted.
+    """
+    title = "End-effector path in the workspace"
+    cases = as_cases(cases)
+    if not cases:
+        return _empty(title)
+    reach = max(_reach(s) for s in cases.values())
+    frames = [pd.DataFrame({"x": s.tip[0], "y": s.tip[1], "t": s.t, "case": label})
+              for label, s in cases.items()]
+    data = pd.concat(frames, ignore_index=True)
+    labels = list(cases)
+    x, y = _workspace_axes(reach)
+    path = (alt.Chart(data).mark_line(strokeWidth=2.5)
+            .encode(x=x, y=y, order="t:Q", color=_color(labels),
+                    strokeDash=alt.StrokeDash("case:N", legend=None,
+                                              scale=alt.Scale(domain=labels,
+                                                              range=_dashes(len(labels)))),
+                    tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)",
+                                                                format=".3f"),
+                             alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f")]))
+    marks = (alt.Chart(_markers(cases)).mark_point(size=160, filled=True, opacity=1)
+             .encode(x=x, y=y,
+                     color=alt.Color("marker:N", title=None, scale=alt.Scale(**_MARKER_SCALE)),
+                     shape=alt.Shape("marker:N", title=None,
+                                     scale=alt.Scale(**_MARKER_SHAPES)),
+                     tooltip=["marker:N", alt.Tooltip("x:Q", format=".3f"),
+                              alt.Tooltip("y:Q", format=".3f")]))
+    chart = (alt.layer(_reach_circle(reach), path, marks,
+                       title=alt.Title(title, subtitle=["dashed circle: reach L1 + L2", " "]))
+             .resolve_scale(color="independent", shape="independent")
+             .properties(width=size, height=size))
+    return style(chart)
+
+
+def pose_table(cases: Any, frames: int = 101) -> pd.DataFrame:
+    """Long-format table of arm poses: one row per case, instant and point.
+
+    Columns: ``case``, ``t`` (s), ``point`` (0 base, 1 elbow, 2 tip), ``name``,
+    ``x``, ``y`` (m).  ``frames`` instants are taken evenly from each solution's samples.
+    """
+    rows = []
+    for label, sol in as_cases(cases).items():
+        idx = np.unique(np.linspace(0, sol.t.size - 1, max(int(frames), 2)).round().astype(int))
+        t = sol.t[idx]
+        n = idx.size
+        xs = np.stack([np.zeros(n), sol.elbow[0, idx], sol.tip[0, idx]])
+        ys = np.stack([np.zeros(n), sol.elbow[1, idx], sol.tip[1, idx]])
+        for point, name in enumerate(("base", "elbow", "tip")):
+            rows.append(pd.DataFrame({"case": label, "t": t, "point": point, "name": name,
+                                      "x": xs[point], "y": ys[point]}))
+    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
+        columns=["case", "t", "point", "name", "x", "y"])
+
+
+def arm_scrubber(cases: Any, frames: int = 101, size: int = 400) -> alt.Chart:
+    """The arm drawn at one instant; a range slider under the plot picks the instant.
+
+    The whole motion is embedded as a long-format pose table (:func:`pose_table`); the
+    slider is an Altair parameter ``t_now`` and the chart filters the rows whose time is
+    within half a frame of it, so scrubbing runs in the browser without a server rerun.
+    The tip path is drawn faintly behind the arm, the payload as a square at the tip.
+    """
+    title = "The arm at time t"
+    cases = as_cases(cases)
+    if not cases:
+        return _empty(title)
+    poses = pose_table(cases, frames)
+    tf = float(poses["t"].max())
+    step = tf / (max(int(frames), 2) - 1)
+    t_now = alt.param(name="t_now", value=0.0,
+                      bind=alt.binding_range(min=0.0, max=tf, step=step, name="time t (s) "))
+    reach = max(_reach(s) for s in cases.values())
+    labels = list(cases)
+    x, y = _workspace_axes(reach)
+    now = alt.expr.abs(alt.datum.t - t_now) < step / 2
+    paths = pd.concat([pd.DataFrame({"x": s.tip[0], "y": s.tip[1], "t": s.t, "case": label})
+                       for label, s in cases.items()], ignore_index=True)
+    ghost = (alt.Chart(paths).mark_line(strokeWidth=1.5, opacity=0.35)
+             .encode(x=x, y=y, order="t:Q", color=_color(labels)))
+    base = alt.Chart(poses).transform_filter(now)
+    links = base.mark_line(strokeWidth=6, opacity=0.9).encode(
+        x=x, y=y, order="point:O", color=_color(labels), detail="case:N")
+    joints = base.transform_filter(alt.datum.point < 2).mark_point(
+        size=110, filled=True, color="#222222", opacity=1).encode(x=x, y=y)
+    payload = base.transform_filter(alt.datum.point == 2).mark_square(
+        size=220, color="#222222", opacity=1).encode(
+        x=x, y=y, tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)", format=".3f"),
+                           alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f")])
+    clock = (base.transform_filter(alt.datum.point == 2)
+             .transform_aggregate(t="min(t)")
+             .transform_calculate(label="'t = ' + format(datum.t, '.2f') + ' s'")
+             .mark_text(align="left", baseline="top", fontSize=18, fontWeight="bold")
+             .encode(x=alt.value(8), y=alt.value(8), text="label:N"))
+    chart = (alt.layer(_reach_circle(reach), ghost, links, joints, payload, clock,
+                       title=alt.Title(title, subtitle=["drag the slider under the plot",
+                                                        "square: payload; faint line: tip path"]))
+             .add_params(t_now)
+             .properties(width=size, height=size))
+    return style(chart)
+
+
+def costates(sol: Any, columns: int = 2, width: int = 330) -> alt.Chart:
+    """The eight costates x9 … x16 (ψ' = −∂H/∂x, exact eq. 33), one small panel each.
+
+    Each panel has its own y scale: the costates differ by orders of magnitude.
+    """
+    title = "Costates x9 … x16 (ψ = ∂J/∂x: the price of each state)"
+    if sol is None or np.size(sol.t) == 0:
+        return _empty(title)
+    n = sol.costate.shape[0]
+    if n == 8:
+        names = [f"x{i + 9} (costate of x{i + 1}: {layout.STATE_LABELS[i]})" for i in range(8)]
+    else:
+        names = [f"costate of {layout.RIGID_STATE_LABELS[i]}" for i in range(n)]
+    data = pd.concat([pd.DataFrame({"t": sol.t, "value": sol.costate[i], "costate": names[i],
+                                    "order": i}) for i in range(n)], ignore_index=True)
+    chart = (alt.Chart(data)
+             .mark_line(strokeWidth=2, color=CASE_COLORS[0])
+             .encode(x=alt.X("t:Q", title=_TIME_TITLE),
+                     y=alt.Y("value:Q", title="costate"),
+                     tooltip=[alt.Tooltip("costate:N"), alt.Tooltip("t:Q", format=".3f"),
+                              alt.Tooltip("value:Q", format=".4g")])
+             .properties(width=width, height=130)
+             .facet(facet=alt.Facet("costate:N", title=None, sort=names,
+                                    header=alt.Header(labelFontSize=13, labelLimit=260)),
+                    columns=columns, title=alt.Title(title))
+             .resolve_scale(y="independent"))
+    return style(chart)
+
+
+# ---------------------------------------------------------------- payload and stiffness
+def _history_frame(result: Any) -> pd.DataFrame:
+    rows = [{"step": int(getattr(s, "index", i)), "payload": float(s.payload),
+             "outcome": "converged" if s.converged else "did not converge",
+             "message": str(getattr(s, "message", ""))}
+            for i, s in enumerate(getattr(result, "history", None) or [])]
+    return pd.DataFrame(rows, columns=["step", "payload", "outcome", "message"])
+
+
+def search_history(result: Any, paper: Mapping[str, float] | None = None) -> alt.Chart:
+    """Payload tried at each step of the search (Fig. 3), green if the BVP converged.
+
+    Horizontal rules mark the maximum found and, when given, the paper's values.
+    """
+    title = "Maximum-payload search: payload tried at each step"
+    data = _history_frame(result)
+    if data.empty:
+        return _empty(title)
+    outcome = alt.Color("outcome:N", title="BVP at this payload",
+                        scale=alt.Scale(domain=["converged", "did not converge"],
+                                        range=["#1b9e77", "#c0392b"]))
+    line = alt.Chart(data).mark_line(color="#999999", strokeWidth=1.5).encode(
+        x=alt.X("step:Q", title="search step", axis=alt.Axis(tickMinStep=1)),
+        y=alt.Y("payload:Q", title="payload mp (kg)"))
+    points = alt.Chart(data).mark_point(size=110, filled=True, opacity=1).encode(
+        x="step:Q", y="payload:Q", color=outcome,
+        shape=alt.Shape("outcome:N", title="BVP at this payload",
+                        scale=alt.Scale(domain=["converged", "did not converge"],
+                                        range=["circle", "cross"])),
+        tooltip=["step:Q", alt.Tooltip("payload:Q", title="payload (kg)", format=".3f"),
+                 "outcome:N", "message:N"])
+    refs = []
+    found = getattr(result, "payload", None)
+    if found is not None and np.isfinite(found):
+        refs.append({"label": f"found: {found:.2f} kg", "payload": float(found)})
+    for label, value in (paper or {}).items():
+        refs.append({"label": f"{label}: {value:g} kg", "payload": float(value)})
+    layers = [line, points]
+    if refs:
+        rules = pd.DataFrame(refs)
+        layers.append(alt.Chart(rules).mark_rule(strokeDash=[6, 4], strokeWidth=1.5).encode(
+            y="payload:Q",
+            stroke=alt.Stroke("label:N", title="reference",
+                              scale=alt.Scale(range=["#1f5fa8", "#7570b3", "#e7298a"]))))
+    chart = (alt.layer(*layers, title=alt.Title(title))
+             .resolve_scale(color="independent", shape="independent")
+             .properties(width="container", height=_HEIGHT))
+    return style(chart)
+
+
+def _study_frame(study: Any) -> pd.DataFrame:
+    rows = []
+    for p in getattr(study, "points", None) or []:
+        if not np.isfinite(p.stiffness):
+            continue  # the rigid arm, shown as a reference line
+        d5, d7 = (tuple(p.peak_deflection) + (np.nan, np.nan))[:2]
+        rows.append({"stiffness": float(p.stiffness), "max_payload": float(p.max_payload),
+                     "success": bool(p.success), "deflection_1": float(d5) * _DEG,
+                     "deflection_2": float(d7) * _DEG, "vibration_rms": float(p.vibration_rms),
+                     "message": str(getattr(p, "message", ""))})
+    return pd.DataFrame(rows, columns=["stiffness", "max_payload", "success", "deflection_1",
+                                       "deflection_2", "vibration_rms", "message"])
+
+
+_K_AXIS = dict(title="joint stiffness k (N·m/rad, log scale)")
+
+
+def _k_x(data: pd.DataFrame) -> alt.X:
+    """Log stiffness axis spanning the data (a little padding either side)."""
+    lo, hi = float(data["stiffness"].min()), float(data["stiffness"].max())
+    return alt.X("stiffness:Q", scale=alt.Scale(type="log", domain=[lo / 1.15, hi * 1.15],
+                                                nice=False), **_K_AXIS)
+
+
+def payload_vs_stiffness(study: Any) -> alt.Chart:
+    """Maximum payload against joint stiffness (log x), the rigid arm as a dashed rule."""
+    title = "Maximum payload against joint stiffness"
+    data = _study_frame(study)
+    data = data[np.isfinite(data["max_payload"])] if not data.empty else data
+    if data.empty:
+        return _empty(title)
+    x = _k_x(data)
+    line = alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=90, filled=True,
+                                                              color=CASE_COLORS[0]),
+                                     strokeWidth=2.5, color=CASE_COLORS[0]).encode(
+        x=x, y=alt.Y("max_payload:Q", title="maximum payload mp (kg)"),
+        tooltip=[alt.Tooltip("stiffness:Q", title="k (N·m/rad)", format=",.0f"),
+                 alt.Tooltip("max_payload:Q", title="max payload (kg)", format=".3f"),
+                 "message:N"])
+    layers = [line]
+    rigid = getattr(study, "rigid_max_payload", None)
+    subtitle = "points: flexible joints"
+    if rigid is not None and np.isfinite(rigid):
+        ref = pd.DataFrame({"payload": [float(rigid)],
+                            "label": [f"rigid arm: {float(rigid):.2f} kg"]})
+        layers.append(alt.Chart(ref).mark_rule(strokeDash=[8, 4], strokeWidth=2).encode(
+            y="payload:Q", stroke=alt.Stroke("label:N", title="reference",
+                                             scale=alt.Scale(range=["#c0392b"]))))
+        subtitle += "; dashed line: the rigid arm (k → ∞)"
+    chart = (alt.layer(*layers, title=alt.Title(title, subtitle=subtitle))
+             .properties(width="container", height=_HEIGHT + 20))
+    return style(chart)
+
+
+def _study_log_line(long: pd.DataFrame, data: pd.DataFrame, field: str, y_title: str,
+                    series: str | None, title: alt.Title) -> alt.Chart:
+    """Points joined by lines on log–log axes: ``field`` against stiffness, one line per
+    value of ``series`` (or a single line)."""
+    color = (alt.Color(f"{series}:N", title=series,
+                       scale=alt.Scale(range=list(CASE_COLORS[:2])))
+             if series else alt.value(CASE_COLORS[1]))
+    tooltip = [alt.Tooltip("stiffness:Q", title="k (N·m/rad)", format=",.0f")]
+    tooltip += [f"{series}:N"] if series else []
+    tooltip += [alt.Tooltip(f"{field}:Q", title=y_title, format=".4g")]
+    chart = (alt.Chart(long, title=title)
+             .mark_line(point=alt.OverlayMarkDef(size=90, filled=True), strokeWidth=2.5)
+             .encode(x=_k_x(data), y=alt.Y(f"{field}:Q", title=y_title,
+                                          scale=alt.Scale(type="log")),
+                     color=color, fill=color, tooltip=tooltip)
+             .properties(width="container", height=_HEIGHT))
+    return style(chart)
+
+
+def deflection_vs_stiffness(study: Any) -> alt.Chart:
+    """Peak joint deflections |x5|, |x7| (deg) against stiffness at the study's payload."""
+    payload = getattr(study, "payload", None)
+    title = "Peak joint deflection against stiffness"
+    subtitle = f"at the fixed payload {payload:g} kg" if payload is not None else ""
+    data = _study_frame(study)
+    if data.empty:
+        return _empty(title)
+    long = data.melt(id_vars=["stiffness", "success"], value_vars=["deflection_1", "deflection_2"],
+                     var_name="joint", value_name="deflection")
+    long["joint"] = long["joint"].map({"deflection_1": "joint 1: max |x5|",
+                                       "deflection_2": "joint 2: max |x7|"})
+    long = long[np.isfinite(long["deflection"])]
+    return _study_log_line(long, data, "deflection", "peak deflection (deg)", "joint",
+                           alt.Title(title, subtitle=subtitle))
+
+
+def vibration_vs_stiffness(study: Any) -> alt.Chart:
+    """RMS vibration (x5..x8 together, as in the cost) against stiffness."""
+    payload = getattr(study, "payload", None)
+    title = "RMS vibration against stiffness"
+    at = f"at the fixed payload {payload:g} kg; " if payload is not None else ""
+    data = _study_frame(study)
+    data = data[np.isfinite(data["vibration_rms"])] if not data.empty else data
+    if data.empty:
+        return _empty(title)
+    return _study_log_line(data, data, "vibration_rms", "RMS vibration", None, alt.Title(
+        title, subtitle=[f"{at}RMS over time of x5, x7 (rad)",
+                         "and of their rates x6, x8 (rad/s) together"]))

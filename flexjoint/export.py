@@ -1,0 +1,365 @@
+"""Files to download: charts as PNG / SVG, tables as CSV, scenarios as TOML, the derivation
+as a LaTeX document.
+
+Charts are rendered on the server with ``vl_convert`` (no browser involved), from the
+Vega-Lite JSON of an Altair chart.  A chart whose width follows its container
+(``width="container"``) gets a fixed pixel width first, since a file has no container.
+Rendered bytes are kept in a small bounded cache keyed by the chart's JSON, so clicking a
+download button twice renders once.
+
+Nothing here imports Streamlit.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, is_dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+
+from .presets import scenario_to_toml
+
+__all__ = [
+    "EXPORT_WIDTH",
+    "chart_spec",
+    "chart_png",
+    "chart_svg",
+    "table_csv",
+    "solution_csv",
+    "records_csv",
+    "scenario_toml",
+    "derivation_tex",
+    "latex_lines",
+    "aligned",
+    "tex_text",
+]
+
+#: Pixel width given to charts that follow their container on screen.
+EXPORT_WIDTH = 760
+_CACHE_SIZE = 64
+
+
+def _fix_widths(node: Any, width: int) -> Any:
+    """Replace every ``"width": "container"`` in a Vega-Lite spec by ``width`` pixels."""
+    if isinstance(node, dict):
+        return {k: (width if k == "width" and v == "container" else _fix_widths(v, width))
+                for k, v in node.items()}
+    if isinstance(node, list):
+        return [_fix_widths(v, width) for v in node]
+    return node
+
+
+def chart_spec(chart: Any, width: int = EXPORT_WIDTH) -> str:
+    """Vega-Lite JSON of an Altair chart (or of a spec dict / JSON text) with pixel widths only."""
+    if isinstance(chart, str):
+        spec = json.loads(chart)
+    else:
+        spec = chart if isinstance(chart, dict) else chart.to_dict()
+    return json.dumps(_fix_widths(spec, int(width)), sort_keys=True)
+
+
+def _vl_version(spec: str) -> str | None:
+    """The Vega-Lite version named by the spec's ``$schema`` (e.g. ``"6.4"``), if any."""
+    schema = json.loads(spec).get("$schema", "")
+    parts = schema.rsplit("/", 1)[-1].removeprefix("v").split(".")
+    if len(parts) >= 2 and parts[0].isdigit() and parts[1].isdigit():
+        return f"{parts[0]}.{parts[1]}"
+    return None
+
+
+def _convert_kwargs(spec: str) -> dict[str, Any]:
+    import vl_convert as vlc
+    version = _vl_version(spec)
+    known = vlc.get_vegalite_versions()
+    if version in known:
+        return {"vl_version": version}
+    return {}
+
+
+@lru_cache(maxsize=_CACHE_SIZE)
+def _png(spec: str, scale: float) -> bytes:
+    import vl_convert as vlc
+    return vlc.vegalite_to_png(vl_spec=spec, scale=scale, **_convert_kwargs(spec))
+
+
+@lru_cache(maxsize=_CACHE_SIZE)
+def _svg(spec: str) -> str:
+    import vl_convert as vlc
+    return vlc.vegalite_to_svg(vl_spec=spec, **_convert_kwargs(spec))
+
+
+def chart_png(chart: Any, scale: float = 2.0, width: int = EXPORT_WIDTH) -> bytes:
+    """PNG bytes of a chart, rendered server-side (``scale`` 2 = sharp on a projector)."""
+    return _png(chart_spec(chart, width), float(scale))
+
+
+def chart_svg(chart: Any, width: int = EXPORT_WIDTH) -> bytes:
+    """SVG of a chart as UTF-8 bytes, rendered server-side."""
+    return _svg(chart_spec(chart, width)).encode("utf-8")
+
+
+def _cell(value: Any) -> Any:
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value)) if math.isfinite(value) else ("nan" if value != value else
+                                                                ("inf" if value > 0 else "-inf"))
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (np.bool_,)):
+        return bool(value)
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return " ".join(str(_cell(v)) for v in np.ravel(value))
+    return value
+
+
+def _csv_text(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> bytes:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(list(header))
+    for row in rows:
+        writer.writerow([_cell(v) for v in row])
+    return buf.getvalue().encode("utf-8")
+
+
+def table_csv(columns: Mapping[str, Any]) -> bytes:
+    """CSV of a table given as named columns of equal length (e.g. ``Solution.table()``).
+
+    Raises
+    ------
+    ValueError
+        If the columns differ in length.
+    """
+    names = list(columns)
+    data = [np.atleast_1d(np.asarray(columns[n])) for n in names]
+    lengths = {len(c) for c in data}
+    if len(lengths) > 1:
+        raise ValueError(f"columns = {dict(zip(names, map(len, data)))} is not allowed: "
+                         f"every column must have the same length")
+    n = lengths.pop() if lengths else 0
+    return _csv_text(names, ([c[i] for c in data] for i in range(n)))
+
+
+def solution_csv(solution: Any) -> bytes:
+    """Every time series of a solve as CSV (SI units, angles in rad): ``Solution.table()``."""
+    return table_csv(solution.table())
+
+
+def records_csv(records: Iterable[Any], columns: Sequence[str] | None = None) -> bytes:
+    """CSV of a list of dataclasses or dicts (search steps, study points), one row each.
+
+    Tuple fields (e.g. the two peak deflections) are split into ``name_1``, ``name_2``.
+    """
+    dicts = []
+    for r in records:
+        d = asdict(r) if is_dataclass(r) else dict(r)
+        flat: dict[str, Any] = {}
+        for k, v in d.items():
+            if isinstance(v, (tuple, list, np.ndarray)) and 1 < np.size(v) <= 8:
+                for i, item in enumerate(np.ravel(v)):
+                    flat[f"{k}_{i + 1}"] = item
+            elif isinstance(v, (str, int, float, bool, np.generic)) or v is None:
+                flat[k] = v
+        dicts.append(flat)
+    if columns is None:
+        columns = list(dict.fromkeys(k for d in dicts for k in d))
+    return _csv_text(columns, ([d.get(c, "") for c in columns] for d in dicts))
+
+
+def scenario_toml(scenario: Any) -> bytes:
+    """The scenario as a preset file (the units header of :mod:`flexjoint.presets`), UTF-8."""
+    return scenario_to_toml(scenario).encode("utf-8")
+
+
+# --------------------------------------------------------------------------- LaTeX
+_TEX_PREAMBLE = r"""\documentclass[10pt]{article}
+\usepackage[a4paper,margin=1.5cm,landscape]{geometry}
+\usepackage{amsmath,amssymb}
+\usepackage[T1]{fontenc}
+\usepackage{lmodern}
+\allowdisplaybreaks
+\setlength{\emergencystretch}{3em}
+\title{%(title)s}
+\author{Flexjoint}
+\date{}
+\begin{document}
+\maketitle
+\noindent %(intro)s
+
+"""
+
+_TEX_ESCAPES = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+                "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
+                "^": r"\textasciicircum{}"}
+# characters of the titles that plain pdflatex cannot typeset from UTF-8 input
+_TEX_UNICODE = {"−": "-", "∂": r"$\partial$", "→": r"$\to$", "∞": r"$\infty$", "ψ": r"$\psi$",
+                "θ": r"$\theta$", "≤": r"$\le$", "≥": r"$\ge$", "–": "--", "—": "---",
+                "·": r"$\cdot$", "’": "'", "²": r"$^2$"}
+
+
+def tex_text(text: str) -> str:
+    """Escape plain text for LaTeX (TeX specials and the Unicode symbols of the titles).
+
+    Text between ``$`` signs is left alone only when it comes from this module; user text
+    is always escaped.
+    """
+    out = []
+    for ch in str(text):
+        if ch in _TEX_ESCAPES:
+            out.append(_TEX_ESCAPES[ch])
+        elif ch in _TEX_UNICODE:
+            out.append(_TEX_UNICODE[ch])
+        elif ord(ch) < 32:
+            out.append(" ")
+        elif ord(ch) > 126:
+            out.append("?")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def _title_tex(title: str) -> str:
+    """A derivation row title: may contain inline TeX like ``D(q_1)\\ddot q_1``."""
+    if "\\" in title or "_" in title:
+        head, sep, formula = title.partition(": ")
+        if sep:
+            return f"{tex_text(head)}: ${formula}$"
+        return f"${title}$"
+    return tex_text(title)
+
+
+_SECTION_NAMES = {
+    "energies": "Energies",
+    "2": "Equations of motion (eq. 2)",
+    "26": "State variables (eq. 26)",
+    "29": "State space (eq. 29)",
+    "31": "Running cost (eq. 31)",
+    "32": "Hamiltonian (eq. 32)",
+    "33-exact": "Costate equations: exact and as printed (eq. 33)",
+    "34": "Optimal control (eq. 34)",
+    "36": "Torque bounds (eq. 36)",
+    "22": "Torque bounds (eq. 22)",
+    "35": "Saturation (eq. 35)",
+    "rigid": "The rigid arm",
+}
+
+
+def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bounds: str,
+                   differs: Mapping[int, bool] | None = None) -> str:
+    """A complete LaTeX document of the derivation rows ``(eq, title, latex)``.
+
+    Parameters
+    ----------
+    rows : from :meth:`flexjoint.derivation.Derivation.equations`.
+    gravity, bounds : the options the rows were made with (named in the introduction).
+    differs : costate index 9..16 -> whether the exact line differs from the printed eq. 33.
+
+    Long expressions are set in ``multline*`` environments broken at top-level ``+``/``-``,
+    so that the document compiles with plain ``pdflatex`` and stays on the page.
+    """
+    differs = dict(differs or {})
+    intro = tex_text(
+        "Symbolic derivation (sympy) of the two-link flexible-joint arm and of the "
+        "necessary conditions of the optimal-control problem, numbered as in M. Salehi, "
+        "A. Nikoobin, \"Optimal trajectory planning of flexible joint manipulator: maximum "
+        "load carrying capacity - minimum vibration\". ") + (
+        "Gravity included. " if gravity else "Horizontal plane: $g = 0$. ") + (
+        "Speed-dependent torque bounds (eq.~36, on the motor speeds $x_2$, $x_4$)."
+        if bounds == "speed" else r"Constant torque bounds $\pm\tau_s$ (eq.~22).")
+    out = [_TEX_PREAMBLE % {"title": "Flexjoint: model derivation", "intro": intro}]
+    section = None
+    for eq, title, latex in rows:
+        name = _SECTION_NAMES.get("33-exact" if eq.startswith("33") else eq, f"Equation {eq}")
+        if name != section:
+            out.append(f"\\section*{{{tex_text(name)}}}\n")
+            section = name
+        note = ""
+        if eq.startswith("33"):
+            idx = _costate_index(title)
+            if idx is not None and idx in differs:
+                if eq == "33-printed":
+                    note = (" \\textbf{(differs from the exact line)}" if differs[idx]
+                            else " (agrees with the exact line)")
+        out.append(f"\\paragraph{{{_title_tex(title)}}}{note}\n")
+        out.append(_display(latex))
+    out.append("\\end{document}\n")
+    return "".join(out)
+
+
+def _costate_index(title: str) -> int | None:
+    for word in title.replace("=", " ").split():
+        if word.startswith("x") and word[1:].isdigit() and 9 <= int(word[1:]) <= 16:
+            return int(word[1:])
+    return None
+
+
+_BREAK_EVERY = 220  # characters of LaTeX per displayed line, roughly
+
+
+def latex_lines(latex: str, width: int = _BREAK_EVERY) -> list[str]:
+    """Split a long expression into lines of about ``width`` characters of LaTeX.
+
+    Breaks only before a ``+`` or ``-`` at the top level (outside braces and
+    ``\\left … \\right``), so that every line is valid LaTeX on its own.
+    """
+    lines, current = [], ""
+    for piece in _split_top_level(latex):
+        if current and len(current) + len(piece) > width:
+            lines.append(current)
+            current = piece
+        else:
+            current += piece
+    if current:
+        lines.append(current)
+    return lines
+
+
+def aligned(latex: str, width: int = 160) -> str:
+    """A long expression as a KaTeX / LaTeX ``aligned`` block of broken lines."""
+    lines = latex_lines(latex, width)
+    if len(lines) <= 1:
+        return latex
+    body = r"\\ &\quad ".join(lines)
+    return r"\begin{aligned}&" + body + r"\end{aligned}"
+
+
+def _display(latex: str) -> str:
+    """A display environment for one expression: short -> ``equation*``, long -> broken."""
+    if len(latex) <= _BREAK_EVERY:
+        return f"\\begin{{equation*}}\n{latex}\n\\end{{equation*}}\n"
+    lines = latex_lines(latex)
+    if len(lines) == 1:
+        return f"\\begin{{equation*}}\n{lines[0]}\n\\end{{equation*}}\n"
+    body = "\\\\\n".join(lines)
+    return f"\\begin{{multline*}}\n{body}\n\\end{{multline*}}\n"
+
+
+def _split_top_level(latex: str) -> list[str]:
+    """Split before every ``+`` / ``-`` at brace depth 0 and outside ``\\left…\\right``."""
+    pieces, start, depth, lr = [], 0, 0, 0
+    i = 0
+    while i < len(latex):
+        ch = latex[i]
+        if latex.startswith("\\left", i):
+            lr += 1
+            i += 5
+            continue
+        if latex.startswith("\\right", i):
+            lr -= 1
+            i += 6
+            continue
+        if ch == "{":
+            depth += 1
+        elif ch == "}":
+            depth -= 1
+        elif ch in "+-" and depth == 0 and lr == 0 and i > start:
+            prev = latex[i - 1]
+            if prev not in "=({[^_," and not latex[:i].rstrip().endswith("="):
+                pieces.append(latex[start:i])
+                start = i
+        i += 1
+    pieces.append(latex[start:])
+    return pieces

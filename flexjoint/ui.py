@@ -1,0 +1,1091 @@
+"""Shared Streamlit helpers of the Flexjoint app: session scenario, sidebar, editors, charts
+with exports, cached resources and background jobs.
+
+This is the only module of the package that imports Streamlit; the numerical modules never
+do.  Pages call these helpers and one function of the package each; no numerics here.
+
+Session state (keys start with ``fj.``):
+
+``fj.scenario``  the current :class:`~flexjoint.scenario.Scenario`, shared by all pages;
+``fj.preset``    name of the preset it came from; ``fj.edited`` whether it was edited since;
+``fj.version``   bumped whenever the scenario is replaced, so editor widgets re-read it;
+``fj.flash``     messages to show once after the next rerun.
+
+Heavy work runs only on a button, in worker processes (a process pool held with
+``st.cache_resource``; ``FLEXJOINT_APP_WORKERS=0`` runs it in threads of the server instead),
+so that one long solve does not freeze the pages of other sessions.  Results are cached
+across sessions (bounded ``max_entries``), keyed by the scenario's TOML text, so identical
+scenarios are solved once.
+"""
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import os
+import pickle
+import queue
+import threading
+import time
+import uuid
+from collections import OrderedDict
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import streamlit as st
+
+from . import charts, export
+from .presets import (DEFAULT_PRESET, list_presets, load_preset, save_preset,
+                      scenario_from_toml_bytes, scenario_to_toml)
+from .scenario import FIELD_SPECS, Scenario, ScenarioError
+
+__all__ = [
+    "WEIGHTINGS", "md", "require_router", "init", "scenario", "set_scenario", "sidebar", "show_flash", "flash",
+    "scenario_panel", "quick_editor", "weighting_of", "with_weighting", "show_error",
+    "show_chart", "download", "solve_cached", "solve_many", "derivation", "derivation_rows",
+    "costate_differences", "start_payload_job", "start_study_job", "session_job",
+    "stop_job", "job_buttons", "follow_job", "chart_pair", "Job",
+]
+
+# ------------------------------------------------------------------ settings
+#: Seconds one single solve may take before it stops with status 5.
+SOLVE_BUDGET = float(os.environ.get("FLEXJOINT_SOLVE_BUDGET", "120"))
+#: Seconds one payload search may take.
+PAYLOAD_BUDGET = float(os.environ.get("FLEXJOINT_PAYLOAD_BUDGET", "900"))
+_CPU = os.cpu_count() or 1
+#: Worker processes for solves and for searches (each); 0 = threads in the server process.
+WORKERS = int(os.environ.get("FLEXJOINT_APP_WORKERS", str(min(2, _CPU))))
+_CACHE_SOLVES = 64
+_KEEP_JOBS = 16
+
+#: The paper's two weightings (case 4-1): least effort, least vibration (eq. 9 / 31).
+WEIGHTINGS: dict[str, dict[str, tuple[float, ...]]] = {
+    "least effort": {"W1": (0.0, 0.0, 0.0, 0.0), "W2": (0.0, 0.0, 0.0, 0.0)},
+    "least vibration": {"W1": (1.0, 1.0, 1.0, 1.0), "W2": (1.0, 1.0, 100.0, 100.0)},
+}
+
+_K = "fj."
+_APP_DIR = Path(__file__).resolve().parent.parent
+
+
+# ------------------------------------------------------------------ text safety
+_MD_SPECIAL = set("\\`*_{}[]()<>#+-.!|~$:=")
+
+
+def md(text: Any) -> str:
+    """Escape user or file text for ``st.markdown`` & co., so it shows literally.
+
+    Every Markdown special character (and ``$`` for LaTeX, ``:`` for emoji shortcodes) gets
+    a backslash; control characters become spaces.  HTML is never enabled anywhere.
+    """
+    out = []
+    for ch in str(text):
+        if ch in _MD_SPECIAL:
+            out.append("\\" + ch)
+        elif ch == "\n":
+            out.append("  \n")
+        elif ord(ch) < 32 or 0x7F <= ord(ch) < 0xA0:
+            out.append(" ")
+        else:
+            out.append(ch)
+    return "".join(out)
+
+
+def show_error(exc: BaseException, where: Any = None, prefix: str = "") -> None:
+    """Show a :class:`ScenarioError` (field named in bold) or another error, without traceback."""
+    target = where if where is not None else st
+    if isinstance(exc, ScenarioError):
+        target.error(f"{md(prefix)}**{md(exc.field)}**: {md(exc)}", icon=":material/warning:")
+    else:
+        target.error(f"{md(prefix)}{md(type(exc).__name__)}: {md(exc)}", icon=":material/warning:")
+
+
+# ------------------------------------------------------------------ routing
+def require_router() -> None:
+    """Make sure a page runs under ``app.py``'s router (first line of every page).
+
+    Streamlit treats an app with a ``pages/`` folder as an old-style multipage app until
+    ``st.navigation`` has run once in the process: a fresh server's first visitor of a page
+    URL would get that page alone, without the router's sidebar and shared scenario.  In
+    that case this runs ``app.py`` in its place (which switches the process to
+    ``st.navigation`` and runs the page under it) and stops the bare run.
+    """
+    from streamlit.runtime.pages_manager import PagesManager
+    if not PagesManager.uses_pages_directory:
+        return
+    PagesManager.uses_pages_directory = False
+    path = _APP_DIR / "app.py"
+    code = compile(path.read_text(encoding="utf-8"), str(path), "exec")
+    exec(code, {"__name__": "__main__", "__file__": str(path)})  # noqa: S102 - our own app.py
+    st.stop()
+
+
+# ------------------------------------------------------------------ session scenario
+def init() -> None:
+    """Create the session's scenario (the default preset) on first use."""
+    ss = st.session_state
+    if _K + "session" not in ss:
+        ss[_K + "session"] = uuid.uuid4().hex
+    if _K + "scenario" not in ss:
+        try:
+            sc = load_preset(DEFAULT_PRESET)
+        except ScenarioError:
+            sc = Scenario()
+        ss[_K + "scenario"] = sc
+        ss[_K + "preset"] = sc.name
+        ss[_K + "edited"] = False
+        ss[_K + "version"] = 0
+        ss[_K + "flash"] = []
+        ss[_K + "preset_picker"] = sc.name
+
+
+def scenario() -> Scenario:
+    """The session's current scenario."""
+    init()
+    return st.session_state[_K + "scenario"]
+
+
+def set_scenario(sc: Scenario, *, preset: str | None = None, edited: bool = True) -> None:
+    """Replace the session's scenario; editors re-read it on the next run."""
+    ss = st.session_state
+    ss[_K + "scenario"] = sc
+    if preset is not None:
+        ss[_K + "preset"] = preset
+    ss[_K + "edited"] = edited
+    ss[_K + "version"] = ss.get(_K + "version", 0) + 1
+
+
+def _version() -> int:
+    return st.session_state.get(_K + "version", 0)
+
+
+def flash(kind: str, text: str) -> None:
+    """Queue a message (already-safe Markdown) to show once at the top of the next run."""
+    st.session_state.setdefault(_K + "flash", []).append((kind, text))
+
+
+def show_flash() -> None:
+    """Show and forget the queued messages."""
+    for kind, text in st.session_state.get(_K + "flash", []):
+        getattr(st, kind, st.info)(text)
+    st.session_state[_K + "flash"] = []
+
+
+def weighting_of(sc: Scenario) -> str:
+    """"least effort", "least vibration" or "custom weights" (W1, W2 of eq. 9 / 31)."""
+    for name, w in WEIGHTINGS.items():
+        if tuple(sc.W1) == w["W1"] and tuple(sc.W2) == w["W2"]:
+            return name
+    return "custom weights"
+
+
+def with_weighting(sc: Scenario, name: str) -> Scenario:
+    """The same scenario with the paper's least-effort or least-vibration weights."""
+    return sc.replace(**WEIGHTINGS[name])
+
+
+# ------------------------------------------------------------------ sidebar
+def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
+    return {n: (t if shipped else f"{t} (yours)") for n, t, shipped in rows}
+
+
+def _load(name: str | None) -> bool:
+    """Make the saved preset ``name`` the session's scenario; flash why not if it fails."""
+    if not name:
+        return False
+    try:
+        sc = load_preset(name)
+    except ScenarioError as exc:
+        flash("error", f"**{md(exc.field)}**: {md(exc)}")
+        return False
+    set_scenario(sc, preset=name, edited=False)
+    return True
+
+
+def _on_pick() -> None:
+    _load(st.session_state.get(_K + "preset_picker"))
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def _pair(v: Sequence[float]) -> str:
+    return ", ".join(_fmt(a) for a in v)
+
+
+def _endpoint_text(ep: Any, joints: tuple[float, float]) -> str:
+    deg = ", ".join(f"{math.degrees(a):.1f}°" for a in joints)
+    if ep.kind == "point":
+        return f"tip ({_pair(ep.point)}) m, elbow {ep.elbow} → θ = ({deg})"
+    return f"θ = ({deg})"
+
+
+def key_values(sc: Scenario) -> list[tuple[str, str]]:
+    """The scenario's key values as (name, value with unit) rows for the sidebar."""
+    w = weighting_of(sc)
+    if w == "custom weights":
+        weights = f"custom: W1 = ({_pair(sc.W1)}), W2 = ({_pair(sc.W2)})"
+    else:
+        weights = w
+    bounds = (f"speed–torque line (eq. 36), τs = {_pair(sc.tau_s)} N·m, ωs = {_pair(sc.omega_s)} rad/s"
+              if sc.bounds == "speed" else f"constant ±τs = ±{_pair(sc.tau_s)} N·m")
+    return [
+        ("payload", f"{_fmt(sc.payload)} kg"),
+        ("stiffness k1, k2", f"{_pair(sc.k)} N·m/rad"),
+        ("torque bounds", bounds),
+        ("weights", f"{weights}; R = ({_pair(sc.R)})"),
+        ("final time tf", f"{_fmt(sc.tf)} s"),
+        ("ramps (eq. 24)", "off" if sc.ramp == 0 else f"{_fmt(sc.ramp)} s"),
+        ("gravity", "horizontal plane (g = 0)" if sc.g == 0 else f"g = {_fmt(sc.g)} m/s²"),
+        ("start", _endpoint_text(sc.start, sc.start_joints())),
+        ("end", _endpoint_text(sc.end, sc.end_joints())),
+    ]
+
+
+def sidebar() -> None:
+    """Preset picker and the current scenario's key values (every page)."""
+    init()
+    ss = st.session_state
+    rows = list_presets()
+    titles = _preset_title(rows)
+    names = [n for n, _, _ in rows]
+    current = ss.get(_K + "preset")
+    if current not in names and current is not None:
+        names.append(current)
+        titles[current] = f"{current} (not on disk)"
+    if ss.get(_K + "preset_picker") not in names:
+        ss[_K + "preset_picker"] = current if current in names else names[0]
+    with st.sidebar:
+        st.selectbox("Preset", names, key=_K + "preset_picker", format_func=lambda n: titles.get(n, n),
+                     on_change=_on_pick,
+                     help="Shipped presets are the paper's cases; yours are saved in your presets "
+                          "folder. Edit and save in the 'Scenario and presets' panel of any page.")
+        sc = scenario()
+        state = "edited, not saved" if ss.get(_K + "edited") else "as saved"
+        st.markdown(f"**Current scenario** ({state})  \n{md(sc.title)}")
+        lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
+        st.markdown(lines)
+        st.caption("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
+                   "Angles in degrees on screen, radians in CSV files.")
+
+
+# ------------------------------------------------------------------ editor widgets
+_STEPS = {
+    "arm.L": 0.1, "arm.m": 0.5, "arm.I": 0.01, "arm.Lc": 0.05, "arm.J": 0.1, "arm.k": 1000.0,
+    "payload.mass": 0.5, "environment.g": 0.5, "bounds.tau_s": 1.0, "bounds.omega_s": 0.1,
+    "weights.W1": 1.0, "weights.W2": 1.0, "weights.R": 0.001, "weights.Wp": 1.0,
+    "weights.Wv": 1.0, "motion.tf": 0.1, "motion.ramp": 0.01, "solver.tol": 1e-4,
+    "solver.bc_tol": 1e-7, "solver.max_nodes": 1000, "solver.nodes": 10, "search.start": 0.5,
+    "search.step": 0.5, "search.accuracy": 0.01, "study.k_min": 100.0, "study.k_max": 1000.0,
+    "study.n": 1, "study.payload": 0.5,
+}
+_ATTR = {"arm.L": "L", "arm.m": "m", "arm.I": "I", "arm.Lc": "Lc", "arm.J": "J", "arm.k": "k",
+         "payload.mass": "payload", "environment.g": "g", "bounds.tau_s": "tau_s",
+         "bounds.omega_s": "omega_s", "weights.W1": "W1", "weights.W2": "W2", "weights.R": "R",
+         "weights.Wp": "Wp", "weights.Wv": "Wv", "motion.tf": "tf", "motion.ramp": "ramp",
+         "solver.tol": "tol", "solver.bc_tol": "bc_tol", "solver.max_nodes": "max_nodes",
+         "solver.nodes": "nodes", "search.start": "search_start", "search.step": "search_step",
+         "search.accuracy": "search_accuracy", "study.k_min": "study_k_min",
+         "study.k_max": "study_k_max", "study.n": "study_n", "study.payload": "study_payload"}
+
+
+_WEIGHT_LABELS = {
+    "weights.W1": ["w1 on x1", "w3 on x3", "w5 on x5", "w7 on x7"],
+    "weights.W2": ["w2 on x2", "w4 on x4", "w6 on x6", "w8 on x8"],
+    "weights.R": ["r1 on u1", "r2 on u2"],
+}
+
+
+def _element_labels(key: str) -> list[str]:
+    if key in _WEIGHT_LABELS:
+        return _WEIGHT_LABELS[key]
+    spec = FIELD_SPECS[key]
+    if not spec.size:
+        return [""]
+    inner = spec.labels.strip("()").split(", ")
+    if len(inner) == spec.size:
+        return inner
+    return [str(i + 1) for i in range(spec.size)]
+
+
+def _number_widget(label: str, value: float | int, key: str, spec: Any, help_text: str,
+                   widget_key: str) -> Any:
+    if spec.integer:
+        return st.number_input(label, value=int(value), step=max(int(_STEPS.get(key, 1)), 1),
+                               key=widget_key, help=help_text)
+    return st.number_input(label, value=float(value), step=float(_STEPS.get(key, 0.1)),
+                           format="%g", key=widget_key, help=help_text)
+
+
+def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str = "quick") -> Any:
+    """Number input(s) for one dotted key, labelled with units; help gives range and key.
+
+    Returns the value (number or list) in the form :meth:`Scenario.with_values` takes.  No
+    limits are set on the widgets: the scenario's validation judges every value, so that a
+    wrong one is refused with a message that names the field and its range.
+    """
+    spec = FIELD_SPECS[key]
+    value = getattr(sc, _ATTR[key])
+    unit = f" ({spec.unit})" if spec.unit else ""
+    help_text = f"{spec.what}: allowed {spec.range_text()}. Preset key: {key}"
+    base = f"{_K}w{_version()}.{scope}.{key}"
+    if not spec.size:
+        return _number_widget(f"{spec.what}{unit}", value, key, spec, help_text, base)
+    labels = _element_labels(key)
+    cols = st.columns(columns or spec.size)
+    out = []
+    for i, (label, v) in enumerate(zip(labels, value)):
+        with cols[i % len(cols)]:
+            text = (f"{key.split('.')[1]}: {label}" if key in _WEIGHT_LABELS
+                    else f"{spec.what}, {label}{unit}")
+            out.append(_number_widget(text, v, key, spec, f"{help_text}[{i}]", f"{base}[{i}]"))
+    return out
+
+
+def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str, Any]:
+    """Start or end pose: given as joint angles (deg) or as a tip point (m) with an elbow branch."""
+    ep = getattr(sc, which)
+    joints = getattr(sc, f"{which}_joints")()
+    prefix = f"{_K}w{_version()}.{scope}.motion.{which}"
+    st.markdown(f"**{'Start' if which == 'start' else 'End'} pose** (at rest, eq. 37)")
+    kind = st.radio("given as", ["joints", "point"], index=0 if ep.kind == "joints" else 1,
+                    key=prefix + ".kind", horizontal=True,
+                    format_func=lambda k: "joint angles" if k == "joints" else "tip point",
+                    help="Joint angles θ1 (link 1 from the x axis) and θ3 (link 2 relative to "
+                         "link 1), or a tip position solved by inverse kinematics.")
+    c1, c2 = st.columns(2)
+    deg = ep.joints_deg if ep.joints_deg is not None else tuple(math.degrees(a) for a in joints)
+    if ep.point is not None:
+        point = ep.point
+    else:
+        from .kinematics import tip_position
+        tip = tip_position(joints[0], joints[1], sc.L)
+        point = (round(float(tip[0]), 4), round(float(tip[1]), 4))
+    help_j = "joint angle in degrees, allowed −360 … 360. Used when 'given as' is joint angles."
+    help_p = "tip position in m, must be reachable. Used when 'given as' is tip point."
+    with c1:
+        th1 = st.number_input("θ1 (deg)", value=float(deg[0]), step=5.0, format="%g",
+                              key=prefix + ".th1", help=help_j)
+        px = st.number_input("tip x (m)", value=float(point[0]), step=0.05, format="%g",
+                             key=prefix + ".px", help=help_p)
+    with c2:
+        th3 = st.number_input("θ3 (deg)", value=float(deg[1]), step=5.0, format="%g",
+                              key=prefix + ".th3", help=help_j)
+        py = st.number_input("tip y (m)", value=float(point[1]), step=0.05, format="%g",
+                             key=prefix + ".py", help=help_p)
+    elbow = st.radio("elbow branch (for a tip point)", ["down", "up"],
+                     index=0 if ep.elbow == "down" else 1, key=prefix + ".elbow", horizontal=True,
+                     help="down: θ3 ≤ 0 as in the paper's case; up: θ3 ≥ 0")
+    if kind == "joints":
+        return {"kind": "joints", "joints_deg": [th1, th3], "elbow": elbow}
+    return {"kind": "point", "point": [px, py], "elbow": elbow}
+
+
+def _apply(values: Mapping[str, Any], where: Any = None) -> Scenario | None:
+    """Validate edits against the current scenario; store and return it, or show the error."""
+    try:
+        sc = scenario().with_values(values)
+    except ScenarioError as exc:
+        show_error(exc, where, prefix="Not applied (nothing was solved or saved). ")
+        return None
+    if sc != scenario():
+        set_scenario(sc, edited=True)
+    return sc
+
+
+QUICK_KEYS = ("payload.mass", "arm.k", "weights.W1", "weights.W2", "weights.R", "motion.tf",
+              "motion.ramp")
+
+
+def quick_editor(submit_label: str = "Solve") -> tuple[bool, Scenario | None]:
+    """The single-solve editor (a form: nothing runs while typing).
+
+    Returns ``(submitted, scenario)``: ``scenario`` is the validated new scenario, or None if
+    the form was not submitted or a value was refused (the error is shown).
+    """
+    sc = scenario()
+    with st.form(f"{_K}quick.{_version()}", border=True):
+        c1, c2, c3 = st.columns([1, 1, 1])
+        values: dict[str, Any] = {}
+        with c1:
+            values["payload.mass"] = field_inputs("payload.mass", sc)
+            values["arm.k"] = field_inputs("arm.k", sc)
+            values["motion.tf"] = field_inputs("motion.tf", sc)
+            values["motion.ramp"] = field_inputs("motion.ramp", sc)
+            values["bounds.kind"] = st.selectbox(
+                "torque bounds", ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
+                key=f"{_K}w{_version()}.bounds.kind",
+                format_func=lambda k: ("speed–torque line of the motor (eq. 36)" if k == "speed"
+                                       else "constant ±τs (eq. 22)"))
+        with c2:
+            values["weights.W1"] = field_inputs("weights.W1", sc, columns=2)
+            values["weights.W2"] = field_inputs("weights.W2", sc, columns=2)
+            values["weights.R"] = field_inputs("weights.R", sc, columns=2)
+        with c3:
+            values["motion.start"] = endpoint_inputs("start", sc)
+            values["motion.end"] = endpoint_inputs("end", sc)
+        b1, b2, _ = st.columns([1, 1, 3])
+        solve_now = b1.form_submit_button(submit_label, type="primary")
+        apply_only = b2.form_submit_button("Apply without solving")
+    if not (solve_now or apply_only):
+        return False, None
+    new = _apply(values)
+    return bool(solve_now and new is not None), new
+
+
+def _set_weighting(name: str) -> None:
+    set_scenario(with_weighting(scenario(), name), edited=True)
+
+
+def weighting_buttons() -> None:
+    """Two buttons filling in the paper's weightings (case 4-1 a / b)."""
+    c1, c2, c3 = st.columns([1, 1, 2])
+    c1.button("Least-effort weights (W = 0)", on_click=_set_weighting, args=("least effort",),
+              key=f"{_K}wt.effort")
+    c2.button("Least-vibration weights", on_click=_set_weighting, args=("least vibration",),
+              key=f"{_K}wt.vibration",
+              help="W1 = diag(1, 1, 1, 1), W2 = diag(1, 1, 100, 100): penalise the joint "
+                   "deflections and, strongly, their rates (case 4-1 b)")
+    c3.caption(f"Current weighting: {weighting_of(scenario())}")
+
+
+_FULL_GROUPS = (
+    ("Arm (Table 1, eqs. 27–28)", ("arm.L", "arm.m", "arm.I", "arm.Lc", "arm.J", "arm.k")),
+    ("Payload and gravity", ("payload.mass", "environment.g")),
+    ("Torque bounds (eqs. 11, 22, 36)", ("bounds.tau_s", "bounds.omega_s")),
+    ("Cost weights (eq. 9 / 31)", ("weights.W1", "weights.W2", "weights.R", "weights.Wp",
+                                   "weights.Wv")),
+    ("Motion", ("motion.tf", "motion.ramp")),
+    ("Solver (solve_bvp, like MATLAB's bvp4c)", ("solver.tol", "solver.bc_tol",
+                                                "solver.max_nodes", "solver.nodes")),
+    ("Maximum-payload search (Fig. 3)", ("search.start", "search.step", "search.accuracy")),
+    ("Stiffness study", ("study.k_min", "study.k_max", "study.n", "study.payload")),
+)
+
+
+def _full_editor() -> None:
+    sc = scenario()
+    with st.form(f"{_K}full.{_version()}", border=False):
+        values: dict[str, Any] = {}
+        values["meta.title"] = st.text_input("title", value=sc.title, max_chars=200,
+                                             key=f"{_K}w{_version()}.meta.title")
+        values["meta.description"] = st.text_area("description", value=sc.description,
+                                                  max_chars=5000, height=80,
+                                                  key=f"{_K}w{_version()}.meta.description")
+        for title, keys in _FULL_GROUPS:
+            st.markdown(f"**{title}**")
+            for key in keys:
+                size = FIELD_SPECS[key].size
+                values[key] = field_inputs(key, sc, columns=2 if size == 4 else None,
+                                           scope="full")
+            if title.startswith("Torque bounds"):
+                values["bounds.kind"] = st.selectbox(
+                    "bound type", ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
+                    key=f"{_K}w{_version()}.full.bounds.kind",
+                    format_func=lambda k: ("speed–torque line (eq. 36)" if k == "speed"
+                                           else "constant ±τs"))
+            if title == "Motion":
+                c1, c2 = st.columns(2)
+                with c1:
+                    values["motion.start"] = endpoint_inputs("start", sc, scope="full")
+                with c2:
+                    values["motion.end"] = endpoint_inputs("end", sc, scope="full")
+        applied = st.form_submit_button("Apply", type="primary")
+    if applied and _apply(values) is not None:
+        flash("success", "Scenario updated.")
+        st.rerun()
+
+
+def _save(name: str) -> None:
+    try:
+        path = save_preset(scenario(), name)
+    except ScenarioError as exc:
+        flash("error", f"Not saved. **{md(exc.field)}**: {md(exc)}")
+        return
+    except OSError as exc:
+        flash("error", f"Not saved: the presets folder could not be written ({md(exc.strerror)}).")
+        return
+    sc = scenario().replace(name=name)
+    set_scenario(sc, preset=name, edited=False)
+    st.session_state[_K + "preset_picker"] = name
+    flash("success", f"Saved as preset **{md(name)}** ({md(path.name)} in your presets folder).")
+
+
+def _on_save() -> None:
+    _save(str(st.session_state.get(f"{_K}save_name", "")).strip())
+
+
+def _on_reset() -> None:
+    name = st.session_state.get(_K + "preset")
+    if _load(name):
+        flash("info", f"Back to the saved values of preset **{md(name)}**.")
+
+
+def apply_upload(data: bytes) -> bool:
+    """Replace the scenario by an uploaded preset file; show why it is refused otherwise."""
+    try:
+        sc = scenario_from_toml_bytes(data)
+    except ScenarioError as exc:
+        flash("error", f"Upload refused (nothing changed). **{md(exc.field)}**: {md(exc)}")
+        return False
+    set_scenario(sc, edited=True)
+    flash("success", f"Loaded **{md(sc.title)}** from the file (not saved yet: use 'Save as').")
+    return True
+
+
+def scenario_panel(expanded: bool = False) -> None:
+    """Expander on every page: edit any field, save / reset / download, upload a preset."""
+    sc = scenario()
+    with st.expander("Scenario and presets: edit every field, save, download, upload",
+                     expanded=expanded):
+        tab_edit, tab_save, tab_upload = st.tabs(["Edit all fields", "Save, reset, download",
+                                                  "Upload a preset file"])
+        with tab_edit:
+            if st.toggle("Show the editor of every field", key=f"{_K}full_editor",
+                         help="Every value of the scenario with its unit and allowed range; "
+                              "'Apply' checks them all."):
+                _full_editor()
+        with tab_save:
+            st.text_input("Save as preset name", key=f"{_K}save_name",
+                          placeholder="e.g. my_case_5kg",
+                          help="1 to 64 characters from a–z, 0–9, _ and -, starting with a letter "
+                               "or digit. Shipped presets cannot be overwritten.")
+            c1, c2, c3 = st.columns(3)
+            c1.button("Save as new preset", on_click=_on_save, key=f"{_K}save", type="primary")
+            c2.button("Reset to saved values", on_click=_on_reset, key=f"{_K}reset",
+                      help="Reload the preset this scenario came from.")
+            with c3:
+                download("Download scenario (TOML)", lambda: export.scenario_toml(sc),
+                         f"{sc.name}.toml", "application/toml", key=f"{_K}dl.toml")
+        with tab_upload:
+            up = st.file_uploader("Preset file (.toml, at most 1 MiB)", type=["toml"],
+                                  key=f"{_K}upload.{_version()}",
+                                  help="The file is read as TOML and checked field by field; "
+                                       "it is not saved until you choose 'Save as new preset'.")
+            if up is not None:
+                if apply_upload(up.getvalue()):
+                    st.rerun()
+                show_flash()
+
+
+# ------------------------------------------------------------------ charts and downloads
+def download(label: str, data: Callable[[], bytes] | bytes, file_name: str, mime: str,
+             key: str, icon: str | None = None) -> None:
+    """A download button; a callable ``data`` is produced only when clicked (no rerun)."""
+    st.download_button(label, data=data, file_name=file_name, mime=mime, key=key,
+                        on_click="ignore", icon=icon)
+
+
+def _spec_json(chart: Any) -> str:
+    if isinstance(chart, str):
+        return chart
+    return json.dumps(chart if isinstance(chart, dict) else chart.to_dict())
+
+
+@dataclass(frozen=True)
+class ChartSpec:
+    """A chart ready to show: full Vega-Lite JSON (for exports), the spec without its data
+    and the data sets as Arrow IPC bytes (what Streamlit sends to the browser)."""
+
+    text: str
+    light: str
+    datasets: dict
+
+
+def prepare_chart(chart: Any) -> ChartSpec:
+    """Serialise a chart once: later reruns only copy bytes (no Altair validation)."""
+    from streamlit import dataframe_util
+    text = _spec_json(chart)
+    spec = json.loads(text)
+    datasets = {name: dataframe_util.convert_anything_to_arrow_bytes(values)
+                for name, values in spec.pop("datasets", {}).items()}
+    return ChartSpec(text=text, light=json.dumps(spec), datasets=datasets)
+
+
+def show_chart(chart: Any, name: str, key: str) -> None:
+    """Render a chart (Altair chart, spec dict/JSON or :class:`ChartSpec`) with PNG / SVG
+    download buttons.
+
+    The files are rendered server-side by :mod:`flexjoint.export` only when a button is
+    clicked.
+    """
+    prepared = chart if isinstance(chart, ChartSpec) else prepare_chart(chart)
+    spec = json.loads(prepared.light)
+    if prepared.datasets:
+        spec["datasets"] = dict(prepared.datasets)
+    stretch = spec.get("width") == "container"
+    st.vega_lite_chart(spec=spec, theme=None, width="stretch" if stretch else "content",
+                       key=f"{key}.chart")
+    text = prepared.text
+    with st.container(horizontal=True, gap="small"):
+        download("PNG", lambda: export.chart_png(text), f"{name}.png", "image/png",
+                 key=f"{key}.png", icon=":material/download:")
+        download("SVG", lambda: export.chart_svg(text), f"{name}.svg", "image/svg+xml",
+                 key=f"{key}.svg", icon=":material/download:")
+
+
+def chart_pair(specs: Mapping[str, Any], name: str, file_prefix: str, title: str,
+               caption: str = "") -> None:
+    """Joint 1 and joint 2 of one figure side by side (``specs[name_1]``, ``specs[name_2]``)."""
+    st.subheader(title)
+    if caption:
+        st.caption(caption)
+    for joint, column in zip((1, 2), st.columns(2)):
+        with column:
+            show_chart(specs[f"{name}_{joint}"], f"{file_prefix}{name}_joint{joint}",
+                       f"fig.{file_prefix}{name}.{joint}")
+
+
+@st.cache_resource(max_entries=48, show_spinner=False)
+def _specs(token: str, _build: Callable[[], dict[str, Any]]) -> dict[str, ChartSpec]:
+    return {name: prepare_chart(chart) for name, chart in _build().items()}
+
+
+def chart_specs(token: str, build: Callable[[], dict[str, Any]]) -> dict[str, ChartSpec]:
+    """A set of charts serialised once per ``token`` and shared by sessions.
+
+    Building and validating Altair charts costs tens of ms each; the cached form makes a
+    rerun cheap.  ``token`` must identify the data (e.g. the solve keys).
+    """
+    return _specs(token, build)
+
+
+# ------------------------------------------------------------------ cached resources
+@st.cache_resource(show_spinner="Loading the compiled model …")
+def kernels() -> Any:
+    """The generated NumPy kernels, compiled once per server process."""
+    from .kernels import kernels as build
+    return build()
+
+
+@st.cache_resource(show_spinner="Deriving the model with sympy (a few seconds, once) …")
+def derivation() -> Any:
+    """The sympy derivation, once per server process."""
+    from .derivation import derive
+    return derive()
+
+
+@st.cache_resource(max_entries=8, show_spinner="Writing the equations …")
+def derivation_rows(gravity: bool, bounds: str) -> list[tuple[str, str, str]]:
+    """``derive().equations(gravity, bounds)`` rows, cached per option pair."""
+    return derivation().equations(gravity=gravity, bounds=bounds)
+
+
+@st.cache_resource(max_entries=4, show_spinner="Comparing the exact costate equations with "
+                                                "the printed eq. 33 …")
+def costate_differences(gravity: bool) -> dict[int, bool]:
+    """Costate number 9..16 -> whether the exact ``−∂H/∂x`` differs from the printed eq. 33.
+
+    A line differs if ``simplify(exact − printed) != 0``.  A nonzero value of the difference
+    at a point with rational coordinates (evaluated to 30 digits) already proves that; only
+    the lines that vanish at three such points go through ``sympy.simplify``.
+    """
+    import random
+
+    import sympy as sp
+
+    der = derivation()
+    g = der.params["g"]
+    out: dict[int, bool] = {}
+    for i in range(8):
+        diff = der.costate_rhs[i] - der.printed_eq33[i]
+        if not gravity:
+            diff = diff.subs(g, 0)
+        symbols = sorted(diff.free_symbols, key=str)
+        rng = random.Random(1000 + i)
+        witness = False
+        for _ in range(3):
+            point = {s: sp.Rational(rng.randint(1, 97), rng.randint(7, 23)) for s in symbols}
+            value = sp.N(diff.subs(point), 30)
+            if value.is_number and abs(value) > sp.Float("1e-20"):
+                witness = True
+                break
+        out[9 + i] = witness or sp.simplify(diff) != 0
+    return out
+
+
+# ------------------------------------------------------------------ workers
+def _warm() -> bool:
+    """Worker initializer: load the compiled kernels once per worker process."""
+    from .kernels import kernels as build
+    build()
+    return True
+
+
+def _portable(obj: Any) -> Any:
+    """Drop the parts of results that cannot cross a process boundary (scipy objects)."""
+    from .solve import Solution
+    if isinstance(obj, Solution):
+        first = obj.first_pass
+        return replace(obj, sol=None, first_pass=_portable(first) if first is not None else None)
+    if hasattr(obj, "solution") and hasattr(obj, "history"):
+        details = {}
+        for k, v in dict(getattr(obj, "details", {}) or {}).items():
+            v = _portable(v)
+            try:
+                pickle.dumps(v)
+            except Exception:  # noqa: BLE001 - anything unpicklable is just left out
+                continue
+            details[k] = v
+        return replace(obj, solution=_portable(obj.solution) if obj.solution is not None else None,
+                       details=details)
+    return obj
+
+
+def _solve_task(toml_text: str, budget: float) -> Any:
+    from .solve import solve
+    sc = scenario_from_toml_bytes(toml_text)
+    return _portable(solve(sc, time_budget=budget))
+
+
+def _payload_task(toml_text: str, method: str, events: Any, cancel: Any, budget: float) -> Any:
+    from .payload import max_payload
+    sc = scenario_from_toml_bytes(toml_text)
+    result = max_payload(sc, method=method, progress=lambda step: events.put(("step", step)),
+                         cancel=cancel, time_budget=budget)
+    return _portable(result)
+
+
+def _call_portable(fn: Callable, *args: Any) -> Any:
+    """Run ``fn`` in a worker and make its result fit through the process boundary."""
+    return _portable(fn(*args))
+
+
+class _PortableExecutor(Executor):
+    """Submits through :func:`_call_portable`, for package code that returns rich results."""
+
+    def __init__(self, which: str):
+        self.which = which
+
+    def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> Future:
+        if kwargs:
+            raise TypeError("keyword arguments cannot be sent to the workers")
+        return _submit(self.which, _call_portable, fn, *args)
+
+
+def _install_spawn_guard() -> None:
+    """Keep worker processes from re-running the app's page script.
+
+    Streamlit runs every page as the module ``__main__``; a process started with the
+    "spawn" method re-executes the parent's ``__main__`` file before it works, i.e. it
+    would run ``app.py`` or a page in bare mode.  This drops that step (the workers only
+    need :mod:`flexjoint`) when ``__main__`` is one of this app's scripts.
+    """
+    from multiprocessing import spawn
+    get = spawn.get_preparation_data
+    if getattr(get, "_flexjoint_guard", False):
+        return
+
+    def get_preparation_data(name: str) -> dict:
+        data = get(name)
+        path = data.get("init_main_from_path")
+        if path and Path(path).resolve().parent in (_APP_DIR, _APP_DIR / "pages"):
+            del data["init_main_from_path"]
+        return data
+
+    get_preparation_data._flexjoint_guard = True  # type: ignore[attr-defined]
+    spawn.get_preparation_data = get_preparation_data
+
+
+def _make_pool(workers: int) -> Executor:
+    _install_spawn_guard()
+    if workers <= 0:
+        return ThreadPoolExecutor(max_workers=max(1, min(2, _CPU)), thread_name_prefix="flexjoint")
+    ctx = multiprocessing.get_context("spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_warm,
+                               max_tasks_per_child=200)
+
+
+@st.cache_resource(show_spinner=False)
+def _pools() -> dict[str, Any]:
+    """Worker pools shared by every session: one for single solves, one for searches."""
+    return {"solve": _make_pool(WORKERS), "jobs": _make_pool(WORKERS),
+            "lock": threading.Lock()}
+
+
+def _submit(which: str, fn: Callable, *args: Any) -> Future:
+    pools = _pools()
+    try:
+        return pools[which].submit(fn, *args)
+    except (BrokenProcessPool, RuntimeError):
+        with pools["lock"]:  # a worker died (e.g. out of memory): start a fresh pool
+            pools[which] = _make_pool(WORKERS)
+        return pools[which].submit(fn, *args)
+
+
+def warm_up() -> None:
+    """Start the worker processes in the background (called on the first page view)."""
+    _pools()
+
+
+class _Retry(Exception):
+    """A solve stopped by its time budget: return it but do not cache it."""
+
+    def __init__(self, solution: Any):
+        super().__init__("time budget")
+        self.solution = solution
+
+
+@st.cache_resource(max_entries=_CACHE_SOLVES, show_spinner=False)
+def _solve_by_key(key: str) -> Any:
+    future = _submit("solve", _solve_task, key, SOLVE_BUDGET)
+    try:
+        sol = future.result()
+    except BrokenProcessPool:
+        sol = _submit("solve", _solve_task, key, SOLVE_BUDGET).result()
+    if sol.status == 5:
+        raise _Retry(sol)
+    return sol
+
+
+def solve_key(sc: Scenario) -> str:
+    """The cache key of a scenario: its TOML text without the descriptive ``[meta]`` fields."""
+    return scenario_to_toml(sc.replace(name="custom", title="", description=""))
+
+
+def solve_cached(sc: Scenario) -> Any:
+    """Solve ``sc`` (in a worker), shared by every session through a bounded cache."""
+    try:
+        return _solve_by_key(solve_key(sc))
+    except _Retry as r:
+        return r.solution
+
+
+def solve_many(scenarios: Mapping[str, Scenario]) -> dict[str, Any]:
+    """Solve several scenarios at once (they run in parallel on the workers)."""
+    out: dict[str, Any] = {}
+    threads = []
+    for label, sc in scenarios.items():
+        def run(label=label, sc=sc):
+            out[label] = solve_cached(sc)
+        threads.append(threading.Thread(target=run, daemon=True))
+    if len(threads) == 1:
+        threads[0].run()
+    else:
+        from streamlit.runtime.scriptrunner import add_script_run_ctx
+        for t in threads:
+            add_script_run_ctx(t)
+            t.start()
+        for t in threads:
+            t.join()
+    return {label: out[label] for label in scenarios}
+
+
+# ------------------------------------------------------------------ background jobs
+@dataclass
+class Job:
+    """A payload search or stiffness study running in the background, shared by sessions.
+
+    ``steps`` holds the progress events received so far; ``watchers`` the sessions that
+    show it.  A job is cancelled when its last watcher presses Stop.
+    """
+
+    kind: str
+    key: str
+    label: str
+    future: Future
+    events: Any
+    cancel: Any
+    started: float = field(default_factory=time.time)
+    steps: list = field(default_factory=list)
+    total: int | None = None
+    watchers: set = field(default_factory=set)
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    stop_requested: bool = False
+
+    def poll(self) -> None:
+        """Move the progress events that arrived into ``steps``."""
+        with self.lock:
+            while True:
+                try:
+                    event = self.events.get_nowait()
+                except queue.Empty:
+                    break
+                except (EOFError, OSError, BrokenPipeError):
+                    break
+                if event[0] == "step":
+                    self.steps.append(event[1])
+                elif event[0] == "point":
+                    self.total = event[2]
+                    self.steps.append(event[3])
+
+    def __post_init__(self) -> None:
+        self.ended: float | None = None
+        self.future.add_done_callback(lambda _: setattr(self, "ended", time.time()))
+
+    def done(self) -> bool:
+        return self.future.done()
+
+    def elapsed(self) -> float:
+        return time.time() - self.started
+
+    def duration(self) -> float:
+        """Seconds from start to end (or until now while it runs)."""
+        return (self.ended or time.time()) - self.started
+
+    def outcome(self) -> tuple[Any, str | None]:
+        """(result, None) or (None, plain-language error) once done."""
+        if not self.future.done():
+            return None, None
+        exc = self.future.exception()
+        if exc is None:
+            return self.future.result(), None
+        if isinstance(exc, BrokenProcessPool):
+            return None, ("the worker process stopped unexpectedly (out of memory?); "
+                          "run it again")
+        return None, f"{type(exc).__name__}: {exc}"
+
+
+@st.cache_resource(show_spinner=False)
+def _registry() -> dict[str, Any]:
+    return {"jobs": OrderedDict(), "lock": threading.RLock(), "manager": None}
+
+
+def _manager() -> Any:
+    reg = _registry()
+    with reg["lock"]:
+        if reg["manager"] is None:
+            _install_spawn_guard()
+            reg["manager"] = multiprocessing.get_context("spawn").Manager()
+        return reg["manager"]
+
+
+def _session_id() -> str:
+    init()
+    return st.session_state[_K + "session"]
+
+
+def _shared_job(key: str, make: Callable[[], Job]) -> Job:
+    """The running or finished job of this key, or a new one (bounded registry)."""
+    reg = _registry()
+    with reg["lock"]:
+        job = reg["jobs"].get(key)
+        if job is not None and job.done():
+            result, error = job.outcome()
+            if error is not None or getattr(result, "cancelled", False):
+                job = None
+        if job is None:
+            job = make()
+            reg["jobs"][key] = job
+            while len(reg["jobs"]) > _KEEP_JOBS:
+                old_key, old = next(iter(reg["jobs"].items()))
+                if not old.done():
+                    break
+                reg["jobs"].pop(old_key)
+        reg["jobs"].move_to_end(key)
+        job.watchers.add(_session_id())
+        return job
+
+
+def start_payload_job(sc: Scenario, method: str) -> Job:
+    """Start (or join) the maximum-payload search of ``sc`` by ``method`` in a worker."""
+    key = f"payload|{method}|{solve_key(sc)}"
+
+    def make() -> Job:
+        if WORKERS > 0:
+            m = _manager()
+            events, cancel = m.Queue(), m.Event()
+        else:
+            events, cancel = queue.Queue(), threading.Event()
+        future = _submit("jobs", _payload_task, solve_key(sc), method, events, cancel,
+                         PAYLOAD_BUDGET)
+        return Job("payload", key, method, future, events, cancel)
+
+    job = _shared_job(key, make)
+    st.session_state[_K + "job.payload"] = job
+    return job
+
+
+def start_study_job(sc: Scenario) -> Job:
+    """Start (or join) the stiffness study of ``sc``: a thread here, its solves on the workers."""
+    key = f"study|{solve_key(sc)}"
+
+    def make() -> Job:
+        from .stiffness import stiffness_study
+        events: queue.Queue = queue.Queue()
+        cancel = threading.Event()
+        executor = _PortableExecutor("jobs")
+
+        def run() -> Any:
+            return stiffness_study(sc, executor=executor, cancel=cancel,
+                                   progress=lambda done, total, point: events.put(
+                                       ("point", done, total, point)))
+
+        runner = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-study")
+        future = runner.submit(run)
+        runner.shutdown(wait=False)
+        return Job("study", key, "stiffness study", future, events, cancel, total=sc.study_n)
+
+    job = _shared_job(key, make)
+    st.session_state[_K + "job.study"] = job
+    return job
+
+
+def session_job(kind: str) -> Job | None:
+    """The job this session started last for ``kind`` ("payload" or "study")."""
+    return st.session_state.get(f"{_K}job.{kind}")
+
+
+def stop_job(job: Job) -> None:
+    """This session stops watching; the job is cancelled if nobody else watches it."""
+    job.watchers.discard(_session_id())
+    if not job.watchers:
+        job.stop_requested = True
+        try:
+            job.cancel.set()
+        except (EOFError, OSError, BrokenPipeError):
+            pass
+        reg = _registry()
+        with reg["lock"]:
+            if reg["jobs"].get(job.key) is job:
+                reg["jobs"].pop(job.key)
+
+
+def forget_job(kind: str) -> None:
+    st.session_state.pop(f"{_K}job.{kind}", None)
+
+
+def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], Any]) -> bool:
+    """Run and Stop buttons of a background job; returns whether the job was running.
+
+    Run calls ``start`` (which starts or joins the job) and reruns, so that Stop is enabled
+    at once; Stop detaches this session and cancels the job if nobody else watches it.
+    """
+    job = session_job(kind)
+    running = job is not None and not job.done()
+    c1, c2, _ = st.columns([1, 1, 3])
+    if c1.button(run_label, type="primary", disabled=running, key=f"{_K}{kind}.run"):
+        start()
+        st.rerun()
+    if c2.button("Stop", disabled=not running, key=f"{_K}{kind}.stop", help=stop_help) \
+            and job is not None:
+        stop_job(job)
+        st.info("Stopping …")
+    return running
+
+
+def follow_job(job: Job, running: bool, progress: Callable[[Job], tuple[float, str]],
+               table: Callable[[list], Any]) -> Any:
+    """Show a progress bar and the step table until ``job`` ends; returns the table's slot.
+
+    Reruns once when a job that was running at the start of this run ends, so that the
+    buttons drawn above are redrawn.
+    """
+    bar = st.progress(0.0)
+    log = st.empty()
+    while True:
+        job.poll()
+        if job.done():
+            if running:
+                st.rerun()
+            bar.progress(1.0, text=f"finished after {job.duration():.0f} s")
+            return log
+        bar.progress(*progress(job))
+        if job.steps:
+            log.dataframe(table(job.steps), width="stretch", hide_index=True)
+        time.sleep(0.4)

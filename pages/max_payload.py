@@ -1,0 +1,206 @@
+"""Maximum payload: the paper's search (Fig. 3), the robust feasibility limit, a direct check."""
+import hashlib
+import math
+
+import pandas as pd
+import streamlit as st
+
+from flexjoint import charts, export, ui
+from flexjoint.payload import PAPER_RESULTS as PAPER
+
+ui.require_router()
+
+METHODS = {
+    "paper": "Paper's algorithm (Fig. 3): raise the payload while the BVP converges",
+    "robust": "Robust: the feasibility limit (payload as an unknown, certified bracket)",
+    "direct": "Check with a second method: direct transcription solved by IPOPT",
+}
+
+st.title("Maximum payload")
+st.markdown(
+    "The **maximum payload** is the largest tip mass the arm can carry from the start to the "
+    "end pose in the final time tf without any motor torque leaving its bounds (section 2-5 of "
+    "the paper). The paper finds it with the algorithm of Fig. 3: start from a small payload, "
+    "raise it by a step while the boundary value problem still converges, halve the step when "
+    "it does not, and stop when the step is below the accuracy e. Case 4-2 of the paper "
+    "(k = 5000 N·m/rad, constant bounds ±104 N·m) reports **11.3 kg** with least-effort "
+    "weights and **11.1 kg** with least-vibration weights.")
+
+ui.scenario_panel()
+sc = ui.scenario()
+
+st.markdown(
+    f"**This search:** {ui.md(sc.title)} — stiffness {sc.k[0]:g}, {sc.k[1]:g} N·m/rad; "
+    f"{'constant bounds ±' + format(sc.tau_s[0], 'g') + ' N·m' if sc.bounds == 'constant' else 'speed–torque bounds (eq. 36)'}; "
+    f"tf = {sc.tf:g} s; weights: {ui.weighting_of(sc)}. Paper's algorithm: start "
+    f"{sc.search_start:g} kg, step {sc.search_step:g} kg, accuracy e = {sc.search_accuracy:g} kg, "
+    f"BVP tolerance ε = {sc.tol:g} (change them in the Scenario panel).")
+
+method = st.radio("Method", list(METHODS), format_func=METHODS.get, key="fj.payload.method")
+
+def start():
+    st.session_state.pop("fj.payload.both_result", None)
+    ui.start_payload_job(sc, method)
+
+
+running = ui.job_buttons("payload", "Find the maximum payload",
+                         "Stops after the step that is running; the best payload so far is kept.",
+                         start)
+job = ui.session_job("payload")
+
+
+def step_rows(steps):
+    rows = []
+    for s in steps:
+        row = {"step": s.index, "payload (kg)": s.payload,
+               "converged": "yes" if s.converged else "no",
+               "time (s)": s.wall_time, "mesh nodes": s.nodes, "message": s.message}
+        if isinstance(getattr(s, "step", None), float) and math.isfinite(s.step):
+            row["step size (kg)"] = s.step
+        ub = getattr(s, "upper_bound", float("nan"))
+        if isinstance(ub, float) and math.isfinite(ub):
+            row["upper bound (kg)"] = ub
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def progress_of(job, sc):
+    """Fraction done (a guess from the step sizes or the bracket) and a text."""
+    steps = job.steps
+    elapsed = job.elapsed()
+    if not steps:
+        return 0.02, f"starting … {elapsed:.0f} s"
+    last = steps[-1]
+    if job.label == "paper":
+        s0, e = sc.search_step, sc.search_accuracy
+        step = last.step if math.isfinite(last.step) and last.step > 0 else s0
+        frac = math.log(s0 / step) / math.log(s0 / e) if s0 > e else 1.0
+        text = (f"step {last.index}: {last.payload:.3f} kg "
+                f"{'converged' if last.converged else 'did not converge'}; step size "
+                f"{step:.3g} kg (stops below {e:g}) — {elapsed:.0f} s")
+    elif job.label == "robust":
+        ub = getattr(last, "upper_bound", float("nan"))
+        if math.isfinite(ub) and last.payload > 0:
+            gap0 = max((getattr(steps[0], "upper_bound", ub) - steps[0].payload)
+                       / max(steps[0].payload, 1e-9), 2e-3)
+            gap = max((ub - last.payload) / last.payload, 1e-6)
+            frac = math.log(gap0 / gap) / math.log(gap0 / 1e-3)
+            text = (f"continuation step {last.index}: between {last.payload:.3f} and "
+                    f"{ub:.3f} kg — {elapsed:.0f} s")
+        else:
+            frac = 0.1
+            text = f"step {last.index}: {last.payload:.3f} kg — {elapsed:.0f} s"
+    else:
+        frac = min(0.9, elapsed / 60)
+        text = f"solving the nonlinear program … {elapsed:.0f} s"
+    return min(max(frac, 0.02), 0.99), text
+
+
+if job is not None:
+    st.header("Search")
+    st.caption(f"Method: {METHODS.get(job.label, job.label)}")
+    log = ui.follow_job(job, running, lambda job: progress_of(job, sc), step_rows)
+    result, error = job.outcome()
+    if job.steps:
+        log.dataframe(step_rows(job.steps), width="stretch", hide_index=True)
+    if error is not None:
+        st.error(f"The search failed: {ui.md(error)}", icon=":material/warning:")
+        st.stop()
+    found = result.payload
+    if result.cancelled:
+        st.warning(f"Stopped. Best payload so far: **{found:.3f} kg**.", icon=":material/stop_circle:")
+    st.header("Result")
+    m1, m2, m3, m4 = st.columns(4)
+    m1.metric("maximum payload found", f"{found:.2f} kg" if result.success else "none",
+              help=f"method: {result.method}; {result.wall_time:.1f} s")
+    m2.metric("paper, least effort", f"{PAPER['least effort']} kg",
+              delta=f"{found - PAPER['least effort']:+.2f} kg" if result.success else None,
+              delta_color="off")
+    m3.metric("paper, least vibration", f"{PAPER['least vibration']} kg",
+              delta=f"{found - PAPER['least vibration']:+.2f} kg" if result.success else None,
+              delta_color="off")
+    m4.metric("search time", f"{result.wall_time:.1f} s",
+              help=f"{len(result.history)} steps")
+    st.markdown(f"**Why it stopped:** {ui.md(result.reason)}")
+    numbers = {k: v for k, v in (result.details or {}).items()
+               if isinstance(v, (int, float)) and not isinstance(v, bool)}
+    if numbers:
+        st.caption("Details: " + ui.md(", ".join(f"{k} = {v:.6g}" for k, v in numbers.items())))
+    if sc.k != (5000.0, 5000.0) or sc.bounds != "constant":
+        st.caption("Your scenario is not the paper's case 4-2 (k = 5000 N·m/rad, constant "
+                   "bounds), so its numbers are not directly comparable.")
+    st.info(
+        "**One number for both weightings.** Whether a torque history inside the bounds "
+        "exists that carries the payload does not depend on the weights of the cost: the "
+        "weights only choose *which* admissible motion is the optimum. So the true maximum is "
+        "the same for least effort and least vibration. The paper's two values (11.3 and "
+        "11.1 kg) come from where its indirect search stopped converging: near the limit the "
+        "boundary value problem gets hard, and harder with the vibration weights. Compare the "
+        "paper's algorithm with the robust search and the direct method here.", icon=":material/lightbulb:")
+
+    st.subheader("Search history")
+    ui.show_chart(charts.search_history(result, {f"{k} (paper)": v for k, v in PAPER.items()}),
+                  "payload_search", "fig.search")
+    ui.download("CSV: search steps", lambda: export.records_csv(result.history),
+                f"payload_search_{result.method}.csv", "text/csv", key="csv.search")
+
+    st.header("Trajectories at the maximum (Figs. 9–11)")
+    if result.solution is not None and result.solution.t.size:
+        st.caption(f"The trajectory the {result.method} search ended on "
+                   f"({result.solution.payload:.3f} kg).")
+    default = math.floor(max(found, 0.0) * 100) / 100 if result.success else sc.payload
+    c1, c2 = st.columns([1, 2])
+    payload = c1.number_input("payload for both weightings (kg)", value=float(default),
+                              step=0.05, format="%g", key=f"fj.payload.at.{job.key[-12:]}",
+                              help="Solves least effort and least vibration at this payload. "
+                                   "Right at the limit a solve may not converge: try a little "
+                                   "less.")
+    if c2.button("Solve both weightings at this payload", key="fj.payload.both"):
+        try:
+            base = sc.replace(payload=payload)
+        except Exception as exc:  # a ScenarioError naming payload.mass
+            ui.show_error(exc)
+        else:
+            scen = {name: ui.with_weighting(base, name) for name in ui.WEIGHTINGS}
+            with st.spinner("Solving both weightings …"):
+                sols = ui.solve_many(scen)
+            token = hashlib.sha256("".join(ui.solve_key(s) for s in scen.values())
+                                   .encode()).hexdigest()
+            st.session_state["fj.payload.both_result"] = {"cases": sols, "token": token,
+                                                   "payload": payload}
+    both = st.session_state.get("fj.payload.both_result")
+    cases = {}
+    if both is not None:
+        for label, sol in both["cases"].items():
+            if sol.success:
+                st.success(f"**{label}** at {both['payload']:g} kg: {sol.message}.", icon=":material/check_circle:")
+            else:
+                st.warning(f"**{label}** at {both['payload']:g} kg: {sol.message}.", icon=":material/warning:")
+        cases = {f"{k}, {both['payload']:g} kg": v for k, v in both["cases"].items()
+                 if v.t.size}
+        token = both["token"]
+    elif result.solution is not None and result.solution.t.size:
+        cases = {f"{result.method} search, {result.solution.payload:.2f} kg": result.solution}
+        token = f"search|{job.key}"
+    if cases:
+        def build():
+            out = {}
+            for j in (1, 2):
+                out[f"deflection_{j}"] = charts.time_series(cases, "deflection", j, figure="")
+                out[f"torque_{j}"] = charts.torque(cases, j, figure="")
+                out[f"motor_speed_{j}"] = charts.time_series(cases, "motor_speed", j, figure="")
+            return out
+
+        specs = ui.chart_specs(token, build)
+        for name, title in (("torque", "Torques and bounds"), ("deflection", "Joint deflections"),
+                            ("motor_speed", "Motor speeds")):
+            ui.chart_pair(specs, name, "max_payload_", title)
+        cols = st.columns(len(cases))
+        for i, (label, sol) in enumerate(cases.items()):
+            with cols[i]:
+                ui.download(f"CSV: {label}", lambda sol=sol: export.solution_csv(sol),
+                            f"max_payload_{i + 1}.csv", "text/csv", key=f"csv.mp.{i}")
+else:
+    st.info("Choose a method and press **Find the maximum payload**. The paper's algorithm "
+            "and the robust search take from a few seconds to a few minutes; you can stop "
+            "them at any time. For the paper's numbers pick the preset 'Case 4-2'.")

@@ -1,0 +1,190 @@
+"""Single solve: edit the scenario, solve the optimal-control problem, see the paper's figures."""
+import hashlib
+import math
+
+import pandas as pd
+import streamlit as st
+
+from flexjoint import charts, export, ui
+
+ui.require_router()
+
+st.title("Single solve")
+st.markdown(
+    "One optimal point-to-point motion: Pontryagin's conditions (8 states, 8 costates, "
+    "eqs. 29–36) solved as a boundary value problem by collocation. Change the values, then "
+    "press **Solve** — nothing is computed while you type. Identical scenarios are solved "
+    "once and shared by everyone using the app.")
+
+ui.scenario_panel()
+ui.weighting_buttons()
+overlay = st.checkbox(
+    "Overlay least effort and least vibration (solves the same scenario with both weightings)",
+    key="fj.overlay",
+    help="least effort: W1 = W2 = 0; least vibration: W1 = diag(1), W2 = diag(1, 1, 100, 100) "
+         "(case 4-1 of the paper). Takes effect on the next Solve.")
+submitted, sc = ui.quick_editor("Solve")
+
+HINTS = {
+    1: "Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "
+       "mesh cap (solver.max_nodes in the Scenario panel).",
+    2: "Try a smaller payload or a longer final time: the torques are on their bounds too long.",
+    3: "Loosen solver.tol in the Scenario panel.",
+    4: "Try a smaller payload, a longer final time or a smaller step between start and end.",
+    5: "The solve took too long. Try a looser tolerance or a smaller payload; when many people "
+       "solve at once, try again in a minute.",
+    6: "Loosen solver.bc_tol or raise solver.max_nodes in the Scenario panel.",
+}
+
+
+def cases_for(sc, overlay):
+    current = ui.weighting_of(sc)
+    if not overlay:
+        return {current: sc}
+    cases = {}
+    if current == "custom weights":
+        cases["custom weights"] = sc
+    for name in ui.WEIGHTINGS:
+        cases[name] = ui.with_weighting(sc, name)
+    return cases
+
+
+if submitted and sc is not None:
+    scenarios = cases_for(sc, overlay)
+    with st.spinner(f"Solving {len(scenarios)} problem(s) … a first solve takes from under a "
+                    "second to about half a minute"):
+        solutions = ui.solve_many(scenarios)
+    token = hashlib.sha256("\n".join(label + "\n" + ui.solve_key(s)
+                                     for label, s in scenarios.items()).encode()).hexdigest()
+    st.session_state["fj.solve.result"] = {"cases": solutions, "token": token,
+                                           "scenario": sc}
+
+result = st.session_state.get("fj.solve.result")
+if result is None:
+    st.info("Press **Solve** to compute the optimal motion of the current scenario.")
+    st.stop()
+
+solutions = result["cases"]
+if result["scenario"] != ui.scenario():
+    st.caption("The results below are of the scenario as it was when you last pressed Solve.")
+
+st.header("Result")
+for label, sol in solutions.items():
+    if sol.success:
+        st.success(f"**{label}**: {sol.message}.", icon=":material/check_circle:")
+    else:
+        st.warning(f"**{label}**: {sol.message}. {HINTS.get(sol.status, '')}"
+                   + (" The curves below are the solver's last iterate, not an optimum."
+                      if sol.t.size else ""), icon=":material/warning:")
+
+
+def deg(x):
+    return math.degrees(x)
+
+
+def metrics_table(solutions):
+    rows = {}
+    for label, sol in solutions.items():
+        d5, d7 = sol.peak_deflection if sol.t.size else (math.nan, math.nan)
+        rows[label] = {
+            "converged": "yes" if sol.success else f"no (status {sol.status})",
+            "cost: total": sol.cost["total"],
+            "cost: effort ½∫(r1 u1² + r2 u2²) dt": sol.cost["effort"],
+            "cost: states ½∫Σ wi xi² dt": sol.cost["state"],
+            "peak deflection |x5| (deg)": deg(d5),
+            "peak deflection |x7| (deg)": deg(d7),
+            "RMS vibration (x5 … x8)": sol.vibration_rms if sol.t.size else math.nan,
+            "peak torque |u1|, |u2| (N·m)": ", ".join(f"{v:.1f}" for v in sol.peak_torque)
+            if sol.t.size else "",
+            "boundary-condition residual": sol.bc_residual,
+            "collocation residual (max RMS)": sol.collocation_residual,
+            "mesh nodes": sol.nodes,
+            "solve time (s, when first computed)": sol.wall_time,
+        }
+    frame = pd.DataFrame(rows)
+    return frame.map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
+
+
+first_label, first = next(iter(solutions.items()))
+cols = st.columns(6)
+cols[0].metric("converged", "yes" if first.success else "no", help=first.message)
+if first.t.size:
+    d5, d7 = first.peak_deflection
+    cols[1].metric("peak deflection |x5|", f"{deg(d5):.3f}°", help="joint 1")
+    cols[2].metric("peak deflection |x7|", f"{deg(d7):.3f}°", help="joint 2")
+    cols[3].metric("RMS vibration", f"{first.vibration_rms:.3g}",
+                   help="RMS over time of x5 … x8 together (rad and rad/s, as in the cost)")
+    cols[4].metric("cost (total)", f"{first.cost['total']:.4g}",
+                   help=f"effort {first.cost['effort']:.4g} + states {first.cost['state']:.4g}")
+cols[5].metric("solve time", f"{first.wall_time:.2f} s", help=f"{first.nodes} mesh nodes")
+st.caption(f"Metrics above: **{first_label}**. All cases:")
+st.table(metrics_table(solutions))
+
+shown = {label: sol for label, sol in solutions.items() if sol.t.size}
+if not shown:
+    st.stop()
+with_first_pass = False
+if any(s.first_pass is not None and s.first_pass.t.size for s in shown.values()):
+    with_first_pass = st.checkbox(
+        "Also show the first pass without the ramps of eq. 24 (its torques jump at t = 0 and tf)",
+        key="fj.first_pass")
+plot_cases = dict(shown)
+if with_first_pass:
+    for label, sol in shown.items():
+        if sol.first_pass is not None and sol.first_pass.t.size:
+            plot_cases[f"{label}, no ramps"] = sol.first_pass
+
+token = result["token"] + ("|first" if with_first_pass else "")
+
+
+def build():
+    out = {}
+    for q in ("deflection", "deflection_rate", "motor_speed", "link_angle"):
+        for j in (1, 2):
+            out[f"{q}_{j}"] = charts.time_series(plot_cases, q, j)
+    for j in (1, 2):
+        out[f"torque_{j}"] = charts.torque(plot_cases, j)
+    out["workspace"] = charts.workspace(shown)
+    out["arm"] = charts.arm_scrubber(shown)
+    out["costates"] = charts.costates(next(iter(shown.values())))
+    return out
+
+
+specs = ui.chart_specs(token, build)
+
+
+def pair(name, title, caption=""):
+    ui.chart_pair(specs, name, "", title, caption)
+
+
+pair("deflection", "Joint deflections x5, x7 (Fig. 5)",
+     "The spring twist between motor and link: what least-vibration weights reduce.")
+pair("deflection_rate", "Deflection rates x6, x8 (Fig. 6)")
+pair("motor_speed", "Motor speeds x2, x4 (Fig. 7)",
+     "With speed-dependent bounds the torque limit falls as the motor speeds up (eq. 36).")
+pair("torque", "Motor torques with their bounds (Fig. 8)")
+pair("link_angle", "Link angles θ1 = x1 + x5, θ3 = x3 + x7")
+
+st.subheader("The arm and its tip path")
+left, right = st.columns(2)
+with left:
+    ui.show_chart(specs["arm"], "arm_pose", "fig.arm")
+with right:
+    ui.show_chart(specs["workspace"], "tip_path", "fig.workspace")
+
+st.subheader("Costates x9 … x16")
+st.caption(f"Of **{next(iter(shown))}**. The costate of a state is the sensitivity of the "
+           "optimal cost to it; the torques follow from x10, x12, x14, x16 (eq. 34).")
+ui.show_chart(specs["costates"], "costates", "fig.costates")
+
+st.subheader("Downloads")
+cols = st.columns(len(shown) + 1)
+for i, (label, sol) in enumerate(shown.items()):
+    with cols[i]:
+        ui.download(f"CSV: {label} (all time series)", lambda sol=sol: export.solution_csv(sol),
+                    f"solve_{label.replace(' ', '_')}.csv", "text/csv", key=f"csv.{i}")
+with cols[-1]:
+    ui.download("Scenario (TOML)", lambda: export.scenario_toml(result["scenario"]),
+                f"{result['scenario'].name}.toml", "application/toml", key="toml.solved")
+st.caption("CSV columns: t (s); x1 … x8 and their costates; u1, u2 with their bounds (N·m); "
+           "link angles theta1, theta3; tip and elbow positions (m). Angles in radians.")

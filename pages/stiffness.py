@@ -1,0 +1,102 @@
+"""Stiffness study: maximum payload and vibration against joint stiffness, rigid arm as reference."""
+import math
+
+import numpy as np
+import pandas as pd
+import streamlit as st
+
+from flexjoint import charts, export, ui
+
+ui.require_router()
+
+st.title("Stiffness study")
+st.markdown(
+    "How much does joint flexibility cost? For several joint stiffnesses k (both joints "
+    "alike, log-spaced) the study finds the **maximum payload** (robust search, the "
+    "feasibility limit) and, at a fixed payload, the **peak deflections** and the **RMS "
+    "vibration** of the optimal motion. The **rigid arm** (k → ∞, motor inertia added to the "
+    "links) is the reference: as k grows the flexible arm should approach it. The paper "
+    "announces this comparison but does not print it.")
+
+ui.scenario_panel()
+sc = ui.scenario()
+values = np.geomspace(sc.study_k_min, sc.study_k_max, sc.study_n)
+st.markdown(
+    f"**This study:** {sc.study_n} stiffness values from {sc.study_k_min:g} to "
+    f"{sc.study_k_max:g} N·m/rad ({', '.join(f'{v:,.0f}' for v in values)}); fixed payload "
+    f"{sc.study_payload:g} kg for the vibration; weights: {ui.weighting_of(sc)}; "
+    f"{'constant' if sc.bounds == 'constant' else 'speed–torque'} bounds; tf = {sc.tf:g} s. "
+    "Change the range in the Scenario panel (Stiffness study).")
+
+running = ui.job_buttons("study", "Run the study",
+                         "Stops after the points that are running; finished points are kept.",
+                         lambda: ui.start_study_job(sc))
+job = ui.session_job("study")
+
+
+def point_rows(points):
+    rows = []
+    for p in points:
+        rigid = not math.isfinite(p.stiffness)
+        rows.append({
+            "stiffness (N·m/rad)": "rigid arm" if rigid else f"{p.stiffness:,.0f}",
+            "max payload (kg)": p.max_payload,
+            "peak |x5| (deg)": math.degrees(p.peak_deflection[0]) if not rigid else None,
+            "peak |x7| (deg)": math.degrees(p.peak_deflection[1]) if not rigid else None,
+            "RMS vibration": p.vibration_rms if not rigid else None,
+            "time (s)": p.wall_time,
+            "message": p.message,
+        })
+    return pd.DataFrame(rows)
+
+
+if job is None:
+    st.info("Press **Run the study**. Each stiffness is a maximum-payload search plus one "
+            "solve; the points run in parallel on the server's workers (about a minute).")
+    st.stop()
+
+st.header("Progress")
+
+
+def progress_of(job):
+    total = job.total or (sc.study_n + 1)
+    return (min(max(len(job.steps) / total, 0.02), 0.99),
+            f"{len(job.steps)} of {total} points (the rigid arm counts as one) — "
+            f"{job.elapsed():.0f} s")
+
+
+log = ui.follow_job(job, running, progress_of, point_rows)
+study, error = job.outcome()
+if error is not None:
+    st.error(f"The study failed: {ui.md(error)}", icon=":material/warning:")
+    st.stop()
+log.dataframe(point_rows(study.points), width="stretch", hide_index=True)
+if study.cancelled:
+    st.warning(f"Stopped: {len(study.points)} of {sc.study_n} stiffness values finished.",
+               icon=":material/stop_circle:")
+
+st.header("Results")
+m1, m2, m3 = st.columns(3)
+m1.metric("rigid arm: maximum payload", f"{study.rigid_max_payload:.2f} kg"
+          if math.isfinite(study.rigid_max_payload) else "not computed",
+          help=ui.md(getattr(study, "rigid_message", "")))
+ok = [p for p in study.points if math.isfinite(p.max_payload)]
+if ok:
+    stiffest = max(ok, key=lambda p: p.stiffness)
+    m2.metric(f"flexible, k = {stiffest.stiffness:,.0f}", f"{stiffest.max_payload:.2f} kg")
+m3.metric("study time", f"{study.wall_time:.0f} s")
+
+specs = ui.chart_specs(f"study|{job.key}|{len(study.points)}|{study.cancelled}", lambda: {
+    "payload": charts.payload_vs_stiffness(study),
+    "deflection": charts.deflection_vs_stiffness(study),
+    "vibration": charts.vibration_vs_stiffness(study),
+})
+ui.show_chart(specs["payload"], "max_payload_vs_stiffness", "fig.study.payload")
+left, right = st.columns(2)
+with left:
+    ui.show_chart(specs["deflection"], "deflection_vs_stiffness", "fig.study.deflection")
+with right:
+    ui.show_chart(specs["vibration"], "vibration_vs_stiffness", "fig.study.vibration")
+ui.download("CSV: the study (one row per stiffness)", lambda: export.table_csv(study.table()),
+            "stiffness_study.csv", "text/csv", key="csv.study")
+st.caption("CSV: stiffness in N·m/rad, payloads in kg, deflections in rad, rates in rad/s.")
