@@ -11,7 +11,7 @@ Kernels of the flexible arm (``Y = [x1..x8, x9..x16]``, shape (16, m); ``u`` sha
 ``control(Y, p) -> (u_star (2,m), du_star_dY (2,16,m), lower (2,m), upper (2,m), dlower_dY, dupper_dY)``
     eq. 34 and the bounds of eq. 22 (constant) or eq. 36 (speed–torque line on the motor speeds);
     one kernel per bound kind.
-``rhs(Y, u, p) -> F (16,m)``
+``rhs(Y, u, p) -> (F,)`` with ``F`` shape (16,m) (every kernel returns a tuple of its outputs)
     state equations (eq. 29) stacked on the exact costate equations ``ψ' = −∂H/∂x``.
 ``jac(Y, u, p) -> (dF_dY (16,16,m), dF_du (16,2,m))``
     analytic partial derivatives at fixed ``u``. The total Jacobian with the saturated control law is
@@ -246,4 +246,7 @@ def saturate(u_star, lower, upper):
 
 def total_jacobian(dF_dY, dF_du, du_dY):
     """Total Jacobian ``dF/dY = ∂F/∂Y + ∂F/∂u · du/dY`` for arrays ``(n,n,m)``, ``(n,2,m)``, ``(2,n,m)``."""
-    return dF_dY + np.einsum("iak,ajk->ijk", dF_du, du_dY)
+    out = dF_dY.copy()
+    for a in range(dF_du.shape[1]):  # two torques: plain broadcasting beats a generic einsum here
+        out += dF_du[:, a, None, :] * du_dY[a, None, :, :]
+    return out
