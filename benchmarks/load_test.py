@@ -1,0 +1,436 @@
+"""Load test: many real browser sessions against a real ``streamlit run app.py`` on localhost.
+
+    .venv/bin/python benchmarks/load_test.py --sessions 30 --searches 3
+
+What it does, bounded in count and time:
+
+1. starts ``streamlit run app.py --server.headless true`` on 127.0.0.1 and a free port
+   (user presets go to a temporary folder), waits for ``/_stcore/health``;
+2. opens ``--sessions`` browser sessions (one Chromium from ``/usr/bin/chromium``, one
+   context per session, at most ``--open-concurrency`` page loads at a time) on the
+   single-solve page and keeps them all open — every session is open at the same time before
+   any solve starts;
+3. each session presses **Solve** on the default preset and waits until the result is shown
+   (the ``converged`` metric); at most ``--concurrency`` sessions wait at once, so 2 cores
+   cope with the browsers' chart rendering;
+4. the first ``--searches`` sessions then go to the *Maximum payload* page (sidebar link, same
+   session), choose the robust method and press *Find the maximum payload*, and wait for the
+   ``maximum payload found`` metric;
+5. meanwhile a thread polls the health endpoint every 0.5 s and samples the server's resident
+   memory (its child processes — the solver workers — included) every 0.5 s.
+
+At the end (or at ``--timeout`` seconds, whichever is first) the browser and the server are
+stopped and a summary is printed: sessions started / finished / failed, p50 / p95 time to
+result, peak server RSS, health-check failures, total time.  The exit code is 0 when every
+session finished and no health check failed.
+"""
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import json
+import os
+import re
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.request
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import psutil
+
+ROOT = Path(__file__).resolve().parent.parent
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+SOLVE_BUTTON = "Solve"
+SOLVED_METRIC = "converged"
+PAYLOAD_PAGE_LINK = "Maximum payload"
+ROBUST_RADIO = "Robust: the feasibility limit"
+SEARCH_BUTTON = "Find the maximum payload"
+SEARCH_METRIC = "maximum payload found"
+
+
+# ----------------------------------------------------------------------------- server
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(port: int, log_path: Path, presets_dir: Path, workers: int | None) -> subprocess.Popen:
+    """``streamlit run app.py`` on 127.0.0.1:``port``, in its own process group."""
+    env = dict(os.environ, FLEXJOINT_USER_PRESETS=str(presets_dir), PYTHONUNBUFFERED="1")
+    if workers is not None:
+        env["FLEXJOINT_WORKERS"] = env["FLEXJOINT_APP_WORKERS"] = str(workers)
+    cmd = [sys.executable, "-m", "streamlit", "run", "app.py", "--server.headless", "true",
+           "--server.port", str(port), "--server.address", "127.0.0.1",
+           "--server.fileWatcherType", "none", "--browser.gatherUsageStats", "false"]
+    log = open(log_path, "wb")  # noqa: SIM115 - closed with the process
+    return subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+
+
+def stop_server(proc: subprocess.Popen) -> None:
+    """Terminate the server's process group (the server and its workers), then kill it."""
+    if proc.poll() is not None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(5)
+
+
+def health(url: str, timeout: float = 2.0) -> bool:
+    try:
+        with urllib.request.urlopen(url, timeout=timeout) as r:  # noqa: S310 - localhost only
+            return r.status == 200
+    except Exception:  # noqa: BLE001 - any failure is a failed check
+        return False
+
+
+def wait_healthy(url: str, proc: subprocess.Popen, timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            return False
+        if health(url, 1.0):
+            return True
+        time.sleep(0.25)
+    return False
+
+
+class Monitor(threading.Thread):
+    """Every ``interval`` s: one health check and one RSS sample of the server and its children."""
+
+    def __init__(self, url: str, pid: int, interval: float = 0.5):
+        super().__init__(daemon=True, name="load-monitor")
+        self.url, self.interval = url, interval
+        self.proc = psutil.Process(pid)
+        self.checks = self.failures = 0
+        self.worst_latency = 0.0
+        self.peak_rss = self.last_rss = 0
+        self.peak_processes = 0
+        self.server_cpu: dict[int, float] = {}   # pid -> CPU seconds (last seen)
+        self.client_cpu: dict[int, float] = {}   # browsers and the Playwright driver
+        self.stop_event = threading.Event()
+
+    def cpu(self) -> None:
+        """CPU seconds so far of the server tree and of this test's own children (the browser)."""
+        try:
+            server = [self.proc, *self.proc.children(recursive=True)]
+        except psutil.Error:
+            server = []
+        server_pids = {p.pid for p in server}
+        try:
+            client = [p for p in psutil.Process().children(recursive=True) if p.pid not in server_pids]
+        except psutil.Error:
+            client = []
+        for group, store in ((server, self.server_cpu), (client, self.client_cpu)):
+            for p in group:
+                with contextlib.suppress(psutil.Error):
+                    t = p.cpu_times()
+                    store[p.pid] = t.user + t.system
+
+    def rss(self) -> tuple[int, int]:
+        total, n = 0, 0
+        try:
+            procs = [self.proc, *self.proc.children(recursive=True)]
+        except psutil.Error:
+            return 0, 0
+        for p in procs:
+            with contextlib.suppress(psutil.Error):
+                total += p.memory_info().rss
+                n += 1
+        return total, n
+
+    def run(self) -> None:
+        while not self.stop_event.is_set():
+            t0 = time.monotonic()
+            ok = health(self.url, timeout=max(2.0, self.interval * 4))
+            latency = time.monotonic() - t0
+            self.checks += 1
+            self.failures += not ok
+            self.worst_latency = max(self.worst_latency, latency)
+            self.last_rss, n = self.rss()
+            self.peak_rss = max(self.peak_rss, self.last_rss)
+            self.peak_processes = max(self.peak_processes, n)
+            if self.checks % 4 == 1:
+                self.cpu()
+            self.stop_event.wait(max(0.0, self.interval - (time.monotonic() - t0)))
+
+
+# ----------------------------------------------------------------------------- sessions
+@dataclass
+class Session:
+    index: int
+    search: bool
+    started: bool = False
+    opened: bool = False
+    finished: bool = False
+    error: str = ""
+    open_time: float = float("nan")       # goto → Solve button visible, s
+    solve_time: float = float("nan")      # Solve click → result shown, s
+    search_time: float = float("nan")     # search click → result shown, s
+    solve_metric: str = ""                # the "solve time" metric (same everywhere if shared)
+    payload: str = ""                     # the "maximum payload found" metric
+    phases: list = field(default_factory=list)  # (what, seconds since the test started)
+
+    def mark(self, what: str, t0: float) -> None:
+        self.phases.append((what, round(time.monotonic() - t0, 2)))
+
+
+ERROR_SELECTOR = '[data-testid="stException"], [data-testid="stAlertContentError"]'
+
+
+async def metric_value(page, label: str, timeout_ms: float) -> str:
+    """Wait for the ``st.metric`` labelled ``label`` and return its value text.
+
+    Raises RuntimeError as soon as the page shows an exception or an error box instead.
+    """
+    metric = page.locator('[data-testid="stMetric"]').filter(
+        has=page.locator('[data-testid="stMetricLabel"]', has_text=re.compile(rf"^\s*{re.escape(label)}\s*$")))
+    value = metric.first.locator('[data-testid="stMetricValue"]')
+    error = page.locator(ERROR_SELECTOR).first
+    await value.or_(error).first.wait_for(state="visible", timeout=timeout_ms)
+    await check_no_exception(page)
+    return (await value.inner_text()).strip()
+
+
+async def check_no_exception(page) -> None:
+    errors = page.locator(ERROR_SELECTOR)
+    if await errors.count():
+        text = " ".join((await errors.first.inner_text()).split())
+        raise RuntimeError(f"the page shows an error: {text[:150]}")
+
+
+async def run_session(s: Session, browser, base: str, gates: dict, deadline: float, all_open: asyncio.Event,
+                      counters: dict) -> None:
+    origin = counters["origin"]
+    left_ms = lambda: max(1000.0, (deadline - time.monotonic()) * 1000.0)  # noqa: E731
+    context = await browser.new_context(viewport={"width": 1280, "height": 900})
+    try:
+        page = await context.new_page()
+        s.started = True
+        async with gates["open"]:
+            t0 = time.monotonic()
+            await page.goto(f"{base}/single_solve", wait_until="domcontentloaded", timeout=left_ms())
+            button = page.get_by_role("button", name=SOLVE_BUTTON, exact=True)
+            await button.wait_for(state="visible", timeout=left_ms())
+            s.open_time = time.monotonic() - t0
+        s.opened = True
+        s.mark("opened", origin)
+        counters["open"] += 1
+        counters["peak_open"] = max(counters["peak_open"], counters["open"])
+        if counters["open"] + counters["failed_before_open"] >= counters["total"]:
+            all_open.set()
+        await asyncio.wait_for(all_open.wait(), timeout=max(1.0, deadline - time.monotonic()))
+
+        async with gates["work"]:
+            s.mark("solve clicked", origin)
+            t0 = time.monotonic()
+            await button.click()
+            value = await metric_value(page, SOLVED_METRIC, left_ms())
+            s.solve_time = time.monotonic() - t0
+            await check_no_exception(page)
+            if value != "yes":
+                raise RuntimeError(f"the solve did not converge (converged = {value!r})")
+            s.solve_metric = await metric_value(page, "solve time", 5000)
+            s.mark("solve shown", origin)
+
+        if s.search:
+            async with gates["work"]:
+                await page.get_by_test_id("stSidebarNav").get_by_role(
+                    "link", name=PAYLOAD_PAGE_LINK).click(timeout=left_ms())
+                await page.get_by_text(ROBUST_RADIO).click(timeout=left_ms())
+                s.mark("robust chosen", origin)
+                t0 = time.monotonic()
+                await page.get_by_role("button", name=SEARCH_BUTTON).click(timeout=left_ms())
+                s.payload = await metric_value(page, SEARCH_METRIC, left_ms())
+                s.search_time = time.monotonic() - t0
+                s.mark("search shown", origin)
+                await check_no_exception(page)
+                if not s.payload.endswith("kg"):
+                    raise RuntimeError(f"the search found no payload ({SEARCH_METRIC} = {s.payload!r})")
+        s.finished = True
+    except Exception as exc:  # noqa: BLE001 - a failed session is counted, not fatal
+        s.error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"[:200]
+        s.mark("failed", origin)
+        if not s.opened:
+            counters["failed_before_open"] += 1
+            if counters["open"] + counters["failed_before_open"] >= counters["total"]:
+                all_open.set()
+    finally:
+        counters["open"] -= s.opened
+        with contextlib.suppress(Exception):
+            await context.close()
+
+
+async def drive(base: str, sessions: list[Session], args, deadline: float) -> dict:
+    from playwright.async_api import async_playwright
+
+    counters = {"open": 0, "peak_open": 0, "failed_before_open": 0, "total": len(sessions),
+                "origin": time.monotonic()}
+    all_open = asyncio.Event()
+    gates = {"open": asyncio.Semaphore(args.open_concurrency), "work": asyncio.Semaphore(args.concurrency)}
+    async with async_playwright() as pw:
+        browser = await pw.chromium.launch(executable_path=args.chromium, headless=True, args=CHROMIUM_ARGS)
+        try:
+            tasks = [asyncio.create_task(run_session(s, browser, base, gates, deadline, all_open, counters))
+                     for s in sessions]
+            done, pending = await asyncio.wait(tasks, timeout=max(1.0, deadline - time.monotonic()))
+            for t in pending:
+                t.cancel()
+            for s in sessions:
+                if not s.finished and not s.error:
+                    s.error = "timed out (overall --timeout)"
+        finally:
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(browser.close(), 20)
+    return counters
+
+
+# ----------------------------------------------------------------------------- report
+def percentile(values: list[float], q: float) -> float:
+    v = sorted(x for x in values if x == x)
+    if not v:
+        return float("nan")
+    k = (len(v) - 1) * q
+    lo, hi = int(k), min(int(k) + 1, len(v) - 1)
+    return v[lo] + (v[hi] - v[lo]) * (k - lo)
+
+
+def summary(sessions: list[Session], mon: Monitor, counters: dict, total: float, startup: float) -> dict:
+    solves = [s.solve_time for s in sessions]
+    searches = [s.search_time for s in sessions if s.search]
+    opens = [s.open_time for s in sessions]
+    return {
+        "sessions": len(sessions),
+        "started": sum(s.started for s in sessions),
+        "finished": sum(s.finished for s in sessions),
+        "failed": sum(not s.finished for s in sessions),
+        "peak_open_sessions": counters.get("peak_open", 0),
+        "open_p50_s": percentile(opens, 0.5), "open_p95_s": percentile(opens, 0.95),
+        "solve_p50_s": percentile(solves, 0.5), "solve_p95_s": percentile(solves, 0.95),
+        "solve_max_s": max((x for x in solves if x == x), default=float("nan")),
+        "searches": len(searches), "searches_finished": sum(s.finished for s in sessions if s.search),
+        "search_p50_s": percentile(searches, 0.5), "search_p95_s": percentile(searches, 0.95),
+        "distinct_solve_time_metrics": sorted({s.solve_metric for s in sessions if s.solve_metric}),
+        "payloads_found": sorted({s.payload for s in sessions if s.payload}),
+        "peak_server_rss_mib": mon.peak_rss / 2 ** 20, "final_server_rss_mib": mon.last_rss / 2 ** 20,
+        "peak_server_processes": mon.peak_processes,
+        "health_checks": mon.checks, "health_failures": mon.failures,
+        "worst_health_latency_s": mon.worst_latency,
+        "server_cpu_s": sum(mon.server_cpu.values()), "browser_cpu_s": sum(mon.client_cpu.values()),
+        "server_startup_s": startup, "total_s": total,
+        "errors": sorted({s.error for s in sessions if s.error}),
+    }
+
+
+def print_summary(r: dict) -> None:
+    print(f"sessions started / finished / failed: {r['started']} / {r['finished']} / {r['failed']}"
+          f"  (of {r['sessions']}; {r['peak_open_sessions']} open at once at the peak)")
+    print(f"time to open the single-solve page: p50 {r['open_p50_s']:.2f} s, p95 {r['open_p95_s']:.2f} s")
+    print(f"time to result, single solve:       p50 {r['solve_p50_s']:.2f} s, p95 {r['solve_p95_s']:.2f} s, "
+          f"max {r['solve_max_s']:.2f} s")
+    if r["searches"]:
+        print(f"time to result, robust search:      p50 {r['search_p50_s']:.2f} s, p95 {r['search_p95_s']:.2f} s "
+              f"({r['searches_finished']} of {r['searches']} finished; found {', '.join(r['payloads_found']) or '-'})")
+    print(f"'solve time' metric across sessions: {', '.join(r['distinct_solve_time_metrics']) or '-'} "
+          f"(one value = the scenario was computed once and shared)")
+    print(f"peak server RSS (server + workers): {r['peak_server_rss_mib']:.0f} MiB "
+          f"(at the end {r['final_server_rss_mib']:.0f} MiB; up to {r['peak_server_processes']} processes)")
+    print(f"health-check failures: {r['health_failures']} of {r['health_checks']} "
+          f"(slowest answer {r['worst_health_latency_s']:.2f} s)")
+    print(f"CPU time used: server and workers {r['server_cpu_s']:.0f} s, browsers {r['browser_cpu_s']:.0f} s "
+          f"(of {(os.cpu_count() or 1) * r['total_s']:.0f} core-seconds on {os.cpu_count()} cores)")
+    print(f"server start-up: {r['server_startup_s']:.1f} s; total time: {r['total_s']:.1f} s")
+    for e in r["errors"]:
+        print(f"  failure: {e}")
+
+
+def run(args) -> dict:
+    """Run the whole load test; returns the summary dict (also printed)."""
+    t_start = time.monotonic()
+    deadline = t_start + args.timeout
+    port = args.port or free_port()
+    base = f"http://127.0.0.1:{port}"
+    tmp = Path(tempfile.mkdtemp(prefix="flexjoint-load-"))
+    log_path = Path(args.server_log) if args.server_log else tmp / "server.log"
+    proc = start_server(port, log_path, tmp / "user_presets", args.workers)
+    # a hard stop whatever happens in the browser: kill the server at the deadline
+    killer = threading.Timer(args.timeout + 30, stop_server, args=(proc,))
+    killer.daemon = True
+    killer.start()
+    mon = None
+    counters: dict = {}
+    sessions = [Session(i, search=i < args.searches) for i in range(args.sessions)]
+    try:
+        if not wait_healthy(f"{base}/_stcore/health", proc, min(120.0, args.timeout)):
+            raise SystemExit(f"the server did not become healthy (log: {log_path})")
+        startup = time.monotonic() - t_start
+        mon = Monitor(f"{base}/_stcore/health", proc.pid)
+        mon.start()
+        counters = asyncio.run(drive(base, sessions, args, deadline))
+    finally:
+        if mon is not None:
+            mon.stop_event.set()
+            mon.join(5)
+        stop_server(proc)
+        killer.cancel()
+    result = summary(sessions, mon, counters, time.monotonic() - t_start, startup)
+    result["server_log"] = str(log_path)
+    print_summary(result)
+    if args.json:
+        Path(args.json).write_text(json.dumps({"summary": result, "sessions": [asdict(s) for s in sessions]},
+                                              indent=2, default=str))
+    return result
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--sessions", type=int, default=30, help="browser sessions (default 30)")
+    p.add_argument("--searches", type=int, default=3, help="sessions that also run a robust search (default 3)")
+    p.add_argument("--timeout", type=float, default=600.0, help="hard limit for the whole test, s (default 600)")
+    p.add_argument("--concurrency", type=int, default=6,
+                   help="sessions solving or searching at the same moment (default 6)")
+    p.add_argument("--open-concurrency", type=int, default=4, help="page loads at the same moment (default 4)")
+    p.add_argument("--port", type=int, default=0, help="server port (default: a free one)")
+    p.add_argument("--workers", type=int, default=None, help="solver worker processes of the app (default: the app's)")
+    p.add_argument("--chromium", default=CHROMIUM, help=f"browser executable (default {CHROMIUM})")
+    p.add_argument("--json", default="", help="also write the summary and every session to this JSON file")
+    p.add_argument("--server-log", default="", help="write the server's output here (default: a temporary file)")
+    args = p.parse_args(argv)
+    if not 1 <= args.sessions <= 100:
+        p.error("--sessions must be from 1 to 100")
+    if not 0 <= args.searches <= args.sessions:
+        p.error("--searches must be from 0 to --sessions")
+    if not 10 <= args.timeout <= 3600:
+        p.error("--timeout must be from 10 to 3600 s")
+    if args.concurrency < 1 or args.open_concurrency < 1:
+        p.error("--concurrency and --open-concurrency must be at least 1")
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    if not Path(args.chromium).exists():
+        print(f"no browser at {args.chromium}", file=sys.stderr)
+        return 2
+    r = run(args)
+    return 0 if r["failed"] == 0 and r["health_failures"] == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,587 @@
+"""Background jobs of the app: solves, payload searches and stiffness studies in worker processes.
+
+One :class:`JobRunner` per server (the app keeps it with ``st.cache_resource``) holds a
+:class:`concurrent.futures.ProcessPoolExecutor` of ``FLEXJOINT_WORKERS`` processes (default 2),
+so that a long computation of one session never freezes the pages of the others.  Each worker
+loads the compiled kernels once when it starts (:func:`_start_worker`).
+
+``runner.submit(kind, scenario_toml, **options)`` returns a :class:`Job`:
+
+================  ==============================================  ======================
+kind              runs in the worker                              default time budget
+================  ==============================================  ======================
+``"solve"``       :func:`flexjoint.solve.solve`                   60 s
+``"max_payload"`` :func:`flexjoint.payload.max_payload` (method)  300 s
+``"stiffness"``   :func:`flexjoint.stiffness.stiffness_study`,    300 s (whole study)
+                  its points one after another in the worker
+================  ==============================================  ======================
+
+Identical submissions (same kind, same scenario up to its ``[meta]`` texts, same options) share
+one job, so a scenario that thirty sessions solve is computed once; the map of jobs is bounded
+(oldest finished jobs are forgotten first).  Failed, cancelled and timed-out jobs are never
+shared: submitting again starts afresh.
+
+``job.result(timeout)`` returns a :class:`JobResult` — never raises: an exception in the worker,
+a worker that died or a job cancelled before it started all become a result with ``status`` and
+a plain-language ``message``.  ``job.progress`` is readable at any time (the search steps or
+study points received so far); ``job.cancel()`` stops a search or study between two of its
+steps, and a job that has not started at once.
+
+Results cross the process boundary as plain picklable objects: the package's result dataclasses
+with their scipy objects dropped (``Solution.sol = None``; see :func:`portable`).
+"""
+from __future__ import annotations
+
+import hashlib
+import multiprocessing
+import os
+import pickle
+import queue
+import threading
+import time
+from collections import OrderedDict
+from concurrent.futures import CancelledError, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field, fields, is_dataclass, replace
+from pathlib import Path
+from typing import Any, Callable
+
+# Only the standard library at import time: a worker imports this module before its
+# initializer runs, and the initializer limits the numeric libraries' threads first.
+
+__all__ = ["JobRunner", "Job", "JobResult", "Progress", "KINDS", "DEFAULT_BUDGETS", "portable",
+           "DONE", "FAILED", "CANCELLED", "TIMED_OUT"]
+
+#: Job kinds and the package function each runs.
+KINDS = ("solve", "max_payload", "stiffness")
+#: Seconds a job of each kind may take unless ``time_budget`` says otherwise.
+DEFAULT_BUDGETS = {"solve": 60.0, "max_payload": 300.0, "stiffness": 300.0}
+
+#: ``JobResult.status`` values.
+DONE = "done"              # the package function returned; ``value`` is its result
+FAILED = "failed"          # it raised, or the worker died; ``value`` is None
+CANCELLED = "cancelled"    # stopped by the user; ``value`` is the partial result or None
+TIMED_OUT = "timed out"    # the time budget ran out; ``value`` is the partial result
+
+_APP_DIR = Path(__file__).resolve().parent.parent
+_MESSAGE_MAX = 300
+
+
+@dataclass
+class JobResult:
+    """What a job produced.
+
+    ``status`` is one of ``"done"``, ``"failed"``, ``"cancelled"``, ``"timed out"``;
+    ``message`` says what happened in plain language (never a traceback); ``value`` is the
+    package's result — a :class:`~flexjoint.solve.Solution`, a
+    :class:`~flexjoint.payload.PayloadResult` or a :class:`~flexjoint.stiffness.StiffnessStudy`
+    (with ``sol`` dropped) — or None when there is none.  ``done`` does not mean converged:
+    ``value.success`` says that.
+    """
+
+    kind: str
+    status: str
+    message: str
+    value: Any = None
+    wall_time: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """The computation ran to its end (converged or not: see ``value.success``)."""
+        return self.status == DONE
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What a running job has reported so far.
+
+    ``steps``: every :class:`~flexjoint.payload.SearchStep` (max_payload) or
+    :class:`~flexjoint.stiffness.StiffnessPoint` (stiffness; the rigid arm is the point with
+    ``stiffness = inf``) received, oldest first.  ``done`` / ``total``: points finished and
+    planned (stiffness; ``total`` is None for a search).  ``state``: ``"queued"`` (waiting for a
+    worker), ``"running"`` or ``"finished"``.  ``elapsed``: seconds since submission.
+    """
+
+    state: str
+    steps: tuple = ()
+    done: int = 0
+    total: int | None = None
+    elapsed: float = 0.0
+
+    @property
+    def fraction(self) -> float | None:
+        """``done / total`` when the total is known, else None."""
+        return self.done / self.total if self.total else None
+
+
+# ----------------------------------------------------------------------------- worker side
+def _start_worker() -> None:
+    """Process initializer: one numeric thread per worker, then the kernels compiled once."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    from .kernels import kernels
+    kernels()
+
+
+def portable(obj: Any) -> Any:
+    """``obj`` without the parts that cannot cross a process boundary.
+
+    Drops ``Solution.sol`` (scipy's interpolant holds closures) — also of ``first_pass``, of a
+    :class:`~flexjoint.payload.PayloadResult`'s ``solution`` and inside ``details`` dicts — and
+    leaves out any ``details`` entry that still does not pickle.
+    """
+    if not is_dataclass(obj) or isinstance(obj, type):
+        return obj
+    names = {f.name for f in fields(obj)}
+    changes: dict[str, Any] = {}
+    if "sol" in names:
+        changes["sol"] = None
+    for name in ("first_pass", "solution"):
+        if name in names and getattr(obj, name) is not None:
+            changes[name] = portable(getattr(obj, name))
+    if "details" in names and isinstance(obj.details, dict):
+        details = {}
+        for key, value in obj.details.items():
+            value = portable(value)
+            try:
+                pickle.dumps(value)
+            except Exception:  # noqa: BLE001 - whatever does not pickle is left out
+                continue
+            details[key] = value
+        changes["details"] = details
+    return replace(obj, **changes) if changes else obj
+
+
+def _send(events: Any, item: tuple) -> None:
+    """Put a progress event; a lost connection to the manager only loses progress."""
+    if events is None:
+        return
+    try:
+        events.put(item)
+    except Exception:  # noqa: BLE001 - progress is best effort
+        pass
+
+
+def _flag(cancel: Any) -> bool:
+    if cancel is None:
+        return False
+    try:
+        return bool(cancel.is_set())
+    except Exception:  # noqa: BLE001 - manager gone: nobody is left to ask for a stop
+        return False
+
+
+def _short(text: str) -> str:
+    """``text`` on one line, at most a few hundred characters."""
+    text = " ".join(text.split())
+    return text if len(text) <= _MESSAGE_MAX else text[:_MESSAGE_MAX - 3] + "..."
+
+
+def _plain(exc: BaseException) -> str:
+    """One line about an unexpected exception: its kind and the start of its message."""
+    text = _short(str(exc))
+    what = type(exc).__name__
+    if isinstance(exc, MemoryError):
+        return "the computation ran out of memory; try a smaller mesh cap (solver.max_nodes)"
+    return f"the computation stopped on an internal error ({what}{': ' + text if text else ''})"
+
+
+def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
+    from .solve import solve
+    return solve(sc, time_budget=budget, **options)
+
+
+def _run_max_payload(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
+    from .payload import max_payload
+    # the search keeps its own time budget (and says so in its reason); ``stop`` is the user's
+    return max_payload(sc, progress=lambda step: _send(events, ("step", step)), cancel=stop,
+                       time_budget=budget, **options)
+
+
+def _run_stiffness(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
+    from .stiffness import stiffness_study
+    # The points run one after another here: the pool's other workers serve other sessions.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-study") as one:
+        return stiffness_study(sc, executor=one, cancel=stop, time_budget=budget,
+                               progress=lambda done, total, point: _send(events, ("point", done, total, point)),
+                               **options)
+
+
+_RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _run_stiffness}
+
+
+def _outcome(kind: str, value: Any, user_stop: bool) -> tuple[str, str]:
+    """(status, message) of a result the package returned."""
+    if kind == "solve":
+        return (TIMED_OUT if value.status == 5 else DONE), value.message
+    if kind == "max_payload":
+        message = value.reason
+        if value.cancelled and user_stop:
+            return CANCELLED, message
+        if value.cancelled or "time budget ran out" in message:
+            return TIMED_OUT, message
+        return DONE, message
+    n, ok = len(value.points), sum(bool(p.success) for p in value.points)
+    if value.cancelled:
+        if user_stop:
+            return CANCELLED, f"stopped by the user after {n} stiffness values"
+        return TIMED_OUT, f"the time budget ran out after {n} stiffness values"
+    return DONE, (f"{n} stiffness values, {ok} with a converged maximum payload; "
+                  f"rigid arm: {value.rigid_message}")
+
+
+def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: Any, cancel: Any) -> JobResult:
+    """Run one job in a worker; every failure becomes a :class:`JobResult` (never raises)."""
+    t0 = time.perf_counter()
+    deadline = t0 + budget
+
+    def user_stop() -> bool:
+        return _flag(cancel)
+
+    def stop_or_late() -> bool:  # a study's budget is per solve: its whole budget is kept here
+        return _flag(cancel) or time.perf_counter() > deadline
+
+    _send(events, ("started", os.getpid()))
+    try:
+        from .presets import scenario_from_toml_bytes
+        from .scenario import ScenarioError
+    except Exception as exc:  # noqa: BLE001 - a broken installation is a result too
+        return JobResult(kind, FAILED, _plain(exc), None, time.perf_counter() - t0)
+    try:
+        sc = scenario_from_toml_bytes(scenario_toml)
+        stop = stop_or_late if kind == "stiffness" else user_stop
+        value = _RUNNERS[kind](sc, dict(options), budget, events, stop)
+        status, message = _outcome(kind, value, _flag(cancel))
+        value = portable(value)
+        pickle.dumps(value)  # fail here, as a result, rather than in the pool's result queue
+        return JobResult(kind, status, message, value, time.perf_counter() - t0)
+    except ValueError as exc:
+        # bad input: a ScenarioError or the package's own "<field> = <value> is not allowed: …"
+        text = _short(str(exc))
+        message = text if isinstance(exc, ScenarioError) or " is not allowed" in text else _plain(exc)
+        return JobResult(kind, FAILED, message, None, time.perf_counter() - t0)
+    except Exception as exc:  # noqa: BLE001 - an unexpected fault is a result too
+        return JobResult(kind, FAILED, _plain(exc), None, time.perf_counter() - t0)
+
+
+# ----------------------------------------------------------------------------- server side
+def _install_spawn_guard() -> None:
+    """Keep worker processes from re-running the app's page script.
+
+    Streamlit runs ``app.py`` and the pages as the module ``__main__``; a process started with
+    the "spawn" method would re-execute that file before working.  The workers only need
+    :mod:`flexjoint`, so the step is dropped when ``__main__`` is one of this app's scripts.
+    """
+    from multiprocessing import spawn
+    get = spawn.get_preparation_data
+    if getattr(get, "_flexjoint_guard", False):
+        return
+
+    def get_preparation_data(name: str) -> dict:
+        data = get(name)
+        path = data.get("init_main_from_path")
+        if path and Path(path).resolve().parent in (_APP_DIR, _APP_DIR / "pages"):
+            del data["init_main_from_path"]
+        return data
+
+    get_preparation_data._flexjoint_guard = True  # type: ignore[attr-defined]
+    spawn.get_preparation_data = get_preparation_data
+
+
+def _canonical(scenario_toml: str) -> str:
+    """The scenario's TOML without its descriptive ``[meta]`` texts (the raw text if invalid)."""
+    try:
+        from .presets import scenario_from_toml_bytes, scenario_to_toml
+        sc = scenario_from_toml_bytes(scenario_toml)
+        return scenario_to_toml(sc.replace(name="custom", title="", description=""))
+    except Exception:  # noqa: BLE001 - the worker reports the error; the key is just the text
+        return scenario_toml
+
+
+def _job_key(kind: str, scenario_toml: str, options: dict, budget: float) -> str:
+    text = "\n".join([kind, repr(sorted((k, repr(v)) for k, v in options.items())), repr(budget),
+                      _canonical(scenario_toml)])
+    return hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()
+
+
+class Job:
+    """One submitted computation, possibly shared by several sessions.
+
+    Read ``job.progress`` and ``job.done()`` while it runs; ``job.result(timeout)`` gives the
+    :class:`JobResult`.  ``job.cancel(owner)`` detaches ``owner`` and stops the job once no owner
+    is left (``job.cancel()`` stops it at once).
+    """
+
+    def __init__(self, runner: JobRunner, key: str, kind: str, options: dict, budget: float,
+                 events: Any, cancel_event: Any):
+        self.key = key
+        self.kind = kind
+        self.options = dict(options)
+        self.time_budget = budget
+        self.submitted = time.time()
+        self.future: Future | None = None
+        self._runner = runner
+        self._events = events
+        self._cancel_event = cancel_event
+        self._lock = threading.Lock()
+        self._steps: list = []
+        self._done = 0
+        self._total: int | None = None
+        self._owners: set = set()
+        self._cancel_requested = False
+        self._final: JobResult | None = None
+        self._started = False
+        self.worker_pid: int | None = None  # process id of the worker, once it reports (searches)
+        self.ended: float | None = None
+
+    # -- state
+    def done(self) -> bool:
+        """The job has a result (finished, failed or cancelled)."""
+        return self.future is not None and self.future.done()
+
+    @property
+    def cancel_requested(self) -> bool:
+        return self._cancel_requested
+
+    @property
+    def progress(self) -> Progress:
+        """What the worker has reported so far (see :class:`Progress`)."""
+        self._drain()
+        if self.done():
+            state = "finished"
+        elif self._started or (self._events is None and self.future is not None and self.future.running()):
+            state = "running"
+        else:
+            state = "queued"
+        with self._lock:
+            return Progress(state=state, steps=tuple(self._steps), done=self._done, total=self._total,
+                            elapsed=(self.ended or time.time()) - self.submitted)
+
+    def _drain(self) -> None:
+        if self._events is None:
+            return
+        with self._lock:
+            while True:
+                try:
+                    event = self._events.get_nowait()
+                except queue.Empty:
+                    return
+                except Exception:  # noqa: BLE001 - manager gone: no more progress
+                    self._events = None
+                    return
+                if event[0] == "started":
+                    self._started, self.worker_pid = True, event[1]
+                elif event[0] == "step":
+                    self._steps.append(event[1])
+                elif event[0] == "point":
+                    self._done, self._total = event[1], event[2]
+                    self._steps.append(event[3])
+
+    # -- result
+    def result(self, timeout: float | None = None) -> JobResult | None:
+        """The :class:`JobResult`, waiting at most ``timeout`` seconds (None: until it ends).
+
+        Returns None if the job is still running after ``timeout``; never raises.
+        """
+        if self._final is not None:
+            return self._final
+        try:
+            res = self.future.result(timeout)
+        except FutureTimeout:
+            return None
+        except CancelledError:
+            res = JobResult(self.kind, CANCELLED, "stopped before it started", None, 0.0)
+        except BrokenProcessPool:
+            res = JobResult(self.kind, FAILED, "the worker process stopped unexpectedly (out of memory?); "
+                            "run it again", None, self._elapsed())
+        except Exception as exc:  # noqa: BLE001 - e.g. a result that could not be sent back
+            res = JobResult(self.kind, FAILED, _plain(exc), None, self._elapsed())
+        if not isinstance(res, JobResult):
+            res = JobResult(self.kind, FAILED, "the worker returned no result", None, self._elapsed())
+        self._drain()
+        self._final = res
+        if not res.ok:
+            self._runner._forget(self)
+        return res
+
+    def _elapsed(self) -> float:
+        return (self.ended or time.time()) - self.submitted
+
+    # -- stop
+    def cancel(self, owner: Any = None) -> bool:
+        """Stop the job (between two steps of a search or study; a solve only if not started).
+
+        With ``owner`` (e.g. a session id given to :meth:`JobRunner.submit`): detach that owner
+        and stop only if no other owner remains.  Returns whether a stop was requested.
+        """
+        with self._lock:
+            if owner is not None:
+                self._owners.discard(owner)
+                if self._owners:
+                    return False
+            self._cancel_requested = True
+        if self.future is not None:
+            self.future.cancel()
+        if self._cancel_event is not None:
+            try:
+                self._cancel_event.set()
+            except Exception:  # noqa: BLE001 - manager gone: the worker cannot be told
+                pass
+        self._runner._forget(self)
+        return True
+
+    def _finished(self, _future: Future) -> None:
+        self.ended = time.time()
+
+    def __repr__(self) -> str:
+        return f"<Job {self.kind} {self.key[:10]} {self.progress.state}>"
+
+
+class JobRunner:
+    """A process pool shared by every session of the server, with a bounded map of jobs.
+
+    Parameters
+    ----------
+    workers : worker processes (default ``FLEXJOINT_WORKERS``, else 2).
+    max_jobs : jobs remembered for sharing (finished ones are forgotten oldest first).
+    budgets : default time budgets by kind, seconds (see :data:`DEFAULT_BUDGETS`).
+    max_tasks_per_child : a worker is replaced after this many jobs (bounds its memory).
+    """
+
+    def __init__(self, workers: int | None = None, *, max_jobs: int = 64,
+                 budgets: dict[str, float] | None = None, max_tasks_per_child: int = 100):
+        if workers is None:
+            workers = int(os.environ.get("FLEXJOINT_WORKERS", "2"))
+        self.workers = max(1, int(workers))
+        self.max_jobs = max(1, int(max_jobs))
+        self.budgets = {**DEFAULT_BUDGETS, **(budgets or {})}
+        self._max_tasks = max_tasks_per_child
+        self._lock = threading.RLock()
+        self._jobs: OrderedDict[str, Job] = OrderedDict()
+        self._ctx = multiprocessing.get_context("spawn")
+        self._pool: ProcessPoolExecutor | None = None
+        self._manager: Any = None
+        self._closed = False
+
+    # -- resources
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            _install_spawn_guard()
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
+                                             initializer=_start_worker,
+                                             max_tasks_per_child=self._max_tasks)
+        return self._pool
+
+    def _channels(self) -> tuple[Any, Any]:
+        """A progress queue and a cancel flag that the workers can reach (manager proxies)."""
+        if self._manager is None:
+            _install_spawn_guard()
+            self._manager = self._ctx.Manager()
+        return self._manager.Queue(), self._manager.Event()
+
+    def warm_up(self) -> None:
+        """Start the workers now (each compiles the kernels) instead of on the first job."""
+        with self._lock:
+            pool = self._executor()
+        for _ in range(self.workers):
+            pool.submit(os.getpid)
+
+    # -- jobs
+    def submit(self, kind: str, scenario_toml: str, *, time_budget: float | None = None,
+               owner: Any = None, **options: Any) -> Job:
+        """Start a job, or join the identical one that is running or has finished.
+
+        Parameters
+        ----------
+        kind : "solve", "max_payload" or "stiffness".
+        scenario_toml : the scenario as TOML text (e.g. ``presets.scenario_to_toml(sc)``).
+        time_budget : seconds (default :data:`DEFAULT_BUDGETS` of the kind).
+        owner : who asks (e.g. a session id), for :meth:`Job.cancel`.
+        **options : passed to the package function — solve: ``payload``, ``stiffness``,
+            ``modified_law``, ``ramp``, ``samples``…; max_payload: ``method`` ("robust" by
+            default), ``stiffness``…; stiffness: ``k_values``.  Values must pickle.
+
+        Raises
+        ------
+        ValueError
+            An unknown ``kind`` (a programming error; input errors come back as results).
+        """
+        if kind not in KINDS:
+            raise ValueError(f"kind = {kind!r} is not allowed: choose one of {', '.join(KINDS)}")
+        budget = float(self.budgets[kind] if time_budget is None else time_budget)
+        key = _job_key(kind, scenario_toml, options, budget)
+        with self._lock:
+            if self._closed:
+                raise RuntimeError("the job runner has been shut down")
+            job = self._jobs.get(key)
+            if job is not None and (job.cancel_requested or (job.done() and not job.result(0).ok)):
+                job = None
+            if job is None:
+                job = self._start(key, kind, scenario_toml, options, budget)
+                self._jobs[key] = job
+                self._trim()
+            self._jobs.move_to_end(key)
+            if owner is not None:
+                with job._lock:
+                    job._owners.add(owner)
+            return job
+
+    def _start(self, key: str, kind: str, scenario_toml: str, options: dict, budget: float) -> Job:
+        events = cancel = None
+        if kind != "solve":
+            try:
+                events, cancel = self._channels()
+            except Exception:  # noqa: BLE001 - no manager: the job runs without progress or stop
+                events = cancel = None
+        job = Job(self, key, kind, options, budget, events, cancel)
+        args = (_work, kind, scenario_toml, dict(options), budget, events, cancel)
+        try:
+            future = self._executor().submit(*args)
+        except (BrokenProcessPool, RuntimeError):
+            # a worker died (e.g. out of memory) and broke the pool: start a fresh one
+            self._pool = None
+            future = self._executor().submit(*args)
+        job.future = future
+        future.add_done_callback(job._finished)
+        return job
+
+    def _trim(self) -> None:
+        """Forget the oldest finished jobs beyond ``max_jobs`` (running ones are kept)."""
+        excess = len(self._jobs) - self.max_jobs
+        if excess <= 0:
+            return
+        for key in [k for k, j in self._jobs.items() if j.done()][:excess]:
+            del self._jobs[key]
+
+    def _forget(self, job: Job) -> None:
+        with self._lock:
+            if self._jobs.get(job.key) is job:
+                del self._jobs[job.key]
+
+    def jobs(self) -> list[Job]:
+        """The jobs remembered now, oldest first."""
+        with self._lock:
+            return list(self._jobs.values())
+
+    def shutdown(self, wait: bool = False) -> None:
+        """Stop every job and the worker processes."""
+        with self._lock:
+            self._closed = True
+            jobs = list(self._jobs.values())
+            self._jobs.clear()
+        for job in jobs:
+            job.cancel()
+        if self._pool is not None:
+            self._pool.shutdown(wait=wait, cancel_futures=True)
+        if self._manager is not None:
+            try:
+                self._manager.shutdown()
+            except Exception:  # noqa: BLE001
+                pass
+
+    def __enter__(self) -> JobRunner:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.shutdown(wait=True)

@@ -1,0 +1,227 @@
+"""The shared job runner (flexjoint.jobs): results, sharing, progress, cancel, failures.
+
+Most tests share one runner with a single worker process (starting a worker costs a few
+seconds: it imports scipy and loads the kernels).  The tests that break a worker on purpose
+use a runner of their own.
+"""
+from __future__ import annotations
+
+import math
+import pickle
+import sys
+import time
+import types
+from pathlib import Path
+
+import pytest
+
+from flexjoint import jobs
+from flexjoint.jobs import CANCELLED, DONE, FAILED, TIMED_OUT, JobResult, JobRunner, portable
+from flexjoint.presets import load_preset, scenario_to_toml
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE = load_preset("table1_base")
+TOML = scenario_to_toml(BASE)
+
+
+def toml_of(**fields) -> str:
+    return scenario_to_toml(BASE.replace(**fields))
+
+
+def wait_for(predicate, timeout: float, every: float = 0.1) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(every)
+    return predicate()
+
+
+@pytest.fixture(scope="module")
+def runner():
+    """One runner, one worker, for this module."""
+    r = JobRunner(workers=1)
+    r.warm_up()
+    yield r
+    r.shutdown(wait=True)
+
+
+# ------------------------------------------------------------------ in-process parts (fast)
+def test_work_turns_every_failure_into_a_result():
+    """_work is what the worker runs: bad TOML, bad values and internal errors are results."""
+    cases = {
+        "x = [": ("file", {}),
+        toml_of().replace("k = [10000.0, 10000.0]", "k = [-5.0, 10000.0]"): ("arm.k[0]", {}),
+        TOML: ("internal error (TypeError", {"bogus": 1}),
+    }
+    for text, (needle, options) in cases.items():
+        res = jobs._work("solve", text, options, 5.0, None, None)
+        assert isinstance(res, JobResult) and res.status == FAILED and res.value is None
+        assert needle in res.message and "Traceback" not in res.message and "\n" not in res.message
+
+
+def test_work_reports_a_bad_method_by_name():
+    res = jobs._work("max_payload", TOML, {"method": "guess"}, 5.0, None, None)
+    assert res.status == FAILED and "method" in res.message and "robust" in res.message
+
+
+def test_portable_drops_scipy_objects_and_unpicklable_details():
+    from flexjoint.payload import PayloadResult
+    from flexjoint.solve import solve
+
+    sol = solve(BASE, time_budget=30)
+    assert sol.sol is not None
+    with pytest.raises(Exception):
+        pickle.dumps(sol)
+    light = portable(sol)
+    assert light.sol is None and sol.sol is not None  # the original is untouched
+    assert pickle.loads(pickle.dumps(light)).cost == pytest.approx(sol.cost)
+    pr = PayloadResult(method="robust", success=True, payload=1.0, reason="r", solution=sol,
+                       details={"lower_bound": 1.0, "f": lambda: 0, "inner": sol})
+    out = pickle.loads(pickle.dumps(portable(pr)))
+    assert out.solution.sol is None and out.details["inner"].sol is None
+    assert set(out.details) == {"lower_bound", "inner"}
+    assert portable(3) == 3 and portable(PayloadResult) is PayloadResult
+
+
+def test_identical_scenarios_have_one_key_whatever_their_titles():
+    renamed = scenario_to_toml(BASE.replace(name="mine", title="My copy", description="x"))
+    assert jobs._job_key("solve", TOML, {}, 60.0) == jobs._job_key("solve", renamed, {}, 60.0)
+    assert jobs._job_key("solve", TOML, {}, 60.0) != jobs._job_key("solve", toml_of(payload=3.0), {}, 60.0)
+    assert jobs._job_key("solve", TOML, {}, 60.0) != jobs._job_key("solve", TOML, {"payload": 1.0}, 60.0)
+    assert jobs._job_key("solve", TOML, {}, 60.0) != jobs._job_key("max_payload", TOML, {}, 60.0)
+    assert jobs._job_key("solve", "not toml", {}, 60.0) == jobs._job_key("solve", "not toml", {}, 60.0)
+
+
+def test_spawn_guard_keeps_workers_from_running_the_app(monkeypatch):
+    from multiprocessing import spawn
+
+    jobs._install_spawn_guard()
+    fake = types.ModuleType("__main__")
+    fake.__file__ = str(ROOT / "pages" / "single_solve.py")
+    monkeypatch.setitem(sys.modules, "__main__", fake)
+    assert "init_main_from_path" not in spawn.get_preparation_data("w")
+    fake.__file__ = str(ROOT / "benchmarks" / "load_test.py")  # other scripts are left alone
+    assert spawn.get_preparation_data("w")["init_main_from_path"] == fake.__file__
+
+
+def test_unknown_kind_is_a_programming_error():
+    r = JobRunner(workers=1)  # no pool is started for a refused submission
+    with pytest.raises(ValueError, match="kind"):
+        r.submit("optimise", TOML)
+    assert r._pool is None
+
+
+# ------------------------------------------------------------------ through the worker pool
+def test_solve_job_returns_a_plain_solution(runner):
+    job = runner.submit("solve", TOML)
+    res = job.result(120)
+    assert res.ok and res.status == DONE and res.kind == "solve"
+    sol = res.value
+    assert sol.success and sol.sol is None and sol.x.shape[0] == 8
+    assert res.message == sol.message and res.wall_time > 0
+    assert job.done() and job.progress.state == "finished"
+    assert job.result(0) is res  # the same object every time
+
+
+def test_identical_submissions_share_one_job(runner):
+    renamed = scenario_to_toml(BASE.replace(name="shared-copy", title="another title"))
+    a = runner.submit("solve", TOML, owner="s1")
+    b = runner.submit("solve", renamed, owner="s2")
+    c = runner.submit("solve", TOML, payload=1.5)
+    assert a is b and a is not c
+    assert a.result(120).ok and c.result(120).ok
+    assert c.result().value.payload == pytest.approx(1.5)
+
+
+def test_failures_come_back_as_results_and_are_not_shared(runner):
+    bad = runner.submit("solve", TOML, bogus=True)
+    res = bad.result(60)
+    assert res.status == FAILED and "bogus" in res.message and res.value is None
+    again = runner.submit("solve", TOML, bogus=True)
+    assert again is not bad  # a failure is computed again, not served from the map
+    invalid = runner.submit("solve", TOML.replace("tf = 1.0", "tf = -1.0")).result(60)
+    assert invalid.status == FAILED and invalid.message.startswith("motion.tf")
+
+
+def test_time_budget_gives_timed_out_and_is_not_shared(runner):
+    job = runner.submit("solve", toml_of(payload=4.0), time_budget=1e-4)
+    res = job.result(60)
+    assert res.status == TIMED_OUT and res.value.status == 5 and "time budget" in res.message
+    assert runner.submit("solve", toml_of(payload=4.0), time_budget=1e-4) is not job
+
+
+def test_search_reports_progress_and_its_result(runner):
+    job = runner.submit("max_payload", TOML, method="robust")
+    assert job.kind == "max_payload" and job.time_budget == jobs.DEFAULT_BUDGETS["max_payload"]
+    res = job.result(240)
+    assert res.status == DONE, res.message
+    pr = res.value
+    assert pr.success and pr.method == "robust" and 10.0 < pr.payload < 11.5
+    assert pr.solution is not None and pr.solution.sol is None
+    steps = job.progress.steps
+    assert len(steps) == len(pr.history) and steps[-1].payload == pytest.approx(pr.history[-1].payload)
+    assert job.worker_pid is not None and job.progress.total is None
+
+
+def test_cancel_stops_a_running_search_between_steps(runner):
+    job = runner.submit("max_payload", toml_of(search_step=0.25), method="paper", owner="a")
+    runner.submit("max_payload", toml_of(search_step=0.25), method="paper", owner="b")
+    assert wait_for(lambda: len(job.progress.steps) >= 2, 120)
+    assert job.cancel(owner="a") is False  # "b" still watches
+    assert not job.cancel_requested
+    assert job.cancel(owner="b") is True
+    res = job.result(120)
+    assert res.status == CANCELLED and res.value.cancelled and "stopped by the user" in res.message
+    assert res.value.payload > 0  # the best payload so far is kept
+    assert job not in runner.jobs()
+
+
+def test_cancel_before_start_never_runs(runner):
+    blocker = runner.submit("max_payload", toml_of(search_step=0.2), method="paper")
+    queued = [runner.submit("solve", toml_of(payload=p)) for p in (0.5, 0.75, 1.25)]
+    last = queued[-1]
+    assert last.cancel() is True
+    res = last.result(60)
+    assert res.status == CANCELLED and res.value is None
+    blocker.cancel()
+    assert blocker.result(120).status == CANCELLED
+    assert all(j.result(120).ok for j in queued[:-1])
+
+
+def test_stiffness_study_runs_its_points_in_the_worker(runner):
+    job = runner.submit("stiffness", TOML, k_values=[3000.0, 30000.0])
+    res = job.result(240)
+    assert res.status == DONE, res.message
+    study = res.value
+    assert [p.stiffness for p in study.points] == [3000.0, 30000.0]
+    assert math.isfinite(study.rigid_max_payload) and study.details["rigid"].solution.sol is None
+    p = job.progress
+    assert (p.done, p.total) == (3, 3) and p.fraction == 1.0 and len(p.steps) == 3
+
+
+def test_map_of_jobs_is_bounded():
+    r = JobRunner(workers=1, max_jobs=2)
+    try:
+        js = [r.submit("solve", toml_of(payload=p)) for p in (0.5, 1.0, 1.5, 2.5)]
+        assert all(j.result(120).ok for j in js)
+        r.submit("solve", toml_of(payload=3.0)).result(120)
+        assert len(r.jobs()) == 2 and r.jobs()[-1].result(0).value.payload == 3.0
+    finally:
+        r.shutdown(wait=True)
+
+
+def test_a_worker_that_dies_is_a_failed_result_and_the_runner_recovers():
+    import psutil
+
+    r = JobRunner(workers=1)
+    try:
+        job = r.submit("max_payload", toml_of(search_step=0.2), method="paper")
+        assert wait_for(lambda: job.progress.state == "running" and job.worker_pid is not None, 120)
+        psutil.Process(job.worker_pid).kill()
+        res = job.result(60)
+        assert res.status == FAILED and "stopped unexpectedly" in res.message
+        after = r.submit("solve", TOML).result(120)
+        assert after.ok and after.value.success
+    finally:
+        r.shutdown(wait=True)

@@ -1,0 +1,40 @@
+"""A small load test in CI: 5 real browser sessions and 1 robust search against ``streamlit run``.
+
+The full test (30 sessions) is ``benchmarks/load_test.py``; this runs the same code, smaller.
+"""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+CHROMIUM = Path("/usr/bin/chromium")
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.timeout(330)]
+
+
+def load_test_module():
+    spec = importlib.util.spec_from_file_location("load_test", ROOT / "benchmarks" / "load_test.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_five_sessions_and_a_search_all_finish_with_the_server_healthy(tmp_path, capsys):
+    if not CHROMIUM.exists():
+        pytest.skip("Debian's Chromium is not installed at /usr/bin/chromium (apt-get install chromium)")
+    pytest.importorskip("playwright.async_api", reason="playwright is not installed (the 'test' extra)")
+    lt = load_test_module()
+    args = lt.parse_args(["--sessions", "5", "--searches", "1", "--timeout", "240",
+                          "--json", str(tmp_path / "load.json"), "--server-log", str(tmp_path / "server.log")])
+    r = lt.run(args)
+    report = capsys.readouterr().out
+    assert r["started"] == 5 and r["peak_open_sessions"] == 5, report
+    assert r["finished"] == 5 and r["failed"] == 0, report
+    assert r["searches_finished"] == 1, report
+    assert r["health_failures"] == 0, report
+    # the five identical solves were computed once: every session shows the same solve time
+    assert len(r["distinct_solve_time_metrics"]) == 1, report
+    assert "Traceback" not in (tmp_path / "server.log").read_text(errors="replace"), report
