@@ -1,0 +1,364 @@
+"""Command line: ``python -m flexjoint SUBCOMMAND …`` (headless use of the package).
+
+Subcommands
+-----------
+``presets``
+    List the presets: name, shipped or user, title.
+``solve --preset NAME [--set KEY=VALUE …] [--csv out.csv] [--modified-law | --no-modified-law]``
+    One solve (:func:`flexjoint.solve.solve`); prints a summary and writes every time series
+    (:meth:`flexjoint.solve.Solution.table`, SI units, angles in rad) to the CSV file.
+``max-payload --preset NAME [--method paper|robust|direct] [--csv history.csv]``
+    The maximum payload (:func:`flexjoint.payload.max_payload`, paper §2-5 / Fig. 3) beside the
+    paper's 11.3 / 11.1 kg; the CSV holds the search history, one step a row.
+``stiffness --preset NAME [--k K …] [--csv out.csv]``
+    The stiffness study (:func:`flexjoint.stiffness.stiffness_study`); the CSV holds one row per
+    stiffness.
+
+Every subcommand that takes a preset also takes ``--set KEY=VALUE`` (dotted preset keys, parsed by
+:func:`flexjoint.scenario.parse_set_options`, never evaluated) and ``--check`` (validate the inputs
+and the output path, print the scenario, do not compute).
+
+Exit status: 0 done; 1 the computation did not converge / the motion is infeasible (the plain
+reason is printed); 2 bad input — one line on stderr naming the flag or preset key and what is
+allowed; 130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
+
+EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+_K_MAX = 1e9  # N·m/rad, the scenario's stiffness limit
+
+
+class UsageError(Exception):
+    """Bad command-line input; the message is the one line printed to stderr."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports errors as a :class:`UsageError` (one line) instead of exiting."""
+
+    def error(self, message):  # argparse's hook for bad arguments
+        raise UsageError(f"{message} (see: {self.prog} --help)")
+
+
+_COMMANDS = ("presets", "solve", "max-payload", "stiffness")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .presets import DEFAULT_PRESET
+
+    parser = _Parser(prog="python -m flexjoint",
+                     description="Optimal trajectories of a two-link flexible-joint arm (Salehi & Nikoobin).")
+    sub = parser.add_subparsers(dest="command", metavar="{" + ",".join(_COMMANDS) + "}", parser_class=_Parser)
+    sub.required = True
+
+    sub.add_parser("presets", help="list the presets (name, shipped/user, title)")
+
+    def scenario_options(p):
+        p.add_argument("--preset", default=DEFAULT_PRESET, metavar="NAME",
+                       help=f"preset name (default {DEFAULT_PRESET}); see `python -m flexjoint presets`")
+        p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="change one preset value, e.g. --set payload.mass=3 --set arm.k=5000,5000")
+        p.add_argument("--csv", metavar="PATH", help="write the results to this CSV file")
+        p.add_argument("--check", action="store_true",
+                       help="only validate the inputs and the CSV path, print the scenario, do not compute")
+
+    p = sub.add_parser("solve", help="one solve: summary and every time series as CSV")
+    scenario_options(p)
+    p.add_argument("--modified-law", action=argparse.BooleanOptionalAction, default=None,
+                   help="use the modified control law of eq. 24 (default: on when motion.ramp > 0)")
+
+    p = sub.add_parser("max-payload", help="maximum payload (paper Fig. 3, robust mode or direct method)")
+    scenario_options(p)
+    p.add_argument("--method", choices=("paper", "robust", "direct"), default="robust",
+                   help="paper: the paper's search; robust: the feasibility limit (default); "
+                        "direct: direct transcription with CasADi/IPOPT")
+
+    p = sub.add_parser("stiffness", help="maximum payload and vibration against joint stiffness")
+    scenario_options(p)
+    p.add_argument("--k", nargs="+", type=float, metavar="K",
+                   help="stiffness values, N·m/rad (default: the preset's study.k_min … k_max, study.n values)")
+    p.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes (default 2)")
+    return parser
+
+
+# ----------------------------------------------------------------------------------------------
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit as exc:  # --help / --version
+            return int(exc.code or 0) if isinstance(exc.code, (int, type(None))) else EXIT_USAGE
+        return _COMMAND_FUNCTIONS[args.command](args)
+    except UsageError as exc:
+        _err(f"error: {exc}")
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        _err("interrupted")
+        return EXIT_INTERRUPTED
+    except Exception as exc:  # never a traceback for the user
+        if os.environ.get("FLEXJOINT_DEBUG"):
+            raise
+        _err(f"internal error: {type(exc).__name__}: {_one_line(str(exc))} "
+             "(set FLEXJOINT_DEBUG=1 for the traceback)")
+        return EXIT_FAILED
+
+
+def _err(text):
+    print(f"flexjoint: {_one_line(text)}", file=sys.stderr)
+
+
+def _one_line(text):
+    return " ".join(str(text).split())
+
+
+# ----------------------------------------------------------------------------------------------
+# inputs
+# ----------------------------------------------------------------------------------------------
+def _scenario(args):
+    """The preset with the --set values applied; a UsageError names the flag and the key."""
+    from .presets import load_preset
+    from .scenario import ScenarioError, parse_set_options
+
+    try:
+        sc = load_preset(args.preset)
+    except ScenarioError as exc:
+        raise UsageError(f"--preset {args.preset!r}: {exc}") from None
+    try:
+        values = parse_set_options(args.set)
+        if values:
+            sc = sc.with_values(values)
+    except ScenarioError as exc:
+        raise UsageError(f"--set: {exc}") from None
+    return sc
+
+
+def _csv_path(args) -> Path | None:
+    """Check before computing that the CSV file can be written (so no result is lost at the end)."""
+    if args.csv is None:
+        return None
+    text = args.csv
+    allowed = "must be a file path in an existing folder that you may write to"
+    if not text or "\0" in text:
+        raise UsageError(f"--csv {text!r} is not allowed: {allowed}")
+    path = Path(text).expanduser()
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise UsageError(f"--csv {text!r} is a folder: {allowed}")
+    if not folder.is_dir():
+        raise UsageError(f"--csv {text!r}: the folder {str(folder)!r} does not exist; the path {allowed}")
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UsageError(f"--csv {text!r} cannot be written: the path {allowed}")
+    return path
+
+
+def _write_csv(path: Path | None, data: bytes) -> str:
+    if path is None:
+        return ""
+    try:
+        path.write_bytes(data)
+    except OSError as exc:
+        raise UsageError(f"--csv {str(path)!r} cannot be written ({exc.strerror or exc}): the path must be "
+                         "a file path in an existing folder that you may write to") from None
+    return f"csv: {path}"
+
+
+def _scenario_lines(sc) -> list[str]:
+    ramp = f"{sc.ramp:g} s" if sc.ramp > 0 else "off"
+    return [
+        f"preset: {sc.name} — {sc.title}",
+        f"arm: k = {_pair(sc.k)} N·m/rad, J = {_pair(sc.J)} kg·m², payload {sc.payload:g} kg, g = {sc.g:g} m/s²",
+        f"bounds: {sc.bounds} (τs = {_pair(sc.tau_s)} N·m"
+        + (f", ωs = {_pair(sc.omega_s)} rad/s)" if sc.bounds == "speed" else ")"),
+        f"weights: W1 = {_list(sc.W1)}, W2 = {_list(sc.W2)}, R = {_list(sc.R)}",
+        f"motion: tf = {sc.tf:g} s, eq. 24 ramp {ramp}; solver tol {sc.tol:g}, bc_tol {sc.bc_tol:g}, "
+        f"max_nodes {sc.max_nodes}",
+    ]
+
+
+def _pair(v):
+    return f"({v[0]:g}, {v[1]:g})"
+
+
+def _list(v):
+    return "(" + ", ".join(f"{x:g}" for x in v) + ")"
+
+
+def _check_only(args, sc, extra=()):
+    for line in _scenario_lines(sc) + list(extra):
+        print(line)
+    print("check: inputs are valid; nothing computed (--check)")
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------------------------
+# subcommands
+# ----------------------------------------------------------------------------------------------
+def _cmd_presets(args) -> int:
+    from .presets import list_presets
+
+    rows = list_presets()
+    width = max((len(n) for n, _, _ in rows), default=4)
+    print(f"{'name':<{width}}  {'kind':<7}  title")
+    for name, title, shipped in rows:
+        print(f"{name:<{width}}  {'shipped' if shipped else 'user':<7}  {title}")
+    return EXIT_OK
+
+
+def _cmd_solve(args) -> int:
+    from .export import table_csv
+    from .solve import solve
+
+    sc = _scenario(args)
+    path = _csv_path(args)
+    modified = args.modified_law if args.modified_law is not None else sc.ramp > 0
+    if modified and not 0 < sc.ramp < sc.tf / 2:
+        raise UsageError(f"--modified-law needs motion.ramp > 0 and < tf/2 = {sc.tf / 2:g} s (it is {sc.ramp:g}); "
+                         "set it, e.g. --set motion.ramp=0.05")
+    if args.check:
+        return _check_only(args, sc)
+    for line in _scenario_lines(sc):
+        print(line)
+    try:
+        s = solve(sc, modified_law=modified)
+    except ValueError as exc:  # invalid argument combinations are the only errors solve raises
+        raise UsageError(str(exc)) from None
+    print(f"law: {'modified (eq. 24), ramps ' + format(sc.ramp, 'g') + ' s' if modified else 'optimal (eqs. 22/35)'}")
+    print(f"converged: {'yes' if s.success else 'no'} (status {s.status}) — {s.message}")
+    if s.t.size:
+        deg = 180.0 / math.pi
+        d, r, u = s.peak_deflection, s.peak_deflection_rate, s.peak_torque
+        print(f"cost: effort {s.cost['effort']:.6g}, state {s.cost['state']:.6g}, total {s.cost['total']:.6g}")
+        print(f"peak deflection: |x5| {d[0] * deg:.4g} deg, |x7| {d[1] * deg:.4g} deg")
+        print(f"peak deflection rate: |x6| {r[0] * deg:.4g} deg/s, |x8| {r[1] * deg:.4g} deg/s "
+              f"({r[0]:.4g}, {r[1]:.4g} rad/s)")
+        print(f"peak torque: |u1| {u[0]:.4g} N·m, |u2| {u[1]:.4g} N·m (closest approach to a bound "
+              f"{s.bound_margin:.3g} N·m)")
+        print(f"vibration RMS of x5..x8: {s.vibration_rms:.4g}")
+        print(f"boundary-condition residual: {s.bc_residual:.2e} (tolerance {sc.bc_tol:g})")
+        print(f"collocation residual: {s.collocation_residual:.2e} (tolerance {sc.tol:g})")
+    print(f"nodes: {s.nodes}")
+    print(f"time: {s.wall_time:.3f} s")
+    if s.t.size:
+        line = _write_csv(path, table_csv(s.table()))
+        if line:
+            print(line + ("" if s.success else " (not converged: the last iterate of the solver)"))
+    if not s.success:
+        _err(s.message)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _cmd_max_payload(args) -> int:
+    from .export import table_csv
+    from .payload import PAPER_RESULTS, max_payload
+
+    sc = _scenario(args)
+    path = _csv_path(args)
+    if args.method == "direct":
+        try:
+            import casadi  # noqa: F401 - only to give a clear message before computing
+        except ImportError:
+            raise UsageError("--method direct needs CasADi: install it with pip install -e '.[direct]' "
+                             "(or use --method paper or robust)") from None
+    if args.check:
+        return _check_only(args, sc, [f"method: {args.method}"])
+    for line in _scenario_lines(sc):
+        print(line)
+    print(f"method: {args.method}")
+    t0 = time.perf_counter()
+
+    def progress(step):
+        state = "converged" if step.converged else f"failed (status {step.status})"
+        extra = f", ε = {step.eps:.3g}" if math.isfinite(step.eps) else ""
+        print(f"  step {step.index}: {step.payload:.4f} kg {state}, {step.nodes} nodes{extra}, "
+              f"{step.wall_time:.2f} s", flush=True)
+
+    r = max_payload(sc, method=args.method, progress=progress)
+    print(f"maximum payload: {r.payload:.4f} kg ({'found' if r.success else 'not found'})")
+    lo, hi = r.details.get("lower_bound"), r.details.get("upper_bound")
+    if lo is not None and hi is not None and np.isfinite(lo) and np.isfinite(hi):
+        print(f"certified bracket: [{lo:.4f}, {hi:.4f}] kg")
+    print(f"reason: {r.reason}")
+    print("paper (case 4-2): " + ", ".join(f"{v:g} kg {k}" for k, v in PAPER_RESULTS.items())
+          + " — the paper's figure is where its solver stopped converging; the feasibility limit does not "
+            "depend on the weights")
+    print(f"steps: {len(r.history)}")
+    print(f"time: {time.perf_counter() - t0:.2f} s")
+    line = _write_csv(path, table_csv(r.table()))
+    if line:
+        print(line)
+    if not r.success:
+        _err(f"no maximum payload: {r.reason}")
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _stiffness_values(args, sc):
+    from .stiffness import stiffness_values
+
+    if args.k is not None:
+        for k in args.k:
+            if not (math.isfinite(k) and 0 < k <= _K_MAX):
+                raise UsageError(f"--k {k:g} is not allowed: stiffness must be a finite number > 0 and "
+                                 "≤ 1e9 N·m/rad")
+    if not 1 <= args.workers <= 64:
+        raise UsageError(f"--workers {args.workers} is not allowed: must be an integer from 1 to 64")
+    return stiffness_values(sc, args.k)
+
+
+def _cmd_stiffness(args) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .export import table_csv
+    from .stiffness import stiffness_study
+
+    sc = _scenario(args)
+    path = _csv_path(args)
+    ks = _stiffness_values(args, sc)
+    ks_text = ", ".join(f"{k:g}" for k in ks)
+    if args.check:
+        return _check_only(args, sc, [f"stiffness values: {ks_text} N·m/rad"])
+    for line in _scenario_lines(sc):
+        print(line)
+    print(f"stiffness values: {ks_text} N·m/rad; fixed payload of the deflection study {sc.study_payload:g} kg")
+
+    def progress(done, total, point):
+        name = "rigid arm" if math.isinf(point.stiffness) else f"k = {point.stiffness:g} N·m/rad"
+        print(f"  {done}/{total} {name}: maximum {point.max_payload:.4f} kg"
+              + ("" if point.success else f" (not converged: {_one_line(point.message)})"), flush=True)
+
+    with ProcessPoolExecutor(max_workers=args.workers) as ex:
+        st = stiffness_study(sc, ks, executor=ex, progress=progress)
+    deg = 180.0 / math.pi
+    print(f"{'k N·m/rad':>12} {'max kg':>9} {'/rigid':>7} {'|x5| deg':>9} {'|x7| deg':>9} {'RMS x5..x8':>11}")
+    for p in st.points:
+        ratio = p.max_payload / st.rigid_max_payload if st.rigid_max_payload else float("nan")
+        print(f"{p.stiffness:>12g} {p.max_payload:>9.4f} {ratio:>7.4f} {p.peak_deflection[0] * deg:>9.4f} "
+              f"{p.peak_deflection[1] * deg:>9.4f} {p.vibration_rms:>11.4g}")
+    print(f"rigid arm: maximum {st.rigid_max_payload:.4f} kg ({_one_line(st.rigid_message)})")
+    print(f"time: {st.wall_time:.2f} s")
+    line = _write_csv(path, table_csv(st.table()))
+    if line:
+        print(line)
+    failed = [p for p in st.points if not (p.success and p.solve_success)]
+    if failed or not np.isfinite(st.rigid_max_payload):
+        what = ", ".join(f"k = {p.stiffness:g}" for p in failed) or "the rigid arm"
+        _err(f"the study did not converge at {what}: " + _one_line(failed[0].message if failed else st.rigid_message))
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+_COMMAND_FUNCTIONS = {"presets": _cmd_presets, "solve": _cmd_solve, "max-payload": _cmd_max_payload,
+                      "stiffness": _cmd_stiffness}

@@ -1,0 +1,76 @@
+"""Shared fixtures: compiled kernels, the symbolic derivation, presets, and solves shared by tests.
+
+Solves are expensive (0.2–4 s each on the 2-core test machine), so every test that needs the
+same converged solution gets it from one session-wide memo (:func:`solved`) instead of solving
+again.  Each fixture documents what it returns.
+"""
+from __future__ import annotations
+
+import pytest
+
+from flexjoint.presets import load_preset
+
+
+@pytest.fixture(scope="session")
+def compiled():
+    """``kernels()`` — ``{"flex": Kernels, "rigid": Kernels}``, compiled once for the session
+    (generated source from the on-disk cache; the first run ever generates it, ~1–2 min)."""
+    from flexjoint.kernels import kernels
+
+    return kernels()
+
+
+@pytest.fixture(scope="session")
+def derivation():
+    """``derive()`` — the sympy derivation (takes ~10 s on first use in a process)."""
+    from flexjoint.derivation import derive
+
+    return derive()
+
+
+@pytest.fixture(scope="session")
+def preset():
+    """``preset(name, **fields)`` — a shipped preset, optionally with dataclass fields replaced."""
+
+    def get(name: str, **fields):
+        sc = load_preset(name)
+        return sc.replace(**fields) if fields else sc
+
+    return get
+
+
+def _memoised(run, preset):
+    """``get(name, **kw)`` → ``run(preset(name), **kw)``, computed once per (name, keyword arguments)."""
+    memo = {}
+
+    def get(name: str, **kw):
+        key = (name, tuple(sorted(kw.items())))
+        if key not in memo:
+            memo[key] = run(preset(name), **kw)
+        return memo[key]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def memoised(preset):
+    """``memoised(run)`` → ``get(name, **kw)``: ``run(preset(name), **kw)`` computed once per arguments."""
+    return lambda run: _memoised(run, preset)
+
+
+@pytest.fixture(scope="session")
+def solved(compiled, preset):
+    """``solved(name, **solve_kwargs)`` — :func:`flexjoint.solve.solve` of a shipped preset, memoised
+    for the whole session by (name, keyword arguments), so tests in different modules share solves.
+    Keyword values must be hashable (tuples for stiffness)."""
+    from flexjoint.solve import solve
+
+    return _memoised(solve, preset)
+
+
+@pytest.fixture(scope="session")
+def solved_rigid(compiled, preset):
+    """``solved_rigid(name, **kwargs)`` — memoised :func:`flexjoint.solve.solve_rigid` of a preset."""
+    from flexjoint.solve import solve_rigid
+
+    return _memoised(solve_rigid, preset)

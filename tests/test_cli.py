@@ -1,0 +1,245 @@
+"""The command line (flexjoint.cli, ``python -m flexjoint``): summaries, CSV files, exit codes.
+
+In-process through ``cli.main(argv)`` (returns the exit code), once as a subprocess. Bad input
+must give exit code 2 and exactly one line on stderr naming the flag or key — never a traceback;
+non-convergence exit code 1 with the plain reason. Property tests feed arbitrary ``--set`` strings
+and argument lists through paths that stop before computing (``--check``, an unwritable CSV path).
+"""
+import csv
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from flexjoint import cli
+from flexjoint.payload import PAPER_RESULTS
+from flexjoint.presets import save_preset, shipped_preset_dir
+
+REPO = Path(__file__).resolve().parent.parent
+SHIPPED = sorted(p.stem for p in shipped_preset_dir().glob("*.toml"))
+MISSING_DIR = "/nonexistent-flexjoint-folder/out.csv"
+
+
+@pytest.fixture(autouse=True)
+def user_dir(tmp_path_factory, monkeypatch):
+    folder = tmp_path_factory.mktemp("user-presets")
+    monkeypatch.setenv("FLEXJOINT_USER_PRESETS", str(folder))
+    return folder
+
+
+def run(capsys, *argv):
+    capsys.readouterr()
+    code = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _read_csv(path):
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], rows[1:]
+
+
+def _one_error_line(err, *words):
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith("flexjoint: error:") and "Traceback" not in err
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+
+
+# ----------------------------------------------------------------------------------------------
+# presets
+# ----------------------------------------------------------------------------------------------
+def test_presets_lists_shipped_and_user_presets(capsys, preset, user_dir):
+    save_preset(preset("table1_base").replace(title="My own case"), "my_case")
+    code, out, err = run(capsys, "presets")
+    assert code == 0 and err == ""
+    lines = out.splitlines()
+    assert lines[0].split() == ["name", "kind", "title"]
+    rows = {line.split()[0]: line.split(None, 2) for line in lines[1:]}
+    assert set(rows) == set(SHIPPED) | {"my_case"}
+    assert all(rows[n][1] == "shipped" for n in SHIPPED)
+    assert rows["my_case"][1:] == ["user", "My own case"]
+    assert rows["case41a_least_effort"][2] == preset("case41a_least_effort").title
+
+
+# ----------------------------------------------------------------------------------------------
+# solve
+# ----------------------------------------------------------------------------------------------
+def test_solve_prints_the_summary_and_writes_every_time_series(capsys, tmp_path, solved):
+    """table1_base: the CSV holds Solution.table() column for column (equal to an independent solve
+    to 1e-12) and the summary carries every figure, peak deflections in degrees."""
+    path = tmp_path / "out.csv"
+    code, out, err = run(capsys, "solve", "--preset", "table1_base", "--csv", str(path))
+    assert code == 0, err
+    s = solved("table1_base")
+    header, rows = _read_csv(path)
+    table = s.table()
+    assert header == list(table)
+    assert len(rows) == s.t.size
+    data = np.array(rows, dtype=float)
+    for j, name in enumerate(header):
+        np.testing.assert_allclose(data[:, j], table[name], rtol=1e-12, atol=1e-12)
+    deg = 180 / math.pi
+    for text in ("converged: yes (status 0)", "cost: effort", "peak deflection: |x5|",
+                 f"{s.peak_deflection[0] * deg:.4g} deg", "peak deflection rate", "peak torque: |u1|",
+                 f"{s.peak_torque[0]:.4g} N·m", "boundary-condition residual", "collocation residual",
+                 f"nodes: {s.nodes}", "time:", f"csv: {path}"):
+        assert text in out, text
+
+
+@pytest.mark.parametrize("flag,law", [("--modified-law", "modified (eq. 24)"), ("--no-modified-law", "optimal")])
+def test_solve_modified_law_flags(capsys, flag, law):
+    code, out, err = run(capsys, "solve", "--preset", "case41a_least_effort", flag)
+    assert code == 0, err
+    assert f"law: {law}" in out
+
+
+def test_solve_set_changes_the_scenario(capsys):
+    code, out, err = run(capsys, "solve", "--set", "payload.mass=3", "--set", "arm.k=5000,5000", "--check")
+    assert code == 0, err
+    assert "payload 3 kg" in out and "k = (5000, 5000)" in out and "nothing computed" in out
+
+
+def test_non_convergence_exits_1_with_the_plain_reason(capsys, tmp_path):
+    path = tmp_path / "never.csv"
+    code, out, err = run(capsys, "solve", "--set", "solver.max_nodes=101", "--csv", str(path))
+    assert code == 1
+    assert "converged: no (status 1)" in out
+    assert path.exists() and "(not converged" in out   # the last iterate, labelled as such
+    assert err.strip().splitlines() == [err.strip()] and "mesh cap" in err and "Traceback" not in err
+
+
+BAD_INPUT = [
+    (["solve", "--preset", "no_such_preset"], ["--preset", "no_such_preset", "table1_base"]),
+    (["solve", "--preset", "Bad Name!"], ["--preset", "meta.name"]),
+    (["solve", "--set", "arm.k[1]=-5"], ["--set", "arm.k[1]", "> 0", "1e9"]),
+    (["solve", "--set", "payload.mass=heavy"], ["--set", "payload.mass", "1000 kg"]),
+    (["solve", "--set", "no-equals-sign"], ["--set", "key=value"]),
+    (["solve", "--set", "arm.colour=red"], ["--set", "arm.colour"]),
+    (["solve", "--set", "motion.ramp=0.7"], ["--set", "motion.ramp", "tf/2"]),
+    (["solve", "--modified-law"], ["--modified-law", "motion.ramp"]),
+    (["solve", "--csv", MISSING_DIR], ["--csv", "does not exist"]),
+    (["solve", "--csv", "/tmp"], ["--csv", "folder"]),
+    (["solve", "--frobnicate"], ["--frobnicate"]),
+    (["max-payload", "--method", "guess"], ["--method", "paper", "robust", "direct"]),
+    (["max-payload", "--csv", MISSING_DIR], ["--csv"]),
+    (["stiffness", "--k", "-5"], ["--k", "> 0"]),
+    (["stiffness", "--k", "abc"], ["--k", "abc"]),
+    (["stiffness", "--k", "1e12"], ["--k", "1e9"]),
+    (["stiffness", "--workers", "0"], ["--workers", "1 to 64"]),
+    (["presets", "extra"], ["extra"]),
+    ([], ["presets", "solve"]),
+    (["fly"], ["fly"]),
+]
+
+
+@pytest.mark.parametrize("argv,words", BAD_INPUT, ids=[" ".join(a) or "(none)" for a, _ in BAD_INPUT])
+def test_bad_input_exits_2_with_one_clear_line(capsys, argv, words):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    _one_error_line(err, *words)
+
+
+def test_help_exits_0(capsys):
+    code, out, _ = run(capsys, "solve", "--help")
+    assert code == 0 and "--preset" in out and "--set" in out and "--csv" in out
+
+
+# ----------------------------------------------------------------------------------------------
+# max-payload and stiffness
+# ----------------------------------------------------------------------------------------------
+def test_max_payload_robust_prints_result_and_history(capsys, tmp_path):
+    path = tmp_path / "history.csv"
+    code, out, err = run(capsys, "max-payload", "--preset", "case42a_max_payload_least_effort", "--csv", str(path))
+    assert code == 0, err
+    line = next(x for x in out.splitlines() if x.startswith("maximum payload:"))
+    assert abs(float(line.split()[2]) - 12.04) <= 0.03   # the feasibility limit, ~12.04 kg
+    for text in ("reason: converged", "certified bracket", "time:",
+                 *(f"{v:g} kg {k}" for k, v in PAPER_RESULTS.items())):
+        assert text in out, text
+    header, rows = _read_csv(path)
+    assert header[:3] == ["index", "payload", "step"]
+    steps = [x for x in out.splitlines() if x.strip().startswith("step ")]
+    assert len(rows) == len(steps) >= 2
+
+
+def test_stiffness_prints_table_and_writes_csv(capsys, tmp_path):
+    path = tmp_path / "study.csv"
+    code, out, err = run(capsys, "stiffness", "--preset", "stiffness_study", "--k", "5000", "500",
+                         "--workers", "1", "--csv", str(path))
+    assert code == 0, err
+    assert "rigid arm: maximum" in out and "1/3" in out and "3/3" in out
+    header, rows = _read_csv(path)
+    assert "max_payload" in header and [float(r[0]) for r in rows] == [500.0, 5000.0]
+
+
+def test_stiffness_check_shows_default_values(capsys):
+    code, out, err = run(capsys, "stiffness", "--preset", "stiffness_study", "--check")
+    assert code == 0, err
+    assert "stiffness values: 500, " in out and "100000 N·m/rad" in out
+
+
+# ----------------------------------------------------------------------------------------------
+# as a subprocess
+# ----------------------------------------------------------------------------------------------
+def test_module_entry_point_as_a_subprocess(tmp_path):
+    path = tmp_path / "sub.csv"
+    ok = subprocess.run([sys.executable, "-m", "flexjoint", "solve", "--preset", "table1_base", "--csv", str(path)],
+                        capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert "converged: yes" in ok.stdout and path.stat().st_size > 10_000
+    bad = subprocess.run([sys.executable, "-m", "flexjoint", "solve", "--set", "arm.k=-1,5"],
+                         capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert bad.returncode == 2
+    _one_error_line(bad.stderr, "--set", "arm.k")
+
+
+# ----------------------------------------------------------------------------------------------
+# properties: never a traceback, exit code in {0, 1, 2}
+# ----------------------------------------------------------------------------------------------
+FAST = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+KEYS = st.sampled_from(["payload.mass", "arm.k", "arm.k[1]", "arm.k[7]", "arm", "weights.W2", "motion.end",
+                        "motion.end.point", "motion.ramp", "bounds.kind", "solver.tol", "solver.max_nodes",
+                        "meta.name", "study.n", "x", "a.b.c.d"])
+VALUES = st.one_of(st.text(max_size=30), st.floats(allow_nan=True).map(repr), st.integers().map(str),
+                   st.lists(st.floats(allow_nan=False, width=32), max_size=5).map(lambda v: ",".join(map(repr, v))),
+                   st.sampled_from(["[0, 1.73]", "{kind = \"point\", point = [0, 1.73]}", "constant", "1e400",
+                                    "\"x\"", "[[1]]", "inf", "-0", "true"]))
+
+
+@FAST
+@given(text=st.one_of(st.text(max_size=60), st.builds(lambda k, v: f"{k}={v}", KEYS, VALUES)))
+def test_any_set_string_is_refused_or_accepted_cleanly(capsys, text):
+    """Arbitrary --set text: exit 2 with one line naming --set (bad value) or --csv (the value was
+    fine; the unwritable CSV path stops the command before any solve)."""
+    code, out, err = run(capsys, "solve", "--set", text, "--csv", MISSING_DIR)
+    assert code == 2
+    _one_error_line(err)
+    assert "--set" in err or "--csv" in err
+    assert "internal error" not in err
+
+
+TOKENS = st.sampled_from(["solve", "max-payload", "stiffness", "presets", "--preset", "table1_base",
+                          "vertical_plane_demo", "--set", "payload.mass=3", "--csv", "--k", "500", "-1",
+                          "--method", "paper", "direct", "--modified-law", "--no-modified-law", "--workers",
+                          "--", "-", "--check", "=", "--help"])
+
+
+@FAST
+@given(argv=st.lists(st.one_of(TOKENS, st.text(max_size=12)), max_size=8),
+       command=st.sampled_from(["solve", "max-payload", "stiffness", "presets"]))
+def test_any_argument_list_never_raises(capsys, tmp_path, argv, command):
+    """Arbitrary argument lists (with --check, so nothing is computed): exit code 0, 1 or 2, never an
+    exception or an internal error."""
+    code, out, err = run(capsys, command, *argv, "--check")
+    assert code in (0, 1, 2)
+    assert "Traceback" not in err and "internal error" not in err
+    if code == 2:
+        _one_error_line(err)

@@ -1,0 +1,175 @@
+"""Maximum payload (flexjoint.payload): the paper's search apart from the physics, the robust mode
+against the direct transcription (flexjoint.direct, CasADi/IPOPT), the rigid limit, cancellation and
+the infeasible case.
+
+Reference figures (measured on this machine): case 4-2 robust 12.0397 kg (least effort) and
+12.0370 kg (least vibration), direct 12.0403 kg (100 intervals), rigid arm 12.1422 kg; the paper
+reports 11.3 / 11.1 kg.
+"""
+import threading
+
+import numpy as np
+import pytest
+
+from flexjoint.payload import PAPER_RESULTS, max_payload, paper_search, robust_max_payload
+
+LIMIT = 7.37  # the stand-in arm's true maximum, kg
+CASE_A, CASE_B = "case42a_max_payload_least_effort", "case42b_max_payload_least_vibration"
+
+
+def _stand_in(limit=LIMIT):
+    """Feasible iff mp ≤ limit; records every payload tried."""
+    tried = []
+
+    def feasible(mp):
+        tried.append(mp)
+        ok = mp <= limit
+        return ok, {"status": 0 if ok else 1, "message": "ok" if ok else "beyond the stand-in limit",
+                    "end_error": 0.0 if ok else 1.0, "nodes": 7}
+
+    return feasible, tried
+
+
+# ----------------------------------------------------------------------------------------------
+# the paper's Fig. 3 search with a stand-in feasibility function
+# ----------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("accuracy", [0.01, 0.1])
+def test_paper_search_converges_to_the_limit_from_below(accuracy):
+    """Result in (limit − e, limit] and the limit bracketed to e by the history (the smallest failed
+    payload is < result + e); converged payloads rise monotonically, the step never grows and halves
+    after each failure; the stop reason names e and the last failure."""
+    feasible, tried = _stand_in()
+    steps = []
+    best, reason, history, cancelled = paper_search(feasible, 0.0, 1.0, accuracy, progress=steps.append)
+    assert LIMIT - accuracy < best <= LIMIT
+    assert not cancelled
+    assert steps == history and [h.payload for h in history] == tried
+    ok = [h.payload for h in history if h.converged]
+    assert ok == sorted(ok) and ok[-1] == best
+    sizes = [h.step for h in history]
+    assert all(b <= a for a, b in zip(sizes, sizes[1:]))
+    for h, nxt in zip(history, history[1:]):
+        if not h.converged:
+            assert nxt.step == h.step / 2
+    assert all(h.converged == (h.payload <= LIMIT) for h in history)
+    assert f"e = {accuracy:g} kg" in reason
+    assert "last failure" in reason and "beyond the stand-in limit" in reason
+    assert min(h.payload for h in history if not h.converged) - best <= accuracy
+
+
+def test_paper_search_infeasible_at_the_start():
+    feasible, _ = _stand_in(limit=-1.0)
+    best, reason, history, cancelled = paper_search(feasible, 0.0, 1.0, 0.01)
+    assert best is None and len(history) == 1 and not cancelled
+    assert reason.startswith("infeasible at 0 kg")
+
+
+@pytest.mark.parametrize("as_event", [False, True])
+def test_paper_search_cancel_after_two_steps_returns_partial_result(as_event):
+    feasible, tried = _stand_in()
+    seen = []
+    event = threading.Event()
+
+    def progress(step):
+        seen.append(step)
+        if len(seen) == 2:
+            event.set()
+
+    cancel = event if as_event else event.is_set
+    best, reason, history, cancelled = paper_search(feasible, 0.0, 1.0, 0.01, progress=progress, cancel=cancel)
+    assert cancelled and len(history) == 2 and len(tried) == 2
+    assert best == 1.0 and "stopped by the user" in reason
+
+
+# ----------------------------------------------------------------------------------------------
+# the physics: robust mode against the direct transcription, both weightings
+# ----------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def direct_bound(preset):
+    """Direct transcription (Hermite–Simpson, 100 intervals): the feasibility bound of case 4-2.
+    The weights do not enter it, so one NLP serves both weightings."""
+    r = max_payload(preset(CASE_A), method="direct", intervals=100)
+    assert r.success, r.reason
+    return r.payload
+
+
+@pytest.fixture(scope="module")
+def robust(memoised):
+    """``robust(name, **kw)``: memoised robust_max_payload of a preset (shared by the tests below)."""
+    return memoised(robust_max_payload)
+
+
+@pytest.mark.parametrize("name", [CASE_A, CASE_B])
+def test_robust_maximum_agrees_with_the_direct_bound(robust, direct_bound, name):
+    """Within 0.3 % of the direct method (measured 0.005 % for (a), 0.028 % for (b)), with a
+    certified bracket [lower, upper] that is ≤ 0.1 % wide and a trajectory within the bounds."""
+    r = robust(name)
+    assert r.success and r.method == "robust" and not r.cancelled, r.reason
+    assert abs(r.payload - direct_bound) <= 3e-3 * direct_bound
+    lo, hi = r.details["lower_bound"], r.details["upper_bound"]
+    assert lo == r.payload <= hi <= lo * (1 + 1e-3)
+    assert r.reason.startswith("converged")
+    assert r.solution is not None and r.solution.bound_margin >= -1e-6
+    assert all(h.converged for h in r.history[-1:])
+    # the paper's figure is a property of its solver, below the limit
+    assert max(PAPER_RESULTS.values()) < r.payload
+
+
+def test_robust_both_weightings_reach_the_same_limit(robust):
+    """Feasibility does not depend on the weights: (a) and (b) agree to 0.1 % (measured 0.02 %)."""
+    a, b = robust(CASE_A), robust(CASE_B)
+    assert abs(a.payload - b.payload) <= 1e-3 * a.payload
+
+
+def test_stiff_joint_maximum_is_within_half_a_percent_of_the_rigid_arm(robust):
+    """k = 1e5 N·m/rad: flexible maximum within 0.5 % of the rigid arm's (measured 12.1380 vs
+    12.1422 kg, −0.035 %)."""
+    rigid = robust(CASE_A, model="rigid")
+    flex = robust(CASE_A, stiffness=(1e5, 1e5))
+    assert rigid.success and flex.success, (rigid.reason, flex.reason)
+    assert abs(flex.payload - rigid.payload) <= 5e-3 * rigid.payload
+
+
+def test_infeasible_at_zero_payload(preset):
+    """tf = 0.3 s: no admissible motion even without payload (the direct method agrees). The result
+    says so plainly: success False, payload 0, reason starting "infeasible at 0 kg". ~14 s."""
+    sc = preset(CASE_A, tf=0.3)
+    r = robust_max_payload(sc, time_budget=120)
+    assert not r.success and r.payload == 0.0
+    assert r.reason.startswith("infeasible at 0 kg"), r.reason
+    d = max_payload(sc, method="direct")
+    assert not d.success and d.payload == 0.0
+
+
+# ----------------------------------------------------------------------------------------------
+# the paper's algorithm on the physics, and cancellation
+# ----------------------------------------------------------------------------------------------
+def test_paper_method_reports_its_honest_stopping_reason(preset, robust):
+    """Case 4-2 (a) from 11 kg, step 1 kg, e = 0.5 kg, mesh cap 3000 (a short run, ~10 s): the search
+    stops because the step fell below e after the BVP hit the mesh cap; its answer lies below the
+    robust limit (it is where the solver stops, not where the arm does)."""
+    sc = preset(CASE_A, search_start=11.0, search_step=1.0, search_accuracy=0.5)
+    r = max_payload(sc, method="paper", max_nodes=3000)
+    assert r.success and r.method == "paper"
+    assert 11.0 <= r.payload <= robust(CASE_A).details["upper_bound"]
+    assert "e = 0.5 kg" in r.reason and "mesh cap" in r.reason
+    failed = [h for h in r.history if not h.converged]
+    assert failed and all(h.status == 1 for h in failed)
+    assert r.solution is not None and r.solution.success and r.solution.payload == r.payload
+    assert r.details["max_nodes"] == 3000
+
+
+@pytest.mark.parametrize("method", ["paper", "robust"])
+def test_cancel_after_two_steps_returns_partial_results(preset, method):
+    seen = []
+    r = max_payload(preset(CASE_A), method=method, progress=seen.append, cancel=lambda: len(seen) >= 2)
+    assert r.cancelled and len(r.history) == 2 and seen == r.history
+    assert "stopped by the user" in r.reason
+    assert np.isfinite(r.payload)
+    if method == "paper":
+        assert r.payload == 1.0   # start 0 kg, step 1 kg: two converged trials
+
+
+def test_unknown_method_is_a_value_error(preset):
+    with pytest.raises(ValueError, match="method"):
+        max_payload(preset(CASE_A), method="guess")

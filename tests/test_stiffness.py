@@ -1,0 +1,93 @@
+"""Stiffness study (flexjoint.stiffness): executor passed in, progress, cancellation, the table.
+
+Two stiffness values of the ``stiffness_study`` preset (constant bounds, least effort, 2 kg) keep
+the study short (~6 s with two threads).
+"""
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from flexjoint.stiffness import StiffnessStudy, stiffness_study, stiffness_values
+
+K_VALUES = (5000.0, 500.0)  # given unsorted on purpose
+
+
+@pytest.fixture(scope="module")
+def study(preset):
+    calls = []
+    with ThreadPoolExecutor(max_workers=2) as ex:
+        s = stiffness_study(preset("stiffness_study"), K_VALUES, executor=ex,
+                            progress=lambda done, total, point: calls.append((done, total, point)))
+    return s, calls
+
+
+def test_study_with_an_executor_passed_in(study):
+    s, calls = study
+    assert isinstance(s, StiffnessStudy) and not s.cancelled
+    assert [p.stiffness for p in s.points] == sorted(K_VALUES)
+    np.testing.assert_array_equal(s.stiffness, sorted(K_VALUES))
+    assert all(p.success and p.solve_success for p in s.points), [p.message for p in s.points]
+    assert np.isfinite(s.rigid_max_payload) and s.rigid_max_payload > 0
+    assert s.payload == 2.0
+    # one progress call per point plus the rigid arm (k = inf), counting up to the total
+    assert [c[0] for c in calls] == [1, 2, 3] and {c[1] for c in calls} == {3}
+    assert sorted(c[2].stiffness for c in calls) == sorted(K_VALUES) + [float("inf")]
+
+
+def test_study_physics_is_sensible(study):
+    """Softer joints deflect more at the same payload (k 500 vs 5000: peak |x5| at least 5× larger);
+    every maximum lies inside its certified bracket."""
+    s, _ = study
+    soft, stiff = s.points
+    assert soft.peak_deflection[0] >= 5 * stiff.peak_deflection[0]
+    assert soft.vibration_rms > stiff.vibration_rms
+    for p in s.points:
+        lo, hi = p.payload_bracket
+        assert lo <= p.max_payload <= hi
+
+
+def test_study_table_has_one_row_per_point(study):
+    s, _ = study
+    table = s.table()
+    assert {len(v) for v in table.values()} == {len(K_VALUES)}
+    assert table["stiffness"] == sorted(K_VALUES)
+    ratio = np.array(table["payload_ratio_to_rigid"])
+    np.testing.assert_allclose(ratio, np.array(table["max_payload"]) / s.rigid_max_payload)
+
+
+def test_cancel_mid_study_returns_partial_results(preset):
+    """One worker, four stiffness values; cancel once two results are in: the study returns those
+    (fewer points than asked for) with cancelled=True, and never runs all of them."""
+    stop = threading.Event()
+    done = []
+
+    def progress(n, total, point):
+        done.append(point)
+        if n >= 2:
+            stop.set()
+
+    ks = (500.0, 1000.0, 2000.0, 5000.0)
+    ex = ThreadPoolExecutor(max_workers=1)
+    try:
+        s = stiffness_study(preset("stiffness_study"), ks, executor=ex, progress=progress, cancel=stop)
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+    assert s.cancelled
+    assert len(done) == 2
+    assert len(s.points) < len(ks)
+    assert [p.stiffness for p in s.points] == sorted(p.stiffness for p in s.points)
+
+
+@pytest.mark.parametrize("bad", [[], [0.0], [-5.0], [float("nan")]])
+def test_bad_stiffness_values_are_refused(preset, bad):
+    with pytest.raises(ValueError, match="study.k"):
+        stiffness_values(preset("stiffness_study"), bad)
+
+
+def test_default_values_are_log_spaced(preset):
+    sc = preset("stiffness_study")
+    k = stiffness_values(sc)
+    assert k.size == sc.study_n and k[0] == pytest.approx(sc.study_k_min) and k[-1] == pytest.approx(sc.study_k_max)
+    np.testing.assert_allclose(np.diff(np.log(k)), np.log(k[1] / k[0]))
