@@ -1,8 +1,10 @@
 """Background jobs of the app: solves, payload searches and stiffness studies in worker processes.
 
 One :class:`JobRunner` per server (the app keeps it with ``st.cache_resource``) holds a
-:class:`concurrent.futures.ProcessPoolExecutor` of ``FLEXJOINT_WORKERS`` processes (default 2),
-so that a long computation of one session never freezes the pages of the others.  Each worker
+:class:`concurrent.futures.ProcessPoolExecutor` of ``FLEXJOINT_WORKERS`` processes (default 2)
+for single solves and a second one of ``FLEXJOINT_SEARCH_WORKERS`` (default 1; 0 = share the
+first) for searches and studies, so that a long computation of one session never freezes the
+pages of the others, and a few long searches never hold up everybody's solves.  Each worker
 loads the compiled kernels once when it starts (:func:`_start_worker`).
 
 ``runner.submit(kind, scenario_toml, **options)`` returns a :class:`Job`:
@@ -444,34 +446,46 @@ class JobRunner:
     Parameters
     ----------
     workers : worker processes (default ``FLEXJOINT_WORKERS``, else 2).
+    search_workers : worker processes of a second pool for searches and studies (default
+        ``FLEXJOINT_SEARCH_WORKERS``, else 1), so that long searches never hold up the single
+        solves of other sessions; 0 runs everything in the one pool of ``workers``.
     max_jobs : jobs remembered for sharing (finished ones are forgotten oldest first).
     budgets : default time budgets by kind, seconds (see :data:`DEFAULT_BUDGETS`).
     max_tasks_per_child : a worker is replaced after this many jobs (bounds its memory).
     """
 
-    def __init__(self, workers: int | None = None, *, max_jobs: int = 64,
+    def __init__(self, workers: int | None = None, *, search_workers: int | None = None, max_jobs: int = 64,
                  budgets: dict[str, float] | None = None, max_tasks_per_child: int = 100):
         if workers is None:
             workers = int(os.environ.get("FLEXJOINT_WORKERS", "2"))
+        if search_workers is None:
+            search_workers = int(os.environ.get("FLEXJOINT_SEARCH_WORKERS", "1"))
         self.workers = max(1, int(workers))
+        self.search_workers = max(0, int(search_workers))
         self.max_jobs = max(1, int(max_jobs))
         self.budgets = {**DEFAULT_BUDGETS, **(budgets or {})}
         self._max_tasks = max_tasks_per_child
         self._lock = threading.RLock()
         self._jobs: OrderedDict[str, Job] = OrderedDict()
         self._ctx = multiprocessing.get_context("spawn")
-        self._pool: ProcessPoolExecutor | None = None
+        self._pools: dict[str, ProcessPoolExecutor] = {}   # lane ("solve" / "search") -> pool
         self._manager: Any = None
         self._closed = False
+        self._warmed = False
 
     # -- resources
-    def _executor(self) -> ProcessPoolExecutor:
-        if self._pool is None:
+    def _lane(self, kind: str) -> str:
+        return "search" if kind != "solve" and self.search_workers > 0 else "solve"
+
+    def _executor(self, lane: str = "solve") -> ProcessPoolExecutor:
+        pool = self._pools.get(lane)
+        if pool is None:
             _install_spawn_guard()
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=self._ctx,
-                                             initializer=_start_worker,
-                                             max_tasks_per_child=self._max_tasks)
-        return self._pool
+            size = self.workers if lane == "solve" else self.search_workers
+            pool = self._pools[lane] = ProcessPoolExecutor(max_workers=size, mp_context=self._ctx,
+                                                           initializer=_start_worker,
+                                                           max_tasks_per_child=self._max_tasks)
+        return pool
 
     def _channels(self) -> tuple[Any, Any]:
         """A progress queue and a cancel flag that the workers can reach (manager proxies)."""
@@ -481,11 +495,19 @@ class JobRunner:
         return self._manager.Queue(), self._manager.Event()
 
     def warm_up(self) -> None:
-        """Start the workers now (each compiles the kernels) instead of on the first job."""
+        """Start the workers now (each compiles the kernels) instead of on the first job.
+
+        Cheap to call on every page view: only the first call does anything.
+        """
         with self._lock:
-            pool = self._executor()
-        for _ in range(self.workers):
-            pool.submit(os.getpid)
+            if self._warmed or self._closed:
+                return
+            self._warmed = True
+            pools = [(self._executor(lane), size) for lane, size in
+                     (("solve", self.workers), ("search", self.search_workers)) if size]
+        for pool, size in pools:
+            for _ in range(size):
+                pool.submit(os.getpid)
 
     # -- jobs
     def submit(self, kind: str, scenario_toml: str, *, time_budget: float | None = None,
@@ -537,11 +559,11 @@ class JobRunner:
         job = Job(self, key, kind, options, budget, events, cancel)
         args = (_work, kind, scenario_toml, dict(options), budget, events, cancel)
         try:
-            future = self._executor().submit(*args)
+            future = self._executor(self._lane(kind)).submit(*args)
         except (BrokenProcessPool, RuntimeError):
             # a worker died (e.g. out of memory) and broke the pool: start a fresh one
-            self._pool = None
-            future = self._executor().submit(*args)
+            self._pools.pop(self._lane(kind), None)
+            future = self._executor(self._lane(kind)).submit(*args)
         job.future = future
         future.add_done_callback(job._finished)
         return job
@@ -572,8 +594,9 @@ class JobRunner:
             self._jobs.clear()
         for job in jobs:
             job.cancel()
-        if self._pool is not None:
-            self._pool.shutdown(wait=wait, cancel_futures=True)
+        for pool in list(self._pools.values()):
+            pool.shutdown(wait=wait, cancel_futures=True)
+        self._pools.clear()
         if self._manager is not None:
             try:
                 self._manager.shutdown()

@@ -225,7 +225,7 @@ def test_worker_function_on_garbage_scenario_text(text):
 
 
 def test_runner_returns_a_failed_result_when_the_worker_raises():
-    with JobRunner(workers=1) as r:
+    with JobRunner(workers=1, search_workers=0) as r:
         toml = scenario_to_toml(BASE)
         raised = r.submit("solve", toml, stiffness=("a", "b")).result(120)      # ValueError inside
         unknown = r.submit("max_payload", toml, colour="red").result(120)       # TypeError inside

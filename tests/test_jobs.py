@@ -39,8 +39,8 @@ def wait_for(predicate, timeout: float, every: float = 0.1) -> bool:
 
 @pytest.fixture(scope="module")
 def runner():
-    """One runner, one worker, for this module."""
-    r = JobRunner(workers=1)
+    """One runner for this module: one solve worker, one search worker."""
+    r = JobRunner(workers=1, search_workers=1)
     r.warm_up()
     yield r
     r.shutdown(wait=True)
@@ -109,7 +109,7 @@ def test_unknown_kind_is_a_programming_error():
     r = JobRunner(workers=1)  # no pool is started for a refused submission
     with pytest.raises(ValueError, match="kind"):
         r.submit("optimise", TOML)
-    assert r._pool is None
+    assert not r._pools
 
 
 # ------------------------------------------------------------------ through the worker pool
@@ -178,15 +178,24 @@ def test_cancel_stops_a_running_search_between_steps(runner):
 
 
 def test_cancel_before_start_never_runs(runner):
-    blocker = runner.submit("max_payload", toml_of(search_step=0.2), method="paper")
+    # a stiff arm keeps the one solve worker busy until its 4 s budget runs out
+    blocker = runner.submit("solve", toml_of(k=(1e9, 1e9)), time_budget=4.0)
     queued = [runner.submit("solve", toml_of(payload=p)) for p in (0.5, 0.75, 1.25)]
     last = queued[-1]
     assert last.cancel() is True
     res = last.result(60)
-    assert res.status == CANCELLED and res.value is None
-    blocker.cancel()
-    assert blocker.result(120).status == CANCELLED
+    assert res.status == CANCELLED and res.value is None and "before it started" in res.message
+    assert blocker.result(60).status == TIMED_OUT
     assert all(j.result(120).ok for j in queued[:-1])
+
+
+def test_a_long_search_does_not_hold_up_solves(runner):
+    search = runner.submit("max_payload", toml_of(search_step=0.2), method="paper")
+    assert wait_for(lambda: search.progress.state == "running", 120)
+    solved = runner.submit("solve", toml_of(payload=2.25)).result(60)
+    assert solved.ok and not search.done()
+    search.cancel()
+    assert search.result(120).status == CANCELLED
 
 
 def test_stiffness_study_runs_its_points_in_the_worker(runner):
@@ -201,7 +210,7 @@ def test_stiffness_study_runs_its_points_in_the_worker(runner):
 
 
 def test_map_of_jobs_is_bounded():
-    r = JobRunner(workers=1, max_jobs=2)
+    r = JobRunner(workers=1, search_workers=0, max_jobs=2)
     try:
         js = [r.submit("solve", toml_of(payload=p)) for p in (0.5, 1.0, 1.5, 2.5)]
         assert all(j.result(120).ok for j in js)
@@ -214,14 +223,14 @@ def test_map_of_jobs_is_bounded():
 def test_a_worker_that_dies_is_a_failed_result_and_the_runner_recovers():
     import psutil
 
-    r = JobRunner(workers=1)
+    r = JobRunner(workers=1, search_workers=1)
     try:
         job = r.submit("max_payload", toml_of(search_step=0.2), method="paper")
         assert wait_for(lambda: job.progress.state == "running" and job.worker_pid is not None, 120)
         psutil.Process(job.worker_pid).kill()
         res = job.result(60)
         assert res.status == FAILED and "stopped unexpectedly" in res.message
-        after = r.submit("solve", TOML).result(120)
+        after = r.submit("max_payload", TOML, method="robust").result(240)  # on a fresh search pool
         assert after.ok and after.value.success
     finally:
         r.shutdown(wait=True)
