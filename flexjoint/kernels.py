@@ -141,6 +141,12 @@ def _model_sources() -> dict[str, str]:
         src[f"{label}_gravity"] = generate_source(f"{label}_gravity", [("Y", list(Y))], [((2,), _flat(G))], params)
         src[f"{label}_dfdp"] = generate_source(f"{label}_dfdp", [("Y", list(Y)), ("u", list(u))],
                                                [((n // 2,), _flat(f.diff(der.params["mp"])))], params)
+        # ∂H/∂u and its partial derivatives: the costate correction on a state-dependent bound
+        Hm = der.H if m is None else m["H"]
+        dHdu = sp.Matrix([sp.diff(Hm, ui) for ui in u])
+        src[f"{label}_dHdu"] = generate_source(
+            f"{label}_dHdu", [("Y", list(Y)), ("u", list(u))],
+            [((2,), _flat(dHdu)), ((2, n), _flat(dHdu.jacobian(Y))), ((2, 2), _flat(dHdu.jacobian(u)))], params)
         ml = der.maxload["flexible" if m is None else "rigid"]
         for kind in ("constant", "speed"):
             prob = ml[kind]
@@ -200,6 +206,7 @@ class Kernels:
     control: dict  # bound kind -> kernel
     gravity: Callable  # G(q) of eq. 27, (2, m)
     dfdp: Callable  # ∂f/∂mp at fixed torques, (n/2, m)
+    dHdu: Callable  # (∂H/∂u (2,m), ∂²H/∂u∂Y (2,n,m), ∂²H/∂u² (2,2,m))
     maxload: dict  # bound kind -> {"rhs", "jac", "torque"} of the regularised maximum-payload problem
 
 
@@ -216,6 +223,7 @@ def kernels() -> dict[str, Kernels]:
             control={k: _compile(src[f"{label}_control_{k}"], f"{label}_control_{k}") for k in ("constant", "speed")},
             gravity=_compile(src[f"{label}_gravity"], f"{label}_gravity"),
             dfdp=_compile(src[f"{label}_dfdp"], f"{label}_dfdp"),
+            dHdu=_compile(src[f"{label}_dHdu"], f"{label}_dHdu"),
             maxload={k: {part: _compile(src[f"{label}_maxload_{k}_{part}"], f"{label}_maxload_{k}_{part}")
                          for part in ("rhs", "jac", "torque")} for k in ("constant", "speed")},
         )

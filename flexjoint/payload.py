@@ -131,22 +131,23 @@ def paper_search(feasible: Callable[[float], tuple[bool, dict]], start: float, s
         return None, (f"infeasible at {start:g} kg: the solver did not converge even at the start payload "
                       f"({h.message})"), history, False
     best, last_fail = float(start), None
-    while step >= accuracy:
+    # Fig. 3 stops when the step falls below e; we stop when the step that *failed* is ≤ e, so the
+    # maximum is bracketed by [best, best + e] (halving after a failure alone could leave 2e).
+    while last_fail is None or last_fail.payload - best > accuracy:
         if _cancelled(cancel):
             return best, f"stopped by the user at {best:.3f} kg (step {step:g} kg)", history, True
         if len(history) >= max_trials:
             return best, f"stopped after {max_trials} trials", history, False
+        while last_fail is not None and best + step >= last_fail.payload - 1e-12:
+            step /= 2  # never re-try a payload at or above one that already failed
         ok, h = trial(best + step, step)
         if ok:
             best += step
         else:
             last_fail = h
             step /= 2
-    if last_fail is None:
-        reason = f"the step fell below e = {accuracy:g} kg"
-    else:
-        reason = (f"the step fell below e = {accuracy:g} kg; the last failure was at {last_fail.payload:.3f} kg: "
-                  f"{last_fail.message}")
+    reason = (f"the step fell below e = {accuracy:g} kg: the solver converges at {best:.3f} kg; the last failure "
+              f"was at {last_fail.payload:.3f} kg ({last_fail.message})")
     return best, reason, history, False
 
 

@@ -121,8 +121,14 @@ class Solution:
     first_pass: "Solution | None" = field(default=None, repr=False)
 
     @property
+    def _empty(self) -> bool:
+        return self.t.size == 0
+
+    @property
     def peak_deflection(self) -> tuple[float, float]:
-        """max |x5|, max |x7| (rad); zero for the rigid arm."""
+        """max |x5|, max |x7| (rad); zero for the rigid arm; NaN for a failed solve."""
+        if self._empty:
+            return (float("nan"), float("nan"))
         if self.model == "rigid":
             return (0.0, 0.0)
         return float(np.max(np.abs(self.x[4]))), float(np.max(np.abs(self.x[6])))
@@ -130,6 +136,8 @@ class Solution:
     @property
     def peak_deflection_rate(self) -> tuple[float, float]:
         """max |x6|, max |x8| (rad/s)."""
+        if self._empty:
+            return (float("nan"), float("nan"))
         if self.model == "rigid":
             return (0.0, 0.0)
         return float(np.max(np.abs(self.x[5]))), float(np.max(np.abs(self.x[7]))),
@@ -137,17 +145,24 @@ class Solution:
     @property
     def vibration_rms(self) -> float:
         """RMS over time of the deflection states x5..x8 together (rad, rad/s mixed as in the cost)."""
+        if self._empty:
+            return float("nan")
         if self.model == "rigid":
             return 0.0
         return float(np.sqrt(np.trapezoid(np.sum(self.x[4:8] ** 2, axis=0), self.t) / (self.t[-1] - self.t[0])))
 
     @property
     def peak_torque(self) -> tuple[float, float]:
+        """max |u1|, max |u2| (N·m)."""
+        if self._empty:
+            return (float("nan"), float("nan"))
         return float(np.max(np.abs(self.u[0]))), float(np.max(np.abs(self.u[1])))
 
     @property
     def bound_margin(self) -> float:
         """Smallest distance of the torques to their bounds over the motion, N·m (≤ 0: on a bound)."""
+        if self._empty:
+            return float("nan")
         return float(np.min(np.minimum(self.u_upper - self.u, self.u - self.u_lower)))
 
     def table(self) -> dict[str, np.ndarray]:
@@ -274,6 +289,7 @@ class _Problem:
         self.half = self.n // 2
         self.deadline = deadline
         self.interval = (0.0, tf) if interval is None else interval
+        self.state_bounds = kind == "speed"  # bounds that depend on the state (eq. 36)
 
     def torques(self, t, Y, with_jacobian=False, phase="auto"):
         """Torques at times ``t`` (m,) for unknowns ``Y`` (n, m).
@@ -302,16 +318,54 @@ class _Problem:
         if self.deadline is not None and time.perf_counter() > self.deadline:
             raise _Abort(5)
 
+    def _bound_terms(self, Y):
+        """Saturation state of the optimal law: ``(u, du_dY, on_state_bound (2,m), bound gradient (2,n,m))``."""
+        u_star, du_star, lo, hi, dlo, dhi = self.control(Y, self.p)
+        u, lo_act, hi_act = saturate(u_star, lo, hi)
+        du = np.where(lo_act[:, None, :], dlo, np.where(hi_act[:, None, :], dhi, du_star))
+        active = lo_act | hi_act
+        grad = np.where(lo_act[:, None, :], dlo, dhi)
+        return u, du, active, grad
+
     def fun(self, t, Y):
         u = self.torques(t, Y, phase="optimal")[0]
         F = self.K.rhs(Y, u, self.p)[0]
+        if self.state_bounds:
+            F = F + self._mixed_correction(Y)[0]
         self._check(F)
         return F
+
+    def _mixed_correction(self, Y, with_jacobian=False):
+        """Costate term of a state-dependent bound (eq. 36): on ``u = U(x)`` the costates follow the
+        minimised Hamiltonian, ``ψ' = −∂H/∂x − (∂H/∂u)(∂U/∂x)`` (the paper's eq. 33 omits it).
+
+        Returns ``(dF (n,m), d(dF)/dY (n,n,m) or None)``.
+        """
+        u, du, active, grad = self._bound_terms(Y)
+        h, n, m = self.half, self.n, Y.shape[1]
+        dF = np.zeros((n, m))
+        jac = np.zeros((n, n, m)) if with_jacobian else None
+        if not np.any(active):
+            return dF, jac
+        Hu, Hu_Y, Hu_u = self.K.dHdu(Y, u, self.p)
+        for a in range(2):
+            act = active[a]
+            if not np.any(act):
+                continue
+            g = np.where(act[None, :], grad[a, :h, :], 0.0)  # ∂U_a/∂x, (h, m)
+            dF[h:] -= Hu[a][None, :] * g
+            if with_jacobian:
+                # d(∂H/∂u_a)/dY along the bound: ∂/∂Y + ∂/∂u · du/dY
+                dHu = Hu_Y[a] + Hu_u[a, 0][None, :] * du[0] + Hu_u[a, 1][None, :] * du[1]  # (n, m)
+                jac[h:] -= g[:, None, :] * dHu[None, :, :]
+        return dF, jac
 
     def fun_jac(self, t, Y):
         u, _, _, _, du = self.torques(t, Y, with_jacobian=True, phase="optimal")
         A, B = self.K.jac(Y, u, self.p)
         Jt = total_jacobian(A, B, du)
+        if self.state_bounds:
+            Jt = Jt + self._mixed_correction(Y, with_jacobian=True)[1]
         self._check(Jt)
         return Jt
 
