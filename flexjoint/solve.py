@@ -119,6 +119,7 @@ class Solution:
     sol: object = field(default=None, repr=False)
     law: ControlLaw | None = None
     first_pass: "Solution | None" = field(default=None, repr=False)
+    ramp_jump: float = float("nan")  # eq. 24: largest torque jump at t1, t2 (N·m); NaN without ramps
 
     @property
     def _empty(self) -> bool:
@@ -546,9 +547,20 @@ def _failed(model, status, wall, payload, stiffness, scenario, law):
                     wall_time=wall, payload=payload, stiffness=stiffness, scenario=scenario, law=law)
 
 
+def _law_values(sol: Solution, t1, t2):
+    """Optimal-law torques just inside [t1, t2] of a solution (the U11, U12 of eq. 24)."""
+    Y = sol.sol.sol(np.array([t1, t2]))
+    prob = _Problem(sol.model, sol.scenario.bounds, param_vector(sol.scenario, payload=sol.payload,
+                                                                 stiffness=sol.stiffness),
+                    None, None, ControlLaw(), float(sol.scenario.tf), None)
+    u = prob.torques(np.array([t1, t2]), Y, phase="optimal")[0]
+    return u[:, 0], u[:, 1]
+
+
 def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = None,
           modified_law: bool | None = None, ramp: float | None = None, time_budget: float | None = None,
-          samples: int = 401, tol=None, max_nodes=None) -> Solution:
+          samples: int = 401, tol=None, max_nodes=None, ramp_passes: int = 1,
+          ramp_tol: float | None = None) -> Solution:
     """Solve the flexible-joint optimal-control problem of ``scenario``.
 
     Parameters
@@ -558,6 +570,11 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
     guess : a previous :class:`Solution` to warm-start from (its mesh and all 16 unknowns).
     modified_law : use the modified control law of eq. 24 (default: on when ``scenario.ramp > 0``).
     ramp : ramp length in s for eq. 24 (default ``scenario.ramp``, 0.05 s in the paper).
+    ramp_passes : re-solves with the ramps. The paper does one: read ``U11 = U(t1)``, ``U12 = U(t2)``
+        from the unmodified solution, re-solve. The re-solved optimal law no longer meets those
+        values, so the torque still jumps at ``t1``, ``t2`` (``Solution.ramp_jump``). With
+        ``ramp_passes > 1`` the ramp end values are re-read from each re-solve (a fixed-point
+        iteration) until the jump is below ``ramp_tol`` N·m (default 1e-3 of the stall torque).
     time_budget : seconds after which the solve stops with status 5.
     samples : points of the uniform output grid.
 
@@ -571,8 +588,11 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
         modified_law = ramp > 0
     if modified_law and not (0 < ramp < scenario.tf / 2):
         raise ValueError(f"motion.ramp = {ramp} is not allowed: the ramp must be > 0 and < tf/2 = {scenario.tf / 2} s")
+    if int(ramp_passes) < 1:
+        raise ValueError(f"ramp_passes = {ramp_passes} is not allowed: at least 1 re-solve")
     kw = dict(payload=payload, stiffness=stiffness, time_budget=time_budget, samples=samples, tol=tol,
               max_nodes=max_nodes)
+    t_start = time.perf_counter()
     first = _run("flexible", scenario, guess=guess, law=ControlLaw(), **kw)
     if not modified_law or not first.success:
         return first
@@ -580,15 +600,26 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
     pl = first.payload
     u0, uf = static_torque(scenario, q0, pl), static_torque(scenario, qf, pl)
     t1, t2 = ramp, scenario.tf - ramp
-    u11 = np.array([np.interp(t1, first.t, first.u[j]) for j in range(2)])
-    u12 = np.array([np.interp(t2, first.t, first.u[j]) for j in range(2)])
-    law = ControlLaw(ramp=ramp, u0=u0, uf=uf, u11=u11, u12=u12)
-    if time_budget is not None:
-        kw["time_budget"] = max(time_budget - first.wall_time, 1e-3)
-    second = _run("flexible", scenario, guess=first, law=law, **kw)
-    second.first_pass = first
-    second.wall_time += first.wall_time
-    return second
+    u11, u12 = _law_values(first, t1, t2)
+    limit = float(1e-3 * min(scenario.tau_s)) if ramp_tol is None else float(ramp_tol)
+    current = first
+    for _ in range(int(ramp_passes)):
+        law = ControlLaw(ramp=ramp, u0=u0, uf=uf, u11=u11, u12=u12)
+        if time_budget is not None:
+            kw["time_budget"] = max(time_budget - (time.perf_counter() - t_start), 1e-3)
+        nxt = _run("flexible", scenario, guess=current, law=law, **kw)
+        if not nxt.success:
+            current = nxt
+            break
+        n11, n12 = _law_values(nxt, t1, t2)
+        nxt.ramp_jump = float(max(np.max(np.abs(n11 - u11)), np.max(np.abs(n12 - u12))))
+        current = nxt
+        if nxt.ramp_jump <= limit:
+            break
+        u11, u12 = n11, n12
+    current.first_pass = first
+    current.wall_time = time.perf_counter() - t_start
+    return current
 
 
 def solve_rigid(scenario, *, payload=None, guess: Solution | None = None, time_budget=None,
