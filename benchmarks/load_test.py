@@ -17,7 +17,10 @@ What it does, bounded in count and time:
    session), choose the robust method and press *Find the maximum payload*, and wait for the
    ``maximum payload found`` metric;
 5. meanwhile a thread polls the health endpoint every 0.5 s and samples the server's resident
-   memory (its child processes — the solver workers — included) every 0.5 s.
+   memory (its child processes — the solver workers — included) and the CPU time of the server
+   and of the browsers every 0.5 s.  In class the browsers run on the students' laptops; here
+   they share the server's two cores, so they run at a lower priority (``--browser-nice``,
+   default 10) and the figures measure the server rather than the test's own browser.
 
 At the end (or at ``--timeout`` seconds, whichever is first) the browser and the server are
 stopped and a summary is printed: sessions started / finished / failed, p50 / p95 time to
@@ -114,9 +117,9 @@ def wait_healthy(url: str, proc: subprocess.Popen, timeout: float) -> bool:
 class Monitor(threading.Thread):
     """Every ``interval`` s: one health check and one RSS sample of the server and its children."""
 
-    def __init__(self, url: str, pid: int, interval: float = 0.5):
+    def __init__(self, url: str, pid: int, interval: float = 0.5, browser_nice: int = 0):
         super().__init__(daemon=True, name="load-monitor")
-        self.url, self.interval = url, interval
+        self.url, self.interval, self.browser_nice = url, interval, browser_nice
         self.proc = psutil.Process(pid)
         self.checks = self.failures = 0
         self.worst_latency = 0.0
@@ -137,6 +140,12 @@ class Monitor(threading.Thread):
             client = [p for p in psutil.Process().children(recursive=True) if p.pid not in server_pids]
         except psutil.Error:
             client = []
+        if self.browser_nice:
+            # the students' browsers run on their own laptops: here they yield the CPU to the server
+            for p in client:
+                with contextlib.suppress(psutil.Error):
+                    if p.nice() < self.browser_nice:
+                        p.nice(self.browser_nice)
         for group, store in ((server, self.server_cpu), (client, self.client_cpu)):
             for p in group:
                 with contextlib.suppress(psutil.Error):
@@ -166,8 +175,7 @@ class Monitor(threading.Thread):
             self.last_rss, n = self.rss()
             self.peak_rss = max(self.peak_rss, self.last_rss)
             self.peak_processes = max(self.peak_processes, n)
-            if self.checks % 4 == 1:
-                self.cpu()
+            self.cpu()
             self.stop_event.wait(max(0.0, self.interval - (time.monotonic() - t0)))
 
 
@@ -277,7 +285,7 @@ async def run_session(s: Session, browser, base: str, gates: dict, deadline: flo
             await context.close()
 
 
-async def drive(base: str, sessions: list[Session], args, deadline: float) -> dict:
+async def drive(base: str, sessions: list[Session], args, deadline: float, mon: Monitor) -> dict:
     from playwright.async_api import async_playwright
 
     counters = {"open": 0, "peak_open": 0, "failed_before_open": 0, "total": len(sessions),
@@ -286,6 +294,7 @@ async def drive(base: str, sessions: list[Session], args, deadline: float) -> di
     gates = {"open": asyncio.Semaphore(args.open_concurrency), "work": asyncio.Semaphore(args.concurrency)}
     async with async_playwright() as pw:
         browser = await pw.chromium.launch(executable_path=args.chromium, headless=True, args=CHROMIUM_ARGS)
+        mon.cpu()  # lower the browser's priority before its first renderer starts
         try:
             tasks = [asyncio.create_task(run_session(s, browser, base, gates, deadline, all_open, counters))
                      for s in sessions]
@@ -333,6 +342,7 @@ def summary(sessions: list[Session], mon: Monitor, counters: dict, total: float,
         "health_checks": mon.checks, "health_failures": mon.failures,
         "worst_health_latency_s": mon.worst_latency,
         "server_cpu_s": sum(mon.server_cpu.values()), "browser_cpu_s": sum(mon.client_cpu.values()),
+        "browser_nice": mon.browser_nice,
         "server_startup_s": startup, "total_s": total,
         "errors": sorted({s.error for s in sessions if s.error}),
     }
@@ -354,6 +364,7 @@ def print_summary(r: dict) -> None:
     print(f"health-check failures: {r['health_failures']} of {r['health_checks']} "
           f"(slowest answer {r['worst_health_latency_s']:.2f} s)")
     print(f"CPU time used: server and workers {r['server_cpu_s']:.0f} s, browsers {r['browser_cpu_s']:.0f} s "
+          f"at nice {r['browser_nice']} "
           f"(of {(os.cpu_count() or 1) * r['total_s']:.0f} core-seconds on {os.cpu_count()} cores)")
     print(f"server start-up: {r['server_startup_s']:.1f} s; total time: {r['total_s']:.1f} s")
     for e in r["errors"]:
@@ -380,9 +391,9 @@ def run(args) -> dict:
         if not wait_healthy(f"{base}/_stcore/health", proc, min(120.0, args.timeout)):
             raise SystemExit(f"the server did not become healthy (log: {log_path})")
         startup = time.monotonic() - t_start
-        mon = Monitor(f"{base}/_stcore/health", proc.pid)
+        mon = Monitor(f"{base}/_stcore/health", proc.pid, browser_nice=args.browser_nice)
         mon.start()
-        counters = asyncio.run(drive(base, sessions, args, deadline))
+        counters = asyncio.run(drive(base, sessions, args, deadline, mon))
     finally:
         if mon is not None:
             mon.stop_event.set()
@@ -409,6 +420,10 @@ def parse_args(argv=None):
     p.add_argument("--port", type=int, default=0, help="server port (default: a free one)")
     p.add_argument("--workers", type=int, default=None, help="solver worker processes of the app (default: the app's)")
     p.add_argument("--chromium", default=CHROMIUM, help=f"browser executable (default {CHROMIUM})")
+    p.add_argument("--browser-nice", type=int, default=10,
+                   help="scheduling niceness of the browser processes (default 10: on this one machine the\n"
+                        "browsers, which in class run on the students' laptops, yield the CPU to the server;\n"
+                        "0 = same priority as the server)")
     p.add_argument("--json", default="", help="also write the summary and every session to this JSON file")
     p.add_argument("--server-log", default="", help="write the server's output here (default: a temporary file)")
     args = p.parse_args(argv)
