@@ -14,11 +14,11 @@ st.set_page_config(page_title="Flexjoint â€” flexible-joint arm", page_icon="ðŸ¦
                    initial_sidebar_state="expanded")
 
 PAGES = [
-    st.Page("pages/home.py", title="Home", icon=":material/home:", default=True),
-    st.Page("pages/derivation.py", title="Model derivation", icon=":material/functions:", url_path="derivation"),
-    st.Page("pages/single_solve.py", title="Single solve", icon=":material/show_chart:", url_path="single_solve"),
-    st.Page("pages/max_payload.py", title="Maximum payload", icon=":material/fitness_center:", url_path="max_payload"),
-    st.Page("pages/stiffness.py", title="Stiffness study", icon=":material/tune:", url_path="stiffness"),
+    st.Page("pages/home.py", title="Home", default=True),
+    st.Page("pages/derivation.py", title="Model derivation", url_path="derivation"),
+    st.Page("pages/single_solve.py", title="Single solve", url_path="single_solve"),
+    st.Page("pages/max_payload.py", title="Maximum payload", url_path="max_payload"),
+    st.Page("pages/stiffness.py", title="Stiffness study", url_path="stiffness"),
 ]
 
 page = st.navigation(PAGES, position="sidebar")

@@ -178,8 +178,9 @@ def scenario_toml(scenario: Any) -> bytes:
 _TEX_PREAMBLE = r"""\documentclass[10pt]{article}
 \usepackage[a4paper,margin=1.5cm,landscape]{geometry}
 \usepackage{amsmath,amssymb}
-\usepackage[T1]{fontenc}
-\usepackage{lmodern}
+\usepackage{graphicx}
+%% an expression scaled down to the line width when it is wider (never scaled up)
+\newcommand{\fitline}[1]{\resizebox{\ifdim\width>\linewidth\linewidth\else\width\fi}{!}{$\displaystyle #1$}}
 \allowdisplaybreaks
 \setlength{\emergencystretch}{3em}
 \title{%(title)s}
@@ -257,8 +258,10 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
     gravity, bounds : the options the rows were made with (named in the introduction).
     differs : costate index 9..16 -> whether the exact line differs from the printed eq. 33.
 
-    Long expressions are set in ``multline*`` environments broken at top-level ``+``/``-``,
-    so that the document compiles with plain ``pdflatex`` and stays on the page.
+    Long expressions are broken at top-level ``+``/``-`` into the lines of a ``gather*``
+    and every line is scaled down to the page width if it is still wider, so that the
+    document compiles with plain ``pdflatex`` (amsmath, amssymb, graphicx, geometry) and
+    nothing runs off the page.
     """
     differs = dict(differs or {})
     intro = tex_text(
@@ -327,14 +330,11 @@ def aligned(latex: str, width: int = 160) -> str:
 
 
 def _display(latex: str) -> str:
-    """A display environment for one expression: short -> ``equation*``, long -> broken."""
-    if len(latex) <= _BREAK_EVERY:
-        return f"\\begin{{equation*}}\n{latex}\n\\end{{equation*}}\n"
-    lines = latex_lines(latex)
-    if len(lines) == 1:
-        return f"\\begin{{equation*}}\n{lines[0]}\n\\end{{equation*}}\n"
-    body = "\\\\\n".join(lines)
-    return f"\\begin{{multline*}}\n{body}\n\\end{{multline*}}\n"
+    """A display of one expression: broken at top-level ``+``/``-`` into lines of about
+    :data:`_BREAK_EVERY` characters, each line scaled down if still wider than the page."""
+    lines = latex_lines(latex) if len(latex) > _BREAK_EVERY else [latex]
+    body = "\\\\\n".join(f"\\fitline{{{line}}}" for line in lines)
+    return f"\\begin{{gather*}}\n{body}\n\\end{{gather*}}\n"
 
 
 def _split_top_level(latex: str) -> list[str]:

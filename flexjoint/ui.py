@@ -11,56 +11,48 @@ Session state (keys start with ``fj.``):
 ``fj.version``   bumped whenever the scenario is replaced, so editor widgets re-read it;
 ``fj.flash``     messages to show once after the next rerun.
 
-Heavy work runs only on a button, in worker processes (a process pool held with
-``st.cache_resource``; ``FLEXJOINT_APP_WORKERS=0`` runs it in threads of the server instead),
-so that one long solve does not freeze the pages of other sessions.  Results are cached
-across sessions (bounded ``max_entries``), keyed by the scenario's TOML text, so identical
-scenarios are solved once.
+Heavy work runs only on a button, in worker processes: the server's
+:class:`~flexjoint.jobs.JobRunner` (held with ``st.cache_resource``), so that one long solve
+does not freeze the pages of other sessions; identical jobs (same scenario up to its
+``[meta]`` texts) are computed once and shared, and the runner's memory of jobs is bounded.
+Charts are serialised once per result (``st.cache_resource`` with ``max_entries``).
 """
 from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import os
-import pickle
-import queue
-import threading
-import time
 import uuid
-from collections import OrderedDict
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import streamlit as st
 
-from . import charts, export
+from . import export
+from .jobs import Job, JobRunner
 from .presets import (DEFAULT_PRESET, list_presets, load_preset, save_preset,
                       scenario_from_toml_bytes, scenario_to_toml)
 from .scenario import FIELD_SPECS, Scenario, ScenarioError
 
 __all__ = [
-    "WEIGHTINGS", "md", "require_router", "init", "scenario", "set_scenario", "sidebar", "show_flash", "flash",
-    "scenario_panel", "quick_editor", "weighting_of", "with_weighting", "show_error",
-    "show_chart", "download", "solve_cached", "solve_many", "derivation", "derivation_rows",
-    "costate_differences", "start_payload_job", "start_study_job", "session_job",
-    "stop_job", "job_buttons", "follow_job", "chart_pair", "Job",
+    "WEIGHTINGS", "md", "require_router", "init", "scenario", "set_scenario", "sidebar",
+    "show_flash", "flash", "scenario_panel", "quick_editor", "weighting_buttons",
+    "weighting_of", "with_weighting", "show_error", "show_chart", "chart_pair", "chart_specs",
+    "download", "runner", "warm_up", "solve_key", "Solved", "solve_cached", "solve_many",
+    "show_status", "shown", "HINTS",
+    "derivation", "derivation_rows", "costate_differences", "start_payload_job",
+    "start_study_job", "session_job", "stop_job", "job_buttons", "follow_job",
 ]
 
 # ------------------------------------------------------------------ settings
-#: Seconds one single solve may take before it stops with status 5.
+#: Seconds one single solve may take before it stops (status 5, "time budget").
 SOLVE_BUDGET = float(os.environ.get("FLEXJOINT_SOLVE_BUDGET", "120"))
 #: Seconds one payload search may take.
-PAYLOAD_BUDGET = float(os.environ.get("FLEXJOINT_PAYLOAD_BUDGET", "900"))
-_CPU = os.cpu_count() or 1
-#: Worker processes for solves and for searches (each); 0 = threads in the server process.
-WORKERS = int(os.environ.get("FLEXJOINT_APP_WORKERS", str(min(2, _CPU))))
-_CACHE_SOLVES = 64
-_KEEP_JOBS = 16
+PAYLOAD_BUDGET = float(os.environ.get("FLEXJOINT_PAYLOAD_BUDGET", "600"))
+#: Seconds per solve inside a stiffness study.
+STUDY_BUDGET = float(os.environ.get("FLEXJOINT_STUDY_BUDGET", "300"))
 
 #: The paper's two weightings (case 4-1): least effort, least vibration (eq. 9 / 31).
 WEIGHTINGS: dict[str, dict[str, tuple[float, ...]]] = {
@@ -99,9 +91,9 @@ def show_error(exc: BaseException, where: Any = None, prefix: str = "") -> None:
     """Show a :class:`ScenarioError` (field named in bold) or another error, without traceback."""
     target = where if where is not None else st
     if isinstance(exc, ScenarioError):
-        target.error(f"{md(prefix)}**{md(exc.field)}**: {md(exc)}", icon=":material/warning:")
+        target.error(f"{md(prefix)}**{md(exc.field)}**: {md(exc)}")
     else:
-        target.error(f"{md(prefix)}{md(type(exc).__name__)}: {md(exc)}", icon=":material/warning:")
+        target.error(f"{md(prefix)}{md(type(exc).__name__)}: {md(exc)}")
 
 
 # ------------------------------------------------------------------ routing
@@ -624,9 +616,9 @@ def show_chart(chart: Any, name: str, key: str) -> None:
     text = prepared.text
     with st.container(horizontal=True, gap="small"):
         download("PNG", lambda: export.chart_png(text), f"{name}.png", "image/png",
-                 key=f"{key}.png", icon=":material/download:")
+                 key=f"{key}.png")
         download("SVG", lambda: export.chart_svg(text), f"{name}.svg", "image/svg+xml",
-                 key=f"{key}.svg", icon=":material/download:")
+                 key=f"{key}.svg")
 
 
 def chart_pair(specs: Mapping[str, Any], name: str, file_prefix: str, title: str,
@@ -709,250 +701,19 @@ def costate_differences(gravity: bool) -> dict[int, bool]:
     return out
 
 
-# ------------------------------------------------------------------ workers
-def _warm() -> bool:
-    """Worker initializer: load the compiled kernels once per worker process."""
-    from .kernels import kernels as build
-    build()
-    return True
-
-
-def _portable(obj: Any) -> Any:
-    """Drop the parts of results that cannot cross a process boundary (scipy objects)."""
-    from .solve import Solution
-    if isinstance(obj, Solution):
-        first = obj.first_pass
-        return replace(obj, sol=None, first_pass=_portable(first) if first is not None else None)
-    if hasattr(obj, "solution") and hasattr(obj, "history"):
-        details = {}
-        for k, v in dict(getattr(obj, "details", {}) or {}).items():
-            v = _portable(v)
-            try:
-                pickle.dumps(v)
-            except Exception:  # noqa: BLE001 - anything unpicklable is just left out
-                continue
-            details[k] = v
-        return replace(obj, solution=_portable(obj.solution) if obj.solution is not None else None,
-                       details=details)
-    return obj
-
-
-def _solve_task(toml_text: str, budget: float) -> Any:
-    from .solve import solve
-    sc = scenario_from_toml_bytes(toml_text)
-    return _portable(solve(sc, time_budget=budget))
-
-
-def _payload_task(toml_text: str, method: str, events: Any, cancel: Any, budget: float) -> Any:
-    from .payload import max_payload
-    sc = scenario_from_toml_bytes(toml_text)
-    result = max_payload(sc, method=method, progress=lambda step: events.put(("step", step)),
-                         cancel=cancel, time_budget=budget)
-    return _portable(result)
-
-
-def _call_portable(fn: Callable, *args: Any) -> Any:
-    """Run ``fn`` in a worker and make its result fit through the process boundary."""
-    return _portable(fn(*args))
-
-
-class _PortableExecutor(Executor):
-    """Submits through :func:`_call_portable`, for package code that returns rich results."""
-
-    def __init__(self, which: str):
-        self.which = which
-
-    def submit(self, fn: Callable, /, *args: Any, **kwargs: Any) -> Future:
-        if kwargs:
-            raise TypeError("keyword arguments cannot be sent to the workers")
-        return _submit(self.which, _call_portable, fn, *args)
-
-
-def _install_spawn_guard() -> None:
-    """Keep worker processes from re-running the app's page script.
-
-    Streamlit runs every page as the module ``__main__``; a process started with the
-    "spawn" method re-executes the parent's ``__main__`` file before it works, i.e. it
-    would run ``app.py`` or a page in bare mode.  This drops that step (the workers only
-    need :mod:`flexjoint`) when ``__main__`` is one of this app's scripts.
-    """
-    from multiprocessing import spawn
-    get = spawn.get_preparation_data
-    if getattr(get, "_flexjoint_guard", False):
-        return
-
-    def get_preparation_data(name: str) -> dict:
-        data = get(name)
-        path = data.get("init_main_from_path")
-        if path and Path(path).resolve().parent in (_APP_DIR, _APP_DIR / "pages"):
-            del data["init_main_from_path"]
-        return data
-
-    get_preparation_data._flexjoint_guard = True  # type: ignore[attr-defined]
-    spawn.get_preparation_data = get_preparation_data
-
-
-def _make_pool(workers: int) -> Executor:
-    _install_spawn_guard()
-    if workers <= 0:
-        return ThreadPoolExecutor(max_workers=max(1, min(2, _CPU)), thread_name_prefix="flexjoint")
-    ctx = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_warm,
-                               max_tasks_per_child=200)
-
-
+# ------------------------------------------------------------------ background work
 @st.cache_resource(show_spinner=False)
-def _pools() -> dict[str, Any]:
-    """Worker pools shared by every session: one for single solves, one for searches."""
-    return {"solve": _make_pool(WORKERS), "jobs": _make_pool(WORKERS),
-            "lock": threading.Lock()}
-
-
-def _submit(which: str, fn: Callable, *args: Any) -> Future:
-    pools = _pools()
-    try:
-        return pools[which].submit(fn, *args)
-    except (BrokenProcessPool, RuntimeError):
-        with pools["lock"]:  # a worker died (e.g. out of memory): start a fresh pool
-            pools[which] = _make_pool(WORKERS)
-        return pools[which].submit(fn, *args)
+def runner() -> JobRunner:
+    """The server's :class:`~flexjoint.jobs.JobRunner`: worker processes shared by every
+    session (single solves in one pool, searches and studies in another); identical jobs
+    are computed once and shared."""
+    return JobRunner(budgets={"solve": SOLVE_BUDGET, "max_payload": PAYLOAD_BUDGET,
+                              "stiffness": STUDY_BUDGET})
 
 
 def warm_up() -> None:
-    """Start the worker processes in the background (called on the first page view)."""
-    _pools()
-
-
-class _Retry(Exception):
-    """A solve stopped by its time budget: return it but do not cache it."""
-
-    def __init__(self, solution: Any):
-        super().__init__("time budget")
-        self.solution = solution
-
-
-@st.cache_resource(max_entries=_CACHE_SOLVES, show_spinner=False)
-def _solve_by_key(key: str) -> Any:
-    future = _submit("solve", _solve_task, key, SOLVE_BUDGET)
-    try:
-        sol = future.result()
-    except BrokenProcessPool:
-        sol = _submit("solve", _solve_task, key, SOLVE_BUDGET).result()
-    if sol.status == 5:
-        raise _Retry(sol)
-    return sol
-
-
-def solve_key(sc: Scenario) -> str:
-    """The cache key of a scenario: its TOML text without the descriptive ``[meta]`` fields."""
-    return scenario_to_toml(sc.replace(name="custom", title="", description=""))
-
-
-def solve_cached(sc: Scenario) -> Any:
-    """Solve ``sc`` (in a worker), shared by every session through a bounded cache."""
-    try:
-        return _solve_by_key(solve_key(sc))
-    except _Retry as r:
-        return r.solution
-
-
-def solve_many(scenarios: Mapping[str, Scenario]) -> dict[str, Any]:
-    """Solve several scenarios at once (they run in parallel on the workers)."""
-    out: dict[str, Any] = {}
-    threads = []
-    for label, sc in scenarios.items():
-        def run(label=label, sc=sc):
-            out[label] = solve_cached(sc)
-        threads.append(threading.Thread(target=run, daemon=True))
-    if len(threads) == 1:
-        threads[0].run()
-    else:
-        from streamlit.runtime.scriptrunner import add_script_run_ctx
-        for t in threads:
-            add_script_run_ctx(t)
-            t.start()
-        for t in threads:
-            t.join()
-    return {label: out[label] for label in scenarios}
-
-
-# ------------------------------------------------------------------ background jobs
-@dataclass
-class Job:
-    """A payload search or stiffness study running in the background, shared by sessions.
-
-    ``steps`` holds the progress events received so far; ``watchers`` the sessions that
-    show it.  A job is cancelled when its last watcher presses Stop.
-    """
-
-    kind: str
-    key: str
-    label: str
-    future: Future
-    events: Any
-    cancel: Any
-    started: float = field(default_factory=time.time)
-    steps: list = field(default_factory=list)
-    total: int | None = None
-    watchers: set = field(default_factory=set)
-    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
-    stop_requested: bool = False
-
-    def poll(self) -> None:
-        """Move the progress events that arrived into ``steps``."""
-        with self.lock:
-            while True:
-                try:
-                    event = self.events.get_nowait()
-                except queue.Empty:
-                    break
-                except (EOFError, OSError, BrokenPipeError):
-                    break
-                if event[0] == "step":
-                    self.steps.append(event[1])
-                elif event[0] == "point":
-                    self.total = event[2]
-                    self.steps.append(event[3])
-
-    def __post_init__(self) -> None:
-        self.ended: float | None = None
-        self.future.add_done_callback(lambda _: setattr(self, "ended", time.time()))
-
-    def done(self) -> bool:
-        return self.future.done()
-
-    def elapsed(self) -> float:
-        return time.time() - self.started
-
-    def duration(self) -> float:
-        """Seconds from start to end (or until now while it runs)."""
-        return (self.ended or time.time()) - self.started
-
-    def outcome(self) -> tuple[Any, str | None]:
-        """(result, None) or (None, plain-language error) once done."""
-        if not self.future.done():
-            return None, None
-        exc = self.future.exception()
-        if exc is None:
-            return self.future.result(), None
-        if isinstance(exc, BrokenProcessPool):
-            return None, ("the worker process stopped unexpectedly (out of memory?); "
-                          "run it again")
-        return None, f"{type(exc).__name__}: {exc}"
-
-
-@st.cache_resource(show_spinner=False)
-def _registry() -> dict[str, Any]:
-    return {"jobs": OrderedDict(), "lock": threading.RLock(), "manager": None}
-
-
-def _manager() -> Any:
-    reg = _registry()
-    with reg["lock"]:
-        if reg["manager"] is None:
-            _install_spawn_guard()
-            reg["manager"] = multiprocessing.get_context("spawn").Manager()
-        return reg["manager"]
+    """Start the worker processes in the background (cheap after the first call)."""
+    runner().warm_up()
 
 
 def _session_id() -> str:
@@ -960,104 +721,105 @@ def _session_id() -> str:
     return st.session_state[_K + "session"]
 
 
-def _shared_job(key: str, make: Callable[[], Job]) -> Job:
-    """The running or finished job of this key, or a new one (bounded registry)."""
-    reg = _registry()
-    with reg["lock"]:
-        job = reg["jobs"].get(key)
-        if job is not None and job.done():
-            result, error = job.outcome()
-            if error is not None or getattr(result, "cancelled", False):
-                job = None
-        if job is None:
-            job = make()
-            reg["jobs"][key] = job
-            while len(reg["jobs"]) > _KEEP_JOBS:
-                old_key, old = next(iter(reg["jobs"].items()))
-                if not old.done():
-                    break
-                reg["jobs"].pop(old_key)
-        reg["jobs"].move_to_end(key)
-        job.watchers.add(_session_id())
-        return job
+def solve_key(sc: Scenario) -> str:
+    """A scenario's identity for caches: its TOML text without the descriptive ``[meta]``."""
+    return scenario_to_toml(sc.replace(name="custom", title="", description=""))
+
+
+@dataclass
+class Solved:
+    """A single solve as the pages show it: the :class:`~flexjoint.solve.Solution` (or None
+    when the worker failed) and the job's plain-language message."""
+
+    solution: Any
+    status: str
+    message: str
+
+
+def solve_many(scenarios: Mapping[str, Scenario]) -> dict[str, Solved]:
+    """Solve several scenarios on the workers (in parallel) and wait for all of them."""
+    jobs = {label: runner().submit("solve", solve_key(sc), owner=_session_id())
+            for label, sc in scenarios.items()}
+    out = {}
+    for label, job in jobs.items():
+        res = job.result()
+        out[label] = Solved(res.value, res.status, res.message)
+    return out
+
+
+#: What to try when a solve does not converge, by :data:`flexjoint.solve.STATUS_MESSAGES` status.
+HINTS = {
+    1: "Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "
+       "mesh cap (solver.max_nodes in the Scenario panel).",
+    2: "Try a smaller payload or a longer final time: the torques are on their bounds too long.",
+    3: "Loosen solver.tol in the Scenario panel.",
+    4: "Try a smaller payload, a longer final time or a smaller step between start and end.",
+    5: "The solve took too long. Try a looser tolerance or a smaller payload; when many people "
+       "solve at once, try again in a minute.",
+    6: "Loosen solver.bc_tol or raise solver.max_nodes in the Scenario panel.",
+}
+
+
+def show_status(label: str, solved: Solved) -> None:
+    """One line per solve: converged (green), not converged with a hint (yellow), failed."""
+    sol = solved.solution
+    if sol is None:
+        st.error(f"**{md(label)}**: {md(solved.message)}")
+    elif sol.success:
+        st.success(f"**{md(label)}**: {md(sol.message)}.")
+    else:
+        last = (" The curves below are the solver's last iterate, not an optimum."
+                if sol.t.size else "")
+        st.warning(f"**{md(label)}**: {md(sol.message)}. {HINTS.get(sol.status, '')}{last}")
+
+
+def shown(solved: Mapping[str, Solved]) -> dict[str, Any]:
+    """The solutions that have time series to plot, by label."""
+    return {label: s.solution for label, s in solved.items()
+            if s.solution is not None and s.solution.t.size}
+
+
+def solve_cached(sc: Scenario) -> Solved:
+    """Solve one scenario on the workers (shared with every session that asks the same)."""
+    return solve_many({"": sc})[""]
 
 
 def start_payload_job(sc: Scenario, method: str) -> Job:
-    """Start (or join) the maximum-payload search of ``sc`` by ``method`` in a worker."""
-    key = f"payload|{method}|{solve_key(sc)}"
-
-    def make() -> Job:
-        if WORKERS > 0:
-            m = _manager()
-            events, cancel = m.Queue(), m.Event()
-        else:
-            events, cancel = queue.Queue(), threading.Event()
-        future = _submit("jobs", _payload_task, solve_key(sc), method, events, cancel,
-                         PAYLOAD_BUDGET)
-        return Job("payload", key, method, future, events, cancel)
-
-    job = _shared_job(key, make)
+    """Start (or join) the maximum-payload search of ``sc`` by ``method`` on the workers."""
+    job = runner().submit("max_payload", solve_key(sc), owner=_session_id(), method=method)
     st.session_state[_K + "job.payload"] = job
+    st.session_state[_K + "job.payload.scenario"] = sc
     return job
 
 
 def start_study_job(sc: Scenario) -> Job:
-    """Start (or join) the stiffness study of ``sc``: a thread here, its solves on the workers."""
-    key = f"study|{solve_key(sc)}"
-
-    def make() -> Job:
-        from .stiffness import stiffness_study
-        events: queue.Queue = queue.Queue()
-        cancel = threading.Event()
-        executor = _PortableExecutor("jobs")
-
-        def run() -> Any:
-            return stiffness_study(sc, executor=executor, cancel=cancel,
-                                   progress=lambda done, total, point: events.put(
-                                       ("point", done, total, point)))
-
-        runner = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-study")
-        future = runner.submit(run)
-        runner.shutdown(wait=False)
-        return Job("study", key, "stiffness study", future, events, cancel, total=sc.study_n)
-
-    job = _shared_job(key, make)
+    """Start (or join) the stiffness study of ``sc`` on the workers."""
+    job = runner().submit("stiffness", solve_key(sc), owner=_session_id())
     st.session_state[_K + "job.study"] = job
+    st.session_state[_K + "job.study.scenario"] = sc
     return job
 
 
-def session_job(kind: str) -> Job | None:
-    """The job this session started last for ``kind`` ("payload" or "study")."""
-    return st.session_state.get(f"{_K}job.{kind}")
+def session_job(kind: str) -> tuple[Job | None, Scenario | None]:
+    """The job this session started last for ``kind`` ("payload" or "study") and the
+    scenario it runs on (the session's scenario may have changed since)."""
+    return (st.session_state.get(f"{_K}job.{kind}"),
+            st.session_state.get(f"{_K}job.{kind}.scenario"))
 
 
 def stop_job(job: Job) -> None:
     """This session stops watching; the job is cancelled if nobody else watches it."""
-    job.watchers.discard(_session_id())
-    if not job.watchers:
-        job.stop_requested = True
-        try:
-            job.cancel.set()
-        except (EOFError, OSError, BrokenPipeError):
-            pass
-        reg = _registry()
-        with reg["lock"]:
-            if reg["jobs"].get(job.key) is job:
-                reg["jobs"].pop(job.key)
+    job.cancel(_session_id())
 
 
-def forget_job(kind: str) -> None:
-    st.session_state.pop(f"{_K}job.{kind}", None)
-
-
-def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], Any]) -> bool:
-    """Run and Stop buttons of a background job; returns whether the job was running.
+def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], Any]) -> None:
+    """Run and Stop buttons of a background job.
 
     Run calls ``start`` (which starts or joins the job) and reruns, so that Stop is enabled
     at once; Stop detaches this session and cancels the job if nobody else watches it.
     """
-    job = session_job(kind)
-    running = job is not None and not job.done()
+    job, _ = session_job(kind)
+    running = job is not None and not job.done() and not job.cancel_requested
     c1, c2, _ = st.columns([1, 1, 3])
     if c1.button(run_label, type="primary", disabled=running, key=f"{_K}{kind}.run"):
         start()
@@ -1065,27 +827,44 @@ def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], A
     if c2.button("Stop", disabled=not running, key=f"{_K}{kind}.stop", help=stop_help) \
             and job is not None:
         stop_job(job)
-        st.info("Stopping …")
-    return running
+        st.rerun()
 
 
-def follow_job(job: Job, running: bool, progress: Callable[[Job], tuple[float, str]],
-               table: Callable[[list], Any]) -> Any:
-    """Show a progress bar and the step table until ``job`` ends; returns the table's slot.
+def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
+               table: Callable[[Sequence], Any], what: str) -> Any:
+    """Progress of a background job, then its :class:`~flexjoint.jobs.JobResult`.
 
-    Reruns once when a job that was running at the start of this run ends, so that the
-    buttons drawn above are redrawn.
+    While the job runs, a fragment refreshes the progress bar and the step table every
+    half second in the browser without rerunning the page (the buttons stay usable), and the
+    page stops drawing here; when the job ends the fragment reruns the whole page.  A job
+    that produced nothing (``value`` None) is reported as "The ``what`` failed: …" and the
+    page stops; otherwise the result is returned.
     """
-    bar = st.progress(0.0)
-    log = st.empty()
-    while True:
-        job.poll()
+    if job.done():
+        res = job.result(0)
+        p = job.progress
+        st.progress(1.0, text=f"finished after {p.elapsed:.0f} s — {res.status}")
+        if p.steps:
+            st.dataframe(table(p.steps), width="stretch", hide_index=True)
+        if res.value is None:
+            st.error(f"The {md(what)} failed: {md(res.message)}")
+            st.stop()
+        return res
+
+    @st.fragment(run_every=0.5)
+    def live() -> None:
         if job.done():
-            if running:
-                st.rerun()
-            bar.progress(1.0, text=f"finished after {job.duration():.0f} s")
-            return log
-        bar.progress(*progress(job))
-        if job.steps:
-            log.dataframe(table(job.steps), width="stretch", hide_index=True)
-        time.sleep(0.4)
+            st.rerun(scope="app")
+        p = job.progress
+        if p.state == "queued":
+            st.progress(0.0, text=f"waiting for a free worker … {p.elapsed:.0f} s")
+        else:
+            fraction, text = progress(job, p)
+            st.progress(min(max(fraction, 0.02), 0.99), text=text)
+        if job.cancel_requested:
+            st.info("Stopping after the step that is running …")
+        if p.steps:
+            st.dataframe(table(p.steps), width="stretch", hide_index=True)
+
+    live()
+    st.stop()

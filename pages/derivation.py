@@ -13,7 +13,10 @@ st.markdown(
     "θ1, θ3 (θ3 relative to link 1), motor angles θ2, θ4; states x1 … x8 (eq. 26), "
     "costates x9 … x16.")
 
-c1, c2 = st.columns(2)
+_LONG = 1200  # characters of LaTeX above which an expression is drawn only on request
+_WIDTH = 300  # characters of LaTeX per displayed line (KaTeX scrolls sideways beyond)
+
+c1, c2, c3 = st.columns(3)
 gravity = c1.toggle("Include gravity (vertical plane)", value=False,
                     help="The paper's cases are all in the horizontal plane (g = 0); with "
                          "gravity the G terms and the static torques appear.")
@@ -22,6 +25,11 @@ bounds = c2.radio("Torque bounds", ["speed", "constant"], horizontal=True,
                   else "constant ±τs (eq. 22)")
 
 rows = ui.derivation_rows(gravity, bounds)
+n_long = sum(len(latex) > _LONG for _, _, latex in rows)
+show_long = c3.toggle(f"Show the {n_long} long expressions", value=False,
+                      help="Some exact expressions run to thousands of symbols; drawing them "
+                           "takes the browser several seconds, so they are shown on request. "
+                           "Their LaTeX is always in the 'LaTeX source' blocks and the .tex file.")
 differs = ui.costate_differences(gravity)
 
 ui.download("Download the whole derivation (.tex)",
@@ -55,8 +63,6 @@ NOTES = {
     15: "misses that D and C depend on x3 + x7, and has J_r1 where J_r2 belongs",
     16: "misses the terms from C depending on the speeds",
 }
-_LONG = 2500  # characters of LaTeX above which an expression is folded away
-_WIDTH = 300  # characters of LaTeX per displayed line (KaTeX scrolls sideways beyond)
 
 
 def show_row(title: str, latex: str, key: str) -> None:
@@ -65,10 +71,10 @@ def show_row(title: str, latex: str, key: str) -> None:
         st.markdown(f"**{head}:** ${formula}$")
     else:
         st.markdown(f"**{title}**")
-    if len(latex) > _LONG:
-        with st.expander(f"show the expression ({len(latex):,} characters of LaTeX; scroll "
-                         f"sideways)"):
-            st.latex(export.aligned(latex, _WIDTH))
+    if len(latex) > _LONG and not show_long:
+        st.caption(f"A long expression ({len(latex):,} characters of LaTeX): turn on "
+                   f"'Show the {n_long} long expressions' above, or copy it from the LaTeX "
+                   f"source below.")
     else:
         st.latex(export.aligned(latex, _WIDTH))
 
@@ -102,9 +108,9 @@ for (_, t_exact, l_exact), (_, t_printed, l_printed) in zip(exact, printed):
     index = int(t_exact.split()[1][1:])
     st.subheader(f"x{index}' (costate of x{index - 8})")
     if differs.get(index):
-        st.warning(f"**differs** — the printed line {NOTES[index]}.", icon=":material/warning:")
+        st.warning(f"**differs** — the printed line {NOTES[index]}.")
     else:
-        st.success("**same** — the printed line agrees with the exact one.", icon=":material/check_circle:")
+        st.success("**same** — the printed line agrees with the exact one.")
     show_row("Printed (eq. 33)", l_printed, f"33p.{index}")
     show_row("Exact", l_exact, f"33e.{index}")
 latex_block(exact + printed, "33")

@@ -6,6 +6,7 @@ from flexjoint import ui
 ui.require_router()
 
 st.title("Flexjoint: optimal motion of a two-link arm with flexible joints")
+ui.scenario_panel()
 
 st.markdown(
     """

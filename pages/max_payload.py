@@ -43,10 +43,9 @@ def start():
     ui.start_payload_job(sc, method)
 
 
-running = ui.job_buttons("payload", "Find the maximum payload",
-                         "Stops after the step that is running; the best payload so far is kept.",
-                         start)
-job = ui.session_job("payload")
+ui.job_buttons("payload", "Find the maximum payload",
+               "Stops after the step that is running; the best payload so far is kept.", start)
+job, job_sc = ui.session_job("payload")
 
 
 def step_rows(steps):
@@ -64,21 +63,21 @@ def step_rows(steps):
     return pd.DataFrame(rows)
 
 
-def progress_of(job, sc):
+def progress_of(job, p):
     """Fraction done (a guess from the step sizes or the bracket) and a text."""
-    steps = job.steps
-    elapsed = job.elapsed()
+    steps, elapsed = p.steps, p.elapsed
+    method = job.options.get("method", "robust")
     if not steps:
         return 0.02, f"starting … {elapsed:.0f} s"
     last = steps[-1]
-    if job.label == "paper":
-        s0, e = sc.search_step, sc.search_accuracy
+    if method == "paper":
+        s0, e = job_sc.search_step, job_sc.search_accuracy
         step = last.step if math.isfinite(last.step) and last.step > 0 else s0
         frac = math.log(s0 / step) / math.log(s0 / e) if s0 > e else 1.0
         text = (f"step {last.index}: {last.payload:.3f} kg "
                 f"{'converged' if last.converged else 'did not converge'}; step size "
                 f"{step:.3g} kg (stops below {e:g}) — {elapsed:.0f} s")
-    elif job.label == "robust":
+    elif method == "robust":
         ub = getattr(last, "upper_bound", float("nan"))
         if math.isfinite(ub) and last.payload > 0:
             gap0 = max((getattr(steps[0], "upper_bound", ub) - steps[0].payload)
@@ -93,22 +92,19 @@ def progress_of(job, sc):
     else:
         frac = min(0.9, elapsed / 60)
         text = f"solving the nonlinear program … {elapsed:.0f} s"
-    return min(max(frac, 0.02), 0.99), text
+    return frac, text
 
 
 if job is not None:
     st.header("Search")
-    st.caption(f"Method: {METHODS.get(job.label, job.label)}")
-    log = ui.follow_job(job, running, lambda job: progress_of(job, sc), step_rows)
-    result, error = job.outcome()
-    if job.steps:
-        log.dataframe(step_rows(job.steps), width="stretch", hide_index=True)
-    if error is not None:
-        st.error(f"The search failed: {ui.md(error)}", icon=":material/warning:")
-        st.stop()
+    st.caption(f"Method: {METHODS.get(job.options.get('method'), '')}")
+    outcome = ui.follow_job(job, progress_of, step_rows, "search")
+    result = outcome.value
     found = result.payload
-    if result.cancelled:
-        st.warning(f"Stopped. Best payload so far: **{found:.3f} kg**.", icon=":material/stop_circle:")
+    if outcome.status == "cancelled":
+        st.warning(f"Stopped. Best payload so far: **{found:.3f} kg**.")
+    elif outcome.status == "timed out":
+        st.warning(f"The time budget ran out. Best payload so far: **{found:.3f} kg**.")
     st.header("Result")
     m1, m2, m3, m4 = st.columns(4)
     m1.metric("maximum payload found", f"{found:.2f} kg" if result.success else "none",
@@ -126,7 +122,7 @@ if job is not None:
                if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numbers:
         st.caption("Details: " + ui.md(", ".join(f"{k} = {v:.6g}" for k, v in numbers.items())))
-    if sc.k != (5000.0, 5000.0) or sc.bounds != "constant":
+    if job_sc.k != (5000.0, 5000.0) or job_sc.bounds != "constant":
         st.caption("Your scenario is not the paper's case 4-2 (k = 5000 N·m/rad, constant "
                    "bounds), so its numbers are not directly comparable.")
     st.info(
@@ -136,11 +132,12 @@ if job is not None:
         "the same for least effort and least vibration. The paper's two values (11.3 and "
         "11.1 kg) come from where its indirect search stopped converging: near the limit the "
         "boundary value problem gets hard, and harder with the vibration weights. Compare the "
-        "paper's algorithm with the robust search and the direct method here.", icon=":material/lightbulb:")
+        "paper's algorithm with the robust search and the direct method here.")
 
     st.subheader("Search history")
-    ui.show_chart(charts.search_history(result, {f"{k} (paper)": v for k, v in PAPER.items()}),
-                  "payload_search", "fig.search")
+    history = ui.chart_specs(f"history|{job.key}", lambda: {"history": charts.search_history(
+        result, {f"{k} (paper)": v for k, v in PAPER.items()})})
+    ui.show_chart(history["history"], "payload_search", "fig.search")
     ui.download("CSV: search steps", lambda: export.records_csv(result.history),
                 f"payload_search_{result.method}.csv", "text/csv", key="csv.search")
 
@@ -148,7 +145,7 @@ if job is not None:
     if result.solution is not None and result.solution.t.size:
         st.caption(f"The trajectory the {result.method} search ended on "
                    f"({result.solution.payload:.3f} kg).")
-    default = math.floor(max(found, 0.0) * 100) / 100 if result.success else sc.payload
+    default = math.floor(max(found, 0.0) * 100) / 100 if result.success else job_sc.payload
     c1, c2 = st.columns([1, 2])
     payload = c1.number_input("payload for both weightings (kg)", value=float(default),
                               step=0.05, format="%g", key=f"fj.payload.at.{job.key[-12:]}",
@@ -157,7 +154,7 @@ if job is not None:
                                    "less.")
     if c2.button("Solve both weightings at this payload", key="fj.payload.both"):
         try:
-            base = sc.replace(payload=payload)
+            base = job_sc.replace(payload=payload)
         except Exception as exc:  # a ScenarioError naming payload.mass
             ui.show_error(exc)
         else:
@@ -171,13 +168,9 @@ if job is not None:
     both = st.session_state.get("fj.payload.both_result")
     cases = {}
     if both is not None:
-        for label, sol in both["cases"].items():
-            if sol.success:
-                st.success(f"**{label}** at {both['payload']:g} kg: {sol.message}.", icon=":material/check_circle:")
-            else:
-                st.warning(f"**{label}** at {both['payload']:g} kg: {sol.message}.", icon=":material/warning:")
-        cases = {f"{k}, {both['payload']:g} kg": v for k, v in both["cases"].items()
-                 if v.t.size}
+        for label, solved in both["cases"].items():
+            ui.show_status(f"{label} at {both['payload']:g} kg", solved)
+        cases = {f"{k}, {both['payload']:g} kg": v for k, v in ui.shown(both["cases"]).items()}
         token = both["token"]
     elif result.solution is not None and result.solution.t.size:
         cases = {f"{result.method} search, {result.solution.payload:.2f} kg": result.solution}

@@ -25,18 +25,6 @@ overlay = st.checkbox(
          "(case 4-1 of the paper). Takes effect on the next Solve.")
 submitted, sc = ui.quick_editor("Solve")
 
-HINTS = {
-    1: "Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "
-       "mesh cap (solver.max_nodes in the Scenario panel).",
-    2: "Try a smaller payload or a longer final time: the torques are on their bounds too long.",
-    3: "Loosen solver.tol in the Scenario panel.",
-    4: "Try a smaller payload, a longer final time or a smaller step between start and end.",
-    5: "The solve took too long. Try a looser tolerance or a smaller payload; when many people "
-       "solve at once, try again in a minute.",
-    6: "Loosen solver.bc_tol or raise solver.max_nodes in the Scenario panel.",
-}
-
-
 def cases_for(sc, overlay):
     current = ui.weighting_of(sc)
     if not overlay:
@@ -64,18 +52,15 @@ if result is None:
     st.info("Press **Solve** to compute the optimal motion of the current scenario.")
     st.stop()
 
-solutions = result["cases"]
 if result["scenario"] != ui.scenario():
     st.caption("The results below are of the scenario as it was when you last pressed Solve.")
 
 st.header("Result")
-for label, sol in solutions.items():
-    if sol.success:
-        st.success(f"**{label}**: {sol.message}.", icon=":material/check_circle:")
-    else:
-        st.warning(f"**{label}**: {sol.message}. {HINTS.get(sol.status, '')}"
-                   + (" The curves below are the solver's last iterate, not an optimum."
-                      if sol.t.size else ""), icon=":material/warning:")
+for label, solved in result["cases"].items():
+    ui.show_status(label, solved)
+solutions = {label: s.solution for label, s in result["cases"].items() if s.solution is not None}
+if not solutions:
+    st.stop()
 
 
 def deg(x):
@@ -120,7 +105,7 @@ cols[5].metric("solve time", f"{first.wall_time:.2f} s", help=f"{first.nodes} me
 st.caption(f"Metrics above: **{first_label}**. All cases:")
 st.table(metrics_table(solutions))
 
-shown = {label: sol for label, sol in solutions.items() if sol.t.size}
+shown = ui.shown(result["cases"])
 if not shown:
     st.stop()
 with_first_pass = False

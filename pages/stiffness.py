@@ -28,15 +28,15 @@ st.markdown(
     f"{'constant' if sc.bounds == 'constant' else 'speed–torque'} bounds; tf = {sc.tf:g} s. "
     "Change the range in the Scenario panel (Stiffness study).")
 
-running = ui.job_buttons("study", "Run the study",
-                         "Stops after the points that are running; finished points are kept.",
-                         lambda: ui.start_study_job(sc))
-job = ui.session_job("study")
+ui.job_buttons("study", "Run the study",
+               "Stops after the points that are running; finished points are kept.",
+               lambda: ui.start_study_job(sc))
+job, job_sc = ui.session_job("study")
 
 
 def point_rows(points):
     rows = []
-    for p in points:
+    for p in sorted(points, key=lambda p: p.stiffness):
         rigid = not math.isfinite(p.stiffness)
         rows.append({
             "stiffness (N·m/rad)": "rigid arm" if rigid else f"{p.stiffness:,.0f}",
@@ -58,22 +58,17 @@ if job is None:
 st.header("Progress")
 
 
-def progress_of(job):
-    total = job.total or (sc.study_n + 1)
-    return (min(max(len(job.steps) / total, 0.02), 0.99),
-            f"{len(job.steps)} of {total} points (the rigid arm counts as one) — "
-            f"{job.elapsed():.0f} s")
+def progress_of(job, p):
+    total = p.total or (job_sc.study_n + 1)
+    return (p.done / total,
+            f"{p.done} of {total} points (the rigid arm counts as one) — {p.elapsed:.0f} s")
 
 
-log = ui.follow_job(job, running, progress_of, point_rows)
-study, error = job.outcome()
-if error is not None:
-    st.error(f"The study failed: {ui.md(error)}", icon=":material/warning:")
-    st.stop()
-log.dataframe(point_rows(study.points), width="stretch", hide_index=True)
-if study.cancelled:
-    st.warning(f"Stopped: {len(study.points)} of {sc.study_n} stiffness values finished.",
-               icon=":material/stop_circle:")
+outcome = ui.follow_job(job, progress_of, point_rows, "study")
+study = outcome.value
+if outcome.status in ("cancelled", "timed out"):
+    st.warning(f"{'Stopped' if outcome.status == 'cancelled' else 'The time budget ran out'}: "
+               f"{len(study.points)} of {job_sc.study_n} stiffness values finished.")
 
 st.header("Results")
 m1, m2, m3 = st.columns(3)
@@ -86,7 +81,7 @@ if ok:
     m2.metric(f"flexible, k = {stiffest.stiffness:,.0f}", f"{stiffest.max_payload:.2f} kg")
 m3.metric("study time", f"{study.wall_time:.0f} s")
 
-specs = ui.chart_specs(f"study|{job.key}|{len(study.points)}|{study.cancelled}", lambda: {
+specs = ui.chart_specs(f"study|{job.key}|{len(study.points)}|{outcome.status}", lambda: {
     "payload": charts.payload_vs_stiffness(study),
     "deflection": charts.deflection_vs_stiffness(study),
     "vibration": charts.vibration_vs_stiffness(study),

@@ -1,0 +1,48 @@
+"""AppTest: the maximum-payload page — a search with live progress, the result beside the
+paper's 11.3 / 11.1 kg, trajectories at the maximum for both weightings, and Stop."""
+from __future__ import annotations
+
+from flexjoint.presets import load_preset
+from app_helpers import TIMEOUT, button, charts, has_metric, open_page, run_until, texts
+
+CASE = "case42a_max_payload_least_effort"
+
+
+def test_robust_search_and_both_weightings_at_the_maximum():
+    at = open_page("max_payload", load_preset(CASE))
+    at.radio(key="fj.payload.method").set_value("robust").run()
+    button(at, "Find the maximum payload").click().run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert not button(at, "Stop").disabled or at.metric  # running (or already finished)
+    run_until(at, has_metric("maximum payload found"))
+    assert "finished after" in at.get("progress")[0].proto.text
+    metrics = {m.label: m.value for m in at.metric}
+    found = float(metrics["maximum payload found"].split()[0])
+    assert 10.0 < found < 14.0  # paper: 11.3 / 11.1 kg (case 4-2)
+    assert metrics["paper, least effort"] == "11.3 kg"
+    assert metrics["paper, least vibration"] == "11.1 kg"
+    assert "One number for both weightings" in texts(at.info)
+    assert at.dataframe, "the step log is shown"
+    assert any(d.label == "CSV: search steps" for d in at.get("download_button"))
+    assert button(at, "Stop").disabled and not button(at, "Find the maximum payload").disabled
+    payload = [n for n in at.number_input if n.label.startswith("payload for both")][0]
+    payload.set_value(round(found * 0.98, 2)).run()
+    button(at, "Solve both weightings at this payload").click().run(timeout=TIMEOUT)
+    assert not at.exception
+    assert "least effort" in texts(at.success) and "least vibration" in texts(at.success)
+    assert len(charts(at)) == 1 + 6  # history + torques, deflections, motor speeds × 2 joints
+
+
+def test_stop_cancels_a_running_search():
+    slow = load_preset(CASE).replace(search_step=0.25, search_accuracy=0.001)
+    at = open_page("max_payload", slow)
+    at.radio(key="fj.payload.method").set_value("paper").run()
+    button(at, "Find the maximum payload").click().run()
+    run_until(at, lambda at: at.dataframe)  # the first steps are in the live log
+    stop = button(at, "Stop")
+    assert not stop.disabled
+    stop.click().run()
+    run_until(at, has_metric("maximum payload found"))
+    warning = texts(at.warning)
+    assert "Stopped" in warning and "Best payload so far" in warning
+    assert not button(at, "Find the maximum payload").disabled

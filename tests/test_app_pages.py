@@ -1,0 +1,57 @@
+"""AppTest: every page loads without an exception and shows its main elements."""
+from __future__ import annotations
+
+import pytest
+
+from app_helpers import charts, open_page, texts
+
+
+def test_home_has_router_sidebar_and_citation():
+    at = open_page()
+    assert at.title[0].value.startswith("Flexjoint")
+    picker = at.sidebar.selectbox[0]
+    assert picker.label == "Preset" and picker.value == "table1_base"
+    side = texts(at.sidebar.markdown)
+    for name in ("payload", "stiffness k1, k2", "torque bounds", "weights", "final time tf"):
+        assert name in side
+    body = texts(at.markdown) + texts(at.code)
+    assert "Salehi" in body and "Nikoobin" in body
+    assert "eq. 33" in body and "eq. 36" in body  # the known defects, in plain words
+
+
+@pytest.mark.parametrize("page, title", [
+    ("single_solve", "Single solve"),
+    ("max_payload", "Maximum payload"),
+    ("stiffness", "Stiffness study"),
+])
+def test_page_loads_under_the_router(page, title):
+    at = open_page(page)
+    assert at.title[0].value == title
+    assert at.sidebar.selectbox[0].label == "Preset"  # app.py's sidebar ran first
+    assert any(e.label.startswith("Scenario and presets") for e in at.expander)
+    assert not charts(at)  # nothing computed before a button is pressed
+
+
+def test_picking_a_preset_changes_the_scenario_on_every_page():
+    at = open_page("single_solve")
+    at.sidebar.selectbox[0].select("case42a_max_payload_least_effort").run()
+    assert "5000, 5000 N·m/rad" in texts(at.sidebar.markdown)
+    at.switch_page("pages/max_payload.py").run()
+    assert "stiffness 5000, 5000 N·m/rad" in texts(at.markdown)
+    assert at.sidebar.selectbox[0].value == "case42a_max_payload_least_effort"
+
+
+def test_derivation_page_marks_the_printed_costate_lines():
+    at = open_page("derivation")
+    assert not at.exception
+    assert len(at.get("latex")) > 30 or len(at.latex) > 30
+    # horizontal plane: x9 and x13 lines agree, six lines differ (METHOD.md, known defects)
+    warnings = [w.value for w in at.warning if "differs" in w.value]
+    successes = [s.value for s in at.success if "same" in s.value]
+    assert len(warnings) == 6 and len(successes) == 2
+    assert any(e.label.startswith("LaTeX source") for e in at.expander)
+    tex = [d for d in at.get("download_button") if d.label.startswith("Download the whole")]
+    assert tex
+    at.toggle[0].set_value(True).run()  # gravity: x9 and x13 miss the ∂G/∂x terms too
+    assert not at.exception
+    assert len([w for w in at.warning if "differs" in w.value]) == 8

@@ -1,0 +1,80 @@
+"""AppTest: presets in the app — save, refuse shipped and bad names, reset, upload, reject."""
+from __future__ import annotations
+
+import pytest
+
+from flexjoint.presets import scenario_to_toml
+from app_helpers import button, open_page, texts
+
+
+@pytest.fixture(autouse=True)
+def user_presets(tmp_path, monkeypatch):
+    folder = tmp_path / "presets"
+    monkeypatch.setenv("FLEXJOINT_USER_PRESETS", str(folder))
+    return folder
+
+
+def save_as(at, name):
+    at.text_input(key="fj.save_name").set_value(name).run()
+    button(at, "Save as new preset").click().run()
+    assert not at.exception
+
+
+def test_save_a_new_preset_and_pick_it(user_presets):
+    at = open_page("single_solve")
+    at.session_state["fj.scenario"] = at.session_state["fj.scenario"].replace(payload=3.5)
+    save_as(at, "my_case")
+    assert (user_presets / "my_case.toml").is_file()
+    assert "Saved as preset" in texts(at.success)
+    assert at.sidebar.selectbox[0].value == "my_case"
+    assert "my_case" in at.sidebar.selectbox[0].options or any(
+        "(yours)" in o for o in at.sidebar.selectbox[0].options)
+
+
+@pytest.mark.parametrize("name, why", [
+    ("table1_base", "shipped preset"),
+    ("../evil", "meta.name"),
+    ("<b>x</b>", "meta.name"),
+])
+def test_shipped_and_bad_names_are_refused(user_presets, name, why):
+    at = open_page()
+    save_as(at, name)
+    assert why in texts(at.error)
+    assert not user_presets.exists() or not any(user_presets.glob("*.toml"))
+
+
+def test_reset_returns_to_the_saved_values():
+    at = open_page("single_solve")
+    at.session_state["fj.scenario"] = at.session_state["fj.scenario"].replace(payload=7.0)
+    at.session_state["fj.edited"] = True
+    at.run()
+    button(at, "Reset to saved values").click().run()
+    assert at.session_state["fj.scenario"].payload == 2.0
+    assert "as saved" in texts(at.sidebar.markdown)
+
+
+def test_upload_valid_file_replaces_the_scenario():
+    at = open_page()
+    sc = at.session_state["fj.scenario"].replace(payload=4.25, title="Uploaded case")
+    at.file_uploader[0].set_value(("case.toml", scenario_to_toml(sc).encode(), "application/toml"))
+    at.run()
+    assert not at.exception
+    assert at.session_state["fj.scenario"].payload == 4.25
+    assert "4.25 kg" in texts(at.sidebar.markdown)
+
+
+@pytest.mark.parametrize("content, field", [
+    (b"[arm]\nk = [-5.0, 5000.0]\n", "arm.k[0]"),
+    (b"[arm]\nspring = 3\n", "arm.spring"),
+    (b"\x00\x01binary", "file"),
+    (b"[arm\n", "file"),
+    (b"x" * (2 * 1024 * 1024), "file"),
+])
+def test_bad_upload_is_rejected_with_the_field_named(content, field):
+    at = open_page()
+    before = at.session_state["fj.scenario"]
+    at.file_uploader[0].set_value(("bad.toml", content, "application/toml"))
+    at.run()
+    assert not at.exception
+    assert field in texts(at.error)
+    assert at.session_state["fj.scenario"] == before

@@ -1,0 +1,58 @@
+"""AppTest: the single-solve page solves on the button only, shows metrics and figures,
+refuses bad values with the field named, and overlays the two weightings."""
+from __future__ import annotations
+
+from app_helpers import button, charts, number_input, open_page, texts
+
+
+def test_solve_shows_metrics_and_the_papers_figures():
+    at = open_page("single_solve")
+    button(at, "Solve").click().run()
+    assert not at.exception
+    assert "converged" in texts(at.success)
+    labels = [m.label for m in at.metric]
+    for label in ("converged", "peak deflection |x5|", "peak deflection |x7|", "RMS vibration",
+                  "cost (total)", "solve time"):
+        assert label in labels
+    table = at.table[0].value
+    for row in ("cost: effort ½∫(r1 u1² + r2 u2²) dt", "boundary-condition residual",
+                "collocation residual (max RMS)", "mesh nodes"):
+        assert row in table.index
+    # Figs. 5–8 for both joints, link angles, arm, path, costates
+    assert len(charts(at)) == 13
+    downloads = [d.label for d in at.get("download_button")]
+    assert downloads.count("PNG") == 13 and downloads.count("SVG") == 13
+    assert any(label.startswith("CSV: least effort") for label in downloads)
+    subheaders = texts(at.subheader)
+    for fig in ("Fig. 5", "Fig. 6", "Fig. 7", "Fig. 8"):
+        assert fig in subheaders
+    # a rerun with nothing changed is served from the caches: same page, no new solve
+    at.run()
+    assert len(charts(at)) == 13 and not at.exception
+
+
+def test_bad_value_is_refused_with_its_field_and_nothing_is_solved():
+    at = open_page("single_solve")
+    number_input(at, "payload (kg)").set_value(-3.0)
+    button(at, "Solve").click().run()
+    assert not at.exception
+    errors = texts(at.error)
+    assert "payload.mass" in errors and "≥ 0" in errors
+    assert "fj.solve.result" not in at.session_state
+    assert not charts(at)
+    # the session stays usable: a good value solves
+    number_input(at, "payload (kg)").set_value(1.0)
+    button(at, "Solve").click().run()
+    assert "converged" in texts(at.success)
+    assert at.session_state["fj.scenario"].payload == 1.0
+
+
+def test_overlay_solves_both_weightings():
+    at = open_page("single_solve")
+    at.checkbox(key="fj.overlay").check().run()
+    button(at, "Solve").click().run()
+    assert not at.exception
+    assert list(at.table[0].value.columns) == ["least effort", "least vibration"]
+    # the vibration weights shrink the deflections (case 4-1, Figs. 5–6)
+    peak = at.table[0].value.loc["peak deflection |x5| (deg)"].astype(float)
+    assert peak["least vibration"] < peak["least effort"]

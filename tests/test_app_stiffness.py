@@ -1,0 +1,21 @@
+"""AppTest: the stiffness page runs a (small) study and shows the three plots and the CSV."""
+from __future__ import annotations
+
+from flexjoint.presets import load_preset
+from app_helpers import button, charts, has_metric, open_page, run_until, texts
+
+
+def test_small_study_shows_payload_deflection_and_vibration_against_stiffness():
+    sc = load_preset("stiffness_study").replace(study_k_min=2000.0, study_k_max=20000.0,
+                                                 study_n=2)
+    at = open_page("stiffness", sc)
+    assert "2 stiffness values from 2000 to 20000" in texts(at.markdown)
+    button(at, "Run the study").click().run()
+    run_until(at, has_metric("rigid arm: maximum payload"))
+    assert not at.exception, [e.value for e in at.exception]
+    metrics = {m.label: m.value for m in at.metric}
+    assert metrics["rigid arm: maximum payload"].endswith("kg")
+    assert len(charts(at)) == 3
+    assert any(d.label.startswith("CSV: the study") for d in at.get("download_button"))
+    log = at.dataframe[0].value
+    assert list(log["stiffness (N·m/rad)"]) == ["2,000", "20,000", "rigid arm"]

@@ -1,0 +1,121 @@
+"""Real-browser test: the app served by ``streamlit run`` on localhost, driven by Playwright
+with Debian's Chromium.  Opens every page, runs a single solve on the default preset, checks
+that a chart rendered and that the CSV download has the expected columns, and saves
+screenshots into ``artifacts/``.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run"]
+PAGES = [("", "Flexjoint"), ("derivation", "Model derivation"), ("single_solve", "Single solve"),
+         ("max_payload", "Maximum payload"), ("stiffness", "Stiffness study")]
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(not Path(CHROMIUM).exists(),
+                       reason=f"{CHROMIUM} is missing (install Debian's chromium package)"),
+]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    """``streamlit run app.py`` on a free localhost port; yields the base URL."""
+    port = free_port()
+    env = dict(os.environ, FLEXJOINT_USER_PRESETS=str(tmp_path_factory.mktemp("presets")))
+    log = open(tmp_path_factory.mktemp("log") / "streamlit.log", "w")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "streamlit", "run", "app.py", "--server.headless", "true",
+         "--server.port", str(port), "--server.address", "127.0.0.1",
+         "--browser.gatherUsageStats", "false"],
+        cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.time() + 60
+        while time.time() < deadline:
+            try:
+                if urllib.request.urlopen(url + "/_stcore/health", timeout=2).read() == b"ok":
+                    break
+            except OSError:
+                time.sleep(0.3)
+        else:
+            pytest.fail("the Streamlit server did not start")
+        yield url
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        log.close()
+
+
+@pytest.fixture(scope="module")
+def page():
+    from playwright.sync_api import sync_playwright
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        context = browser.new_context(viewport={"width": 1400, "height": 1000},
+                                      accept_downloads=True)
+        yield context.new_page()
+        context.close()
+        browser.close()
+
+
+def artifact(name: str) -> Path:
+    folder = ROOT / "artifacts"
+    folder.mkdir(exist_ok=True)
+    return folder / name
+
+
+def test_every_page_opens_under_the_router(server, page):
+    for path, title in PAGES:
+        page.goto(f"{server}/{path}")
+        page.wait_for_selector(f"h1:has-text('{title}')", timeout=60_000)
+        # the router's sidebar: page links and the preset picker
+        page.wait_for_selector("[data-testid=stSidebar] [data-testid=stSelectbox]",
+                               timeout=30_000)
+        assert page.locator("[data-testid=stException]").count() == 0
+        page.screenshot(path=str(artifact(f"browser_{path or 'home'}.png")))
+
+
+def test_single_solve_draws_charts_and_downloads_csv(server, page):
+    page.goto(f"{server}/single_solve")
+    page.wait_for_selector("h1:has-text('Single solve')", timeout=60_000)
+    page.get_by_role("button", name="Solve", exact=True).click()
+    page.wait_for_selector(".vega-embed canvas, .vega-embed svg", timeout=180_000)
+    assert page.locator("[data-testid=stException]").count() == 0
+    assert page.get_by_text("converged: the collocation residual").count() >= 1
+    assert page.locator(".vega-embed").count() >= 10
+    # the arm's time slider is a browser-side input of the chart (no server round trip)
+    slider = page.locator(".vega-embed .vega-bindings input[type=range]")
+    assert slider.count() == 1
+    with page.expect_download(timeout=60_000) as info:
+        page.get_by_role("button", name="CSV: least effort (all time series)").click()
+    text = Path(info.value.path()).read_text(encoding="utf-8")
+    header = next(csv.reader(io.StringIO(text)))
+    for col in ["t"] + [f"x{i}" for i in range(1, 9)] + ["u1", "u2"]:
+        assert col in header
+    assert len(text.splitlines()) > 100
+    page.locator(".vega-embed").first.scroll_into_view_if_needed()
+    page.screenshot(path=str(artifact("browser_single_solve_solved.png")))

@@ -1,0 +1,162 @@
+"""Chart builders: the paper's figures from a solve, search and study plots, in degrees
+where angles, with units on the axes, one colour per case."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flexjoint import charts
+from flexjoint.payload import PayloadResult, SearchStep
+from flexjoint.stiffness import StiffnessPoint, StiffnessStudy
+
+
+@pytest.fixture(scope="module")
+def base(solved):
+    sol = solved("table1_base")
+    assert sol.success
+    return sol
+
+
+def layers(spec):
+    """Every unit spec of a (layered) Vega-Lite spec."""
+    out = [spec]
+    for sub in spec.get("layer", []):
+        out += layers(sub)
+    if "spec" in spec:
+        out += layers(spec["spec"])
+    return out
+
+
+def data_of(spec):
+    return next(iter(spec["datasets"].values()))
+
+
+def encodings(spec, channel):
+    return [l["encoding"][channel] for l in layers(spec) if channel in l.get("encoding", {})]
+
+
+@pytest.mark.parametrize("quantity, row, factor, unit", [
+    ("deflection", 4, 180 / math.pi, "deg"),
+    ("deflection_rate", 5, 180 / math.pi, "deg/s"),
+    ("motor_speed", 1, 1.0, "rad/s"),
+])
+def test_time_series_values_and_axis_titles(base, quantity, row, factor, unit):
+    spec = charts.time_series(base, quantity, 1).to_dict()
+    values = np.array([d["value"] for d in data_of(spec)])
+    np.testing.assert_allclose(values, base.x[row] * factor, rtol=1e-12)
+    assert spec["encoding"]["x"]["title"] == "time t (s)"
+    assert spec["encoding"]["y"]["title"].endswith(f"({unit})")
+    assert spec["width"] == "container"
+    assert spec["config"]["axis"]["labelFontSize"] >= 14
+
+
+def test_link_angle_is_motor_angle_plus_deflection(base):
+    spec = charts.time_series(base, "link_angle", 2).to_dict()
+    values = np.array([d["value"] for d in data_of(spec)])
+    np.testing.assert_allclose(values, np.degrees(base.link_angles[1]), atol=1e-9)
+    assert values[0] == pytest.approx(-120.0, abs=1e-6) and values[-1] == pytest.approx(-60.0, abs=1e-6)
+
+
+def test_overlay_has_one_colour_per_case_and_a_legend(base, solved):
+    other = solved("case41b_least_vibration")
+    spec = charts.time_series({"least effort": base, "least vibration": other},
+                              "deflection", 2).to_dict()
+    color = spec["encoding"]["color"]
+    assert color["scale"]["domain"] == ["least effort", "least vibration"]
+    assert len(set(color["scale"]["range"])) == 2
+    assert {d["case"] for d in data_of(spec)} == {"least effort", "least vibration"}
+
+
+def test_torque_chart_has_the_bounds(base):
+    spec = charts.torque(base, 1).to_dict()
+    series = {d["series"] for d in data_of(spec)}
+    assert series == {"torque", "upper bound", "lower bound"}
+    assert "Fig. 8" in spec["title"]["text"]
+    assert encodings(spec, "y")[0]["title"] == "u1 (N·m)"
+
+
+def test_workspace_path_starts_and_ends_at_the_poses(base):
+    spec = charts.workspace(base).to_dict()
+    rows = [d for ds in spec["datasets"].values() for d in ds if "marker" in d]
+    marks = {d["marker"]: (d["x"], d["y"]) for d in rows}
+    assert marks["start (t = 0)"] == pytest.approx((1.0, 0.0), abs=1e-9)
+    assert marks["end (t = tf)"] == pytest.approx((0.0, math.sqrt(3)), abs=1e-6)
+    assert spec["width"] == spec["height"]  # square: the path is not distorted
+
+
+def test_arm_scrubber_filters_a_pose_table_with_a_slider(base):
+    chart = charts.arm_scrubber(base, frames=51)
+    spec = chart.to_dict()
+    (param,) = [p for p in spec["params"] if p["name"] == "t_now"]
+    assert param["bind"]["input"] == "range"
+    assert param["bind"]["max"] == pytest.approx(base.t[-1])
+    poses = charts.pose_table(base, frames=51)
+    assert len(poses) == 51 * 3 and set(poses["name"]) == {"base", "elbow", "tip"}
+    tips = poses[poses["name"] == "tip"]
+    np.testing.assert_allclose(tips["x"].iloc[-1], base.tip[0, -1])
+    # link lengths are kept in every frame
+    elbows = poses[poses["name"] == "elbow"]
+    np.testing.assert_allclose(np.hypot(elbows["x"], elbows["y"]), 1.0, rtol=1e-9)
+
+
+def test_costates_one_panel_each(base):
+    spec = charts.costates(base).to_dict()
+    names = {d["costate"] for d in data_of(spec)}
+    assert len(names) == 8 and any(n.startswith("x9 ") for n in names)
+    assert spec["resolve"]["scale"]["y"] == "independent"
+
+
+def test_failed_or_missing_solutions_give_a_placeholder():
+    spec = charts.time_series({}, "deflection", 1).to_dict()
+    assert data_of(spec)[0]["text"] == "no converged result to show"
+
+
+def test_bad_arguments_name_the_argument(base):
+    with pytest.raises(ValueError, match="quantity"):
+        charts.time_series(base, "speed", 1)
+    with pytest.raises(ValueError, match="joint"):
+        charts.torque(base, 3)
+
+
+def test_search_history_marks_outcomes_and_references():
+    steps = [SearchStep(index=i, payload=p, step=1.0, converged=ok, status=0 if ok else 1,
+                        message="m", end_error=0.0, nodes=10, wall_time=0.1)
+             for i, (p, ok) in enumerate([(0, True), (1, True), (2, False), (1.5, True)])]
+    result = PayloadResult(method="paper", success=True, payload=1.5, reason="r", history=steps)
+    spec = charts.search_history(result, {"least effort (paper)": 11.3}).to_dict()
+    values = [d for ds in spec["datasets"].values() for d in ds]
+    assert {d["outcome"] for d in values if "outcome" in d} == {"converged", "did not converge"}
+    assert {d["label"] for d in values if "label" in d} == {"found: 1.50 kg",
+                                                            "least effort (paper): 11.3 kg"}
+
+
+def study():
+    pts = [StiffnessPoint(stiffness=k, max_payload=12 - 1000 / k, success=True,
+                          peak_deflection=(0.1 / k ** 0.5, 0.05 / k ** 0.5),
+                          vibration_rms=1 / k ** 0.5, message="ok")
+           for k in (500.0, 5000.0, 50000.0)]
+    pts.append(StiffnessPoint(stiffness=math.inf, max_payload=12.0, success=True))
+    return StiffnessStudy(stiffness=np.array([p.stiffness for p in pts]), points=pts,
+                          rigid_max_payload=12.0, payload=2.0)
+
+
+def test_payload_vs_stiffness_log_axis_and_rigid_rule():
+    spec = charts.payload_vs_stiffness(study()).to_dict()
+    (x,) = [e for e in encodings(spec, "x")]
+    assert x["scale"]["type"] == "log" and "N·m/rad" in x["title"]
+    values = [d for ds in spec["datasets"].values() for d in ds]
+    assert {d["label"] for d in values if "label" in d} == {"rigid arm: 12.00 kg"}
+    assert all(math.isfinite(d["stiffness"]) for d in values if "stiffness" in d)
+
+
+def test_deflection_and_vibration_vs_stiffness_in_degrees():
+    s = study()
+    spec = charts.deflection_vs_stiffness(s).to_dict()
+    values = data_of(spec)
+    first = [d for d in values if d["joint"].startswith("joint 1") and d["stiffness"] == 500.0]
+    assert first[0]["deflection"] == pytest.approx(math.degrees(0.1 / 500 ** 0.5))
+    assert "2 kg" in spec["title"]["subtitle"]
+    spec = charts.vibration_vs_stiffness(s).to_dict()
+    assert spec["encoding"]["y"]["scale"]["type"] == "log"

@@ -1,0 +1,119 @@
+"""Exports: charts to PNG / SVG server-side, tables to CSV, scenarios to TOML, the
+derivation to a complete LaTeX document."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from flexjoint import charts, export
+from flexjoint.payload import SearchStep
+from flexjoint.presets import load_preset, scenario_from_toml_bytes
+
+
+@pytest.fixture(scope="module")
+def base(solved):
+    return solved("table1_base")
+
+
+def test_png_and_svg_are_rendered_server_side(base):
+    chart = charts.time_series(base, "deflection", 1)
+    png = export.chart_png(chart)
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    width = int.from_bytes(png[16:20], "big")
+    assert width == 2 * export.EXPORT_WIDTH or width > export.EXPORT_WIDTH  # scale 2
+    svg = export.chart_svg(chart).decode("utf-8")
+    assert svg.lstrip().startswith("<svg") and "</svg>" in svg
+    assert "x5 = θ1 − θ2 (deg)" in svg  # the axis title made it into the file
+
+
+def test_container_width_becomes_pixels_everywhere(base):
+    spec = json.loads(export.chart_spec(charts.torque(base, 2), width=640))
+    assert spec["width"] == 640
+    assert "container" not in json.dumps(spec)
+
+
+def test_chart_given_as_json_text_or_dict(base):
+    chart = charts.workspace(base)
+    assert export.chart_png(chart.to_json())[:4] == b"\x89PNG"
+    assert export.chart_svg(chart.to_dict())[:4] in (b"<svg", b"<?xm")
+
+
+def test_solution_csv_columns_and_values(base):
+    rows = list(csv.reader(io.StringIO(export.solution_csv(base).decode("utf-8"))))
+    header = rows[0]
+    for col in ["t"] + [f"x{i}" for i in range(1, 9)] + ["u1", "u2", "u1_lower", "u2_upper",
+                                                         "theta1", "tip_x", "tip_y"]:
+        assert col in header
+    assert len(rows) == 1 + base.t.size
+    x5 = np.array([float(r[header.index("x5")]) for r in rows[1:]])
+    np.testing.assert_array_equal(x5, base.x[4])  # repr() round-trips floats exactly
+
+
+def test_table_csv_refuses_ragged_columns():
+    with pytest.raises(ValueError, match="columns"):
+        export.table_csv({"a": [1, 2], "b": [1]})
+    assert export.table_csv({"a": [1.5, float("nan")]}).decode() == "a\n1.5\nnan\n"
+
+
+def test_records_csv_of_search_steps():
+    steps = [SearchStep(index=0, payload=1.0, step=1.0, converged=True, status=0,
+                        message="ok, converged", end_error=1e-9, nodes=10, wall_time=0.5)]
+    rows = list(csv.DictReader(io.StringIO(export.records_csv(steps).decode())))
+    assert rows[0]["payload"] == "1.0" and rows[0]["converged"] == "True"
+    assert rows[0]["message"] == "ok, converged"
+
+
+def test_scenario_toml_round_trips():
+    sc = load_preset("case41b_least_vibration")
+    text = export.scenario_toml(sc)
+    assert text.startswith(b"# Flexjoint scenario")
+    assert scenario_from_toml_bytes(text) == sc
+
+
+def test_latex_lines_break_only_at_top_level():
+    latex = r"x = a + \frac{b + c}{d - e} - \left(f + g\right) + h"
+    lines = export.latex_lines(latex, width=10)
+    assert "".join(lines) == latex
+    assert all(line.count("{") == line.count("}") for line in lines)
+    assert all(line.count(r"\left") == line.count(r"\right") for line in lines)
+
+
+def test_tex_text_escapes_specials():
+    assert export.tex_text("50% of $x_1 & {y}#") == r"50\% of \$x\_1 \& \{y\}\#"
+
+
+ROWS = [
+    ("energies", "Kinetic energy of the motor rotors", r"T_m = \frac{J_1 \dot\theta_2^2}{2}"),
+    ("2", "Link equations (Lagrange): D(q_1)\\ddot q_1 + C = 0", r"D = " + " + ".join(
+        [r"\frac{a_%d}{b}" % i for i in range(60)])),
+    ("33-exact", "Costate x10 = −∂H/∂x2 (exact)", r"\dot x_{10} = - x_{9} + w_2 x_2"),
+    ("33-printed", "Costate x10 as printed in eq. 33", r"\dot x_{10} = - x_{9}"),
+]
+
+
+def test_derivation_tex_is_a_complete_document():
+    tex = export.derivation_tex(ROWS, gravity=False, bounds="speed", differs={10: True})
+    assert tex.startswith(r"\documentclass") and tex.rstrip().endswith(r"\end{document}")
+    assert tex.count(r"\begin{document}") == 1
+    assert r"\section*{Energies}" in tex and "Costate equations" in tex
+    assert tex.count(r"\fitline{") >= 5  # the long line is broken, each line fits the page
+    assert "differs from the exact line" in tex
+    assert "$g = 0$" in tex
+    assert tex.count("{") == tex.count("}")
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex is not installed")
+def test_derivation_tex_compiles(tmp_path, derivation):
+    rows = derivation.equations(gravity=False, bounds="speed")
+    (tmp_path / "d.tex").write_text(export.derivation_tex(rows, gravity=False, bounds="speed"))
+    run = subprocess.run(["pdflatex", "-interaction=nonstopmode", "-halt-on-error", "d.tex"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout[-3000:]
+    assert "Overfull \\hbox" not in (tmp_path / "d.log").read_text(errors="replace")
