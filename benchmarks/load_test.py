@@ -121,6 +121,9 @@ class Monitor(threading.Thread):
         self.url, self.interval, self.browser_nice = url, interval, browser_nice
         self.proc = psutil.Process(pid)
         self.checks = self.failures = 0
+        self.origin = time.monotonic()
+        self.failure_times: list[float] = []   # seconds since the monitor started
+        self.slow_times: list[float] = []      # checks that took more than 1 s
         self.worst_latency = 0.0
         self.peak_rss = self.last_rss = 0
         self.peak_processes = 0
@@ -170,6 +173,10 @@ class Monitor(threading.Thread):
             latency = time.monotonic() - t0
             self.checks += 1
             self.failures += not ok
+            if not ok:
+                self.failure_times.append(round(t0 - self.origin, 1))
+            elif latency > 1.0:
+                self.slow_times.append(round(t0 - self.origin, 1))
             self.worst_latency = max(self.worst_latency, latency)
             self.last_rss, n = self.rss()
             self.peak_rss = max(self.peak_rss, self.last_rss)
@@ -253,11 +260,10 @@ async def run_session(s: Session, browser, base: str, gates: dict, deadline: flo
             await check_no_exception(page)
             if value != "yes":
                 raise RuntimeError(f"the solve did not converge (converged = {value!r})")
-            s.solve_metric = await metric_value(page, "solve time", 5000)
+            s.solve_metric = await metric_value(page, "solve time", left_ms())
             s.mark("solve shown", origin)
 
-        if s.search:
-            async with gates["work"]:
+            if s.search:  # in the same slot: searches run while the other sessions solve
                 await page.get_by_test_id("stSidebarNav").get_by_role(
                     "link", name=PAYLOAD_PAGE_LINK).click(timeout=left_ms())
                 await page.get_by_text(ROBUST_RADIO).click(timeout=left_ms())
@@ -288,7 +294,7 @@ async def drive(base: str, sessions: list[Session], args, deadline: float, mon: 
     from playwright.async_api import async_playwright
 
     counters = {"open": 0, "peak_open": 0, "failed_before_open": 0, "total": len(sessions),
-                "origin": time.monotonic()}
+                "origin": mon.origin}  # phase times and failed health checks on one clock
     all_open = asyncio.Event()
     gates = {"open": asyncio.Semaphore(args.open_concurrency), "work": asyncio.Semaphore(args.concurrency)}
     async with async_playwright() as pw:
@@ -339,6 +345,7 @@ def summary(sessions: list[Session], mon: Monitor, counters: dict, total: float,
         "peak_server_rss_mib": mon.peak_rss / 2 ** 20, "final_server_rss_mib": mon.last_rss / 2 ** 20,
         "peak_server_processes": mon.peak_processes,
         "health_checks": mon.checks, "health_failures": mon.failures,
+        "health_failure_times_s": mon.failure_times, "health_slow_times_s": mon.slow_times,
         "worst_health_latency_s": mon.worst_latency,
         "server_cpu_s": sum(mon.server_cpu.values()), "browser_cpu_s": sum(mon.client_cpu.values()),
         "browser_nice": mon.browser_nice,
@@ -361,7 +368,10 @@ def print_summary(r: dict) -> None:
     print(f"peak server RSS (server + workers): {r['peak_server_rss_mib']:.0f} MiB "
           f"(at the end {r['final_server_rss_mib']:.0f} MiB; up to {r['peak_server_processes']} processes)")
     print(f"health-check failures: {r['health_failures']} of {r['health_checks']} "
-          f"(slowest answer {r['worst_health_latency_s']:.2f} s)")
+          f"(slowest answer {r['worst_health_latency_s']:.2f} s; answers slower than 1 s: "
+          f"{len(r['health_slow_times_s'])})")
+    if r["health_failure_times_s"]:
+        print(f"  failed checks at {', '.join(map(str, r['health_failure_times_s']))} s after the start")
     print(f"CPU time used: server and workers {r['server_cpu_s']:.0f} s, browsers {r['browser_cpu_s']:.0f} s "
           f"at nice {r['browser_nice']} "
           f"(of {(os.cpu_count() or 1) * r['total_s']:.0f} core-seconds on {os.cpu_count()} cores)")
