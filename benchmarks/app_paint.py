@@ -5,9 +5,12 @@
 1. Starts ``streamlit run app.py`` on a free localhost port (user presets in a temporary
    folder) and warms it: every page opened once, one single solve on the default preset —
    a *warm server*, as in a classroom after the teacher's first look.
-2. First paint: for each page, ``--repeat`` fresh browser sessions (new Chromium contexts,
-   Debian's ``/usr/bin/chromium``) open the page URL; the time from navigation to the page's
-   last element (its script has run to the end and the browser shows it) is recorded.
+2. First paint, Chromium (Debian's ``/usr/bin/chromium``), three ways of arriving at a page,
+   ``--repeat`` samples each: a new browser profile (nothing cached: the worst case, a
+   student's very first visit), a new tab of the same browser (HTTP cache warm, a new
+   Streamlit session), and in-app navigation by the sidebar links (same session).  Recorded
+   are the times to the page's title and to its last element (the script has run to the
+   end and the browser shows everything, LaTeX included).
 3. Cached rerun: for each page, ``streamlit.testing.v1.AppTest`` runs the app, then reruns
    it ``--repeat`` times with nothing changed (the single-solve page after a Solve, so its
    figures come from the caches); the wall time of each rerun is recorded.
@@ -34,7 +37,7 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-backg
 #: page URL path -> text of the page's last element (shown once its script has finished)
 PAGES = {
     "": "How to cite",
-    "derivation": "9. The rigid arm",
+    "derivation": "Next step",
     "single_solve": "to compute the optimal motion of the current scenario",
     "max_payload": "Choose a method and press",
     "stiffness": "Each stiffness is a maximum-payload search",
@@ -67,33 +70,68 @@ def start_server(presets: str) -> tuple[subprocess.Popen, str]:
     raise SystemExit("the Streamlit server did not start")
 
 
-def paint_times(url: str, repeat: int) -> dict[str, list[float]]:
+#: sidebar link text of each page (in-app navigation)
+LINKS = {"": "Home", "derivation": "Model derivation", "single_solve": "Single solve",
+         "max_payload": "Maximum payload", "stiffness": "Stiffness study"}
+MODES = {
+    "new browser profile (nothing cached)": "cold",
+    "new tab, same browser (its HTTP cache warm, new Streamlit session)": "tab",
+    "in-app navigation (sidebar link, same session)": "nav",
+}
+
+
+def _open(page, url: str, path: str, marker: str) -> tuple[float, float]:
+    t0 = time.perf_counter()
+    page.goto(f"{url}/{path}")
+    page.wait_for_selector("h1", timeout=60_000)
+    title = time.perf_counter() - t0
+    page.wait_for_selector(f"text={marker}", timeout=60_000)
+    return title, time.perf_counter() - t0
+
+
+def paint_times(url: str, repeat: int) -> dict[str, dict[str, tuple[list[float], list[float]]]]:
+    """mode -> page -> (times to the title, times to the page's last element)."""
     from playwright.sync_api import sync_playwright
-    times: dict[str, list[float]] = {p: [] for p in PAGES}
+    out = {mode: {p: ([], []) for p in PAGES} for mode in MODES.values()}
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         # warm-up: every page once, then a single solve (kernels, derivation, workers)
         ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
         page = ctx.new_page()
         for path, marker in PAGES.items():
-            page.goto(f"{url}/{path}")
-            page.wait_for_selector(f"text={marker}", timeout=180_000)
+            _open(page, url, path, marker)
         page.goto(f"{url}/single_solve")
         page.wait_for_selector(f"text={PAGES['single_solve']}", timeout=60_000)
         page.get_by_role("button", name="Solve", exact=True).click()
         page.wait_for_selector(".vega-embed canvas, .vega-embed svg", timeout=180_000)
-        ctx.close()
         for _ in range(repeat):
             for path, marker in PAGES.items():
-                ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
-                page = ctx.new_page()
+                cold = browser.new_context(viewport={"width": 1400, "height": 1000})
+                t, c = _open(cold.new_page(), url, path, marker)
+                cold.close()
+                out["cold"][path][0].append(t)
+                out["cold"][path][1].append(c)
+                tab = ctx.new_page()
+                t, c = _open(tab, url, path, marker)
+                tab.close()
+                out["tab"][path][0].append(t)
+                out["tab"][path][1].append(c)
+        # in-app navigation: one session walks the sidebar links
+        page.goto(f"{url}/")
+        page.wait_for_selector(f"text={PAGES['']}", timeout=60_000)
+        order = list(PAGES)
+        for _ in range(repeat):
+            for path in order[1:] + order[:1]:
                 t0 = time.perf_counter()
-                page.goto(f"{url}/{path}")
-                page.wait_for_selector(f"text={marker}", timeout=60_000)
-                times[path].append(time.perf_counter() - t0)
-                ctx.close()
+                page.get_by_test_id("stSidebarNav").get_by_role("link", name=LINKS[path]).click()
+                page.wait_for_selector(f"h1:has-text('{LINKS[path] if path else 'Flexjoint'}')",
+                                       timeout=60_000)
+                out["nav"][path][0].append(time.perf_counter() - t0)
+                page.wait_for_selector(f"text={PAGES[path]}", timeout=60_000)
+                out["nav"][path][1].append(time.perf_counter() - t0)
+        ctx.close()
         browser.close()
-    return times
+    return out
 
 
 def rerun_times(repeat: int) -> dict[str, list[float]]:
@@ -127,6 +165,17 @@ def report(title: str, times: dict[str, list[float]], target: float) -> None:
         print(f"  {path or 'home':<14} {med:>10.3f} {max(samples):>9.3f}  {flag}")
 
 
+def report_paint(mode: str, times: dict[str, tuple[list[float], list[float]]]) -> None:
+    print(f"\nFirst paint — {mode}")
+    print(f"  {'page':<14} {'title (s)':>10} {'complete (s)':>13} {'max complete':>13}"
+          f"  target ≤ {TARGET_PAINT:g} s")
+    for path, (title, complete) in times.items():
+        med = statistics.median(complete)
+        flag = "ok" if med <= TARGET_PAINT else "SLOW"
+        print(f"  {path or 'home':<14} {statistics.median(title):>10.3f} {med:>13.3f} "
+              f"{max(complete):>13.3f}  {flag}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="samples per page (default 5)")
@@ -142,8 +191,10 @@ def main() -> None:
             proc.terminate()
             proc.wait(timeout=30)
         rerun = rerun_times(args.repeat)
-    report("First paint in Chromium on a warm server (fresh session per sample)", paint,
-           TARGET_PAINT)
+    print(f"warm server; {args.repeat} samples per page; 'title' = the page's title shown, "
+          "'complete' = its last element shown (LaTeX drawn)")
+    for mode, key in MODES.items():
+        report_paint(mode, paint[key])
     report("Cached rerun with AppTest (nothing changed)", rerun, TARGET_RERUN)
 
 

@@ -476,13 +476,14 @@ def payload_vs_stiffness(study: Any) -> alt.Chart:
     line = alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=90, filled=True,
                                                               color=CASE_COLORS[0]),
                                      strokeWidth=2.5, color=CASE_COLORS[0]).encode(
-        x=x, y=alt.Y("max_payload:Q", title="maximum payload mp (kg)"),
+        x=x, y=alt.Y("max_payload:Q", title="maximum payload mp (kg)",
+                     scale=alt.Scale(zero=False, padding=20)),
         tooltip=[alt.Tooltip("stiffness:Q", title="k (N·m/rad)", format=",.0f"),
                  alt.Tooltip("max_payload:Q", title="max payload (kg)", format=".3f"),
                  "message:N"])
     layers = [line]
     rigid = getattr(study, "rigid_max_payload", None)
-    subtitle = "points: flexible joints"
+    subtitle = "points: flexible joints (the axis does not start at 0)"
     if rigid is not None and np.isfinite(rigid):
         ref = pd.DataFrame({"payload": [float(rigid)],
                             "label": [f"rigid arm: {float(rigid):.2f} kg"]})
@@ -499,18 +500,20 @@ def _study_log_line(long: pd.DataFrame, data: pd.DataFrame, field: str, y_title:
                     series: str | None, title: alt.Title) -> alt.Chart:
     """Points joined by lines on log–log axes: ``field`` against stiffness, one line per
     value of ``series`` (or a single line)."""
-    color = (alt.Color(f"{series}:N", title=series,
-                       scale=alt.Scale(range=list(CASE_COLORS[:2])))
-             if series else alt.value(CASE_COLORS[1]))
     tooltip = [alt.Tooltip("stiffness:Q", title="k (N·m/rad)", format=",.0f")]
     tooltip += [f"{series}:N"] if series else []
     tooltip += [alt.Tooltip(f"{field}:Q", title=y_title, format=".4g")]
-    chart = (alt.Chart(long, title=title)
-             .mark_line(point=alt.OverlayMarkDef(size=90, filled=True), strokeWidth=2.5)
-             .encode(x=_k_x(data), y=alt.Y(f"{field}:Q", title=y_title,
-                                          scale=alt.Scale(type="log")),
-                     color=color, fill=color, tooltip=tooltip)
-             .properties(width="container", height=_HEIGHT))
+    encoding = dict(x=_k_x(data), y=alt.Y(f"{field}:Q", title=y_title, scale=alt.Scale(type="log")),
+                    tooltip=tooltip)
+    if series:
+        encoding["color"] = alt.Color(f"{series}:N", title=series,
+                                      scale=alt.Scale(range=list(CASE_COLORS[:2])))
+        mark = dict(point=alt.OverlayMarkDef(size=90, filled=True))
+    else:
+        mark = dict(color=CASE_COLORS[1],
+                    point=alt.OverlayMarkDef(size=90, filled=True, color=CASE_COLORS[1]))
+    chart = (alt.Chart(long, title=title).mark_line(strokeWidth=2.5, **mark)
+             .encode(**encoding).properties(width="container", height=_HEIGHT))
     return style(chart)
 
 

@@ -224,8 +224,9 @@ def key_values(sc: Scenario) -> list[tuple[str, str]]:
         weights = f"custom: W1 = ({_pair(sc.W1)}), W2 = ({_pair(sc.W2)})"
     else:
         weights = w
-    bounds = (f"speed–torque line (eq. 36), τs = {_pair(sc.tau_s)} N·m, ωs = {_pair(sc.omega_s)} rad/s"
-              if sc.bounds == "speed" else f"constant ±τs = ±{_pair(sc.tau_s)} N·m")
+    bounds = (f"speed–torque line (eq. 36), τs = {_pair(sc.tau_s)} N·m, "
+              f"ωs = {_pair(sc.omega_s)} rad/s" if sc.bounds == "speed"
+              else f"constant ±τs = ±{_pair(sc.tau_s)} N·m")
     return [
         ("payload", f"{_fmt(sc.payload)} kg"),
         ("stiffness k1, k2", f"{_pair(sc.k)} N·m/rad"),
@@ -253,7 +254,8 @@ def sidebar() -> None:
     if ss.get(_K + "preset_picker") not in names:
         ss[_K + "preset_picker"] = current if current in names else names[0]
     with st.sidebar:
-        st.selectbox("Preset", names, key=_K + "preset_picker", format_func=lambda n: titles.get(n, n),
+        st.selectbox("Preset", names, key=_K + "preset_picker",
+                     format_func=lambda n: titles.get(n, n),
                      on_change=_on_pick,
                      help="Shipped presets are the paper's cases; yours are saved in your presets "
                           "folder. Edit and save in the 'Scenario and presets' panel of any page.")
@@ -820,12 +822,13 @@ def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], A
     """
     job, _ = session_job(kind)
     running = job is not None and not job.done() and not job.cancel_requested
-    c1, c2, _ = st.columns([1, 1, 3])
-    if c1.button(run_label, type="primary", disabled=running, key=f"{_K}{kind}.run"):
+    with st.container(horizontal=True):
+        run = st.button(run_label, type="primary", disabled=running, key=f"{_K}{kind}.run")
+        stop = st.button("Stop", disabled=not running, key=f"{_K}{kind}.stop", help=stop_help)
+    if run:
         start()
         st.rerun()
-    if c2.button("Stop", disabled=not running, key=f"{_K}{kind}.stop", help=stop_help) \
-            and job is not None:
+    if stop and job is not None:
         stop_job(job)
         st.rerun()
 

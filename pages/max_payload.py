@@ -29,9 +29,11 @@ st.markdown(
 ui.scenario_panel()
 sc = ui.scenario()
 
+bounds = (f"constant bounds ±{sc.tau_s[0]:g} N·m" if sc.bounds == "constant"
+          else "speed–torque bounds (eq. 36)")
 st.markdown(
     f"**This search:** {ui.md(sc.title)} — stiffness {sc.k[0]:g}, {sc.k[1]:g} N·m/rad; "
-    f"{'constant bounds ±' + format(sc.tau_s[0], 'g') + ' N·m' if sc.bounds == 'constant' else 'speed–torque bounds (eq. 36)'}; "
+    f"{bounds}; "
     f"tf = {sc.tf:g} s; weights: {ui.weighting_of(sc)}. Paper's algorithm: start "
     f"{sc.search_start:g} kg, step {sc.search_step:g} kg, accuracy e = {sc.search_accuracy:g} kg, "
     f"BVP tolerance ε = {sc.tol:g} (change them in the Scenario panel).")
@@ -51,16 +53,14 @@ job, job_sc = ui.session_job("payload")
 def step_rows(steps):
     rows = []
     for s in steps:
-        row = {"step": s.index, "payload (kg)": s.payload,
-               "converged": "yes" if s.converged else "no",
-               "time (s)": s.wall_time, "mesh nodes": s.nodes, "message": s.message}
-        if isinstance(getattr(s, "step", None), float) and math.isfinite(s.step):
-            row["step size (kg)"] = s.step
-        ub = getattr(s, "upper_bound", float("nan"))
-        if isinstance(ub, float) and math.isfinite(ub):
-            row["upper bound (kg)"] = ub
-        rows.append(row)
-    return pd.DataFrame(rows)
+        step = getattr(s, "step", math.nan)
+        upper = getattr(s, "upper_bound", math.nan)
+        rows.append({"step": s.index, "payload (kg)": s.payload,
+                     "step size (kg)": step if math.isfinite(step) else None,
+                     "upper bound (kg)": upper if math.isfinite(upper) else None,
+                     "converged": "yes" if s.converged else "no", "mesh nodes": s.nodes,
+                     "time (s)": s.wall_time, "message": s.message})
+    return pd.DataFrame(rows).dropna(axis="columns", how="all")
 
 
 def progress_of(job, p):

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from app_helpers import charts, open_page, texts
+from app_helpers import button, charts, open_page, texts
 
 
 def test_home_has_router_sidebar_and_citation():
@@ -20,6 +20,7 @@ def test_home_has_router_sidebar_and_citation():
 
 
 @pytest.mark.parametrize("page, title", [
+    ("derivation", "Model derivation"),
     ("single_solve", "Single solve"),
     ("max_payload", "Maximum payload"),
     ("stiffness", "Stiffness study"),
@@ -41,10 +42,15 @@ def test_picking_a_preset_changes_the_scenario_on_every_page():
     assert at.sidebar.selectbox[0].value == "case42a_max_payload_least_effort"
 
 
-def test_derivation_page_marks_the_printed_costate_lines():
+def test_derivation_page_steps_through_and_marks_the_printed_costate_lines():
     at = open_page("derivation")
+    assert at.header[0].value == "1. Energies" and len(at.header) == 1  # one step at a time
+    button(at, "Next step: 2. Equations of motion").click().run()
+    assert at.header[0].value.startswith("2. Equations of motion")
+    at.radio(key="fj.derivation.step").set_value("All steps").run()
     assert not at.exception
-    assert len(at.get("latex")) > 30 or len(at.latex) > 30
+    assert len(at.latex) > 25 and len(at.header) == 9
+    at.radio(key="fj.derivation.step").set_value("7. Costates (eq. 33)").run()
     # horizontal plane: x9 and x13 lines agree, six lines differ (METHOD.md, known defects)
     warnings = [w.value for w in at.warning if "differs" in w.value]
     successes = [s.value for s in at.success if "same" in s.value]
@@ -52,6 +58,10 @@ def test_derivation_page_marks_the_printed_costate_lines():
     assert any(e.label.startswith("LaTeX source") for e in at.expander)
     tex = [d for d in at.get("download_button") if d.label.startswith("Download the whole")]
     assert tex
-    at.toggle[0].set_value(True).run()  # gravity: x9 and x13 miss the ∂G/∂x terms too
+    long_lines = [c for c in at.caption if "A long expression" in c.value]
+    assert long_lines  # drawn on request only
+    at.toggle(key="fj.derivation.long").set_value(True).run()
+    assert not [c for c in at.caption if "A long expression" in c.value]
+    at.toggle(key="fj.derivation.gravity").set_value(True).run()  # gravity: x9 and x13 miss the ∂G/∂x terms too
     assert not at.exception
     assert len([w for w in at.warning if "differs" in w.value]) == 8

@@ -110,6 +110,13 @@ def test_single_solve_draws_charts_and_downloads_csv(server, page):
     # the arm's time slider is a browser-side input of the chart (no server round trip)
     slider = page.locator(".vega-embed .vega-bindings input[type=range]")
     assert slider.count() == 1
+    arm = page.locator(".vega-embed", has=page.locator(".vega-bindings input[type=range]"))
+    slider.scroll_into_view_if_needed()
+    slider.evaluate("e => { e.value = 0.5; e.dispatchEvent(new Event('input', {bubbles: true})); }")
+    page.wait_for_function(
+        "el => [...el.querySelectorAll('text')].some(t => t.textContent === 't = 0.50 s')",
+        arg=arm.element_handle(), timeout=10_000)
+    arm.screenshot(path=str(artifact("browser_arm_at_half_time.png")))
     with page.expect_download(timeout=60_000) as info:
         page.get_by_role("button", name="CSV: least effort (all time series)").click()
     text = Path(info.value.path()).read_text(encoding="utf-8")
