@@ -16,16 +16,18 @@ What it does, bounded in count and time:
 4. the first ``--searches`` sessions then go to the *Maximum payload* page (sidebar link, same
    session), choose the robust method and press *Find the maximum payload*, and wait for the
    ``maximum payload found`` metric;
-5. meanwhile a thread polls the health endpoint every 0.5 s and samples the server's resident
-   memory (its child processes — the solver workers — included) and the CPU time of the server
-   and of the browsers every 0.5 s.  In class the browsers run on the students' laptops; here
+5. meanwhile a separate process polls the health endpoint every 0.5 s (a check fails if no
+   answer comes within 2 s), and a thread samples the server's resident memory (its child
+   processes — the solver workers — included) and the CPU time of the server and of the
+   browsers every 0.5 s.  In class the browsers run on the students' laptops; here
    they share the server's two cores, so they run at a lower priority (``--browser-nice``,
    default 10) and the figures measure the server rather than the test's own browser.
 
 At the end (or at ``--timeout`` seconds, whichever is first) the browser and the server are
 stopped and a summary is printed: sessions started / finished / failed, p50 / p95 time to
-result, peak server RSS, health-check failures, total time.  The exit code is 0 when every
-session finished and no health check failed.
+result, peak server RSS, health-check failures, exceptions in the server's log (an error a
+page showed only for a moment counts too), total time.  The exit code is 0 when every session
+finished, no health check failed and the server logged no exception.
 """
 from __future__ import annotations
 
@@ -113,31 +115,79 @@ def wait_healthy(url: str, proc: subprocess.Popen, timeout: float) -> bool:
     return False
 
 
-class Monitor(threading.Thread):
-    """Every ``interval`` s: one health check and one RSS sample of the server and its children."""
+#: The health poller, run as its own process so that neither this script's browser driver nor
+#: its Python lock can delay a check: every interval, GET the URL; one line per check.
+HEALTH_PROBE = """
+import sys, time, urllib.request
+url, interval, timeout = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+origin = time.monotonic()
+while True:
+    t0 = time.monotonic()
+    try:
+        with urllib.request.urlopen(url, timeout=timeout) as r:
+            ok = r.status == 200
+    except Exception:
+        ok = False
+    print(f"{t0 - origin:.2f} {int(ok)} {time.monotonic() - t0:.3f}", flush=True)
+    time.sleep(max(0.0, interval - (time.monotonic() - t0)))
+"""
 
-    def __init__(self, url: str, pid: int, interval: float = 0.5, browser_nice: int = 0):
-        super().__init__(daemon=True, name="load-monitor")
-        self.url, self.interval, self.browser_nice = url, interval, browser_nice
-        self.proc = psutil.Process(pid)
-        self.checks = self.failures = 0
+
+class HealthProbe:
+    """The health endpoint polled every ``interval`` s by a separate process (timeout ``timeout`` s)."""
+
+    def __init__(self, url: str, out_path: Path, interval: float = 0.5, timeout: float = 2.0):
+        self.out_path = out_path
+        self._out = open(out_path, "w")  # noqa: SIM115 - closed in stop()
+        self.proc = subprocess.Popen([sys.executable, "-c", HEALTH_PROBE, url, str(interval), str(timeout)],
+                                     stdout=self._out, stderr=subprocess.DEVNULL)
         self.origin = time.monotonic()
-        self.failure_times: list[float] = []   # seconds since the monitor started
-        self.slow_times: list[float] = []      # checks that took more than 1 s
-        self.worst_latency = 0.0
+        self.checks: list[tuple[float, bool, float]] = []  # (seconds since start, ok, latency)
+
+    def stop(self) -> None:
+        self.proc.terminate()
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.proc.wait(5)
+        self._out.close()
+        for line in self.out_path.read_text().splitlines():
+            with contextlib.suppress(ValueError):
+                t, ok, latency = line.split()
+                self.checks.append((float(t), ok == "1", float(latency)))
+
+    @property
+    def failures(self) -> list[float]:
+        return [t for t, ok, _ in self.checks if not ok]
+
+    @property
+    def slow(self) -> list[float]:
+        return [t for t, ok, latency in self.checks if ok and latency > 1.0]
+
+    @property
+    def worst_latency(self) -> float:
+        return max((latency for _, _, latency in self.checks), default=0.0)
+
+
+class Monitor(threading.Thread):
+    """Every ``interval`` s: the resident memory and CPU time of the server and its children
+    (the solver workers), and the CPU time of the browsers (which it keeps at ``browser_nice``)."""
+
+    def __init__(self, pid: int, interval: float = 0.5, browser_nice: int = 0, exclude: tuple = ()):
+        super().__init__(daemon=True, name="load-monitor")
+        self.interval, self.browser_nice, self.exclude = interval, browser_nice, set(exclude)
+        self.proc = psutil.Process(pid)
+        self.origin = time.monotonic()
         self.peak_rss = self.last_rss = 0
         self.peak_processes = 0
         self.server_cpu: dict[int, float] = {}   # pid -> CPU seconds (last seen)
         self.client_cpu: dict[int, float] = {}   # browsers and the Playwright driver
         self.stop_event = threading.Event()
 
-    def cpu(self) -> None:
-        """CPU seconds so far of the server tree and of this test's own children (the browser)."""
+    def sample(self) -> None:
         try:
             server = [self.proc, *self.proc.children(recursive=True)]
         except psutil.Error:
             server = []
-        server_pids = {p.pid for p in server}
+        server_pids = {p.pid for p in server} | self.exclude
         try:
             client = [p for p in psutil.Process().children(recursive=True) if p.pid not in server_pids]
         except psutil.Error:
@@ -148,40 +198,22 @@ class Monitor(threading.Thread):
                 with contextlib.suppress(psutil.Error):
                     if p.nice() < self.browser_nice:
                         p.nice(self.browser_nice)
+        rss = 0
+        for p in server:
+            with contextlib.suppress(psutil.Error):
+                rss += p.memory_info().rss
+        self.last_rss, self.peak_rss = rss, max(self.peak_rss, rss)
+        self.peak_processes = max(self.peak_processes, len(server))
         for group, store in ((server, self.server_cpu), (client, self.client_cpu)):
             for p in group:
                 with contextlib.suppress(psutil.Error):
                     t = p.cpu_times()
                     store[p.pid] = t.user + t.system
 
-    def rss(self) -> tuple[int, int]:
-        total, n = 0, 0
-        try:
-            procs = [self.proc, *self.proc.children(recursive=True)]
-        except psutil.Error:
-            return 0, 0
-        for p in procs:
-            with contextlib.suppress(psutil.Error):
-                total += p.memory_info().rss
-                n += 1
-        return total, n
-
     def run(self) -> None:
         while not self.stop_event.is_set():
             t0 = time.monotonic()
-            ok = health(self.url, timeout=max(2.0, self.interval * 4))
-            latency = time.monotonic() - t0
-            self.checks += 1
-            self.failures += not ok
-            if not ok:
-                self.failure_times.append(round(t0 - self.origin, 1))
-            elif latency > 1.0:
-                self.slow_times.append(round(t0 - self.origin, 1))
-            self.worst_latency = max(self.worst_latency, latency)
-            self.last_rss, n = self.rss()
-            self.peak_rss = max(self.peak_rss, self.last_rss)
-            self.peak_processes = max(self.peak_processes, n)
-            self.cpu()
+            self.sample()
             self.stop_event.wait(max(0.0, self.interval - (time.monotonic() - t0)))
 
 
@@ -299,7 +331,7 @@ async def drive(base: str, sessions: list[Session], args, deadline: float, mon: 
     gates = {"open": asyncio.Semaphore(args.open_concurrency), "work": asyncio.Semaphore(args.concurrency)}
     async with async_playwright() as pw:
         browser = await pw.chromium.launch(executable_path=args.chromium, headless=True, args=CHROMIUM_ARGS)
-        mon.cpu()  # lower the browser's priority before its first renderer starts
+        mon.sample()  # lower the browser's priority before its first renderer starts
         try:
             tasks = [asyncio.create_task(run_session(s, browser, base, gates, deadline, all_open, counters))
                      for s in sessions]
@@ -325,7 +357,24 @@ def percentile(values: list[float], q: float) -> float:
     return v[lo] + (v[hi] - v[lo]) * (k - lo)
 
 
-def summary(sessions: list[Session], mon: Monitor, counters: dict, total: float, startup: float) -> dict:
+def server_exceptions(log_path: Path) -> list[str]:
+    """The last line (exception type and message) of every traceback in the server's output."""
+    try:
+        lines = log_path.read_text(errors="replace").splitlines()
+    except OSError:
+        return []
+    out, in_tb = [], False
+    for i, line in enumerate(lines):
+        if line.startswith("Traceback (most recent call last)"):
+            in_tb = True
+        elif in_tb and line and not line.startswith((" ", "\t")):
+            out.append(line.strip()[:200])
+            in_tb = False
+    return out
+
+
+def summary(sessions: list[Session], mon: Monitor, probe: HealthProbe, counters: dict, total: float,
+            startup: float, exceptions: list[str]) -> dict:
     solves = [s.solve_time for s in sessions]
     searches = [s.search_time for s in sessions if s.search]
     opens = [s.open_time for s in sessions]
@@ -344,13 +393,15 @@ def summary(sessions: list[Session], mon: Monitor, counters: dict, total: float,
         "payloads_found": sorted({s.payload for s in sessions if s.payload}),
         "peak_server_rss_mib": mon.peak_rss / 2 ** 20, "final_server_rss_mib": mon.last_rss / 2 ** 20,
         "peak_server_processes": mon.peak_processes,
-        "health_checks": mon.checks, "health_failures": mon.failures,
-        "health_failure_times_s": mon.failure_times, "health_slow_times_s": mon.slow_times,
-        "worst_health_latency_s": mon.worst_latency,
+        "health_checks": len(probe.checks), "health_failures": len(probe.failures),
+        "health_failure_times_s": probe.failures, "health_slow_times_s": probe.slow,
+        "worst_health_latency_s": probe.worst_latency,
         "server_cpu_s": sum(mon.server_cpu.values()), "browser_cpu_s": sum(mon.client_cpu.values()),
         "browser_nice": mon.browser_nice,
         "server_startup_s": startup, "total_s": total,
         "errors": sorted({s.error for s in sessions if s.error}),
+        "server_exceptions": len(exceptions),
+        "server_exception_kinds": sorted(set(exceptions)),
     }
 
 
@@ -376,6 +427,9 @@ def print_summary(r: dict) -> None:
           f"at nice {r['browser_nice']} "
           f"(of {(os.cpu_count() or 1) * r['total_s']:.0f} core-seconds on {os.cpu_count()} cores)")
     print(f"server start-up: {r['server_startup_s']:.1f} s; total time: {r['total_s']:.1f} s")
+    print(f"exceptions in the server log: {r['server_exceptions']}")
+    for e in r["server_exception_kinds"]:
+        print(f"  server: {e}")
     for e in r["errors"]:
         print(f"  failure: {e}")
 
@@ -400,16 +454,20 @@ def run(args) -> dict:
         if not wait_healthy(f"{base}/_stcore/health", proc, min(120.0, args.timeout)):
             raise SystemExit(f"the server did not become healthy (log: {log_path})")
         startup = time.monotonic() - t_start
-        mon = Monitor(f"{base}/_stcore/health", proc.pid, browser_nice=args.browser_nice)
+        probe = HealthProbe(f"{base}/_stcore/health", tmp / "health.txt")
+        mon = Monitor(proc.pid, browser_nice=args.browser_nice, exclude=(probe.proc.pid,))
+        mon.origin = probe.origin
         mon.start()
         counters = asyncio.run(drive(base, sessions, args, deadline, mon))
     finally:
         if mon is not None:
             mon.stop_event.set()
             mon.join(5)
+            probe.stop()
         stop_server(proc)
         killer.cancel()
-    result = summary(sessions, mon, counters, time.monotonic() - t_start, startup)
+    result = summary(sessions, mon, probe, counters, time.monotonic() - t_start, startup,
+                     server_exceptions(log_path))
     result["server_log"] = str(log_path)
     print_summary(result)
     if args.json:
@@ -453,7 +511,7 @@ def main(argv=None) -> int:
         print(f"no browser at {args.chromium}", file=sys.stderr)
         return 2
     r = run(args)
-    return 0 if r["failed"] == 0 and r["health_failures"] == 0 else 1
+    return 0 if r["failed"] == 0 and r["health_failures"] == 0 and r["server_exceptions"] == 0 else 1
 
 
 if __name__ == "__main__":

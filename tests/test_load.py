@@ -37,4 +37,4 @@ def test_five_sessions_and_a_search_all_finish_with_the_server_healthy(tmp_path,
     assert r["health_failures"] == 0, report
     # the five identical solves were computed once: every session shows the same solve time
     assert len(r["distinct_solve_time_metrics"]) == 1, report
-    assert "Traceback" not in (tmp_path / "server.log").read_text(errors="replace"), report
+    assert r["server_exceptions"] == 0, report
