@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import runpy
 import uuid
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -111,8 +112,7 @@ def require_router() -> None:
         return
     PagesManager.uses_pages_directory = False
     path = _APP_DIR / "app.py"
-    code = compile(path.read_text(encoding="utf-8"), str(path), "exec")
-    exec(code, {"__name__": "__main__", "__file__": str(path)})  # noqa: S102 - our own app.py
+    runpy.run_path(str(path), run_name="__main__")  # our own app.py, never user text
     st.stop()
 
 
