@@ -22,7 +22,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import runpy
 import uuid
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -111,8 +110,7 @@ def require_router() -> None:
     if not PagesManager.uses_pages_directory:
         return
     PagesManager.uses_pages_directory = False
-    path = _APP_DIR / "app.py"
-    runpy.run_path(str(path), run_name="__main__")  # our own app.py, never user text
+    run_router()
     st.stop()
 
 
@@ -871,3 +869,27 @@ def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
 
     live()
     st.stop()
+
+
+# ------------------------------------------------------------------ the router (app.py)
+PAGES = (
+    ("pages/home.py", "Home", None),
+    ("pages/derivation.py", "Model derivation", "derivation"),
+    ("pages/single_solve.py", "Single solve", "single_solve"),
+    ("pages/max_payload.py", "Maximum payload", "max_payload"),
+    ("pages/stiffness.py", "Stiffness study", "stiffness"),
+)
+
+
+def run_router() -> None:
+    """The app: page config, ``st.navigation`` over :data:`PAGES`, shared sidebar, the page."""
+    st.set_page_config(page_title="Flexjoint — flexible-joint arm", page_icon="🦾", layout="wide",
+                       initial_sidebar_state="expanded")
+    pages = [st.Page(str(_APP_DIR / path), title=title, default=url is None,
+                     **({"url_path": url} if url else {})) for path, title, url in PAGES]
+    page = st.navigation(pages, position="sidebar")
+    init()
+    warm_up()
+    sidebar()
+    show_flash()
+    page.run()
