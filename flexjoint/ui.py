@@ -530,31 +530,37 @@ def apply_upload(data: bytes) -> bool:
     return True
 
 
+PANEL_TOOLS = ("Edit every field", "Save, reset, download", "Upload a preset file")
+
+
 def scenario_panel(expanded: bool = False) -> None:
-    """Expander on every page: edit any field, save / reset / download, upload a preset."""
+    """Expander on every page: edit any field, save / reset / download, upload a preset.
+
+    Only the chosen tool is drawn (none until one is picked), so the panel costs a page
+    almost nothing until it is used.
+    """
     sc = scenario()
     with st.expander("Scenario and presets: edit every field, save, download, upload",
                      expanded=expanded):
-        tab_edit, tab_save, tab_upload = st.tabs(["Edit all fields", "Save, reset, download",
-                                                  "Upload a preset file"])
-        with tab_edit:
-            if st.toggle("Show the editor of every field", key=f"{_K}full_editor",
-                         help="Every value of the scenario with its unit and allowed range; "
-                              "'Apply' checks them all."):
-                _full_editor()
-        with tab_save:
+        tool = st.radio("Tool", PANEL_TOOLS, index=None, horizontal=True, key=f"{_K}panel.tool",
+                        label_visibility="collapsed")
+        if tool == PANEL_TOOLS[0]:
+            st.caption("Every value of the scenario with its unit; hover over ? for its allowed "
+                       "range. 'Apply' checks them all and names any value it refuses.")
+            _full_editor()
+        elif tool == PANEL_TOOLS[1]:
             st.text_input("Save as preset name", key=f"{_K}save_name",
                           placeholder="e.g. my_case_5kg",
                           help="1 to 64 characters from a–z, 0–9, _ and -, starting with a letter "
                                "or digit. Shipped presets cannot be overwritten.")
-            c1, c2, c3 = st.columns(3)
-            c1.button("Save as new preset", on_click=_on_save, key=f"{_K}save", type="primary")
-            c2.button("Reset to saved values", on_click=_on_reset, key=f"{_K}reset",
-                      help="Reload the preset this scenario came from.")
-            with c3:
+            with st.container(horizontal=True):
+                st.button("Save as new preset", on_click=_on_save, key=f"{_K}save",
+                          type="primary")
+                st.button("Reset to saved values", on_click=_on_reset, key=f"{_K}reset",
+                          help="Reload the preset this scenario came from.")
                 download("Download scenario (TOML)", lambda: export.scenario_toml(sc),
                          f"{sc.name}.toml", "application/toml", key=f"{_K}dl.toml")
-        with tab_upload:
+        elif tool == PANEL_TOOLS[2]:
             up = st.file_uploader("Preset file (.toml, at most 1 MiB)", type=["toml"],
                                   key=f"{_K}upload.{_version()}",
                                   help="The file is read as TOML and checked field by field; "

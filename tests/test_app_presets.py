@@ -14,7 +14,13 @@ def user_presets(tmp_path, monkeypatch):
     return folder
 
 
+def tool(at, name):
+    at.radio(key="fj.panel.tool").set_value(name).run()
+    return at
+
+
 def save_as(at, name):
+    tool(at, "Save, reset, download")
     at.text_input(key="fj.save_name").set_value(name).run()
     button(at, "Save as new preset").click().run()
     assert not at.exception
@@ -47,7 +53,7 @@ def test_reset_returns_to_the_saved_values():
     at = open_page("single_solve")
     at.session_state["fj.scenario"] = at.session_state["fj.scenario"].replace(payload=7.0)
     at.session_state["fj.edited"] = True
-    at.run()
+    tool(at, "Save, reset, download")
     button(at, "Reset to saved values").click().run()
     assert at.session_state["fj.scenario"].payload == 2.0
     assert "as saved" in texts(at.sidebar.markdown)
@@ -56,6 +62,7 @@ def test_reset_returns_to_the_saved_values():
 def test_upload_valid_file_replaces_the_scenario():
     at = open_page()
     sc = at.session_state["fj.scenario"].replace(payload=4.25, title="Uploaded case")
+    tool(at, "Upload a preset file")
     at.file_uploader[0].set_value(("case.toml", scenario_to_toml(sc).encode(), "application/toml"))
     at.run()
     assert not at.exception
@@ -73,8 +80,24 @@ def test_upload_valid_file_replaces_the_scenario():
 def test_bad_upload_is_rejected_with_the_field_named(content, field):
     at = open_page()
     before = at.session_state["fj.scenario"]
+    tool(at, "Upload a preset file")
     at.file_uploader[0].set_value(("bad.toml", content, "application/toml"))
     at.run()
     assert not at.exception
     assert field in texts(at.error)
     assert at.session_state["fj.scenario"] == before
+
+
+def test_edit_every_field_applies_or_names_the_refused_value():
+    at = tool(open_page(), "Edit every field")
+    inputs = {n.label: n for n in at.number_input}
+    assert "stiffness, joint 1 (N·m/rad)" in inputs and "maximum number of mesh nodes" in inputs
+    inputs["motor inertia, joint 2 (kg·m²)"].set_value(0.0)
+    button(at, "Apply").click().run()
+    assert "arm.J[1]" in texts(at.error) and "> 0" in texts(at.error)
+    assert at.session_state["fj.scenario"].J == (2.0, 2.0)
+    inputs = {n.label: n for n in at.number_input}
+    inputs["motor inertia, joint 2 (kg·m²)"].set_value(3.0)
+    button(at, "Apply").click().run()
+    assert at.session_state["fj.scenario"].J == (2.0, 3.0)
+    assert "edited, not saved" in texts(at.sidebar.markdown)
