@@ -283,7 +283,8 @@ def workspace(cases: Any, size: int = 400) -> alt.Chart:
                              alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f")]))
     marks = (alt.Chart(_markers(cases)).mark_point(size=160, filled=True, opacity=1)
              .encode(x=x, y=y,
-                     color=alt.Color("marker:N", title=None, scale=alt.Scale(**_MARKER_SCALE)),
+                     color=alt.Color("marker:N", title=None, scale=alt.Scale(**_MARKER_SCALE),
+                                     legend=alt.Legend(orient="bottom", direction="horizontal")),
                      shape=alt.Shape("marker:N", title=None,
                                      scale=alt.Scale(**_MARKER_SHAPES)),
                      tooltip=["marker:N", alt.Tooltip("x:Q", format=".3f"),
