@@ -118,8 +118,18 @@ class Progress:
 
 
 # ----------------------------------------------------------------------------- worker side
-def _start_worker() -> None:
-    """Process initializer: one numeric thread per worker, then the kernels compiled once."""
+def _start_worker(nice: int = 0) -> None:
+    """Process initializer: a lower scheduling priority (``nice``), one numeric thread per
+    worker, then the kernels compiled once.
+
+    The lower priority lets the server process — which answers every page of every session —
+    go first when the cores are busy with solves.
+    """
+    if nice > 0:
+        try:
+            os.nice(nice)
+        except OSError:  # not allowed here: run at the normal priority
+            pass
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
     from .kernels import kernels
@@ -452,10 +462,13 @@ class JobRunner:
     max_jobs : jobs remembered for sharing (finished ones are forgotten oldest first).
     budgets : default time budgets by kind, seconds (see :data:`DEFAULT_BUDGETS`).
     max_tasks_per_child : a worker is replaced after this many jobs (bounds its memory).
+    worker_nice : niceness added to the workers (default ``FLEXJOINT_WORKER_NICE``, else 5), so
+        that the server's own process, which serves the pages, goes first on busy cores.
     """
 
     def __init__(self, workers: int | None = None, *, search_workers: int | None = None, max_jobs: int = 64,
-                 budgets: dict[str, float] | None = None, max_tasks_per_child: int = 100):
+                 budgets: dict[str, float] | None = None, max_tasks_per_child: int = 100,
+                 worker_nice: int | None = None):
         if workers is None:
             workers = int(os.environ.get("FLEXJOINT_WORKERS", "2"))
         if search_workers is None:
@@ -465,6 +478,9 @@ class JobRunner:
         self.max_jobs = max(1, int(max_jobs))
         self.budgets = {**DEFAULT_BUDGETS, **(budgets or {})}
         self._max_tasks = max_tasks_per_child
+        if worker_nice is None:
+            worker_nice = int(os.environ.get("FLEXJOINT_WORKER_NICE", "5"))
+        self.worker_nice = max(0, int(worker_nice))
         self._lock = threading.RLock()
         self._jobs: OrderedDict[str, Job] = OrderedDict()
         self._ctx = multiprocessing.get_context("spawn")
@@ -484,6 +500,7 @@ class JobRunner:
             size = self.workers if lane == "solve" else self.search_workers
             pool = self._pools[lane] = ProcessPoolExecutor(max_workers=size, mp_context=self._ctx,
                                                            initializer=_start_worker,
+                                                           initargs=(self.worker_nice,),
                                                            max_tasks_per_child=self._max_tasks)
         return pool
 

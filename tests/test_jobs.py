@@ -162,6 +162,8 @@ def test_search_reports_progress_and_its_result(runner):
     steps = job.progress.steps
     assert len(steps) == len(pr.history) and steps[-1].payload == pytest.approx(pr.history[-1].payload)
     assert job.worker_pid is not None and job.progress.total is None
+    import psutil
+    assert psutil.Process(job.worker_pid).nice() >= psutil.Process().nice() + runner.worker_nice
 
 
 def test_cancel_stops_a_running_search_between_steps(runner):
