@@ -180,7 +180,24 @@ class Monitor(threading.Thread):
         self.peak_processes = 0
         self.server_cpu: dict[int, float] = {}   # pid -> CPU seconds (last seen)
         self.client_cpu: dict[int, float] = {}   # browsers and the Playwright driver
+        # the server's main thread (its event loop): ns running and ns waiting for a free CPU
+        self.loop_sched: list[tuple[float, int, int]] = []
         self.stop_event = threading.Event()
+
+    def sched(self) -> None:
+        """Running and run-queue waiting time of the server's main thread (Linux schedstat)."""
+        try:
+            run, wait, _ = Path(f"/proc/{self.proc.pid}/task/{self.proc.pid}/schedstat").read_text().split()
+        except (OSError, ValueError):
+            return
+        self.loop_sched.append((time.monotonic() - self.origin, int(run), int(wait)))
+
+    def worst_wait(self) -> tuple[float, float]:
+        """(largest run-queue wait within one sample interval, s; when, s after the start)."""
+        best = (0.0, 0.0)
+        for (_, _, w0), (t1, _, w1) in zip(self.loop_sched, self.loop_sched[1:]):
+            best = max(best, ((w1 - w0) / 1e9, t1))
+        return best
 
     def sample(self) -> None:
         try:
@@ -214,6 +231,7 @@ class Monitor(threading.Thread):
         while not self.stop_event.is_set():
             t0 = time.monotonic()
             self.sample()
+            self.sched()
             self.stop_event.wait(max(0.0, self.interval - (time.monotonic() - t0)))
 
 
@@ -397,6 +415,9 @@ def summary(sessions: list[Session], mon: Monitor, probe: HealthProbe, counters:
         "health_failure_times_s": probe.failures, "health_slow_times_s": probe.slow,
         "worst_health_latency_s": probe.worst_latency,
         "server_cpu_s": sum(mon.server_cpu.values()), "browser_cpu_s": sum(mon.client_cpu.values()),
+        "loop_run_s": (mon.loop_sched[-1][1] - mon.loop_sched[0][1]) / 1e9 if len(mon.loop_sched) > 1 else float("nan"),
+        "loop_wait_s": (mon.loop_sched[-1][2] - mon.loop_sched[0][2]) / 1e9 if len(mon.loop_sched) > 1 else float("nan"),
+        "loop_worst_wait": mon.worst_wait(),
         "browser_nice": mon.browser_nice,
         "server_startup_s": startup, "total_s": total,
         "errors": sorted({s.error for s in sessions if s.error}),
@@ -426,6 +447,9 @@ def print_summary(r: dict) -> None:
     print(f"CPU time used: server and workers {r['server_cpu_s']:.0f} s, browsers {r['browser_cpu_s']:.0f} s "
           f"at nice {r['browser_nice']} "
           f"(of {(os.cpu_count() or 1) * r['total_s']:.0f} core-seconds on {os.cpu_count()} cores)")
+    worst, when = r["loop_worst_wait"]
+    print(f"server main thread (event loop): {r['loop_run_s']:.1f} s running, {r['loop_wait_s']:.1f} s waiting "
+          f"for a free core (at most {worst:.2f} s within one 0.5 s sample, at {when:.0f} s)")
     print(f"server start-up: {r['server_startup_s']:.1f} s; total time: {r['total_s']:.1f} s")
     print(f"exceptions in the server log: {r['server_exceptions']}")
     for e in r["server_exception_kinds"]:
