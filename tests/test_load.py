@@ -5,6 +5,7 @@ The full test (30 sessions) is ``benchmarks/load_test.py``; this runs the same c
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,7 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.timeout(330)]
 def load_test_module():
     spec = importlib.util.spec_from_file_location("load_test", ROOT / "benchmarks" / "load_test.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while the class is built
     spec.loader.exec_module(module)
     return module
 
