@@ -867,6 +867,8 @@ def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
             st.progress(0.0, text=f"waiting for a free worker … {p.elapsed:.0f} s")
         else:
             fraction, text = progress(job, p)
+            if not math.isfinite(fraction):  # e.g. a first search step that did not converge
+                fraction = 0.02
             st.progress(min(max(fraction, 0.02), 0.99), text=text)
         if job.cancel_requested:
             st.info("Stopping after the step that is running …")
