@@ -97,6 +97,14 @@ def _lagrange(Lag, coords, t):
     return [sp.diff(sp.diff(Lag, sp.diff(q, t)), t) - sp.diff(Lag, q) for q in coords]
 
 
+def _torque_bounds(p, speed1, speed2):
+    """Lower and upper torque bounds by kind: ±τs (eq. 22) or the speed–torque line (eqs. 23, 36)
+    on the motor speeds ``speed1``, ``speed2``. Returns ``(lower, upper)`` dicts of Matrix (2,1)."""
+    line = sp.Matrix([p["tau1"] / p["om1"] * speed1, p["tau2"] / p["om2"] * speed2])
+    tau = sp.Matrix([p["tau1"], p["tau2"]])
+    return {"constant": -tau, "speed": -tau - line}, {"constant": tau, "speed": tau - line}
+
+
 def hand_model(p):
     """The paper's printed eqs. 27–28 (D, C, G in x1..x8), typed in by hand, for checking.
 
@@ -183,14 +191,7 @@ def _flexible(p):
 
     # Saturation (eqs. 22, 23, 36): the speed–torque line acts on the MOTOR speed x2, x4
     # (eq. 36 prints the deflection rates x6, x8 — a misprint).
-    u_upper = {
-        "constant": sp.Matrix([p["tau1"], p["tau2"]]),
-        "speed": sp.Matrix([p["tau1"] - p["tau1"] / p["om1"] * x[1], p["tau2"] - p["tau2"] / p["om2"] * x[3]]),
-    }
-    u_lower = {
-        "constant": sp.Matrix([-p["tau1"], -p["tau2"]]),
-        "speed": sp.Matrix([-p["tau1"] - p["tau1"] / p["om1"] * x[1], -p["tau2"] - p["tau2"] / p["om2"] * x[3]]),
-    }
+    u_lower, u_upper = _torque_bounds(p, x[1], x[3])
 
     # The costate equations as printed (eq. 33), with P = 1/det D and d_ij in x.
     P = 1 / detD
@@ -234,14 +235,7 @@ def _rigid(p, D, C, G):
     costate_rhs = sp.Matrix([-sp.diff(H, yi) for yi in y])
     # ∂H/∂u = R u + M⁻ᵀ [λ2, λ4] = 0  (M symmetric)
     u_star = -sp.diag(1 / p["r1"], 1 / p["r2"]) * Minv * sp.Matrix([lam[1], lam[3]])
-    u_upper = {
-        "constant": sp.Matrix([p["tau1"], p["tau2"]]),
-        "speed": sp.Matrix([p["tau1"] - p["tau1"] / p["om1"] * y[1], p["tau2"] - p["tau2"] / p["om2"] * y[3]]),
-    }
-    u_lower = {
-        "constant": sp.Matrix([-p["tau1"], -p["tau2"]]),
-        "speed": sp.Matrix([-p["tau1"] - p["tau1"] / p["om1"] * y[1], -p["tau2"] - p["tau2"] / p["om2"] * y[3]]),
-    }
+    u_lower, u_upper = _torque_bounds(p, y[1], y[3])
     return dict(x=y, psi=lam, u=u, D=M, C=Cr, G=Gr, f=f, L=Lcost, H=H, costate_rhs=costate_rhs,
                 u_star=u_star, u_upper=u_upper, u_lower=u_lower)
 
@@ -315,7 +309,6 @@ def derivation_steps(der: Derivation, gravity: bool = True, bounds: str = "speed
     """Rows ``(eq, title, latex)`` of the derivation, in the paper's order (see :meth:`Derivation.equations`)."""
     sub = {} if gravity else {der.params["g"]: 0}
     lx = lambda e: sp.latex(e.subs(sub) if hasattr(e, "subs") else e)  # noqa: E731
-    X = list(der.x) + list(der.psi)
     rows = []
     e = der.energies
     rows.append(("energies", "Kinetic energy of the links and payload", r"T_\ell = " + lx(sp.simplify(e["T_links"]))))
@@ -348,5 +341,4 @@ def derivation_steps(der: Derivation, gravity: bool = True, bounds: str = "speed
     for i in range(4):
         rows.append(("rigid", f"Rigid state equation y{i + 1}", rf"\dot y_{{{i + 1}}} = " + lx(r["f"][i])))
     rows.append(("rigid", "Rigid optimal control", r"u = " + lx(r["u_star"])))
-    del X
     return rows

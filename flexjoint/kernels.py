@@ -26,8 +26,8 @@ with :func:`compile`/:func:`exec` in a private namespace that holds only ``numpy
 from __future__ import annotations
 
 import hashlib
+import json
 import os
-import pickle
 import tempfile
 from dataclasses import dataclass
 from functools import lru_cache
@@ -177,19 +177,20 @@ def _source_key() -> str:
 
 def _load_sources() -> dict[str, str]:
     """Generated sources, from the on-disk cache when its key matches (derivation takes seconds)."""
-    path = _cache_dir() / f"kernels-{_source_key()}.pkl"
+    # JSON, not pickle: the cache folder may be shared, and loading it must never run code
+    path = _cache_dir() / f"kernels-{_source_key()}.json"
     try:
-        with open(path, "rb") as fh:
-            data = pickle.load(fh)
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
         if isinstance(data, dict) and all(isinstance(v, str) for v in data.values()):
             return data
-    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ValueError):
+    except (OSError, ValueError):
         pass
     src = _model_sources()
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile("wb", dir=path.parent, delete=False) as fh:
-            pickle.dump(src, fh)
+        with tempfile.NamedTemporaryFile("w", encoding="utf-8", dir=path.parent, delete=False) as fh:
+            json.dump(src, fh)
         os.replace(fh.name, path)
     except OSError:
         pass  # a read-only cache folder only costs the derivation time next start

@@ -41,7 +41,7 @@ from scipy.integrate import cumulative_trapezoid, solve_bvp
 from . import kinematics
 from .derivation import PARAM_NAMES
 from .kernels import kernels, param_vector
-from .solve import STATUS_MESSAGES, Solution, boundary_states, solve, solve_rigid
+from .solve import STATUS_MESSAGES, Solution, _Abort, boundary_states, solve, solve_rigid
 
 __all__ = ["SearchStep", "PayloadResult", "max_payload", "paper_search", "robust_max_payload",
            "PAPER_RESULTS", "METHODS"]
@@ -242,12 +242,6 @@ class _MaxLoad:
         dp[:h, 0] = -(a0 - b0) / (2 * d)
         dp[h:2 * h, 0] = -(af - bf) / (2 * d)
         return dya, dyb, dp
-
-
-class _Abort(Exception):
-    def __init__(self, status):
-        super().__init__(status)
-        self.status = status
 
 
 def _gap(ml, sol):

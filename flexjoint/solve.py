@@ -21,6 +21,7 @@ from scipy.integrate import solve_bvp, solve_ivp
 
 from . import kinematics
 from .derivation import PARAM_NAMES
+from .layout import DEFLECTION, DEFLECTION_RATE
 from .kernels import kernels, param_vector, saturate, total_jacobian
 
 __all__ = ["Solution", "solve", "solve_rigid", "boundary_states", "static_torque", "ControlLaw",
@@ -125,23 +126,23 @@ class Solution:
     def _empty(self) -> bool:
         return self.t.size == 0
 
-    @property
-    def peak_deflection(self) -> tuple[float, float]:
-        """max |x5|, max |x7| (rad); zero for the rigid arm; NaN for a failed solve."""
+    def _peaks(self, rows) -> tuple[float, float]:
+        """max |x_i| over time for two state rows; NaN for a failed solve, zero for the rigid arm."""
         if self._empty:
             return (float("nan"), float("nan"))
         if self.model == "rigid":
             return (0.0, 0.0)
-        return float(np.max(np.abs(self.x[4]))), float(np.max(np.abs(self.x[6])))
+        return float(np.max(np.abs(self.x[rows[0]]))), float(np.max(np.abs(self.x[rows[1]])))
+
+    @property
+    def peak_deflection(self) -> tuple[float, float]:
+        """max |x5|, max |x7| (rad); zero for the rigid arm; NaN for a failed solve."""
+        return self._peaks(DEFLECTION)
 
     @property
     def peak_deflection_rate(self) -> tuple[float, float]:
         """max |x6|, max |x8| (rad/s)."""
-        if self._empty:
-            return (float("nan"), float("nan"))
-        if self.model == "rigid":
-            return (0.0, 0.0)
-        return float(np.max(np.abs(self.x[5]))), float(np.max(np.abs(self.x[7]))),
+        return self._peaks(DEFLECTION_RATE)
 
     @property
     def vibration_rms(self) -> float:
