@@ -164,7 +164,9 @@ def _model_sources() -> dict[str, str]:
 
 
 def _cache_dir() -> Path:
-    return Path(os.environ.get("FLEXJOINT_CACHE", Path(tempfile.gettempdir()) / "flexjoint-cache"))
+    # The cached text is compiled, so it lives in the user's own cache folder, not a shared /tmp.
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "flexjoint"
+    return Path(os.environ.get("FLEXJOINT_CACHE", base))
 
 
 def _source_key() -> str:
