@@ -1,12 +1,15 @@
 """Benchmark: case 4-1 single solve, generated kernels + analytic Jacobian vs a plain baseline.
 
-A — :func:`flexjoint.solve.solve` (CSE-generated vectorised kernels, analytic 16×16 Jacobian).
+A — :func:`flexjoint.solve.solve` (CSE-generated vectorised kernels, analytic 16×16 Jacobian,
+    the banded collocation solver of :mod:`flexjoint.collocation`).
+A' — the same, but with scipy's own ``solve_bvp`` (SuperLU) instead of the banded solver: shows how
+    much of A's lead is the kernels + Jacobian and how much the linear algebra.
 B — the same BVP, same initial guess, same mesh and tolerances, but with the right-hand side
     built by a plain ``sympy.lambdify`` of the derived expressions (no CSE) and ``solve_bvp``'s
     default finite-difference Jacobian.
 
-Runs A and B alternately (A B A B …) in one process so machine drift hits both alike, and prints
-the median wall time of each and the median of the pairwise ratios B/A.
+Runs A, A' and B in turn (A A' B A A' B …) in one process so machine drift hits them alike, and
+prints the median wall time of each and the medians of the pairwise ratios B/A and B/A'.
 
     python benchmarks/solve_speed.py [--repeats 9] [--preset case41a_least_effort]
 """
@@ -68,6 +71,15 @@ def main(argv=None):
         s = S.solve(sc, modified_law=False)
         return time.perf_counter() - t, s.success, s.nodes
 
+    def run_a_scipy():
+        t = time.perf_counter()
+        S.solve_banded_bvp = solve_bvp
+        try:
+            s = S.solve(sc, modified_law=False)
+        finally:
+            S.solve_banded_bvp = banded
+        return time.perf_counter() - t, s.success, s.nodes
+
     def run_b():
         t = time.perf_counter()
         # the baseline also starts from the rigid-arm guess, so only kernels and Jacobian differ
@@ -76,22 +88,28 @@ def main(argv=None):
             r = solve_bvp(fun_b, bc_b, m, Yg, tol=sc.tol, max_nodes=sc.max_nodes, bc_tol=sc.bc_tol)
         return time.perf_counter() - t, r.status == 0, r.x.size
 
-    run_a(), run_b()  # warm-up
-    ta, tb, ratios = [], [], []
+    banded = S.solve_banded_bvp
+    run_a(), run_a_scipy(), run_b()  # warm-up
+    ta, ts, tb, ratios, ratios_s = [], [], [], [], []
     for _ in range(args.repeats):
         a, oka, na = run_a()
+        a2, oks, ns = run_a_scipy()
         b, okb, nb = run_b()
         ta.append(a)
+        ts.append(a2)
         tb.append(b)
         ratios.append(b / a)
+        ratios_s.append(b / a2)
     print(f"case: {args.preset} (payload {sc.payload} kg, k = {sc.k[0]:g} N·m/rad, {sc.bounds} bounds, "
-          f"tol {sc.tol:g}), {args.repeats} pairs, A B alternating in one process")
+          f"tol {sc.tol:g}), {args.repeats} rounds, A A' B in turn in one process")
     print(f"A generated kernels + analytic Jacobian: median {statistics.median(ta) * 1e3:8.1f} ms  "
           f"(min {min(ta) * 1e3:.1f}, max {max(ta) * 1e3:.1f}), converged={oka}, nodes={na}")
+    print(f"A' same, scipy solve_bvp (SuperLU):     median {statistics.median(ts) * 1e3:8.1f} ms  "
+          f"(min {min(ts) * 1e3:.1f}, max {max(ts) * 1e3:.1f}), converged={oks}, nodes={ns}")
     print(f"B lambdify + finite-difference Jacobian:  median {statistics.median(tb) * 1e3:8.1f} ms  "
           f"(min {min(tb) * 1e3:.1f}, max {max(tb) * 1e3:.1f}), converged={okb}, nodes={nb}")
     print(f"ratio B/A (pairwise): median {statistics.median(ratios):.2f}  "
-          f"(min {min(ratios):.2f}, max {max(ratios):.2f})")
+          f"(min {min(ratios):.2f}, max {max(ratios):.2f});  B/A': median {statistics.median(ratios_s):.2f}")
     # eq. 24 (the paper's case 4-1 uses it): two solves, the second a three-phase BVP
     tm = []
     for _ in range(max(3, args.repeats // 3)):

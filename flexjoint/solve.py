@@ -3,7 +3,9 @@
 The necessary conditions form a two-point boundary value problem — 8 states and 8 costates,
 16 boundary conditions (start and end states fixed, eq. 37) — solved with
 :func:`scipy.integrate.solve_bvp` (the same 4th-order collocation algorithm as MATLAB's ``bvp4c``
-used by the paper) with the analytic Jacobian of :mod:`flexjoint.kernels`.
+used by the paper) with the analytic Jacobian of :mod:`flexjoint.kernels`, run by
+:func:`flexjoint.collocation.solve_banded_bvp` — that algorithm step for step, with a banded LAPACK
+factorisation in place of SuperLU (same iterates, same meshes, about twice as fast here).
 
 Unknown vector at a mesh node (shape (16,) — columns of ``Y`` shape (16, m)):
 ``Y = [x1 … x8, x9 … x16]``, states in :mod:`flexjoint.layout` order, then their costates.
@@ -17,9 +19,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_bvp, solve_ivp
+from scipy.integrate import solve_ivp
 
 from . import kinematics
+from .collocation import solve_banded_bvp
 from .derivation import PARAM_NAMES
 from .layout import DEFLECTION, DEFLECTION_RATE
 from .kernels import kernels, param_vector, saturate, total_jacobian
@@ -27,7 +30,7 @@ from .kernels import kernels, param_vector, saturate, total_jacobian
 __all__ = ["Solution", "solve", "solve_rigid", "boundary_states", "static_torque", "ControlLaw",
            "STATUS_MESSAGES"]
 
-#: Plain-language reasons, by status. 0–3 are solve_bvp's own; 4–6 are ours.
+#: Plain-language reasons, by status. 0–3 are the collocation solver's (solve_bvp's); 4–6 are ours.
 STATUS_MESSAGES = {
     0: "converged: the collocation residual and all boundary conditions meet the requested tolerances",
     1: ("did not converge: the mesh cap was reached before the residual met the tolerance. Near the "
@@ -44,7 +47,7 @@ STATUS_MESSAGES = {
 
 
 class _Abort(Exception):
-    """Raised inside the right-hand side to stop solve_bvp with a status of ours."""
+    """Raised inside the right-hand side to stop the collocation solver with a status of ours."""
 
     def __init__(self, status):
         super().__init__(status)
@@ -500,10 +503,10 @@ def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, sample
     status, sol = 0, None
     try:
         with np.errstate(all="ignore"):
-            sol = solve_bvp(prob.fun, prob.bc, mesh, Y0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
-                            tol=float(scenario.tol if tol is None else tol),
-                            max_nodes=int(scenario.max_nodes if max_nodes is None else max_nodes),
-                            bc_tol=float(scenario.bc_tol))
+            sol = solve_banded_bvp(prob.fun, prob.bc, mesh, Y0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
+                                   tol=float(scenario.tol if tol is None else tol),
+                                   max_nodes=int(scenario.max_nodes if max_nodes is None else max_nodes),
+                                   bc_tol=float(scenario.bc_tol))
         status = int(sol.status)
     except _Abort as exc:
         status = exc.status

@@ -1,0 +1,196 @@
+"""The banded collocation solver reproduces scipy's solve_bvp step for step."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_bvp
+from scipy.integrate._bvp import compute_jac_indices, construct_global_jac
+
+from flexjoint import collocation as C
+
+
+# --- a parameter problem: Mathieu's equation, the eigenvalue as unknown (scipy's own example) ----
+def mathieu_fun(x, y, p):
+    return np.vstack((y[1], -(p[0] - 10 * np.cos(2 * x)) * y[0]))
+
+
+def mathieu_jac(x, y, p):
+    A = np.zeros((2, 2, x.size))
+    A[0, 1] = 1.0
+    A[1, 0] = -(p[0] - 10 * np.cos(2 * x))
+    B = np.zeros((2, 1, x.size))
+    B[1, 0] = -y[0]
+    return A, B
+
+
+def mathieu_bc(ya, yb, p):
+    return np.array([ya[1], yb[1], ya[0] - 1.0])
+
+
+def mathieu_bc_jac(ya, yb, p):
+    a, b = np.zeros((3, 2)), np.zeros((3, 2))
+    a[0, 1], b[1, 1], a[2, 0] = 1.0, 1.0, 1.0
+    return a, b, np.zeros((3, 1))
+
+
+def mathieu_start():
+    x = np.linspace(0, np.pi, 5)
+    y = np.zeros((2, 5))
+    y[0, 1], y[0, 3] = 1.0, -1.0
+    return x, y
+
+
+def test_parameter_problem_matches_solve_bvp():
+    x, y = mathieu_start()
+    kw = dict(p=[6.0], fun_jac=mathieu_jac, bc_jac=mathieu_bc_jac, tol=1e-6)
+    ref = solve_bvp(mathieu_fun, mathieu_bc, x, y, **kw)
+    got = C.solve_banded_bvp(mathieu_fun, mathieu_bc, x, y, **kw)
+    assert ref.status == got.status == 0
+    assert got.p[0] == pytest.approx(ref.p[0], abs=1e-10)
+    np.testing.assert_allclose(got.x, ref.x, atol=1e-14)
+    np.testing.assert_allclose(got.y, ref.y, atol=1e-9)
+    np.testing.assert_allclose(got.rms_residuals, ref.rms_residuals, rtol=1e-5, atol=1e-12)
+    assert got.sol(0.3).shape == (2,)
+
+
+def test_band_matrix_is_scipys_global_jacobian_reordered():
+    rng = np.random.default_rng(3)
+    x = np.sort(np.concatenate([[0.0, np.pi], rng.uniform(0, np.pi, 9)]))
+    n, k, N = 2, 1, x.size
+    y = rng.standard_normal((n, N))
+    p = np.array([2.5])
+    rows = C.separated_rows(*mathieu_bc_jac(y[:, 0], y[:, -1], p)[:2])
+    S = C._System(mathieu_fun, mathieu_bc, mathieu_jac, mathieu_bc_jac, n, k, *rows, x)
+    z = np.vstack([y, np.full((1, N), p[0])])
+    _, _, _, z_mid, _ = S.residual(z)
+    band = S.jacobian(z, z_mid)
+    M = S.M
+    dense = np.zeros((M, M))
+    for j in range(M):
+        for i in range(max(0, j - S.u), min(M, j + S.l + 1)):
+            dense[i, j] = band[S.l + S.u + i - j, j]
+    # scipy's matrix: rows [collocation (n·(N−1)), bc (n + k)], columns [y_0 … y_{N−1}, p]
+    h = np.diff(x)
+    f = mathieu_fun(x, y, p)
+    y_mid = 0.5 * (y[:, 1:] + y[:, :-1]) - 0.125 * h * (f[:, 1:] - f[:, :-1])
+    A, B = mathieu_jac(x, y, p)
+    Am, Bm = mathieu_jac(x[:-1] + 0.5 * h, y_mid, p)
+    i_jac, j_jac = compute_jac_indices(n, N, k)
+    ref = construct_global_jac(n, N, k, i_jac, j_jac, h, A, Am, B, Bm,
+                               *mathieu_bc_jac(y[:, 0], y[:, -1], p)).toarray()
+    # our unknowns: [y_0; p], [y_1; p], … — the p column of scipy is the sum of our p columns
+    cols_y = np.array([i * (n + k) + j for i in range(N) for j in range(n)])
+    cols_p = np.arange(N) * (n + k) + n
+    ours_y = dense[:, cols_y]
+    ours_p = dense[:, cols_p].sum(axis=1)
+    row_order = np.concatenate([n * (N - 1) + rows[0],
+                                np.arange(n * (N - 1)),
+                                n * (N - 1) + rows[1]])
+    # our rows: [bc at a, collocation (n + k per interval, the last k are p_{i+1} − p_i), bc at b]
+    keep = np.concatenate([np.arange(rows[0].size),
+                           [rows[0].size + i * (n + k) + j for i in range(N - 1) for j in range(n)],
+                           M - rows[1].size + np.arange(rows[1].size)])
+    np.testing.assert_allclose(ours_y[keep], ref[row_order, : n * N], atol=1e-12)
+    np.testing.assert_allclose(ours_p[keep], ref[row_order, n * N], atol=1e-12)
+
+
+def _linear(n_rows_bad=False):
+    """y0' = y1, y1' = −y0 on [0, π/2]; y0(0) = 0, y0(π/2) = 1 → y0 = sin x."""
+    def fun(x, y):
+        return np.vstack([y[1], -y[0]])
+
+    def jac(x, y):
+        A = np.zeros((2, 2, x.size))
+        A[0, 1], A[1, 0] = 1.0, -1.0
+        return A
+
+    def bc(ya, yb):
+        return np.array([ya[0], 2 * ya[0] if n_rows_bad else yb[0] - 1.0])
+
+    def bc_jac(ya, yb):
+        a, b = np.zeros((2, 2)), np.zeros((2, 2))
+        a[0, 0] = 1.0
+        if n_rows_bad:
+            a[1, 0] = 2.0
+        else:
+            b[1, 0] = 1.0
+        return a, b
+
+    return fun, bc, jac, bc_jac
+
+
+def test_linear_problem_exact_and_like_solve_bvp():
+    fun, bc, jac, bc_jac = _linear()
+    x = np.linspace(0, np.pi / 2, 4)
+    y = np.zeros((2, x.size))
+    got = C.solve_banded_bvp(fun, bc, x, y, fun_jac=jac, bc_jac=bc_jac, tol=1e-8)
+    ref = solve_bvp(fun, bc, x, y, fun_jac=jac, bc_jac=bc_jac, tol=1e-8)
+    assert got.status == 0 and got.x.size == ref.x.size
+    np.testing.assert_allclose(got.sol(got.x)[0], np.sin(got.x), atol=1e-7)
+    np.testing.assert_allclose(got.y, ref.y, atol=1e-12)
+
+
+def test_singular_system_is_status_2_like_solve_bvp():
+    fun, bc, jac, bc_jac = _linear(n_rows_bad=True)
+    x = np.linspace(0, np.pi / 2, 4)
+    y = np.zeros((2, x.size))
+    got = C.solve_banded_bvp(fun, bc, x, y, fun_jac=jac, bc_jac=bc_jac)
+    ref = solve_bvp(fun, bc, x, y, fun_jac=jac, bc_jac=bc_jac)
+    assert got.status == ref.status == 2
+    assert not got.success and "singular" in got.message.lower()
+
+
+def test_mesh_cap_is_status_1_like_solve_bvp():
+    x, y = mathieu_start()
+    kw = dict(p=[6.0], fun_jac=mathieu_jac, bc_jac=mathieu_bc_jac, tol=1e-9, max_nodes=12)
+    ref = solve_bvp(mathieu_fun, mathieu_bc, x, y, **kw)
+    got = C.solve_banded_bvp(mathieu_fun, mathieu_bc, x, y, **kw)
+    assert got.status == ref.status == 1
+    assert got.x.size == ref.x.size
+
+
+def test_coupled_boundary_conditions_fall_back_to_solve_bvp():
+    """Periodic conditions couple both ends: not banded, handed to solve_bvp unchanged."""
+    def fun(x, y):
+        return np.vstack([y[1], -y[0] + np.cos(x)])
+
+    def jac(x, y):
+        A = np.zeros((2, 2, x.size))
+        A[0, 1], A[1, 0] = 1.0, -1.0
+        return A
+
+    def bc(ya, yb):
+        return ya - yb
+
+    def bc_jac(ya, yb):
+        return np.eye(2), -np.eye(2)
+
+    assert C.separated_rows(*bc_jac(None, None)) is None
+    x = np.linspace(0, 2 * np.pi, 8)
+    y = np.zeros((2, x.size))
+    got = C.solve_banded_bvp(fun, bc, x, y + 0.1, fun_jac=jac, bc_jac=bc_jac)
+    ref = solve_bvp(fun, bc, x, y + 0.1, fun_jac=jac, bc_jac=bc_jac)
+    assert got.status == ref.status
+    np.testing.assert_allclose(got.y, ref.y)
+
+
+def test_flexible_arm_solve_identical_to_solve_bvp(monkeypatch):
+    """The project's own 16-unknown BVP (case 4-1, speed bounds active): same mesh, same answer."""
+    from flexjoint import solve as S
+    from flexjoint.presets import load_preset
+
+    sc = load_preset("case41a_least_effort")
+    got = S.solve(sc, modified_law=False)
+    monkeypatch.setattr(S, "solve_banded_bvp", solve_bvp)
+    ref = S.solve(sc, modified_law=False)
+    assert got.success and ref.success
+    assert got.nodes == ref.nodes
+    np.testing.assert_allclose(got.x, ref.x, atol=1e-9)
+    np.testing.assert_allclose(got.u, ref.u, atol=1e-7)
+    assert got.cost["total"] == pytest.approx(ref.cost["total"], rel=1e-10)
+
+
+def test_bad_mesh_rejected():
+    fun, bc, jac, bc_jac = _linear()
+    with pytest.raises(ValueError):
+        C.solve_banded_bvp(fun, bc, np.array([0.0, 0.0, 1.0]), np.zeros((2, 3)), fun_jac=jac, bc_jac=bc_jac)
