@@ -103,6 +103,35 @@ def _cancelled(cancel) -> bool:
     return bool(cancel())
 
 
+def _infeasible_reason(scenario, why: str) -> str:
+    """The one wording of "no admissible motion even with no payload" (all methods start with it)."""
+    kind = {"constant": "constant ±τs", "speed": "speed–torque line"}.get(scenario.bounds, scenario.bounds)
+    return (f"infeasible at 0 kg: the torque bounds ({kind}) cannot move the arm between the two "
+            f"points in tf = {scenario.tf:g} s even with no payload — {why}")
+
+
+def _zero_payload_verdict(scenario, model="flexible", stiffness=None):
+    """Is a motion within the bounds possible at 0 kg? ``("feasible" | "infeasible" | "undecided", text)``.
+
+    Asks the direct transcription's feasibility NLP (:func:`flexjoint.direct.feasible_direct`), an
+    independent check used when an indirect method cannot tell "no motion at all" from "the solver
+    did not start". The direct model is the flexible arm only: a rigid model is left undecided.
+    """
+    if model != "flexible":
+        return "undecided", "no independent check for the rigid model"
+    try:
+        from . import direct
+        sc = scenario if stiffness is None else scenario.replace(k=tuple(float(v) for v in stiffness))
+        r = direct.feasible_direct(sc, 0.0)
+    except Exception as exc:  # noqa: BLE001 — any failure of the check leaves the question open
+        return "undecided", f"the direct feasibility check failed ({type(exc).__name__})"
+    if r.success:
+        return "feasible", "the direct transcription finds a motion within the bounds at 0 kg"
+    if str(r.message).startswith("infeasible"):
+        return "infeasible", f"the direct transcription finds no motion within the bounds at 0 kg (IPOPT: {r.status})"
+    return "undecided", r.message
+
+
 def paper_search(feasible: Callable[[float], tuple[bool, dict]], start: float, step: float, accuracy: float,
                  *, progress=None, cancel=None, max_trials: int = 500):
     """The adaptive-step search of the paper's Fig. 3, apart from the physics.
@@ -391,16 +420,30 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
     # horizontal arm with W = 0 make a poor (near-degenerate) start, so start from at least 1 kg.
     start_payload = float(scenario.search_start) if scenario.search_start > 0 else 1.0
     guess = _start_guess(scenario, model, start_payload, stiffness, time_budget, tol, remesh)
-    if guess is not None and guess[3] and start_payload > 0:
-        # bounds too tight at the start payload: start from 0 kg instead (still relaxed if need be)
+    if (guess is None or guess[3]) and start_payload > 0:
+        # no start, or bounds too tight at the start payload: start from 0 kg instead (relaxed if need be)
         start_payload = 0.0
         guess = _start_guess(scenario, model, start_payload, stiffness, time_budget, tol, remesh)
     result = PayloadResult(method="robust", success=False, payload=float("nan"), reason="")
-    if guess is None:
-        result.reason = ("could not start: the least-effort problem did not converge at the start payload even "
-                         "with relaxed torque bounds")
+
+    def unstarted(why, suspect):
+        # The continuation has no admissible start: tell "no motion at all" from "the method could
+        # not start" by the direct feasibility check at 0 kg (``suspect``: our own evidence points to
+        # infeasibility — the least-effort motion at 0 kg already needed relaxed bounds).
+        if not result.cancelled:
+            verdict, text = _zero_payload_verdict(scenario, model, stiffness)
+            if verdict == "infeasible" or (verdict == "undecided" and suspect):
+                result.payload = 0.0
+                result.reason = _infeasible_reason(scenario, f"{why}; {text}")
+            else:
+                result.reason = f"could not start: {why}; {text}" + (
+                    " — use the direct method for this case" if verdict == "feasible" else "")
         result.wall_time = time.perf_counter() - t_start
         return result
+
+    if guess is None:
+        return unstarted("the least-effort problem did not converge at the start payload even with relaxed "
+                         "torque bounds", suspect=start_payload <= 0)
     mesh, Y, eps, relaxed, fallback = guess
     # first-step fallbacks: the least-effort mesh itself, then a stronger regularisation (3 ε0)
     starts = [(fallback[0], fallback[1], eps), (fallback[0], fallback[1], 3.0 * eps)]
@@ -411,10 +454,11 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
         # gradually at ε0: ω_s × 1e4 (≈ constant bounds) → ω_s.
         done = _speed_homotopy(ml, mesh, Y, p, tol, max_nodes, result, progress, cancel)
         if done is None:
-            result.reason = ("could not start: the speed–torque bounds could not be brought in at the start payload "
-                             "(homotopy from constant bounds did not converge)")
-            result.wall_time = time.perf_counter() - t_start
-            return result
+            if _cancelled(cancel):
+                result.cancelled = True
+                result.reason = "stopped by the user"
+            return unstarted(f"the speed–torque bounds could not be brought in at {start_payload:g} kg (homotopy "
+                             "from constant bounds did not converge)", suspect=relaxed and start_payload <= 0)
         mesh, Y, p = done
     best = None          # (sol, eps, gap) of the last converged step
     prev = None          # (sol, eps) of the one before, for the secant predictor
@@ -488,17 +532,21 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
         result.reason = f"stopped after {max_steps} continuation steps"
     result.wall_time = time.perf_counter() - t_start
     converged = result.reason.startswith("converged")
-    if relaxed and start_payload <= 0 and (best is None or not converged or best[0].p[0] + best[2] < 0):
-        # no least-effort motion within the bounds at 0 kg, and no admissible motion found from there
-        result.success = False
-        result.payload = 0.0
-        result.reason = (f"infeasible at 0 kg: the torque bounds cannot move the arm between the two points in "
-                         f"tf = {scenario.tf:g} s even with no payload — the least-effort motion at 0 kg needs "
-                         f"torques beyond the bounds and the maximum-payload continuation found no admissible "
-                         f"motion ({result.reason})")
-        if best is not None:
-            result.details = {"lower_bound": float(best[0].p[0]), "upper_bound": float(best[0].p[0] + best[2])}
-        return result
+    below_zero = best is not None and converged and best[0].p[0] + best[2] < 0   # certified: limit < 0 kg
+    if (relaxed and start_payload <= 0 and not result.cancelled
+            and (below_zero or best is None or not converged)):
+        # no least-effort motion within the bounds at 0 kg, and no admissible motion with mp ≥ 0 found
+        # from there: infeasible unless the independent check finds a motion at 0 kg
+        verdict, text = ("infeasible", "") if below_zero else _zero_payload_verdict(scenario, model, stiffness)
+        if verdict != "feasible":
+            result.success = False
+            result.payload = 0.0
+            result.reason = _infeasible_reason(
+                scenario, "the least-effort motion at 0 kg needs torques beyond the bounds and the maximum-payload "
+                          f"continuation found no admissible motion ({result.reason}{'; ' + text if text else ''})")
+            if best is not None:
+                result.details = {"lower_bound": float(best[0].p[0]), "upper_bound": float(best[0].p[0] + best[2])}
+            return result
     if best is None:
         return result
     sol, eps_b, gap = best
@@ -510,9 +558,7 @@ def robust_max_payload(scenario, *, model="flexible", stiffness=None, rel_gap=1e
     if mp + gap < 0:
         result.success = False
         result.payload = 0.0
-        result.reason = ("infeasible at 0 kg: the torque bounds cannot move the arm between the two points in "
-                         f"tf = {scenario.tf:g} s even with no payload (the limit lies below 0 kg: "
-                         f"[{mp:.3f}, {mp + gap:.3f}] kg)")
+        result.reason = _infeasible_reason(scenario, f"the limit lies below 0 kg: [{mp:.3f}, {mp + gap:.3f}] kg")
         return result
     ml.eps = eps_b
     result.solution = _solution_from_maxload(ml, sol, scenario)
@@ -554,12 +600,38 @@ def _paper(scenario, *, progress, cancel, time_budget, stiffness=None, trial_bud
             state["best"] = s
         return s.success, {"status": s.status, "message": s.message, "end_error": s.bc_residual, "nodes": s.nodes}
 
-    best, reason, history, cancelled = paper_search(
-        feasible, float(scenario.search_start), float(scenario.search_step), float(scenario.search_accuracy),
-        progress=progress, cancel=lambda: _cancelled(cancel) or (deadline is not None and time.perf_counter() > deadline))
-    if deadline is not None and time.perf_counter() > deadline and not _cancelled(cancel):
+    def out_of_time():
+        return deadline is not None and time.perf_counter() > deadline
+
+    def search(start, offset=0):
+        def numbered(h):  # steps of a restarted search continue the numbering of the first
+            h.index += offset
+            if progress is not None:
+                progress(h)
+        return paper_search(feasible, start, float(scenario.search_step), float(scenario.search_accuracy),
+                            progress=numbered, cancel=lambda: _cancelled(cancel) or out_of_time())
+
+    start = float(scenario.search_start)
+    best, reason, history, cancelled = search(start)
+    stopped = _cancelled(cancel) or out_of_time() or (history and history[-1].status == 5)
+    if best is None and start > 0 and not stopped:
+        # Fig. 3 starts where the user said; a failure there says nothing about lighter payloads
+        best, reason, more, cancelled = search(0.0, offset=len(history))
+        history += more
+        reason = f"the solver did not converge at the start payload {start:g} kg, so the search restarted from 0 kg; " + reason
+        stopped = _cancelled(cancel) or out_of_time() or history[-1].status == 5
+    if out_of_time() and not _cancelled(cancel):
         reason = "the time budget ran out; " + reason
         cancelled = False
+    if best is None and not stopped:
+        # not even 0 kg converges: ask the independent feasibility check whether any motion exists
+        verdict, text = _zero_payload_verdict(scenario, "flexible", stiffness)
+        why = f"the paper's solver did not converge even at 0 kg ({history[-1].message})"
+        if verdict == "feasible":
+            reason = (f"{why}, although {text}: the paper's method cannot answer this case — use the robust or "
+                      "direct method")
+        else:
+            reason = _infeasible_reason(scenario, f"{why}; {text}")
     return PayloadResult(method="paper", success=best is not None, payload=float(best) if best is not None else 0.0,
                          reason=reason, solution=state["best"], history=history,
                          wall_time=time.perf_counter() - t_start, cancelled=cancelled,
@@ -577,7 +649,11 @@ def _direct(scenario, *, progress=None, stiffness=None, intervals=100, **kw):
                       wall_time=time.perf_counter() - t0)
     if progress is not None:
         progress(step)
-    return PayloadResult(method="direct", success=bool(r.success), payload=float(r.payload), reason=r.message,
+    reason = r.message
+    if r.message == direct.INFEASIBLE_AT_ZERO:
+        reason = _infeasible_reason(sc, f"the direct transcription finds no motion within the bounds at 0 kg "
+                                        f"(IPOPT: {r.status})")
+    return PayloadResult(method="direct", success=bool(r.success), payload=float(r.payload), reason=reason,
                          solution=None, history=[step], wall_time=time.perf_counter() - t0,
                          details={"intervals": intervals, "scheme": getattr(r, "scheme", ""), "status": r.status,
                                   "max_defect": getattr(r, "max_defect", float("nan")), "result": r})

@@ -130,15 +130,90 @@ def test_stiff_joint_maximum_is_within_half_a_percent_of_the_rigid_arm(robust):
     assert abs(flex.payload - rigid.payload) <= 5e-3 * rigid.payload
 
 
-def test_infeasible_at_zero_payload(preset):
-    """tf = 0.3 s: no admissible motion even without payload (the direct method agrees). The result
-    says so plainly: success False, payload 0, reason starting "infeasible at 0 kg". ~14 s."""
-    sc = preset(CASE_A, tf=0.3)
-    r = robust_max_payload(sc, time_budget=120)
+@pytest.mark.parametrize("method", ["paper", "robust", "direct"])
+@pytest.mark.parametrize("bounds", ["constant", "speed"])
+def test_infeasible_at_zero_payload(preset, bounds, method):
+    """tf = 0.3 s: no admissible motion even without payload, with constant bounds and with the
+    speed–torque line (the speed case used to answer "could not start" in robust mode). Every
+    method says so plainly: success False, payload 0, reason starting "infeasible at 0 kg" and
+    naming the bound kind and tf. 5–15 s each."""
+    sc = preset(CASE_A, tf=0.3, bounds=bounds)
+    r = max_payload(sc, method=method, time_budget=120)
+    assert not r.success and r.payload == 0.0 and not r.cancelled
+    assert r.reason.startswith("infeasible at 0 kg"), r.reason
+    assert "tf = 0.3 s" in r.reason
+    assert ("speed–torque line" if bounds == "speed" else "constant ±τs") in r.reason
+
+
+def test_robust_speed_bounds_with_torque_limits_too_low_is_infeasible_at_zero(preset):
+    """The other way to be infeasible: τs = 10 N·m with the speed–torque line at tf = 1 s."""
+    r = max_payload(preset(CASE_A, tau_s=(10.0, 10.0), bounds="speed"), method="robust", time_budget=120)
     assert not r.success and r.payload == 0.0
     assert r.reason.startswith("infeasible at 0 kg"), r.reason
-    d = max_payload(sc, method="direct")
-    assert not d.success and d.payload == 0.0
+
+
+class _FakeSolution:
+    def __init__(self, payload, ok):
+        self.success, self.payload = ok, payload
+        self.status = 0 if ok else 2
+        self.message = "ok" if ok else "singular Jacobian (stand-in)"
+        self.bc_residual, self.nodes = 0.0, 5
+
+
+@pytest.fixture
+def fake_physics(monkeypatch):
+    """``fake_physics(limit, verdict)``: the paper method's solve converges iff mp ≤ limit; the
+    direct feasibility check at 0 kg answers ``verdict``; returns the list of verdict calls."""
+    import flexjoint.payload as payload
+
+    def setup(limit, verdict):
+        calls = []
+        monkeypatch.setattr(payload, "solve", lambda sc, payload=0.0, **kw: _FakeSolution(payload, payload <= limit))
+        monkeypatch.setattr(payload, "_zero_payload_verdict",
+                            lambda *a, **k: calls.append(a) or (verdict, f"stand-in check: {verdict}"))
+        return calls
+
+    return setup
+
+
+def test_paper_method_restarts_from_zero_when_the_start_payload_fails(preset, fake_physics):
+    """A start above the limit says nothing about lighter payloads: the search restarts from 0 kg
+    and the history numbers its steps on."""
+    fake_physics(limit=2.5, verdict="feasible")
+    r = max_payload(preset(CASE_A, search_start=5.0, search_step=1.0, search_accuracy=0.1), method="paper")
+    assert r.success and 2.4 < r.payload <= 2.5
+    assert r.reason.startswith("the solver did not converge at the start payload 5 kg, so the search restarted")
+    assert [h.index for h in r.history] == list(range(len(r.history)))
+    assert r.history[0].payload == 5.0 and r.history[1].payload == 0.0
+
+
+@pytest.mark.parametrize("verdict", ["infeasible", "undecided", "feasible"])
+def test_paper_method_at_zero_asks_the_independent_check(preset, fake_physics, verdict):
+    """Not even 0 kg converges: "infeasible at 0 kg" unless the direct check finds a motion, when
+    the reason says the paper's method cannot answer and names the methods that can."""
+    calls = fake_physics(limit=-1.0, verdict=verdict)
+    r = max_payload(preset(CASE_A, search_start=3.0), method="paper")
+    assert not r.success and r.payload == 0.0 and len(calls) == 1
+    if verdict == "feasible":
+        assert "cannot answer" in r.reason and "robust or direct" in r.reason
+    else:
+        assert r.reason.startswith("infeasible at 0 kg") and "stand-in check" in r.reason
+
+
+@pytest.mark.parametrize("verdict, infeasible", [("infeasible", True), ("undecided", True), ("feasible", False)])
+def test_robust_without_a_start_asks_the_independent_check(preset, monkeypatch, verdict, infeasible):
+    """No least-effort start even with relaxed bounds: the direct check decides between
+    "infeasible at 0 kg" and "could not start" (never a silent NaN without a reason)."""
+    import flexjoint.payload as payload
+
+    monkeypatch.setattr(payload, "_start_guess", lambda *a, **k: None)
+    monkeypatch.setattr(payload, "_zero_payload_verdict", lambda *a, **k: (verdict, "stand-in check"))
+    r = robust_max_payload(preset(CASE_A))
+    assert not r.success
+    if infeasible:
+        assert r.payload == 0.0 and r.reason.startswith("infeasible at 0 kg"), r.reason
+    else:
+        assert r.reason.startswith("could not start") and "direct method" in r.reason
 
 
 # ----------------------------------------------------------------------------------------------
