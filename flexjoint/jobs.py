@@ -278,12 +278,43 @@ def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: A
 
 
 # ----------------------------------------------------------------------------- server side
-def _install_spawn_guard() -> None:
-    """Keep worker processes from re-running the app's page script.
+def _real_script() -> Path | None:
+    """The script this process was started with (``sys.argv[0]``, absolute), or None (``-c``, REPL)."""
+    import sys
+    from multiprocessing import process
+    arg = sys.argv[0] if sys.argv else ""
+    if not arg or arg in ("-c", "-m", "-"):
+        return None
+    path = Path(arg)
+    if not path.is_absolute() and process.ORIGINAL_DIR is not None:
+        path = Path(process.ORIGINAL_DIR) / path
+    try:
+        return path.resolve()
+    except OSError:
+        return None
 
-    Streamlit runs ``app.py`` and the pages as the module ``__main__``; a process started with
-    the "spawn" method would re-execute that file before working.  The workers only need
-    :mod:`flexjoint`, so the step is dropped when ``__main__`` is one of this app's scripts.
+
+def _keeps_main(path: str) -> bool:
+    """Whether a spawned worker may run ``path`` as its ``__main__`` (see :func:`_install_spawn_guard`)."""
+    try:
+        main = Path(path).resolve()
+    except OSError:
+        return False
+    if main.parent in (_APP_DIR, _APP_DIR / "pages"):
+        return False
+    return main == _real_script()
+
+
+def _install_spawn_guard() -> None:
+    """Keep worker processes from re-running a page script, or any main script but the real one.
+
+    A process started with the "spawn" method re-executes the parent's ``__main__`` file
+    (``init_main_from_path``) before working. Streamlit runs ``app.py`` and the pages as the
+    module ``__main__`` — and an embedding program may set any file there — so a worker would run
+    a page (or worse, whatever file that is) once more. The workers only need :mod:`flexjoint`:
+    the step is dropped unless the path is the script this process really started with
+    (``sys.argv[0]``), and always for this app's own scripts (Streamlit sets ``sys.argv[0]`` to
+    ``app.py``).
     """
     from multiprocessing import spawn
     get = spawn.get_preparation_data
@@ -293,7 +324,7 @@ def _install_spawn_guard() -> None:
     def get_preparation_data(name: str) -> dict:
         data = get(name)
         path = data.get("init_main_from_path")
-        if path and Path(path).resolve().parent in (_APP_DIR, _APP_DIR / "pages"):
+        if path and not _keeps_main(path):
             del data["init_main_from_path"]
         return data
 

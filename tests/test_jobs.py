@@ -7,6 +7,7 @@ use a runner of their own.
 from __future__ import annotations
 
 import math
+import os
 import pickle
 import sys
 import time
@@ -100,9 +101,47 @@ def test_spawn_guard_keeps_workers_from_running_the_app(monkeypatch):
     fake = types.ModuleType("__main__")
     fake.__file__ = str(ROOT / "pages" / "single_solve.py")
     monkeypatch.setitem(sys.modules, "__main__", fake)
+    monkeypatch.setattr(sys, "argv", [fake.__file__])
+    assert "init_main_from_path" not in spawn.get_preparation_data("w")   # a page: even as argv[0]
+    fake.__file__ = str(ROOT / "app.py")
     assert "init_main_from_path" not in spawn.get_preparation_data("w")
-    fake.__file__ = str(ROOT / "benchmarks" / "load_test.py")  # other scripts are left alone
-    assert spawn.get_preparation_data("w")["init_main_from_path"] == fake.__file__
+    script = ROOT / "benchmarks" / "load_test.py"
+    fake.__file__ = str(script)   # a script that is not sys.argv[0]: dropped
+    assert "init_main_from_path" not in spawn.get_preparation_data("w")
+    from multiprocessing import process
+    relative = os.path.relpath(script, process.ORIGINAL_DIR)   # argv[0] as typed: relative to the start dir
+    monkeypatch.setattr(sys, "argv", [relative, "--sessions", "5"])
+    assert spawn.get_preparation_data("w")["init_main_from_path"] == str(script)   # the real one is kept
+    for argv in ([], [""], ["-c"]):
+        monkeypatch.setattr(sys, "argv", argv)
+        assert "init_main_from_path" not in spawn.get_preparation_data("w")
+
+
+def _spawn() -> None:
+    import multiprocessing
+
+    p = multiprocessing.get_context("spawn").Process(target=os.getpid)
+    p.start()
+    p.join(60)
+    assert p.exitcode == 0
+
+
+def test_spawned_process_never_runs_a_main_that_is_not_argv0(monkeypatch, tmp_path):
+    """A real spawn: a ``__main__`` file that is not ``sys.argv[0]`` (as Streamlit or an embedding
+    program may set) is not executed in the child; the same file as the real script is (the test
+    would see it)."""
+    marker = tmp_path / "ran"
+    script = tmp_path / "not_the_real_main.py"
+    script.write_text(f"open({str(marker)!r}, 'a').write('x')\n")
+    jobs._install_spawn_guard()
+    fake = types.ModuleType("__main__")
+    fake.__file__ = str(script)
+    monkeypatch.setitem(sys.modules, "__main__", fake)
+    _spawn()
+    assert not marker.exists()
+    monkeypatch.setattr(sys, "argv", [str(script)])
+    _spawn()
+    assert marker.read_text() == "x"
 
 
 def test_unknown_kind_is_a_programming_error():
