@@ -561,6 +561,18 @@ def _law_values(sol: Solution, t1, t2):
     return u[:, 0], u[:, 1]
 
 
+def _check_overrides(scenario, payload, stiffness):
+    """Validate API overrides like scenario fields: a ScenarioError naming ``payload.mass`` / ``arm.k``."""
+    values = {}
+    if payload is not None:
+        values["payload.mass"] = payload
+    if stiffness is not None:
+        values["arm.k"] = stiffness if isinstance(stiffness, (str, bytes)) else (
+            list(stiffness) if np.iterable(stiffness) else stiffness)
+    if values:
+        scenario.with_values(values)
+
+
 def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = None,
           modified_law: bool | None = None, ramp: float | None = None, time_budget: float | None = None,
           samples: int = 401, tol=None, max_nodes=None, ramp_passes: int = 1,
@@ -585,8 +597,10 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
     Returns
     -------
     Solution — never raises for non-convergence; ``success``/``status``/``message`` say what happened.
-    With the modified law the first (unmodified) pass is kept in ``first_pass``.
+    With the modified law the first (unmodified) pass is kept in ``first_pass``. Invalid overrides
+    raise :class:`flexjoint.scenario.ScenarioError` (a ``ValueError``) naming the field.
     """
+    _check_overrides(scenario, payload, stiffness)
     ramp = float(scenario.ramp if ramp is None else ramp)
     if modified_law is None:
         modified_law = ramp > 0
@@ -633,5 +647,6 @@ def solve_rigid(scenario, *, payload=None, guess: Solution | None = None, time_b
     States ``[θ1, θ1', θ3, θ3']``, weights ``w1..w4`` on them, the same torque bounds on the motor
     (= link) speeds. Same return conventions as :func:`solve`.
     """
+    _check_overrides(scenario, payload, None)
     return _run("rigid", scenario, payload=payload, stiffness=None, guess=guess, law=ControlLaw(),
                 time_budget=time_budget, samples=samples, tol=tol, max_nodes=max_nodes)

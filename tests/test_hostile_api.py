@@ -227,8 +227,10 @@ def test_worker_function_on_garbage_scenario_text(text):
 def test_runner_returns_a_failed_result_when_the_worker_raises():
     with JobRunner(workers=1, search_workers=0) as r:
         toml = scenario_to_toml(BASE)
-        raised = r.submit("solve", toml, stiffness=("a", "b")).result(120)      # ValueError inside
+        invalid = r.submit("solve", toml, stiffness=("a", "b")).result(120)     # ScenarioError inside
         unknown = r.submit("max_payload", toml, colour="red").result(120)       # TypeError inside
-        for res in (raised, unknown):
+        for res in (invalid, unknown):
             assert isinstance(res, JobResult) and res.status == FAILED and res.value is None
-            assert "internal error" in res.message and "Traceback" not in res.message
+            assert "Traceback" not in res.message
+        assert "arm.k[0]" in invalid.message and "≤ 1e9 N·m/rad" in invalid.message
+        assert "internal error" in unknown.message

@@ -440,3 +440,26 @@ def test_failed_solution_summary_does_not_raise(compiled, preset):
 def test_bad_ramp_is_a_value_error_naming_the_field(preset, ramp):
     with pytest.raises(ValueError, match=r"motion\.ramp"):
         solve(preset("table1_base"), modified_law=True, ramp=ramp)
+
+
+@pytest.mark.parametrize("kw, field", [
+    (dict(payload=float("nan")), "payload.mass"),
+    (dict(payload=-1.0), "payload.mass"),
+    (dict(payload="heavy"), "payload.mass"),
+    (dict(stiffness=(-5.0, 1e4)), "arm.k[0]"),
+    (dict(stiffness=(1e4, float("inf"))), "arm.k[1]"),
+    (dict(stiffness=5000.0), "arm.k"),
+    (dict(stiffness="stiff"), "arm.k"),
+])
+def test_invalid_overrides_name_the_field(kw, field):
+    from flexjoint.presets import load_preset
+    from flexjoint.scenario import ScenarioError
+    from flexjoint.solve import solve_rigid
+
+    sc = load_preset("table1_base")
+    with pytest.raises(ScenarioError) as err:
+        solve(sc, **kw)
+    assert err.value.field == field
+    if "payload" in kw:
+        with pytest.raises(ScenarioError):
+            solve_rigid(sc, payload=kw["payload"])
