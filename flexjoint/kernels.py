@@ -13,6 +13,10 @@ Kernels of the flexible arm (``Y = [x1..x8, x9..x16]``, shape (16, m); ``u`` sha
     one kernel per bound kind.
 ``rhs(Y, u, p) -> (F,)`` with ``F`` shape (16,m) (every kernel returns a tuple of its outputs)
     state equations (eq. 29) stacked on the exact costate equations ``ψ' = −∂H/∂x``.
+``rhs_scalar(Y, u, p) -> tuple of 16 floats``
+    the same right-hand side at one point, on Python floats with :mod:`math` (no arrays): the
+    ramp integrations of eq. 24 call it thousands of times, where NumPy's per-call overhead on
+    length-1 arrays would cost ~5× more than the arithmetic.
 ``jac(Y, u, p) -> (dF_dY (16,16,m), dF_du (16,2,m))``
     analytic partial derivatives at fixed ``u``. The total Jacobian with the saturated control law is
     assembled in :func:`total_jacobian`: a clipped control contributes no costate derivative, only
@@ -21,11 +25,12 @@ Kernels of the flexible arm (``Y = [x1..x8, x9..x16]``, shape (16, m); ``u`` sha
 The same is generated for the rigid arm (``Y`` shape (8, m), 4 states + 4 costates).
 
 The generated source is our own text printed from sympy — never user input — and is compiled
-with :func:`compile`/:func:`exec` in a private namespace that holds only ``numpy``.
+with :func:`compile`/:func:`exec` in a private namespace that holds only ``numpy`` (or ``math``).
 """
 from __future__ import annotations
 
 import hashlib
+import math
 import json
 import os
 import tempfile
@@ -37,10 +42,12 @@ from typing import Callable
 import numpy as np
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
+from sympy.printing.pycode import PythonCodePrinter
 
 from .derivation import PARAM_NAMES, derive
 
-__all__ = ["Kernels", "kernels", "param_vector", "total_jacobian", "generate_source", "saturate"]
+__all__ = ["Kernels", "kernels", "param_vector", "total_jacobian", "generate_source", "generate_scalar_source",
+           "saturate"]
 
 
 class _Printer(NumPyPrinter):
@@ -100,8 +107,25 @@ def generate_source(name: str, args: list[tuple[str, list]], outputs: list[tuple
     return "\n".join(lines) + "\n"
 
 
+def generate_scalar_source(name: str, args: list[tuple[str, list]], exprs: list, params: list) -> str:
+    """Print a one-point function on Python floats (``math``) returning ``tuple(exprs)``, with CSE.
+
+    Each argument is a sequence whose item ``i`` is ``sym[i]`` (pass ``array.tolist()``).
+    """
+    pr = PythonCodePrinter({"fully_qualified_modules": True, "allow_unknown_functions": False})
+    reps, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_c"))
+    lines = [f"def {name}({', '.join(a for a, _ in args)}, p):"]
+    lines.append(f"    ({', '.join(str(s) for s in params)},) = p")
+    for a, syms in args:
+        lines.append(f"    {', '.join(str(s) for s in syms)}, = {a}")
+    for s, e in reps:
+        lines.append(f"    {s} = {pr.doprint(e)}")
+    lines.append(f"    return ({', '.join(pr.doprint(e) for e in reduced)},)")
+    return "\n".join(lines) + "\n"
+
+
 def _compile(src: str, name: str) -> Callable:
-    namespace = {"numpy": np}
+    namespace = {"numpy": np, "math": math}
     exec(compile(src, f"<flexjoint generated {name}>", "exec"), namespace)  # our sympy-printed source only
     fn = namespace[name]
     fn.source = src
@@ -129,6 +153,8 @@ def _model_sources() -> dict[str, str]:
         F = sp.Matrix(list(f) + list(cost))
         src[f"{label}_rhs"] = generate_source(f"{label}_rhs", [("Y", list(Y)), ("u", list(u))],
                                               [((n,), _flat(F))], params)
+        src[f"{label}_rhs_scalar"] = generate_scalar_source(f"{label}_rhs_scalar", [("Y", list(Y)), ("u", list(u))],
+                                                            _flat(F), params)
         src[f"{label}_jac"] = generate_source(
             f"{label}_jac", [("Y", list(Y)), ("u", list(u))],
             [((n, n), _flat(F.jacobian(Y))), ((n, 2), _flat(F.jacobian(u)))], params)
@@ -205,6 +231,7 @@ class Kernels:
 
     n: int
     rhs: Callable
+    rhs_scalar: Callable  # one point, Python floats in and out
     jac: Callable
     control: dict  # bound kind -> kernel
     gravity: Callable  # G(q) of eq. 27, (2, m)
@@ -222,6 +249,7 @@ def kernels() -> dict[str, Kernels]:
         out[label] = Kernels(
             n=n,
             rhs=_compile(src[f"{label}_rhs"], f"{label}_rhs"),
+            rhs_scalar=_compile(src[f"{label}_rhs_scalar"], f"{label}_rhs_scalar"),
             jac=_compile(src[f"{label}_jac"], f"{label}_jac"),
             control={k: _compile(src[f"{label}_control_{k}"], f"{label}_control_{k}") for k in ("constant", "speed")},
             gravity=_compile(src[f"{label}_gravity"], f"{label}_gravity"),

@@ -390,11 +390,17 @@ class _Problem:
 def _ramp_ivp(prob: _Problem, Y_start, t_span):
     """Integrate all 16 unknowns over a ramp with the prescribed torque (eq. 24), dense output."""
     side = "start" if min(t_span) <= 0.0 else "end"
+    law, tf, p, rhs = prob.law, prob.tf, prob.p, prob.K.rhs_scalar
+    t1, t2 = law.ramp, tf - law.ramp
+    # the ramp's straight line u(t) = a + b t, as Python floats (this runs thousands of times)
+    if side == "start":
+        a, b = law.u0, (law.u11 - law.u0) / t1
+    else:
+        a, b = law.u12 - (law.uf - law.u12) * t2 / (tf - t2), (law.uf - law.u12) / (tf - t2)
+    a0, a1, b0, b1 = float(a[0]), float(a[1]), float(b[0]), float(b[1])
 
     def f(t, y):
-        Y = y[:, None]
-        u = prob.law.ramp_torque(np.array([t]), prob.tf, side=side)
-        return prob.K.rhs(Y, u, prob.p)[0][:, 0]
+        return rhs(y.tolist(), (a0 + b0 * t, a1 + b1 * t), p)
     return solve_ivp(f, t_span, Y_start, method="DOP853", rtol=1e-10, atol=1e-12, dense_output=True)
 
 

@@ -76,7 +76,12 @@ def test_rhs_and_jacobian_equal_sympy(compiled, derivation, label):
     Fp = F.xreplace(psub)
     vals = np.vstack([Y, u])
     allsyms = syms + list(m["u"])
-    _close(K.rhs(Y, u, p)[0], _ref(list(Fp), {}, allsyms, vals))
+    ref = _ref(list(Fp), {}, allsyms, vals)
+    _close(K.rhs(Y, u, p)[0], ref)
+    # the one-point float kernel (eq. 24 ramp integrations) against sympy too
+    scalar = np.array([K.rhs_scalar(Y[:, j].tolist(), u[:, j].tolist(), p) for j in range(NODES)]).T
+    assert all(isinstance(v, float) for v in K.rhs_scalar(Y[:, 0].tolist(), u[:, 0].tolist(), p))
+    _close(scalar, ref)
     A, B = K.jac(Y, u, p)
     assert A.shape == (K.n, K.n, NODES) and B.shape == (K.n, 2, NODES)
     refA = _ref(list(Fp.jacobian(syms)), {}, allsyms, vals).reshape(K.n, K.n, NODES)
