@@ -184,7 +184,15 @@ def _scenario_lines(sc) -> list[str]:
         f"weights: W1 = {_list(sc.W1)}, W2 = {_list(sc.W2)}, R = {_list(sc.R)}",
         f"motion: tf = {sc.tf:g} s, eq. 24 ramp {ramp}; solver tol {sc.tol:g}, bc_tol {sc.bc_tol:g}, "
         f"max_nodes {sc.max_nodes}",
+        f"path: from {_pose(sc.start)} to {_pose(sc.end)}",
     ]
+
+
+def _pose(ep) -> str:
+    """An endpoint as it was given: joint angles, or a tip point with its IK branch."""
+    if ep.kind == "point":
+        return f"tip point (x, y) = {_pair(ep.point)} m (elbow {ep.elbow})"
+    return f"joints (θ1, θ3) = {_pair(ep.joints_deg)}°"
 
 
 def _pair(v):

@@ -19,7 +19,10 @@ stored in degrees (``joints_deg``) because that is how the paper and the UI show
 Missing keys in a TOML dictionary take the default of the dataclass field (Table 1, the
 least-effort weights, speed-dependent bounds, the paper's solver settings); unknown keys
 are an error.  A ``[motion.start]`` / ``[motion.end]`` table that is present must be
-complete for its ``kind`` (``joints_deg`` for ``"joints"``, ``point`` for ``"point"``).
+complete for its ``kind`` (``joints_deg`` for ``"joints"``, ``point`` for ``"point"``), and may
+not give both.  Setting the whole ``motion.end.point`` (or ``…joints_deg``) with
+:meth:`Scenario.with_values` / ``--set`` switches that endpoint to that form; one element of the
+form it does not use (``motion.end.point[0]`` on a joints endpoint) is an error.
 """
 
 from __future__ import annotations
@@ -385,12 +388,76 @@ class Endpoint:
             raise ScenarioError(prefix, table, f"must be a table with keys "
                                                f"{', '.join(_ENDPOINT_KEYS)}")
         _reject_unknown(prefix, table, _ENDPOINT_KEYS)
-        kind = table.get("kind")
-        if kind is None:
-            kind = "point" if "point" in table and "joints_deg" not in table else "joints"
+        kind = _choice(f"{prefix}.kind", _endpoint_kind(table), ("joints", "point"))
+        if "joints_deg" in table and "point" in table:
+            # one pose, two answers: never pick one silently
+            unused = "point" if kind == "joints" else "joints_deg"
+            raise ScenarioError(
+                f"{prefix}.{unused}", table[unused], _BOTH_FORMS,
+                message=f'{prefix}.{unused} is not used when kind = "{kind}": {_BOTH_FORMS}')
         values = _endpoint_values(prefix, kind, table.get("joints_deg"),
                                   table.get("point"), table.get("elbow", "down"))
         return cls(*values)
+
+
+#: Endpoint key that holds the pose, by ``kind``.
+_POSE_KEY = {"joints": "joints_deg", "point": "point"}
+_BOTH_FORMS = ('give either joints_deg = [θ1, θ3] in degrees (kind = "joints") or point = [x, y] in m '
+               '(kind = "point"), not both')
+
+
+def _endpoint_kind(table: Mapping) -> Any:
+    """``kind`` of an endpoint table; when omitted, "point" if only ``point`` is given, else "joints"."""
+    kind = table.get("kind")
+    if kind is None:
+        kind = "point" if "point" in table and "joints_deg" not in table else "joints"
+    return kind
+
+
+def _set_endpoint_key(table: dict[str, Any], prefix: str, leaf: str, index: str | None, key: str,
+                      value: Any) -> None:
+    """Set one key of an endpoint table, keeping its pose form consistent.
+
+    Setting the whole ``point`` (or ``joints_deg``) switches the endpoint to that form (``kind``
+    follows and the other form's key is dropped); setting ``kind`` drops the key of the form it
+    leaves (its own key must then be given too, else validation says it is missing).  One element
+    of the form the endpoint does not use (``motion.end.point[0]`` on a joints endpoint) is an
+    error naming the whole key to set instead.
+    """
+    kind = _endpoint_kind(table)
+    kind = kind if isinstance(kind, str) else ""
+    if leaf in ("point", "joints_deg"):
+        form = "point" if leaf == "point" else "joints"
+        if index is not None and form != kind:
+            what = "a tip point (x, y) in m" if form == "point" else "joint angles (θ1, θ3) in degrees"
+            raise ScenarioError(
+                key, value, f"set the whole {prefix}.{leaf}",
+                message=f'{key} cannot be set: {prefix} is given with kind = "{kind}", not as {what}; '
+                        f'set the whole {prefix}.{leaf} = [{"x, y" if form == "point" else "θ1, θ3"}] to '
+                        f"switch it to that form, or set {prefix}.{_POSE_KEY.get(kind, 'joints_deg')}")
+        if index is None:
+            table[leaf] = value
+            table["kind"] = form
+            table.pop(_POSE_KEY["joints" if form == "point" else "point"], None)
+            return
+        _set_element(table, leaf, int(index), key, f"{prefix}.{leaf}", value)
+        return
+    if index is not None:
+        _set_element(table, leaf, int(index), key, f"{prefix}.{leaf}", value)
+        return
+    table[leaf] = value
+    if leaf == "kind" and isinstance(value, str) and value in _POSE_KEY:
+        table.pop(_POSE_KEY["joints" if value == "point" else "point"], None)
+
+
+def _set_element(node: dict[str, Any], leaf: str, i: int, key: str, name: str, value: Any) -> None:
+    """``node[leaf][i] = value`` for an existing list element, else a ScenarioError naming ``key``."""
+    current = node.get(leaf)
+    if not isinstance(current, list) or i >= len(current):
+        size = len(current) if isinstance(current, list) else 0
+        raise ScenarioError(key, value, f"{name} has no element [{i}]"
+                                        f"{f' (it has {size})' if size else ''}")
+    current[i] = value
 
 
 def _reject_unknown(prefix: str, table: Mapping, known: tuple[str, ...]) -> None:
@@ -687,16 +754,13 @@ def _set_dotted(d: dict[str, Any], key: Any, value: Any) -> None:
             raise ScenarioError(key, value, f"{path} is a value, not a table")
     leaf = parts[-1]
     value = _copy_tree(value)
-    if index is None:
+    endpoint = ".".join(parts[:-1])
+    if endpoint in ("motion.start", "motion.end"):
+        _set_endpoint_key(node, endpoint, leaf, index, key, value)
+    elif index is None:
         node[leaf] = value
-        return
-    current = node.get(leaf)
-    i = int(index)
-    if not isinstance(current, list) or i >= len(current):
-        size = len(current) if isinstance(current, list) else 0
-        raise ScenarioError(key, value, f"{m.group(1)} has no element [{i}]"
-                                        f"{f' (it has {size})' if size else ''}")
-    current[i] = value
+    else:
+        _set_element(node, leaf, int(index), key, m.group(1), value)
 
 
 def _copy_tree(value: Any) -> Any:

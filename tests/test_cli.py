@@ -107,6 +107,17 @@ def test_solve_set_changes_the_scenario(capsys):
     assert "payload 3 kg" in out and "k = (5000, 5000)" in out and "nothing computed" in out
 
 
+def test_set_an_end_point_on_a_joints_endpoint_takes_effect(capsys):
+    """``--set motion.end.point=…`` on a preset whose end is given as joint angles switches it to
+    the point (it used to be ignored silently); the summary shows both endpoints as given."""
+    code, out, err = run(capsys, "solve", "--set", "motion.end.point=0,1.73", "--check")
+    assert code == 0, err
+    assert "path: from joints (θ1, θ3) = (60, -120)° to tip point (x, y) = (0, 1.73) m (elbow down)" in out
+    code, out, err = run(capsys, "solve", "--set", "motion.end.point[0]=0.5", "--check")
+    assert code == 2
+    _one_error_line(err, "--set", "motion.end.point[0]", 'kind = "joints"', "motion.end.point = [x, y]")
+
+
 def test_non_convergence_exits_1_with_the_plain_reason(capsys, tmp_path):
     path = tmp_path / "never.csv"
     code, out, err = run(capsys, "solve", "--set", "solver.max_nodes=101", "--csv", str(path))

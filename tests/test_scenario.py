@@ -72,6 +72,59 @@ def test_with_values_examples():
     assert end == Endpoint("point", None, (0.0, 1.73), "down")
 
 
+@pytest.mark.parametrize("end", ["motion.start", "motion.end"])
+def test_setting_the_pose_of_the_other_form_switches_the_endpoint(end):
+    """``--set motion.end.point=…`` on an endpoint given as joint angles used to be ignored
+    silently (kind stayed "joints"): it now switches the endpoint to the point form, and
+    ``.joints_deg`` switches it back; the other form's key is dropped."""
+    point = [0.0, 1.73] if end == "motion.end" else [1.2, 0.4]
+    s = BASE.with_values({f"{end}.point": point})
+    ep = getattr(s, end.split(".")[1])
+    assert ep == Endpoint("point", None, tuple(point), "down")
+    assert getattr(BASE, end.split(".")[1]).kind == "joints"   # the original is untouched
+    back = s.with_values({f"{end}.joints_deg": [100, -50]})
+    assert getattr(back, end.split(".")[1]) == Endpoint("joints", (100.0, -50.0), None, "down")
+    assert Scenario.from_toml_dict(s.to_toml_dict()) == s
+    # the IK of the new point is what the solver gets
+    th = ep.joints(s.L)
+    assert math.hypot(math.cos(th[0]) + math.cos(th[0] + th[1]),
+                      math.sin(th[0]) + math.sin(th[0] + th[1])) == pytest.approx(math.hypot(*point))
+
+
+@pytest.mark.parametrize("values, field, words", [
+    ({"motion.end.point[0]": 0.5}, "motion.end.point[0]",
+     ['kind = "joints"', "set the whole motion.end.point = [x, y]", "motion.end.joints_deg"]),
+    ({"motion.start.point[1]": 0.5}, "motion.start.point[1]", ['kind = "joints"', "motion.start.point"]),
+    ({"motion.end.point": [0, 1.73], "motion.end.joints_deg[0]": 90}, "motion.end.joints_deg[0]",
+     ['kind = "point"', "set the whole motion.end.joints_deg = [θ1, θ3]", "motion.end.point"]),
+    ({"motion.end.joints": [100, -50]}, "motion.end.joints", ["kind, joints_deg, point, elbow"]),
+    ({"motion.start.point": [1, 0], "motion.start.joints": [1, 2]}, "motion.start.joints", ["joints_deg"]),
+    # a kind without its pose: the pose of the old form is dropped, so it is missing
+    ({"motion.end.point": [0, 1.73], "motion.end.kind": "joints"}, "motion.end.joints_deg", ["missing"]),
+    ({"motion.start.kind": "point"}, "motion.start.point", ["missing"]),
+    # a table with both forms is ambiguous: refused, naming the unused key
+    ({"motion.end": {"kind": "joints", "joints_deg": [100, -50], "point": [0, 1.73]}}, "motion.end.point",
+     ["not used", 'kind = "joints"', "not both"]),
+    ({"motion.start": {"kind": "point", "joints_deg": [60, -120], "point": [1, 0]}}, "motion.start.joints_deg",
+     ["not used", 'kind = "point"', "not both"]),
+    ({"motion.end": {"joints_deg": [100, -50], "point": [0, 1.73]}}, "motion.end.point", ["not both"]),
+    ({"motion.end": {"kind": "angles", "joints_deg": [100, -50], "point": [0, 1.73]}}, "motion.end.kind",
+     ['"joints" or "point"']),
+])
+def test_endpoint_form_errors_name_the_field_and_what_is_allowed(values, field, words):
+    with pytest.raises(ScenarioError) as e:
+        BASE.with_values(values)
+    assert e.value.field == field, str(e.value)
+    for w in words:
+        assert w in str(e.value), str(e.value)
+
+
+def test_endpoint_kind_then_pose_in_one_call():
+    s = BASE.with_values({"motion.end.kind": "point", "motion.end.point": [0, 1.73],
+                          "motion.start.point": [1, 0], "motion.start.kind": "point"})
+    assert s.end.kind == s.start.kind == "point" and s.start.joints_deg is None
+
+
 def test_with_values_does_not_mutate_its_argument():
     k = [5000, 5000]
     table = {"kind": "joints", "joints_deg": [100, -50]}
@@ -305,6 +358,8 @@ def test_parse_set_option_never_evaluates():
 _KEYS = st.sampled_from(sorted(FIELD_KEYS.values())) | st.sampled_from([
     "arm.k[0]", "arm.k[1]", "weights.W2[3]", "motion.end.point", "motion.end.kind",
     "motion.start.joints_deg", "motion.end.elbow", "arm", "motion", "meta",
+    "motion.start.point", "motion.start.kind", "motion.end.point[0]", "motion.end.joints_deg[1]",
+    "motion.start", "motion.end",
 ]) | st.text(max_size=12) | st.integers() | st.none()
 _SCALARS = (st.none() | st.booleans() | st.integers() | st.floats()
             | st.text(max_size=8) | st.binary(max_size=4) | st.complex_numbers()
