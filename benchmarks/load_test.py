@@ -23,6 +23,14 @@ What it does, bounded in count and time:
    they share the server's two cores, so they run at a lower priority (``--browser-nice``,
    default 10) and the figures measure the server rather than the test's own browser.
 
+   Linux's autogroup scheduler shares the CPU between *sessions* first and applies a process's
+   nice only within its session. Playwright starts Chromium in a session of its own, and
+   Chromium (run as root) resets its processes' nice values itself; so the browser's whole
+   session — its autogroup, ``/proc/<pid>/autogroup`` — gets the browser niceness (only that
+   group, which the test created; never the test's own session, which it shares with its
+   shell). The health probe runs in a session of its own, so that the browsers cannot delay
+   its checks.
+
 At the end (or at ``--timeout`` seconds, whichever is first) the browser and the server are
 stopped and a summary is printed: sessions started / finished / failed, p50 / p95 time to
 result, peak server RSS, health-check failures, exceptions in the server's log (an error a
@@ -139,8 +147,9 @@ class HealthProbe:
     def __init__(self, url: str, out_path: Path, interval: float = 0.5, timeout: float = 2.0):
         self.out_path = out_path
         self._out = open(out_path, "w")  # noqa: SIM115 - closed in stop()
+        # a session (autogroup) of its own: neither the browsers nor the shell's other jobs delay it
         self.proc = subprocess.Popen([sys.executable, "-c", HEALTH_PROBE, url, str(interval), str(timeout)],
-                                     stdout=self._out, stderr=subprocess.DEVNULL)
+                                     stdout=self._out, stderr=subprocess.DEVNULL, start_new_session=True)
         self.origin = time.monotonic()
         self.checks: list[tuple[float, bool, float]] = []  # (seconds since start, ok, latency)
 
@@ -183,6 +192,23 @@ class Monitor(threading.Thread):
         # the server's main thread (its event loop): ns running and ns waiting for a free CPU
         self.loop_sched: list[tuple[float, int, int]] = []
         self.stop_event = threading.Event()
+        self.groups_lowered: set[int] = set()   # session ids whose autogroup got browser_nice
+
+    def lower_group(self, p: psutil.Process) -> None:
+        """Give ``p``'s autogroup the browser niceness, if ``p`` leads a session other than ours."""
+        try:
+            sid = os.getsid(p.pid)
+        except OSError:
+            return
+        if sid != p.pid or sid == os.getsid(0):
+            return   # only a session the browser started; never the test's own (shared) one
+        try:
+            path = Path(f"/proc/{p.pid}/autogroup")
+            if int(path.read_text().split()[-1]) < self.browser_nice:
+                path.write_text(str(self.browser_nice))
+            self.groups_lowered.add(sid)
+        except (OSError, ValueError, IndexError):
+            pass
 
     def sched(self) -> None:
         """Running and run-queue waiting time of the server's main thread (Linux schedstat)."""
@@ -212,6 +238,7 @@ class Monitor(threading.Thread):
         if self.browser_nice:
             # the students' browsers run on their own laptops: here they yield the CPU to the server
             for p in client:
+                self.lower_group(p)
                 with contextlib.suppress(psutil.Error):
                     if p.nice() < self.browser_nice:
                         p.nice(self.browser_nice)
@@ -418,7 +445,7 @@ def summary(sessions: list[Session], mon: Monitor, probe: HealthProbe, counters:
         "loop_run_s": (mon.loop_sched[-1][1] - mon.loop_sched[0][1]) / 1e9 if len(mon.loop_sched) > 1 else float("nan"),
         "loop_wait_s": (mon.loop_sched[-1][2] - mon.loop_sched[0][2]) / 1e9 if len(mon.loop_sched) > 1 else float("nan"),
         "loop_worst_wait": mon.worst_wait(),
-        "browser_nice": mon.browser_nice,
+        "browser_nice": mon.browser_nice, "browser_groups_lowered": len(mon.groups_lowered),
         "server_startup_s": startup, "total_s": total,
         "errors": sorted({s.error for s in sessions if s.error}),
         "server_exceptions": len(exceptions),
@@ -445,7 +472,7 @@ def print_summary(r: dict) -> None:
     if r["health_failure_times_s"]:
         print(f"  failed checks at {', '.join(map(str, r['health_failure_times_s']))} s after the start")
     print(f"CPU time used: server and workers {r['server_cpu_s']:.0f} s, browsers {r['browser_cpu_s']:.0f} s "
-          f"at nice {r['browser_nice']} "
+          f"at nice {r['browser_nice']} (and {r['browser_groups_lowered']} browser scheduling group(s)) "
           f"(of {(os.cpu_count() or 1) * r['total_s']:.0f} core-seconds on {os.cpu_count()} cores)")
     worst, when = r["loop_worst_wait"]
     print(f"server main thread (event loop): {r['loop_run_s']:.1f} s running, {r['loop_wait_s']:.1f} s waiting "

@@ -40,3 +40,30 @@ def test_five_sessions_and_a_search_all_finish_with_the_server_healthy(tmp_path,
     # the five identical solves were computed once: every session shows the same solve time
     assert len(r["distinct_solve_time_metrics"]) == 1, report
     assert r["server_exceptions"] == 0, report
+
+
+def test_monitor_lowers_only_a_browser_session_group(tmp_path):
+    """The browsers' niceness must reach their autogroup (Linux shares the CPU between sessions
+    first): a process leading a session of its own gets it; a process of the test's own session
+    (shared with its shell) is never touched."""
+    import os
+    import subprocess
+
+    lt = load_test_module()
+    if not Path("/proc/self/autogroup").exists():
+        pytest.skip("no autogroup scheduler in this kernel")
+    own = subprocess.Popen(["sleep", "30"], start_new_session=True)
+    same = subprocess.Popen(["sleep", "30"])
+    try:
+        before = Path(f"/proc/{same.pid}/autogroup").read_text()
+        mon = lt.Monitor(os.getpid(), browser_nice=7)
+        for proc in (own, same):
+            mon.lower_group(lt.psutil.Process(proc.pid))
+        assert Path(f"/proc/{own.pid}/autogroup").read_text().split()[-1] == "7"
+        assert mon.groups_lowered == {own.pid}
+        assert Path(f"/proc/{same.pid}/autogroup").read_text() == before
+    finally:
+        own.kill()
+        same.kill()
+        own.wait()
+        same.wait()
