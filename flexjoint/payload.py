@@ -12,7 +12,8 @@ Three methods, one result type (:class:`PayloadResult`):
     exists. It solves the regularised maximum-payload problem of
     :func:`flexjoint.derivation.maximum_payload_problem` — maximise ``mp − ε ∫ L̃ dt`` with the torque
     bounds built in by ``u = c(x) + τ s``, ``|s| < 1``, and the payload as an unknown parameter of
-    ``solve_bvp`` with its own costate condition ``∫ ψᵀ ∂f/∂mp dt = 1`` — and continues ``ε → 0``.
+    the collocation solve (:mod:`flexjoint.collocation`) with its own costate condition
+    ``∫ ψᵀ ∂f/∂mp dt = 1`` — and continues ``ε → 0``.
     Each converged step is strictly admissible, so its payload ``p(ε)`` is a proven lower bound;
     and since the barrier ``φ ≤ ln 2``, ``p_max ≤ p(ε) + ε B`` with
     ``p_max ≤ p(ε) + ε ∫ Σ r_i τ_i² (ln 2 − φ(s_i)) dt`` (certified for W = 0; with state weights
@@ -36,9 +37,10 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid, solve_bvp
+from scipy.integrate import cumulative_trapezoid
 
 from . import kinematics
+from .collocation import solve_banded_bvp
 from .derivation import PARAM_NAMES
 from .kernels import kernels, param_vector
 from .solve import STATUS_MESSAGES, Solution, _Abort, boundary_states, solve, solve_rigid
@@ -209,11 +211,11 @@ class _MaxLoad:
             self.base[PARAM_NAMES.index(name)] = float(w) * float(factor)
 
     def solve(self, mesh, Y, p, tol, max_nodes):
-        """One solve_bvp call; returns ``(status, sol)`` — never raises."""
+        """One collocation solve (solve_bvp's algorithm, banded); returns ``(status, sol)`` — never raises."""
         try:
             with np.errstate(all="ignore"):
-                sol = solve_bvp(self.fun, self.bc, mesh, Y, p=p, fun_jac=self.fun_jac, bc_jac=self.bc_jac,
-                                tol=tol, max_nodes=max_nodes, bc_tol=float(self.scenario.bc_tol))
+                sol = solve_banded_bvp(self.fun, self.bc, mesh, Y, p=p, fun_jac=self.fun_jac, bc_jac=self.bc_jac,
+                                       tol=tol, max_nodes=max_nodes, bc_tol=float(self.scenario.bc_tol))
             ok = sol.status == 0 and bool(np.all(np.isfinite(sol.p)))
             return (0 if ok else (sol.status or 4)), sol
         except _Abort as exc:
