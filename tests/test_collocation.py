@@ -194,3 +194,21 @@ def test_bad_mesh_rejected():
     fun, bc, jac, bc_jac = _linear()
     with pytest.raises(ValueError):
         C.solve_banded_bvp(fun, bc, np.array([0.0, 0.0, 1.0]), np.zeros((2, 3)), fun_jac=jac, bc_jac=bc_jac)
+
+
+def test_payload_parameter_with_gravity_matches_solve_bvp(monkeypatch):
+    """Robust maximum payload in a vertical plane: the boundary states move with the payload
+    (static spring deflection), so the conditions at a depend on p too — same answer either way."""
+    from flexjoint import payload as P
+    from flexjoint.presets import load_preset
+
+    sc = load_preset("vertical_plane_demo").replace(bounds="constant")
+    got = P.robust_max_payload(sc, max_steps=3)
+    monkeypatch.setattr(P, "solve_banded_bvp", solve_bvp)
+    ref = P.robust_max_payload(sc, max_steps=3)
+    assert [h.converged for h in got.history] == [h.converged for h in ref.history]
+    assert any(h.converged for h in got.history)
+    for a, b in zip(got.history, ref.history):
+        if a.converged:
+            assert a.payload == pytest.approx(b.payload, rel=1e-7)
+            assert a.nodes == b.nodes
