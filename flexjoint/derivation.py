@@ -9,7 +9,14 @@ Everything here is sympy; nothing is numeric. The steps follow the paper:
   eq. 33 omits terms, kept here as :attr:`Derivation.printed_eq33` for comparison);
 * the optimal control from ``∂H/∂u = 0`` (eq. 34) and its saturation (eqs. 22, 35, 36 with the
   motor speeds ``x2``, ``x4`` in the speed–torque line);
-* the rigid arm (stiffness → ∞, motor inertia added to the links), 4 states and 4 costates.
+* the rigid arm (stiffness → ∞, motor inertia added to the links), 4 states and 4 costates;
+* a *compact form* of the state space and of the exact costate equations in named
+  intermediate quantities, as a paper writes them (:class:`CompactForm`: the inertia
+  constants a1 … a5, the link angles and speeds, the entries d11, d12, d22 of D, its
+  determinant Δ and P = 1/Δ, the link torques h, the link accelerations and μ = D⁻¹ [x14, x16]);
+  substituting the definitions back gives the expanded expressions exactly
+  (:meth:`CompactForm.expand`);
+* which lines of the printed eq. 33 differ from the exact ones (:func:`costate_differences`).
 
 All physical parameters stay symbols, so one derivation serves every scenario;
 :func:`derive` caches it for the process. The numeric kernels are generated from it in
@@ -22,7 +29,8 @@ from functools import lru_cache
 
 import sympy as sp
 
-__all__ = ["PARAM_NAMES", "Derivation", "derive", "hand_model"]
+__all__ = ["PARAM_NAMES", "Derivation", "Named", "CompactForm", "derive", "hand_model",
+           "compact_form", "costate_differences", "derivation_steps", "tex_rows"]
 
 #: Order of the flat parameter vector every generated kernel takes (see :func:`kernels.param_vector`).
 PARAM_NAMES = (
@@ -58,6 +66,7 @@ class Derivation:
     u_star : Matrix (2,1), unconstrained optimal control from ``∂H/∂u = 0`` (eq. 34).
     u_upper, u_lower : dict bound kind ("constant", "speed") → Matrix (2,1) (eqs. 22, 36).
     rigid : dict of the rigid arm's ``x``, ``psi``, ``D``, ``f``, ``L``, ``H``, ``costate_rhs``, ``u_star``.
+    compact : :class:`CompactForm` of ``f``, ``costate_rhs`` and ``printed_eq33``.
     """
 
     params: dict
@@ -82,6 +91,7 @@ class Derivation:
     u_lower: dict
     rigid: dict = field(default_factory=dict)
     maxload: dict = field(default_factory=dict)
+    compact: CompactForm | None = None
 
     def equations(self, gravity: bool = True, bounds: str = "speed") -> list[tuple[str, str, str]]:
         """The derivation as ``(equation number, title, LaTeX)`` rows for display.
@@ -105,24 +115,33 @@ def _torque_bounds(p, speed1, speed2):
     return {"constant": -tau, "speed": -tau - line}, {"constant": tau, "speed": tau - line}
 
 
+def _inertia_constants(p):
+    """The paper's constants a1 … a5 of eqs. 27–28 in the parameters (a tuple)."""
+    return (p["I1"] + p["m1"] * p["Lc1"] ** 2 + (p["m2"] + p["mp"]) * p["L1"] ** 2,
+            p["I2"] + p["m2"] * p["Lc2"] ** 2 + p["mp"] * p["L2"] ** 2,
+            p["L1"] * (p["m2"] * p["Lc2"] + p["mp"] * p["L2"]),
+            p["m1"] * p["Lc1"] + (p["m2"] + p["mp"]) * p["L1"],
+            p["m2"] * p["Lc2"] + p["mp"] * p["L2"])
+
+
+def _paper_terms(a, g, th1, th3, om1, om3):
+    """D, C, G of eqs. 27–28 in the constants ``a`` (a1 … a5), gravity ``g``, the link angles
+    θ1, θ3 and the link speeds θ1', θ3'. Returns ``(D, C, G)`` as sympy matrices."""
+    c3, s3 = sp.cos(th3), sp.sin(th3)
+    D = sp.Matrix([[a[0] + a[1] + 2 * a[2] * c3, a[1] + a[2] * c3], [a[1] + a[2] * c3, a[1]]])
+    C = sp.Matrix([-a[2] * s3 * om3 * (2 * om1 + om3), a[2] * s3 * om1 ** 2])
+    G = g * sp.Matrix([a[3] * sp.cos(th1) + a[4] * sp.cos(th1 + th3), a[4] * sp.cos(th1 + th3)])
+    return D, C, G
+
+
 def hand_model(p):
     """The paper's printed eqs. 27–28 (D, C, G in x1..x8), typed in by hand, for checking.
 
     Returns ``(D, C, G)`` as sympy matrices in the symbols ``x1 .. x8`` and the parameters ``p``.
     """
     x = sp.symbols("x1:9", real=True)
-    a1 = p["I1"] + p["m1"] * p["Lc1"] ** 2 + (p["m2"] + p["mp"]) * p["L1"] ** 2
-    a2 = p["I2"] + p["m2"] * p["Lc2"] ** 2 + p["mp"] * p["L2"] ** 2
-    a3 = p["L1"] * (p["m2"] * p["Lc2"] + p["mp"] * p["L2"])
-    a4 = p["m1"] * p["Lc1"] + (p["m2"] + p["mp"]) * p["L1"]
-    a5 = p["m2"] * p["Lc2"] + p["mp"] * p["L2"]
-    c2, s2 = sp.cos(x[2] + x[6]), sp.sin(x[2] + x[6])
-    w1, w2 = x[1] + x[5], x[3] + x[7]
-    D = sp.Matrix([[a1 + a2 + 2 * a3 * c2, a2 + a3 * c2], [a2 + a3 * c2, a2]])
-    C = sp.Matrix([-a3 * s2 * (2 * w1 * w2 + w2 ** 2), a3 * s2 * w1 ** 2])
-    G = p["g"] * sp.Matrix([a4 * sp.cos(x[0] + x[4]) + a5 * sp.cos(x[0] + x[4] + x[2] + x[6]),
-                            a5 * sp.cos(x[0] + x[4] + x[2] + x[6])])
-    return D, C, G
+    return _paper_terms(_inertia_constants(p), p["g"], x[0] + x[4], x[2] + x[6],
+                        x[1] + x[5], x[3] + x[7])
 
 
 def _flexible(p):
@@ -251,6 +270,7 @@ def derive() -> Derivation:
         "flexible": maximum_payload_problem(p, der.x, der.psi, der.u, der.f, (1, 3)),
         "rigid": maximum_payload_problem(p, der.rigid["x"], der.rigid["psi"], der.rigid["u"], der.rigid["f"], (1, 3)),
     }
+    der.compact = compact_form(der)
     return der
 
 
@@ -305,6 +325,193 @@ def maximum_payload_problem(p, x, psi, u, f, speed_rows):
     return out
 
 
+# ------------------------------------------------------------------ compact form
+@dataclass(frozen=True)
+class Named:
+    """A named intermediate quantity of the compact form: ``symbol = definition``.
+
+    ``definition`` is in the states, costates, parameters and the quantities named *before*
+    this one; ``meaning`` says in words what it is; ``group`` is ``"state"`` (used by the state
+    space) or ``"costate"`` (used only by the costate equations).
+    """
+
+    symbol: sp.Symbol
+    definition: sp.Expr
+    meaning: str
+    group: str = "state"
+
+
+@dataclass
+class CompactForm:
+    """The state space (eq. 29) and the exact costate equations in named quantities.
+
+    Attributes
+    ----------
+    definitions : tuple of :class:`Named`, in the order a reader needs them: the inertia
+        constants a1 … a5 (eqs. 27–28), the link angles θ1 = x1 + x5, θ3 = x3 + x7 and speeds,
+        the entries d11, d12, d22 of D, Δ = det D and P = 1/Δ, the link torques
+        h = C + G + K (q1 − q2), the link accelerations θ1'', θ3'' = −D⁻¹ h, and (costates only)
+        μ = D⁻¹ [x14, x16].
+    f : Matrix (8,1), ``x' = f`` in the named quantities.
+    costate_rhs : Matrix (8,1), the exact ``−∂H/∂x`` in them.  With ``r = D θ'' + C + G`` at
+        fixed θ'', each line is ``−w_j x_j`` − (costates of the kinematic rows) − (motor
+        spring) + ``μᵀ ∂r/∂x_j`` (+ ``k μ`` for the deflections), because
+        ``∂θ''/∂x_j = −D⁻¹ ∂r/∂x_j`` and D is symmetric.
+    printed_eq33 : Matrix (8,1), the paper's printed eq. 33 in its own notation (P, d_ij).
+    omitted : Matrix (8,1), exact − printed in the named quantities: the terms eq. 33 leaves
+        out (and, in the x15 line, its J1 for J2).
+
+    :meth:`expand` substitutes the definitions back; the tests check that this gives
+    :attr:`Derivation.f`, :attr:`Derivation.costate_rhs` and :attr:`Derivation.printed_eq33`
+    exactly.
+    """
+
+    definitions: tuple
+    f: sp.Matrix
+    costate_rhs: sp.Matrix
+    printed_eq33: sp.Matrix
+    omitted: sp.Matrix
+
+    def expand(self, expr):
+        """``expr`` (expression or Matrix) with every named quantity replaced by its definition."""
+        for named in reversed(self.definitions):
+            expr = expr.xreplace({named.symbol: named.definition})
+        return expr
+
+    def used(self, exprs, sub=None) -> tuple:
+        """The definitions ``exprs`` need (directly or through other names), in order;
+        ``sub`` (e.g. ``{g: 0}``) is applied to the definitions first."""
+        sub = sub or {}
+        need = set().union(*(sp.sympify(e).free_symbols for e in exprs))
+        keep = []
+        for named in reversed(self.definitions):
+            if named.symbol in need:
+                keep.append(named)
+                need |= named.definition.subs(sub).free_symbols
+        return tuple(reversed(keep))
+
+
+def compact_form(der: Derivation) -> CompactForm:
+    """The compact form of ``der`` (see :class:`CompactForm`); symbolic only, takes milliseconds."""
+    p, x, u = der.params, der.x, der.u
+    X = list(der.x) + list(der.psi)  # X[i] is the paper's x_{i+1}
+    S = lambda name: sp.Symbol(name, real=True)  # noqa: E731 - short local constructor
+    a = [S(f"a_{i}") for i in range(1, 6)]
+    th1, th3, om1, om3 = S("theta_1"), S("theta_3"), S("thetadot_1"), S("thetadot_3")
+    d11, d12, d22, det, P = S("d_11"), S("d_12"), S("d_22"), S("Delta"), S("P")
+    h1, h2, acc1, acc3, mu1, mu2 = (S("h_1"), S("h_2"), S("thetaddot_1"), S("thetaddot_3"),
+                                    S("mu_1"), S("mu_2"))
+    D, C, G = _paper_terms(a, p["g"], th1, th3, om1, om3)
+    spring = (p["k1"] * x[4], p["k2"] * x[6])
+    words = {
+        "a": "Inertia constants of the links and the payload (eqs. 27–28)",
+        "angle": "Link angles, motor angle + deflection (θ3 relative to link 1)",
+        "speed": "Link speeds",
+        "d": "Entries of the inertia matrix D (eq. 27)",
+        "det": "Determinant of D and the paper's P",
+        "h": "Link torques other than inertia, h = C + G + K (q1 − q2)",
+        "acc": "Link accelerations, from D q1'' + h = 0 (eq. 2)",
+        "mu": "The link-row costates x14, x16 through the inverse of D",
+    }
+    definitions = (
+        *(Named(ai, ei, words["a"]) for ai, ei in zip(a, _inertia_constants(p))),
+        Named(th1, x[0] + x[4], words["angle"]),
+        Named(th3, x[2] + x[6], words["angle"]),
+        Named(om1, x[1] + x[5], words["speed"]),
+        Named(om3, x[3] + x[7], words["speed"]),
+        Named(d11, D[0, 0], words["d"]),
+        Named(d12, D[0, 1], words["d"]),
+        Named(d22, D[1, 1], words["d"]),
+        Named(det, d11 * d22 - d12 ** 2, words["det"]),
+        Named(P, 1 / det, words["det"]),
+        Named(h1, C[0] + G[0] + spring[0], words["h"]),
+        Named(h2, C[1] + G[1] + spring[1], words["h"]),
+        Named(acc1, -P * (d22 * h1 - d12 * h2), words["acc"]),
+        Named(acc3, P * (d12 * h1 - d11 * h2), words["acc"]),
+        Named(mu1, P * (d22 * X[13] - d12 * X[15]), words["mu"], "costate"),
+        Named(mu2, P * (d11 * X[15] - d12 * X[13]), words["mu"], "costate"),
+    )
+    motor = ((u[0] + spring[0]) / p["J1"], (u[1] + spring[1]) / p["J2"])
+    f = sp.Matrix([x[1], motor[0], x[3], motor[1], x[5], acc1 - motor[0], x[7], acc3 - motor[1]])
+
+    # r = D θ'' + C + G at fixed θ'' (the spring enters separately, as k μ)
+    r = D * sp.Matrix([acc1, acc3]) + C + G
+    coupling = {v: mu1 * sp.factor(r[0].diff(v)) + mu2 * sp.factor(r[1].diff(v))
+                for v in (th1, th3, om1, om3)}
+    via = (th1, om1, th3, om3, th1, om1, th3, om3)  # x_j enters D, C, G through this quantity
+    w = [p[f"w{i}"] for i in range(1, 9)]
+    kinematic = {1: -X[8], 3: -X[10], 5: -X[12], 7: -X[14]}  # from x1' = x2, x3' = x4, …
+    motor_spring = {4: -p["k1"] * (X[9] - X[13]) / p["J1"], 6: -p["k2"] * (X[11] - X[15]) / p["J2"]}
+    link_spring = {4: p["k1"] * mu1, 6: p["k2"] * mu2}
+    exact = sp.Matrix([-w[j] * x[j] + kinematic.get(j, 0) + motor_spring.get(j, 0)
+                       + link_spring.get(j, 0) + coupling[via[j]] for j in range(8)])
+    # the printed eq. 33, with μ for its P (d22 x14 − d12 x16) and its J1 in the x15 line
+    printed_mu = sp.Matrix([-w[j] * x[j] + kinematic.get(j, 0) for j in range(8)])
+    printed_mu[4] += link_spring[4] + motor_spring[4]
+    printed_mu[6] += link_spring[6] - p["k2"] * (X[11] - X[15]) / p["J1"]
+    printed = printed_mu.xreplace({mu1: P * (X[13] * d22 - X[15] * d12),
+                                   mu2: P * (X[15] * d11 - X[13] * d12)})
+    return CompactForm(definitions=definitions, f=f, costate_rhs=exact, printed_eq33=printed,
+                       omitted=exact - printed_mu)
+
+
+@lru_cache(maxsize=2)
+def costate_differences(gravity: bool) -> dict[int, bool]:
+    """Costate number 9..16 -> whether the exact ``−∂H/∂x`` differs from the printed eq. 33.
+
+    A line differs if ``simplify(exact − printed) != 0`` (with ``g = 0`` unless ``gravity``).
+    A nonzero value of the difference at a point with rational coordinates (evaluated to 30
+    digits) already proves that; only the lines that vanish at three such points go through
+    ``sympy.simplify``.  Cached per process (seconds on first use).
+    """
+    import random
+
+    der = derive()
+    g = der.params["g"]
+    out: dict[int, bool] = {}
+    for i in range(8):
+        diff = der.costate_rhs[i] - der.printed_eq33[i]
+        if not gravity:
+            diff = diff.subs(g, 0)
+        symbols = sorted(diff.free_symbols, key=str)
+        rng = random.Random(1000 + i)
+        witness = False
+        for _ in range(3):
+            point = {s: sp.Rational(rng.randint(1, 97), rng.randint(7, 23)) for s in symbols}
+            value = sp.N(diff.subs(point), 30)
+            if value.is_number and abs(value) > sp.Float("1e-20"):
+                witness = True
+                break
+        out[9 + i] = witness or sp.simplify(diff) != 0
+    return out
+
+
+#: Row kinds of :func:`derivation_steps` that belong to the section of an equation number
+#: (for :func:`tex_rows`).
+_TEX_SECTION = {"29-named": "29", "29-expanded": "29"}
+
+
+def tex_rows(rows):
+    """Derivation rows for :func:`flexjoint.export.derivation_tex`: the named quantities and
+    the expanded state equations go into the section of eq. 29 (the costate kinds all start
+    with "33" and stay in the costate section)."""
+    return [(_TEX_SECTION.get(eq, eq), title, latex) for eq, title, latex in rows]
+
+
+def _named_rows(named, kind, lx):
+    """Rows of named quantities, one per group of consecutive ones with the same meaning:
+    title ``"meaning: symbols"``, LaTeX ``"a_1 = …,\\quad a_2 = …"``."""
+    groups = []
+    for item in named:
+        if groups and groups[-1][0] == item.meaning:
+            groups[-1][1].append(item)
+        else:
+            groups.append((item.meaning, [item]))
+    return [(kind, meaning + ": " + ", ".join(sp.latex(n.symbol) for n in items),
+             r",\quad ".join(sp.latex(n.symbol) + " = " + lx(n.definition) for n in items))
+            for meaning, items in groups]
+
+
 def derivation_steps(der: Derivation, gravity: bool = True, bounds: str = "speed"):
     """Rows ``(eq, title, latex)`` of the derivation, in the paper's order (see :meth:`Derivation.equations`)."""
     sub = {} if gravity else {der.params["g"]: 0}
@@ -321,15 +528,31 @@ def derivation_steps(der: Derivation, gravity: bool = True, bounds: str = "speed
     rows.append(("2", "Motor equations: J\\ddot q_2 + K(q_2 - q_1) = U", r"K = " + lx(der.K) + r",\quad J = " + lx(der.J)))
     rows.append(("26", "State variables", r"x_1=\theta_2,\ x_2=\dot\theta_2,\ x_3=\theta_4,\ x_4=\dot\theta_4,\ "
                  r"x_5=\theta_1-\theta_2,\ x_6=\dot x_5,\ x_7=\theta_3-\theta_4,\ x_8=\dot x_7"))
+    cf = der.compact
+    f_c, exact_c, printed_c, omitted_c = (m.subs(sub) for m in
+                                          (cf.f, cf.costate_rhs, cf.printed_eq33, cf.omitted))
+    state_named = [n for n in cf.used(list(f_c), sub) if n.group == "state"]
+    rows += _named_rows(state_named, "29-named", lx)
     for i in range(8):
-        rows.append(("29", f"State equation for x{i + 1}", rf"\dot x_{{{i + 1}}} = " + lx(der.f[i])))
+        rows.append(("29", f"State equation for x{i + 1}", rf"\dot x_{{{i + 1}}} = " + lx(f_c[i])))
+    for i in range(8):
+        rows.append(("29-expanded", f"State equation for x{i + 1}, expanded",
+                     rf"\dot x_{{{i + 1}}} = " + lx(der.f[i])))
     rows.append(("31", "Running cost", r"L = " + lx(der.L)))
     rows.append(("32", "Hamiltonian", r"H = L + \sum_{i=1}^{8} x_{i+8}\,\dot x_i"))
+    shown = {n.symbol for n in state_named}
+    costate_named = [n for n in cf.used(list(exact_c) + list(printed_c), sub) if n.symbol not in shown]
+    rows += _named_rows(costate_named, "33-named", lx)
     for i in range(8):
         rows.append(("33-exact", f"Costate x{i + 9} = −∂H/∂x{i + 1} (exact)",
-                     rf"\dot x_{{{i + 9}}} = " + lx(der.costate_rhs[i])))
+                     rf"\dot x_{{{i + 9}}} = " + lx(exact_c[i])))
         rows.append(("33-printed", f"Costate x{i + 9} as printed in eq. 33",
-                     rf"\dot x_{{{i + 9}}} = " + lx(der.printed_eq33[i])))
+                     rf"\dot x_{{{i + 9}}} = " + lx(printed_c[i])))
+        rows.append(("33-omitted", f"Costate x{i + 9}: exact minus printed",
+                     rf"{{\dot x_{{{i + 9}}}^{{\mathrm{{exact}}}} - \dot x_{{{i + 9}}}^{{\mathrm{{eq.\,33}}}}}} = "
+                     + lx(omitted_c[i])))
+        rows.append(("33-expanded", f"Costate x{i + 9} = −∂H/∂x{i + 1} (exact), expanded",
+                     rf"\dot x_{{{i + 9}}} = " + lx(der.costate_rhs[i])))
     rows.append(("34", "Optimal control, ∂H/∂u = 0", r"u_1 = " + lx(der.u_star[0]) + r",\quad u_2 = " + lx(der.u_star[1])))
     up, lo = der.u_upper[bounds], der.u_lower[bounds]
     rows.append(("36" if bounds == "speed" else "22", "Torque bounds (motor speeds x2, x4)",
