@@ -42,7 +42,7 @@ __all__ = [
     "weighting_of", "with_weighting", "show_error", "show_chart", "chart_pair", "chart_specs",
     "download", "runner", "warm_up", "solve_key", "Solved", "solve_cached", "solve_many",
     "show_status", "shown", "HINTS",
-    "derivation", "derivation_rows", "costate_differences", "start_payload_job",
+    "derivation", "derivation_rows", "costate_differences", "derivation_tex", "start_payload_job",
     "start_study_job", "session_job", "stop_job", "job_buttons", "follow_job",
 ]
 
@@ -677,34 +677,20 @@ def derivation_rows(gravity: bool, bounds: str) -> list[tuple[str, str, str]]:
 @st.cache_resource(max_entries=4, show_spinner="Comparing the exact costate equations with "
                                                 "the printed eq. 33 …")
 def costate_differences(gravity: bool) -> dict[int, bool]:
-    """Costate number 9..16 -> whether the exact ``−∂H/∂x`` differs from the printed eq. 33.
+    """:func:`flexjoint.derivation.costate_differences` (costate 9..16 -> whether the exact
+    line differs from the printed eq. 33), once per server process and option."""
+    derivation()  # with its own spinner, if it is not derived yet
+    from .derivation import costate_differences as compare
+    return compare(gravity)
 
-    A line differs if ``simplify(exact − printed) != 0``.  A nonzero value of the difference
-    at a point with rational coordinates (evaluated to 30 digits) already proves that; only
-    the lines that vanish at three such points go through ``sympy.simplify``.
-    """
-    import random
 
-    import sympy as sp
-
-    der = derivation()
-    g = der.params["g"]
-    out: dict[int, bool] = {}
-    for i in range(8):
-        diff = der.costate_rhs[i] - der.printed_eq33[i]
-        if not gravity:
-            diff = diff.subs(g, 0)
-        symbols = sorted(diff.free_symbols, key=str)
-        rng = random.Random(1000 + i)
-        witness = False
-        for _ in range(3):
-            point = {s: sp.Rational(rng.randint(1, 97), rng.randint(7, 23)) for s in symbols}
-            value = sp.N(diff.subs(point), 30)
-            if value.is_number and abs(value) > sp.Float("1e-20"):
-                witness = True
-                break
-        out[9 + i] = witness or sp.simplify(diff) != 0
-    return out
+def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bounds: str,
+                   differs: Mapping[int, bool]) -> bytes:
+    """The whole derivation (``derivation_rows``: compact and expanded forms) as a LaTeX
+    document, UTF-8 (runs when the download is clicked, outside the page's script)."""
+    from .derivation import tex_rows
+    return export.derivation_tex(tex_rows(rows), gravity=gravity, bounds=bounds,
+                                 differs=differs).encode("utf-8")
 
 
 # ------------------------------------------------------------------ background work
@@ -813,9 +799,21 @@ def session_job(kind: str) -> tuple[Job | None, Scenario | None]:
             st.session_state.get(f"{_K}job.{kind}.scenario"))
 
 
-def stop_job(job: Job) -> None:
-    """This session stops watching; the job is cancelled if nobody else watches it."""
-    job.cancel(_session_id())
+def stop_job(job: Job) -> bool:
+    """This session stops watching; the job is cancelled if nobody else watches it.
+
+    Returns what ``job.cancel`` returns: whether a stop was requested.  If not (the job had
+    already finished, or other sessions still watch it), the session forgets the job, so that
+    its page does not keep showing a job it no longer follows.
+    """
+    stopped = job.cancel(_session_id())
+    if not stopped:
+        ss = st.session_state
+        for kind in ("payload", "study"):
+            if ss.get(f"{_K}job.{kind}") is job:
+                del ss[f"{_K}job.{kind}"]
+                ss.pop(f"{_K}job.{kind}.scenario", None)
+    return stopped
 
 
 def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], Any]) -> None:

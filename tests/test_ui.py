@@ -1,0 +1,61 @@
+"""flexjoint.ui helpers run inside a Streamlit script (AppTest.from_function)."""
+from __future__ import annotations
+
+import pytest
+from streamlit.testing.v1 import AppTest
+
+
+def _stop_script(stopped: bool) -> None:
+    """A page that holds a fake payload job in its session and presses Stop once."""
+    import streamlit as st
+
+    from flexjoint import ui
+
+    class FakeJob:
+        def __init__(self, result):
+            self.result, self.calls = result, []
+
+        def cancel(self, owner=None):
+            self.calls.append(owner)
+            return self.result
+
+    ss = st.session_state
+    if "fj.job.payload" not in ss and "pressed" not in ss:
+        ss["fj.job.payload"] = FakeJob(stopped)
+        ss["fj.job.payload.scenario"] = "the scenario"
+        ss["fj.job.study"] = FakeJob(True)  # another kind's job is left alone
+        ss["pressed"] = True
+        ss["returned"] = ui.stop_job(ss["fj.job.payload"])
+
+
+@pytest.mark.parametrize("stopped", [False, True])
+def test_stop_job_drops_a_job_it_no_longer_follows(stopped):
+    """cancel() False (the job had already finished, or others still watch it): the session
+    forgets the job and its scenario; True: the job stays, so the page shows it stopping."""
+    at = AppTest.from_function(_stop_script, args=(stopped,), default_timeout=60)
+    at.run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert at.session_state["returned"] is stopped
+    assert ("fj.job.payload" in at.session_state) is stopped
+    assert ("fj.job.payload.scenario" in at.session_state) is stopped
+    assert "fj.job.study" in at.session_state
+    if stopped:
+        job = at.session_state["fj.job.payload"]
+        assert job.calls == [at.session_state["fj.session"]]  # cancelled as this session
+
+
+def test_derivation_tex_holds_the_compact_and_the_expanded_forms(derivation):
+    from flexjoint import ui
+    from flexjoint.derivation import costate_differences
+
+    rows = derivation.equations(gravity=False, bounds="speed")
+    tex = ui.derivation_tex(rows, gravity=False, bounds="speed",
+                            differs=costate_differences(False)).decode("utf-8")
+    assert tex.startswith(r"\documentclass") and tex.rstrip().endswith(r"\end{document}")
+    assert "Equation 29" not in tex  # named and expanded rows sit in the eq. 29 section
+    state = tex[tex.index(r"\section*{State space (eq. 29)}"):tex.index(r"\section*{Running cost")]
+    assert "d_{11} =" in state and r"\Delta =" in state
+    assert state.index("State equation for x6}") < state.index("State equation for x6, expanded")
+    costates = tex[tex.index(r"\section*{Costate equations"):tex.index(r"\section*{Optimal control")]
+    assert r"\mu_{1} =" in costates and "exact minus printed" in costates
+    assert costates.count("differs from the exact line") == 6
