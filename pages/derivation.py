@@ -12,12 +12,14 @@ st.markdown(
     "copied from the paper. The numbers are the paper's (Salehi & Nikoobin). The numerical "
     "solver runs on code generated from exactly these expressions. Symbols: link angles "
     "θ1, θ3 (θ3 relative to link 1), motor angles θ2, θ4; states x1 … x8 (eq. 26), "
-    "costates x9 … x16.")
+    "costates x9 … x16. The state space and the costate equations are written, as a paper "
+    "would, in a few named quantities (d11, d12, d22, Δ, …); their fully expanded forms are "
+    "one click away in each step and in the .tex file.")
 
 _LONG = 1200  # characters of LaTeX above which an expression is drawn only on request
 _WIDTH = 300  # characters of LaTeX per displayed line (KaTeX scrolls sideways beyond)
 
-c1, c2, c3 = st.columns(3)
+c1, c2 = st.columns(2)
 gravity = c1.toggle("Include gravity (vertical plane)", value=False,
                     key="fj.derivation.gravity",
                     help="The paper's cases are all in the horizontal plane (g = 0); with "
@@ -27,20 +29,14 @@ bounds = c2.radio("Torque bounds", ["speed", "constant"], horizontal=True,
                   else "constant ±τs (eq. 22)")
 
 rows = ui.derivation_rows(gravity, bounds)
-n_long = sum(len(latex) > _LONG for _, _, latex in rows)
-show_long = c3.toggle(f"Show the {n_long} long expressions", value=False,
-                      key="fj.derivation.long",
-                      help="Some exact expressions run to thousands of symbols; drawing them "
-                           "takes the browser several seconds, so they are shown on request. "
-                           "Their LaTeX is always in the 'LaTeX source' blocks and the .tex file.")
 differs = ui.costate_differences(gravity)
 
 ui.download("Download the whole derivation (.tex)",
-            lambda: export.derivation_tex(rows, gravity=gravity, bounds=bounds,
-                                          differs=differs).encode("utf-8"),
+            lambda: ui.derivation_tex(rows, gravity=gravity, bounds=bounds, differs=differs),
             f"flexjoint_derivation_{'gravity' if gravity else 'horizontal'}_{bounds}.tex",
             "application/x-tex", key="derivation.tex")
-st.caption("A complete LaTeX document (amsmath); compile it with pdflatex.")
+st.caption("A complete LaTeX document (amsmath) with the compact and the expanded forms; "
+           "compile it with pdflatex.")
 
 SECTIONS = [
     ("energies", "1. Energies", "Kinetic energy of the links, the payload and the motor "
@@ -49,8 +45,6 @@ SECTIONS = [
      "(no external torque) and the motor angles (torque U)."),
     ("26", "3. State variables (eq. 26)", "The paper's choice: motor angles and the joint "
      "deflections (link − motor) with their rates — penalising x5 … x8 reduces vibration."),
-    ("29", "4. State space (eq. 29)", "x2', x4' from the motor equations; x6', x8' are link "
-     "minus motor accelerations, with q1'' = −D⁻¹(C + G + K[x5, x7])."),
     ("31", "5. Running cost (eq. 31)", "Effort r1 u1² + r2 u2² plus the state weights."),
     ("32", "6. Hamiltonian (eq. 32)", "H = L + ψᵀ f, with ψ = (x9 … x16)."),
 ]
@@ -67,59 +61,133 @@ NOTES = {
     16: "misses the terms from C depending on the speeds",
 }
 
-
-def show_row(title: str, latex: str, key: str) -> None:
-    head, sep, formula = title.partition(": ")
-    if sep and ("\\" in formula or "_" in formula):
-        st.markdown(f"**{head}:** ${formula}$")
-    else:
-        st.markdown(f"**{title}**")
-    if len(latex) > _LONG and not show_long:
-        st.caption(f"A long expression ({len(latex):,} characters of LaTeX): turn on "
-                   f"'Show the {n_long} long expressions' above, or copy it from the LaTeX "
-                   f"source below.")
-    else:
-        st.latex(export.aligned(latex, _WIDTH))
-
-
-def latex_block(latex_rows, key: str) -> None:
-    with st.expander("LaTeX source of this step (copy)"):
-        st.code("\n\n".join(latex for _, _, latex in latex_rows), language=None)
-
-
 by_eq = {}
 for row in rows:
     by_eq.setdefault(row[0], []).append(row)
 
 
+def lazy_expander(label: str, key: str):
+    """An expander whose content is computed and sent only while it is open."""
+    box = st.expander(label, key=f"fj.derivation.{key}", on_change="rerun")
+    return box, box.open
+
+
+def show_title(title: str) -> None:
+    head, sep, formula = title.partition(": ")
+    if sep and ("\\" in formula or "_" in formula):
+        st.markdown(f"**{head}:** ${formula}$")
+    else:
+        st.markdown(f"**{title}**")
+
+
+def show_row(title: str, latex: str, draw_long: bool = False) -> None:
+    show_title(title)
+    if len(latex) > _LONG and not draw_long:
+        st.caption(f"A long expression ({len(latex):,} characters of LaTeX): open "
+                   f"'Long expressions of this step' below, or copy it from the LaTeX source.")
+    else:
+        st.latex(export.aligned(latex, _WIDTH))
+
+
+def aligned_block(lines) -> str:
+    """Several displayed lines, left-aligned, long ones broken at top-level + and −."""
+    out = []
+    for line in lines:
+        out += [("&" if i == 0 else r"&\quad ") + part
+                for i, part in enumerate(export.latex_lines(line, _WIDTH))]
+    return r"\begin{aligned}" + r"\\ ".join(out) + r"\end{aligned}"
+
+
+def named_block(named_rows) -> None:
+    """The named quantities: what each is (one line each), then their definitions in one block."""
+    if not named_rows:
+        return
+    st.markdown("**Named quantities**  \n" + "  \n".join(
+        f"${formula}$: {head[0].lower() + head[1:]}" for head, _, formula in
+        (title.partition(": ") for _, title, _ in named_rows)))
+    st.latex(aligned_block(latex for _, _, latex in named_rows))
+
+
+def long_block(step_rows, key: str, label: str = "Long expressions of this step") -> None:
+    long_rows = [r for r in step_rows if len(r[2]) > _LONG]
+    if not long_rows:
+        return
+    box, is_open = lazy_expander(f"{label} ({len(long_rows)}; drawing takes the browser a few "
+                                 "seconds)", f"long.{key}")
+    with box:
+        if is_open:
+            for _, title, latex in long_rows:
+                show_row(title, latex, draw_long=True)
+
+
+def source_block(step_rows, key: str) -> None:
+    box, is_open = lazy_expander("LaTeX source of this step (copy)", f"src.{key}")
+    with box:
+        if is_open:
+            st.code("\n\n".join(latex for _, _, latex in step_rows), language=None)
+
+
+def expanded_block(step_rows, key: str, what: str) -> None:
+    box, is_open = lazy_expander(f"Fully expanded {what}: every named quantity substituted, as "
+                                 "sympy derives it and the solver's code is generated from it "
+                                 f"(longest {max(len(r[2]) for r in step_rows):,} characters of "
+                                 "LaTeX; drawing takes the browser a few seconds)",
+                                 f"expanded.{key}")
+    with box:
+        if is_open:
+            for _, title, latex in step_rows:
+                show_row(title, latex, draw_long=True)
+
+
 def plain_step(eq: str, heading: str, intro: str) -> None:
     st.header(heading)
     st.markdown(intro)
-    for i, (_, title, latex) in enumerate(by_eq.get(eq, [])):
-        show_row(title, latex, f"{eq}.{i}")
-    latex_block(by_eq.get(eq, []), eq)
+    step_rows = by_eq.get(eq, [])
+    for _, title, latex in step_rows:
+        show_row(title, latex)
+    long_block(step_rows, eq)
+    source_block(step_rows, eq)
+
+
+def state_step() -> None:
+    st.header("4. State space (eq. 29)")
+    st.markdown("x2', x4' from the motor equations; x6', x8' are link minus motor "
+                "accelerations, with q1'' = −D⁻¹(C + G + K[x5, x7]).")
+    named, compact, expanded = (by_eq.get(k, []) for k in ("29-named", "29", "29-expanded"))
+    named_block(named)
+    st.markdown("**State equations**")
+    st.latex(aligned_block(latex for _, _, latex in compact))
+    expanded_block(expanded, "29", "state equations")
+    source_block(named + compact + expanded, "29")
 
 
 def costate_step() -> None:
     st.header("7. Costate equations: exact (ψ' = −∂H/∂x, eq. 14) and as printed (eq. 33)")
     n_diff = sum(differs.values())
     st.markdown(
-        "For each costate: eq. 33 as printed, then the exact equation, −∂H/∂x of the full "
-        f"Hamiltonian. **{n_diff} of 8 lines differ** "
+        "For each costate: eq. 33 as printed, the exact equation (−∂H/∂x of the full "
+        "Hamiltonian, the one the solver uses) and their difference, the terms the printed line "
+        f"leaves out. **{n_diff} of 8 lines differ** "
         f"{'with gravity' if gravity else 'in the horizontal plane'} (a line differs when "
-        "sympy finds exact − printed ≠ 0). The solver uses the exact ones.")
-    exact = by_eq.get("33-exact", [])
-    printed = by_eq.get("33-printed", [])
-    for (_, t_exact, l_exact), (_, t_printed, l_printed) in zip(exact, printed):
-        index = int(t_exact.split()[1][1:])
+        "sympy finds exact − printed ≠ 0). Written with r = D q1'' + C + G at fixed link "
+        "accelerations, each exact line is −w x − (kinematic costate) − (motor spring) "
+        "+ μᵀ ∂r/∂x (+ k μ for the deflections), because ∂q1''/∂x = −D⁻¹ ∂r/∂x.")
+    named_block(by_eq.get("33-named", []))
+    kinds = ("33-printed", "33-exact", "33-omitted")
+    labels = (r"\text{eq. 33 as printed:}", r"\text{exact:}", r"\text{difference:}")
+    for i, lines in enumerate(zip(*(by_eq.get(k, []) for k in kinds))):
+        index = 9 + i
         st.subheader(f"x{index}' (costate of x{index - 8})")
         if differs.get(index):
             st.warning(f"**differs** — the printed line {NOTES[index]}.")
         else:
             st.success("**same** — the printed line agrees with the exact one.")
-        show_row("Printed (eq. 33)", l_printed, f"33p.{index}")
-        show_row("Exact", l_exact, f"33e.{index}")
-    latex_block(exact + printed, "33")
+        st.latex(aligned_block(f"{label}\\quad {latex}" for label, (_, _, latex)
+                               in zip(labels, lines)))
+    expanded = by_eq.get("33-expanded", [])
+    expanded_block(expanded, "33", "exact costate equations")
+    source_block(by_eq.get("33-named", []) + [r for k in kinds for r in by_eq.get(k, [])]
+                 + expanded, "33")
 
 
 def control_step() -> None:
@@ -130,13 +198,16 @@ def control_step() -> None:
         "a DC motor acts on the **motor** speed x2, x4 (eq. 36 prints the deflection rates "
         "x6, x8, a misprint).")
     tail = [r for eq in ("34", "36", "22", "35") for r in by_eq.get(eq, [])]
-    for i, (_, title, latex) in enumerate(tail):
-        show_row(title, latex, f"tail.{i}")
-    latex_block(tail, "tail")
+    for _, title, latex in tail:
+        show_row(title, latex)
+    source_block(tail, "tail")
 
 
 STEPS = {heading: (lambda eq=eq, heading=heading, intro=intro: plain_step(eq, heading, intro))
-         for eq, heading, intro in SECTIONS}
+         for eq, heading, intro in SECTIONS[:3]}
+STEPS["4. State space (eq. 29)"] = state_step
+STEPS.update({heading: (lambda eq=eq, heading=heading, intro=intro: plain_step(eq, heading, intro))
+              for eq, heading, intro in SECTIONS[3:]})
 STEPS["7. Costates (eq. 33)"] = costate_step
 STEPS["8. Control (eqs. 34–36)"] = control_step
 STEPS["9. Rigid arm"] = lambda: plain_step(
