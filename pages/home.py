@@ -76,13 +76,18 @@ two figures (11.3 and 11.1 kg) come from where its search stopped converging.
 
 st.subheader("How to cite")
 st.markdown("The method and the cases:")
-st.code(
+CITATION = (
     'M. Salehi, A. Nikoobin, "Optimal trajectory planning of flexible joint manipulator:\n'
     'maximum load carrying capacity – minimum vibration".\n'
     "Predecessor: M. H. Korayem, A. Nikoobin, Int. J. Adv. Manuf. Technol. 37 (2008) 1045–1060.\n"
-    "Joint model: M. W. Spong, \"Modeling and control of elastic joint robots\", J. Dyn. Syst. Meas. Control 109 (1987).",
-    language=None,
+    "Joint model: M. W. Spong, \"Modeling and control of elastic joint robots\", J. Dyn. Syst. Meas. Control 109 (1987)."
 )
+st.markdown("> " + "  \n> ".join(ui.md(line) for line in CITATION.splitlines()))
+# the copyable block is drawn only when opened: a code block costs a first paint ~0.3 s
+citation = st.expander("Citation as plain text (copy)", key="fj.home.citation", on_change="rerun")
+with citation:
+    if citation.open:
+        st.code(CITATION, language=None)
 st.markdown("This software: *Flexjoint — optimal trajectories of a two-link flexible-joint "
             "arm (a reproduction of Salehi & Nikoobin)*, with the version you used and the "
             "scenario file (download it from the *Scenario and presets* panel).")
