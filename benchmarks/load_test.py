@@ -311,6 +311,9 @@ async def run_session(s: Session, browser, base: str, gates: dict, deadline: flo
     origin = counters["origin"]
     left_ms = lambda: max(1000.0, (deadline - time.monotonic()) * 1000.0)  # noqa: E731
     context = await browser.new_context(viewport={"width": 1280, "height": 900})
+    # every browser action may take until the overall deadline (not Playwright's 30 s default):
+    # a slow browser on a busy machine shows in the times to result, not as a failed session
+    context.set_default_timeout(left_ms())
     try:
         page = await context.new_page()
         s.started = True
@@ -331,7 +334,7 @@ async def run_session(s: Session, browser, base: str, gates: dict, deadline: flo
         async with gates["work"]:
             s.mark("solve clicked", origin)
             t0 = time.monotonic()
-            await button.click()
+            await button.click(timeout=left_ms())
             value = await metric_value(page, SOLVED_METRIC, left_ms())
             s.solve_time = time.monotonic() - t0
             await check_no_exception(page)
