@@ -16,6 +16,10 @@
    figures come from the caches); the wall time of each rerun is recorded.
 
 Prints the median (and max) per page.  Targets (issue 4): first paint ≤ 2 s, rerun ≤ 0.3 s.
+
+With ``--floor`` a second server serves a page with a title and one line of text only, measured
+in the same rounds: the part of the time no page can save (Streamlit's own frontend loading,
+compiling and connecting), which on a shared, busy machine is itself most of the budget.
 """
 from __future__ import annotations
 
@@ -43,6 +47,9 @@ PAGES = {
     "stiffness": "Each stiffness is a maximum-payload search",
 }
 TARGET_PAINT, TARGET_RERUN = 2.0, 0.3
+#: the reference page of ``--floor`` and the text its last element shows
+FLOOR_APP = 'import streamlit as st\nst.title("Floor")\nst.markdown("end of the floor page")\n'
+FLOOR = "floor"
 
 
 def free_port() -> int:
@@ -51,13 +58,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(presets: str) -> tuple[subprocess.Popen, str]:
+def start_server(presets: str, root: Path = ROOT) -> tuple[subprocess.Popen, str]:
+    """``streamlit run app.py`` in ``root`` on a free localhost port; returns (process, URL)."""
     port = free_port()
     env = dict(os.environ, FLEXJOINT_USER_PRESETS=presets)
     proc = subprocess.Popen(
         [sys.executable, "-m", "streamlit", "run", "app.py", "--server.headless", "true",
          "--server.port", str(port), "--server.address", "127.0.0.1"],
-        cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{port}"
     deadline = time.time() + 60
     while time.time() < deadline:
@@ -89,10 +97,17 @@ def _open(page, url: str, path: str, marker: str) -> tuple[float, float]:
     return title, time.perf_counter() - t0
 
 
-def paint_times(url: str, repeat: int) -> dict[str, dict[str, tuple[list[float], list[float]]]]:
-    """mode -> page -> (times to the title, times to the page's last element)."""
+def paint_times(url: str, repeat: int, floor_url: str | None = None
+                ) -> dict[str, dict[str, tuple[list[float], list[float]]]]:
+    """mode -> page -> (times to the title, times to the page's last element); with
+    ``floor_url`` also the reference page (key :data:`FLOOR`) in the first two modes."""
     from playwright.sync_api import sync_playwright
     out = {mode: {p: ([], []) for p in PAGES} for mode in MODES.values()}
+    targets = [(url, path, marker) for path, marker in PAGES.items()]
+    if floor_url:
+        targets.append((floor_url, FLOOR, "end of the floor page"))
+        for mode in ("cold", "tab"):
+            out[mode][FLOOR] = ([], [])
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         # warm-up: every page once, then a single solve (kernels, derivation, workers)
@@ -104,15 +119,18 @@ def paint_times(url: str, repeat: int) -> dict[str, dict[str, tuple[list[float],
         page.wait_for_selector(f"text={PAGES['single_solve']}", timeout=60_000)
         page.get_by_role("button", name="Solve", exact=True).click()
         page.wait_for_selector(".vega-embed canvas, .vega-embed svg", timeout=180_000)
+        if floor_url:
+            _open(page, floor_url, "", "end of the floor page")
         for _ in range(repeat):
-            for path, marker in PAGES.items():
+            for base, path, marker in targets:
+                where = "" if path == FLOOR else path
                 cold = browser.new_context(viewport={"width": 1400, "height": 1000})
-                t, c = _open(cold.new_page(), url, path, marker)
+                t, c = _open(cold.new_page(), base, where, marker)
                 cold.close()
                 out["cold"][path][0].append(t)
                 out["cold"][path][1].append(c)
                 tab = ctx.new_page()
-                t, c = _open(tab, url, path, marker)
+                t, c = _open(tab, base, where, marker)
                 tab.close()
                 out["tab"][path][0].append(t)
                 out["tab"][path][1].append(c)
@@ -172,6 +190,8 @@ def report_paint(mode: str, times: dict[str, tuple[list[float], list[float]]]) -
     for path, (title, complete) in times.items():
         med = statistics.median(complete)
         flag = "ok" if med <= TARGET_PAINT else "SLOW"
+        if path == FLOOR:
+            flag = "(reference: title and one line of text)"
         print(f"  {path or 'home':<14} {statistics.median(title):>10.3f} {med:>13.3f} "
               f"{max(complete):>13.3f}  {flag}")
 
@@ -179,17 +199,25 @@ def report_paint(mode: str, times: dict[str, tuple[list[float], list[float]]]) -
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=5, help="samples per page (default 5)")
+    parser.add_argument("--floor", action="store_true",
+                        help="also measure a page with a title and one line (the floor)")
     args = parser.parse_args()
     if not Path(CHROMIUM).exists():
         raise SystemExit(f"{CHROMIUM} is missing: install Debian's chromium")
-    with tempfile.TemporaryDirectory() as presets:
+    with tempfile.TemporaryDirectory() as presets, tempfile.TemporaryDirectory() as floor_dir:
         os.environ["FLEXJOINT_USER_PRESETS"] = presets
         proc, url = start_server(presets)
+        floor = None
         try:
-            paint = paint_times(url, args.repeat)
+            if args.floor:
+                (Path(floor_dir) / "app.py").write_text(FLOOR_APP, encoding="utf-8")
+                floor = start_server(presets, Path(floor_dir))
+            paint = paint_times(url, args.repeat, floor[1] if floor else None)
         finally:
-            proc.terminate()
-            proc.wait(timeout=30)
+            for server in (proc, floor[0] if floor else None):
+                if server is not None:
+                    server.terminate()
+                    server.wait(timeout=30)
         rerun = rerun_times(args.repeat)
     print(f"warm server; {args.repeat} samples per page; 'title' = the page's title shown, "
           "'complete' = its last element shown (LaTeX drawn)")
