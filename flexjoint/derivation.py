@@ -379,10 +379,10 @@ class CompactForm:
         return expr
 
     def used(self, exprs, sub=None) -> tuple:
-        """The definitions ``exprs`` need (directly or through other names), in order;
-        ``sub`` (e.g. ``{g: 0}``) is applied to the definitions first."""
+        """The definitions the sympy expressions ``exprs`` need (directly or through other
+        names), in order; ``sub`` (e.g. ``{g: 0}``) is applied to the definitions first."""
         sub = sub or {}
-        need = set().union(*(sp.sympify(e).free_symbols for e in exprs))
+        need = set().union(*(e.free_symbols for e in exprs))
         keep = []
         for named in reversed(self.definitions):
             if named.symbol in need:
@@ -395,12 +395,11 @@ def compact_form(der: Derivation) -> CompactForm:
     """The compact form of ``der`` (see :class:`CompactForm`); symbolic only, takes milliseconds."""
     p, x, u = der.params, der.x, der.u
     X = list(der.x) + list(der.psi)  # X[i] is the paper's x_{i+1}
-    S = lambda name: sp.Symbol(name, real=True)  # noqa: E731 - short local constructor
-    a = [S(f"a_{i}") for i in range(1, 6)]
-    th1, th3, om1, om3 = S("theta_1"), S("theta_3"), S("thetadot_1"), S("thetadot_3")
-    d11, d12, d22, det, P = S("d_11"), S("d_12"), S("d_22"), S("Delta"), S("P")
-    h1, h2, acc1, acc3, mu1, mu2 = (S("h_1"), S("h_2"), S("thetaddot_1"), S("thetaddot_3"),
-                                    S("mu_1"), S("mu_2"))
+    a = sp.symbols("a_1:6", real=True)
+    th1, th3, om1, om3 = sp.symbols("theta_1 theta_3 thetadot_1 thetadot_3", real=True)
+    d11, d12, d22, det, P = sp.symbols("d_11 d_12 d_22 Delta P", real=True)
+    h1, h2, acc1, acc3, mu1, mu2 = sp.symbols("h_1 h_2 thetaddot_1 thetaddot_3 mu_1 mu_2",
+                                              real=True)
     D, C, G = _paper_terms(a, p["g"], th1, th3, om1, om3)
     spring = (p["k1"] * x[4], p["k2"] * x[6])
     words = {
