@@ -275,7 +275,9 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
     out = [_TEX_PREAMBLE % {"title": "Flexjoint: model derivation", "intro": intro}]
     section = None
     for eq, title, latex in rows:
-        name = _SECTION_NAMES.get("33-exact" if eq.startswith("33") else eq, f"Equation {eq}")
+        # "29-named", "29-expanded" (compact and expanded forms) belong to their equation's section
+        key = "33-exact" if eq.startswith("33") else eq.split("-")[0] if eq.split("-")[0] in _SECTION_NAMES else eq
+        name = _SECTION_NAMES.get(key, f"Equation {eq}")
         if name != section:
             out.append(f"\\section*{{{tex_text(name)}}}\n")
             section = name

@@ -108,6 +108,13 @@ def test_derivation_tex_is_a_complete_document():
     assert tex.count("{") == tex.count("}")
 
 
+def test_derivation_tex_files_compact_and_expanded_rows_under_their_equation(derivation):
+    rows = derivation.equations(gravity=False, bounds="speed")
+    assert {"29-named", "29-expanded"} <= {eq for eq, _, _ in rows}
+    tex = export.derivation_tex(rows, gravity=False, bounds="speed")
+    assert "Equation 29" not in tex and tex.count(r"\section*{State space (eq. 29)}") == 1
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("pdflatex") is None, reason="pdflatex is not installed")
 def test_derivation_tex_compiles(tmp_path, derivation):
