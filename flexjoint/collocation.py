@@ -147,6 +147,10 @@ class _System:
         ya, pa = self.split(z[:, :1])
         out = self.bc_jac(ya[:, 0], z[:n, -1], pa)
         dya, dyb = np.asarray(out[0], float), np.asarray(out[1], float)
+        if np.any(dyb[self.rows_a] != 0) or np.any(dya[self.rows_b] != 0):
+            # the split was read from the first Jacobian; a condition that later couples both ends
+            # cannot be represented in the band
+            raise ValueError("boundary conditions are not separated at this point")
         Ba = np.zeros((n + self.k, m))
         Bb = np.zeros((n + self.k, m))
         Ba[:, :n] = dya

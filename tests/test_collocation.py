@@ -212,3 +212,18 @@ def test_payload_parameter_with_gravity_matches_solve_bvp(monkeypatch):
         if a.converged:
             assert a.payload == pytest.approx(b.payload, rel=1e-7)
             assert a.nodes == b.nodes
+
+
+def test_conditions_that_couple_the_ends_later_are_refused():
+    """A split read from the first Jacobian must hold at every iterate, or the band would drop terms."""
+    fun, bc, jac, _ = _linear()
+
+    def bc_jac(ya, yb):
+        a, b = np.zeros((2, 2)), np.zeros((2, 2))
+        a[0, 0], b[1, 0] = 1.0, 1.0
+        b[0, 1] = ya[1]  # zero at the start guess (y = 0), not after the first step
+        return a, b
+
+    x = np.linspace(0, np.pi / 2, 4)
+    with pytest.raises(ValueError, match="not separated"):
+        C.solve_banded_bvp(fun, bc, x, np.zeros((2, x.size)), fun_jac=jac, bc_jac=bc_jac, tol=1e-8)
