@@ -117,15 +117,14 @@ class _System:
         bc = self.bc(z)
         na = self.na
         res = np.concatenate([bc[:na], col.ravel(order="F"), bc[na:]])
-        return res, col, bc, z_mid, F_mid
+        return res, col, bc, z_mid, F, F_mid
 
     def _node_jac(self, x, z):
         """∂F/∂z at the points ``x``: (points, m, m)."""
         y, p = self.split(z)
-        out = self.fun_jac(x, y, p)
-        df_dy, df_dp = out if self.k else (out, None)
         if not self.k:
-            return np.ascontiguousarray(np.moveaxis(np.asarray(df_dy, float), 2, 0))
+            return np.ascontiguousarray(np.moveaxis(np.asarray(self.fun_jac(x, y, p), float), 2, 0))
+        df_dy, df_dp = self.fun_jac(x, y, p)
         J = np.zeros((x.size, self.m, self.m))
         J[:, : self.n, : self.n] = np.moveaxis(np.asarray(df_dy, float), 2, 0)
         J[:, : self.n, self.n:] = np.moveaxis(np.asarray(df_dp, float), 2, 0)
@@ -179,7 +178,7 @@ def _newton(S: _System, z, bvp_tol, bc_tol):
     """scipy's ``solve_newton`` with the banded system (same constants, same acceptance rules)."""
     tol_r = 2 / 3 * S.h * 5e-2 * bvp_tol
     max_njev, max_iter, sigma, tau, n_trial = 4, 8, 0.2, 0.5, 4
-    res, col, bc, z_mid, F_mid = S.residual(z)
+    res, col, bc, z_mid, _, F_mid = S.residual(z)
     njev, singular, recompute = 0, False, True
     LU = step = cost = None
     for _ in range(max_iter):
@@ -194,7 +193,7 @@ def _newton(S: _System, z, bvp_tol, bc_tol):
         alpha = 1.0
         for trial in range(n_trial + 1):
             z_new = z - alpha * step
-            res, col, bc, z_mid, F_mid = S.residual(z_new)
+            res, col, bc, z_mid, _, F_mid = S.residual(z_new)
             step_new = S.step(LU, res)
             cost_new = float(np.vdot(step_new, step_new))
             if cost_new < (1 - 2 * alpha * sigma) * cost:
@@ -263,8 +262,7 @@ def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_no
         S = _System(fun_p, bc_p, jac_p, bcj_p, n, k, rows[0], rows[1], x)
         z, singular = _newton(S, z, tol, bc_tol)
         iteration += 1
-        _, col, bcr, _, F_mid = S.residual(z)
-        F = S.f(x, z)
+        _, col, bcr, _, F, F_mid = S.residual(z)
         sol = create_spline(z, F, x, S.h)
         rms = _rms_residuals(S, sol, col, F_mid)
         max_bc = float(np.max(np.abs(bcr)))

@@ -67,6 +67,16 @@ class _Printer(NumPyPrinter):
         return super()._print_Pow(expr, rational=rational)
 
 
+def _preamble(pr, name: str, args: list[tuple[str, list]], params: list, reps) -> list[str]:
+    """Source lines shared by both printers: signature, unpacking of ``p`` and the arguments, CSE."""
+    lines = [f"def {name}({', '.join(a for a, _ in args)}, p):"]
+    lines.append(f"    ({', '.join(str(s) for s in params)},) = p")
+    for a, syms in args:
+        lines.append(f"    {', '.join(str(s) for s in syms)}, = {a}")
+    lines.extend(f"    {s} = {pr.doprint(e)}" for s, e in reps)
+    return lines
+
+
 def generate_source(name: str, args: list[tuple[str, list]], outputs: list[tuple[tuple, list]],
                     params: list) -> str:
     """Print a vectorised NumPy function computing several sympy arrays with shared CSE.
@@ -85,13 +95,8 @@ def generate_source(name: str, args: list[tuple[str, list]], outputs: list[tuple
     flat = [e for _, exprs in outputs for e in exprs]
     nz = [i for i, e in enumerate(flat) if e != 0]
     reps, reduced = sp.cse([flat[i] for i in nz], symbols=sp.numbered_symbols("_c"))
-    lines = [f"def {name}({', '.join(a for a, _ in args)}, p):"]
-    lines.append(f"    ({', '.join(str(s) for s in params)},) = p")
-    for a, syms in args:
-        lines.append(f"    {', '.join(str(s) for s in syms)}, = {a}")
-    lines.append(f"    _m = {args[0][0]}.shape[-1]")
-    for s, e in reps:
-        lines.append(f"    {s} = {pr.doprint(e)}")
+    lines = _preamble(pr, name, args, params, reps)
+    lines.insert(len(args) + 2, f"    _m = {args[0][0]}.shape[-1]")
     offset = 0
     where = {i: r for i, r in zip(nz, reduced)}
     outs = []
@@ -114,12 +119,7 @@ def generate_scalar_source(name: str, args: list[tuple[str, list]], exprs: list,
     """
     pr = PythonCodePrinter({"fully_qualified_modules": True, "allow_unknown_functions": False})
     reps, reduced = sp.cse(list(exprs), symbols=sp.numbered_symbols("_c"))
-    lines = [f"def {name}({', '.join(a for a, _ in args)}, p):"]
-    lines.append(f"    ({', '.join(str(s) for s in params)},) = p")
-    for a, syms in args:
-        lines.append(f"    {', '.join(str(s) for s in syms)}, = {a}")
-    for s, e in reps:
-        lines.append(f"    {s} = {pr.doprint(e)}")
+    lines = _preamble(pr, name, args, params, reps)
     lines.append(f"    return ({', '.join(pr.doprint(e) for e in reduced)},)")
     return "\n".join(lines) + "\n"
 

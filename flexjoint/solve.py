@@ -69,6 +69,14 @@ class ControlLaw:
     u11: np.ndarray | None = None
     u12: np.ndarray | None = None
 
+    def ramp_line(self, side, tf):
+        """Coefficients ``(a, b)`` (each (2,)) of the ``side`` ramp's straight line ``u = a + b t``."""
+        t1, t2 = self.ramp, tf - self.ramp
+        if side == "start":
+            return self.u0, (self.u11 - self.u0) / t1
+        slope = (self.uf - self.u12) / (tf - t2)
+        return self.u12 - slope * t2, slope
+
     def ramp_torque(self, t, tf, side=None):
         """Prescribed ramp torques (2, len(t)) of eq. 24; NaN where the optimal law applies.
 
@@ -82,8 +90,9 @@ class ControlLaw:
         t1, t2 = self.ramp, tf - self.ramp
         a = (t < t1) if side is None else np.full(t.shape, side == "start")
         b = (t > t2) if side is None else np.full(t.shape, side == "end")
-        out[:, a] = self.u0[:, None] + (self.u11 - self.u0)[:, None] * (t[a] / t1)
-        out[:, b] = self.u12[:, None] + (self.uf - self.u12)[:, None] * ((t[b] - t2) / (tf - t2))
+        for mask, which in ((a, "start"), (b, "end")):
+            c0, c1 = self.ramp_line(which, tf)
+            out[:, mask] = c0[:, None] + c1[:, None] * t[mask]
         return out
 
 
@@ -390,13 +399,9 @@ class _Problem:
 def _ramp_ivp(prob: _Problem, Y_start, t_span):
     """Integrate all 16 unknowns over a ramp with the prescribed torque (eq. 24), dense output."""
     side = "start" if min(t_span) <= 0.0 else "end"
-    law, tf, p, rhs = prob.law, prob.tf, prob.p, prob.K.rhs_scalar
-    t1, t2 = law.ramp, tf - law.ramp
+    p, rhs = prob.p, prob.K.rhs_scalar
     # the ramp's straight line u(t) = a + b t, as Python floats (this runs thousands of times)
-    if side == "start":
-        a, b = law.u0, (law.u11 - law.u0) / t1
-    else:
-        a, b = law.u12 - (law.uf - law.u12) * t2 / (tf - t2), (law.uf - law.u12) / (tf - t2)
+    a, b = prob.law.ramp_line(side, prob.tf)
     a0, a1, b0, b1 = float(a[0]), float(a[1]), float(b[0]), float(b[1])
 
     def f(t, y):
@@ -573,8 +578,7 @@ def _check_overrides(scenario, payload, stiffness):
     if payload is not None:
         values["payload.mass"] = payload
     if stiffness is not None:
-        values["arm.k"] = stiffness if isinstance(stiffness, (str, bytes)) else (
-            list(stiffness) if np.iterable(stiffness) else stiffness)
+        values["arm.k"] = stiffness
     if values:
         scenario.with_values(values)
 

@@ -6,9 +6,20 @@ again.  Each fixture documents what it returns.
 """
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import pytest
 
 from flexjoint.presets import load_preset
+
+
+def pytest_sessionstart(session):
+    """In CI the browser tests must run: a missing Chromium fails the run instead of skipping them
+    (``scripts/test.sh`` installs Debian's package; only a local run may skip)."""
+    if os.environ.get("CI") and not Path("/usr/bin/chromium").exists():
+        raise pytest.UsageError("CI: /usr/bin/chromium is missing, the browser tests would be skipped "
+                                "(install Debian's chromium: apt-get install -y chromium)")
 
 
 @pytest.fixture(scope="session")

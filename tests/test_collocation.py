@@ -62,7 +62,7 @@ def test_band_matrix_is_scipys_global_jacobian_reordered():
     rows = C.separated_rows(*mathieu_bc_jac(y[:, 0], y[:, -1], p)[:2])
     S = C._System(mathieu_fun, mathieu_bc, mathieu_jac, mathieu_bc_jac, n, k, *rows, x)
     z = np.vstack([y, np.full((1, N), p[0])])
-    _, _, _, z_mid, _ = S.residual(z)
+    _, _, _, z_mid, _, _ = S.residual(z)
     band = S.jacobian(z, z_mid)
     M = S.M
     dense = np.zeros((M, M))

@@ -50,15 +50,18 @@ def test_monitor_lowers_only_a_browser_session_group(tmp_path):
     import subprocess
 
     lt = load_test_module()
-    if not Path("/proc/self/autogroup").exists():
-        pytest.skip("no autogroup scheduler in this kernel")
+    autogroup = Path("/proc/self/autogroup").exists()
     own = subprocess.Popen(["sleep", "30"], start_new_session=True)
     same = subprocess.Popen(["sleep", "30"])
     try:
-        before = Path(f"/proc/{same.pid}/autogroup").read_text()
+        before = Path(f"/proc/{same.pid}/autogroup").read_text() if autogroup else None
         mon = lt.Monitor(os.getpid(), browser_nice=7)
         for proc in (own, same):
             mon.lower_group(lt.psutil.Process(proc.pid))
+        if not autogroup:
+            # a kernel without the autogroup scheduler: nothing to lower, and no error
+            assert mon.groups_lowered == set()
+            return
         assert Path(f"/proc/{own.pid}/autogroup").read_text().split()[-1] == "7"
         assert mon.groups_lowered == {own.pid}
         assert Path(f"/proc/{same.pid}/autogroup").read_text() == before
