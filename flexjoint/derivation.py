@@ -29,8 +29,9 @@ from functools import lru_cache
 
 import sympy as sp
 
-__all__ = ["PARAM_NAMES", "Derivation", "Named", "CompactForm", "derive", "hand_model",
-           "compact_form", "costate_differences", "derivation_steps", "tex_rows"]
+__all__ = ["PARAM_NAMES", "Derivation", "Named", "CompactForm", "RigidCompactForm", "derive",
+           "hand_model", "compact_form", "rigid_compact_form", "costate_differences",
+           "derivation_steps", "tex_rows"]
 
 #: Order of the flat parameter vector every generated kernel takes (see :func:`kernels.param_vector`).
 PARAM_NAMES = (
@@ -65,7 +66,8 @@ class Derivation:
     printed_eq33 : Matrix (8,1), the costate equations as printed in the paper.
     u_star : Matrix (2,1), unconstrained optimal control from ``∂H/∂u = 0`` (eq. 34).
     u_upper, u_lower : dict bound kind ("constant", "speed") → Matrix (2,1) (eqs. 22, 36).
-    rigid : dict of the rigid arm's ``x``, ``psi``, ``D``, ``f``, ``L``, ``H``, ``costate_rhs``, ``u_star``.
+    rigid : dict of the rigid arm's ``x``, ``psi``, ``D``, ``f``, ``L``, ``H``, ``costate_rhs``, ``u_star``
+        and ``compact`` (:class:`RigidCompactForm`).
     compact : :class:`CompactForm` of ``f``, ``costate_rhs`` and ``printed_eq33``.
     """
 
@@ -271,6 +273,7 @@ def derive() -> Derivation:
         "rigid": maximum_payload_problem(p, der.rigid["x"], der.rigid["psi"], der.rigid["u"], der.rigid["f"], (1, 3)),
     }
     der.compact = compact_form(der)
+    der.rigid["compact"] = rigid_compact_form(der)
     return der
 
 
@@ -341,8 +344,32 @@ class Named:
     group: str = "state"
 
 
+class _NamedForm:
+    """Expressions written in named quantities (``definitions``, a tuple of :class:`Named`)."""
+
+    definitions: tuple
+
+    def expand(self, expr):
+        """``expr`` (expression or Matrix) with every named quantity replaced by its definition."""
+        for named in reversed(self.definitions):
+            expr = expr.xreplace({named.symbol: named.definition})
+        return expr
+
+    def used(self, exprs, sub=None) -> tuple:
+        """The definitions the sympy expressions ``exprs`` need (directly or through other
+        names), in order; ``sub`` (e.g. ``{g: 0}``) is applied to the definitions first."""
+        sub = sub or {}
+        need = set().union(*(e.free_symbols for e in exprs))
+        keep = []
+        for named in reversed(self.definitions):
+            if named.symbol in need:
+                keep.append(named)
+                need |= named.definition.subs(sub).free_symbols
+        return tuple(reversed(keep))
+
+
 @dataclass
-class CompactForm:
+class CompactForm(_NamedForm):
     """The state space (eq. 29) and the exact costate equations in named quantities.
 
     Attributes
@@ -372,23 +399,28 @@ class CompactForm:
     printed_eq33: sp.Matrix
     omitted: sp.Matrix
 
-    def expand(self, expr):
-        """``expr`` (expression or Matrix) with every named quantity replaced by its definition."""
-        for named in reversed(self.definitions):
-            expr = expr.xreplace({named.symbol: named.definition})
-        return expr
 
-    def used(self, exprs, sub=None) -> tuple:
-        """The definitions the sympy expressions ``exprs`` need (directly or through other
-        names), in order; ``sub`` (e.g. ``{g: 0}``) is applied to the definitions first."""
-        sub = sub or {}
-        need = set().union(*(e.free_symbols for e in exprs))
-        keep = []
-        for named in reversed(self.definitions):
-            if named.symbol in need:
-                keep.append(named)
-                need |= named.definition.subs(sub).free_symbols
-        return tuple(reversed(keep))
+@dataclass
+class RigidCompactForm(_NamedForm):
+    """The rigid arm's state equations and optimal control in named quantities.
+
+    Attributes
+    ----------
+    definitions : tuple of :class:`Named`: the inertia constants a1 … a5 (as for the flexible
+        arm), the entries m11, m12, m22 of M = D + J (the motor inertias added to the links),
+        Δ = det M, the velocity and gravity torques h = C + G, and (control only)
+        ν = M⁻¹ [y6, y8].
+    M : Matrix (2,2) of the names m11, m12, m22.
+    f : Matrix (4,1), ``y' = f`` with y = (θ1, θ1', θ3, θ3'): θ'' = M⁻¹ (U − h).
+    u_star : Matrix (2,1), the unconstrained optimal control ``u = −R⁻¹ ν`` (∂H/∂u = 0).
+
+    :meth:`expand` gives ``Derivation.rigid["D"]``, ``["f"]`` and ``["u_star"]`` exactly (tested).
+    """
+
+    definitions: tuple
+    M: sp.Matrix
+    f: sp.Matrix
+    u_star: sp.Matrix
 
 
 def compact_form(der: Derivation) -> CompactForm:
@@ -454,6 +486,39 @@ def compact_form(der: Derivation) -> CompactForm:
                        omitted=exact - printed_mu)
 
 
+def rigid_compact_form(der: Derivation) -> RigidCompactForm:
+    """The compact form of the rigid arm (see :class:`RigidCompactForm`); symbolic only."""
+    p, r = der.params, der.rigid
+    y, lam, u = r["x"], r["psi"], r["u"]
+    a = sp.symbols("a_1:6", real=True)
+    m11, m12, m22, det = sp.symbols("m_11 m_12 m_22 Delta", real=True)
+    h1, h2, nu1, nu2 = sp.symbols("h_1 h_2 nu_1 nu_2", real=True)
+    D, C, G = _paper_terms(a, p["g"], y[0], y[2], y[1], y[3])
+    words = {
+        "a": "Inertia constants of the links and the payload (eqs. 27–28)",
+        "m": "Entries of M = D + J (the motor inertias add to the links)",
+        "det": "Determinant of M",
+        "h": "Velocity and gravity torques, h = C + G",
+        "nu": "The speed costates y6, y8 through the inverse of M",
+    }
+    definitions = (
+        *(Named(ai, ei, words["a"]) for ai, ei in zip(a, _inertia_constants(p))),
+        Named(m11, D[0, 0] + p["J1"], words["m"]),
+        Named(m12, D[0, 1], words["m"]),
+        Named(m22, D[1, 1] + p["J2"], words["m"]),
+        Named(det, m11 * m22 - m12 ** 2, words["det"]),
+        Named(h1, C[0] + G[0], words["h"]),
+        Named(h2, C[1] + G[1], words["h"]),
+        Named(nu1, (m22 * lam[1] - m12 * lam[3]) / det, words["nu"], "costate"),
+        Named(nu2, (m11 * lam[3] - m12 * lam[1]) / det, words["nu"], "costate"),
+    )
+    e1, e2 = u[0] - h1, u[1] - h2
+    f = sp.Matrix([y[1], (m22 * e1 - m12 * e2) / det, y[3], (m11 * e2 - m12 * e1) / det])
+    u_star = sp.Matrix([-nu1 / p["r1"], -nu2 / p["r2"]])
+    return RigidCompactForm(definitions=definitions, M=sp.Matrix([[m11, m12], [m12, m22]]),
+                            f=f, u_star=u_star)
+
+
 @lru_cache(maxsize=2)
 def costate_differences(gravity: bool) -> dict[int, bool]:
     """Costate number 9..16 -> whether the exact ``−∂H/∂x`` differs from the printed eq. 33.
@@ -487,13 +552,14 @@ def costate_differences(gravity: bool) -> dict[int, bool]:
 
 #: Row kinds of :func:`derivation_steps` that belong to the section of an equation number
 #: (for :func:`tex_rows`).
-_TEX_SECTION = {"29-named": "29", "29-expanded": "29"}
+_TEX_SECTION = {"29-named": "29", "29-expanded": "29", "rigid-named": "rigid",
+                "rigid-expanded": "rigid"}
 
 
 def tex_rows(rows):
     """Derivation rows for :func:`flexjoint.export.derivation_tex`: the named quantities and
-    the expanded state equations go into the section of eq. 29 (the costate kinds all start
-    with "33" and stay in the costate section)."""
+    the expanded state equations go into the section of eq. 29, the rigid arm's into its own
+    (the costate kinds all start with "33" and stay in the costate section)."""
     return [(_TEX_SECTION.get(eq, eq), title, latex) for eq, title, latex in rows]
 
 
@@ -558,9 +624,18 @@ def derivation_steps(der: Derivation, gravity: bool = True, bounds: str = "speed
                  r"U^+ = " + lx(up) + r",\quad U^- = " + lx(lo)))
     rows.append(("35", "Saturated control law",
                  r"U_i = \min\left(U_i^+, \max\left(U_i^-, u_i\right)\right)"))
-    r = der.rigid
-    rows.append(("rigid", "Rigid arm (k → ∞): (D + J)\\ddot q + C + G = U", r"M = " + lx(r["D"])))
+    r, rc = der.rigid, der.rigid["compact"]
+    f_r, u_r, M_r = (m.subs(sub) for m in (rc.f, rc.u_star, rc.M))
+    rows.append(("rigid", "Rigid arm (k → ∞): (D + J)\\ddot q + C + G = U",
+                 r"M = " + lx(M_r)))
+    rows += _named_rows(rc.used(list(M_r) + list(f_r) + list(u_r), sub), "rigid-named", lx)
     for i in range(4):
-        rows.append(("rigid", f"Rigid state equation y{i + 1}", rf"\dot y_{{{i + 1}}} = " + lx(r["f"][i])))
-    rows.append(("rigid", "Rigid optimal control", r"u = " + lx(r["u_star"])))
+        rows.append(("rigid", f"Rigid state equation y{i + 1}", rf"\dot y_{{{i + 1}}} = " + lx(f_r[i])))
+    rows.append(("rigid", "Rigid optimal control, ∂H/∂u = 0",
+                 r"u_1 = " + lx(u_r[0]) + r",\quad u_2 = " + lx(u_r[1])))
+    rows.append(("rigid-expanded", "Rigid arm: M = D + J, expanded", r"M = " + lx(r["D"])))
+    for i in range(4):
+        rows.append(("rigid-expanded", f"Rigid state equation y{i + 1}, expanded",
+                     rf"\dot y_{{{i + 1}}} = " + lx(r["f"][i])))
+    rows.append(("rigid-expanded", "Rigid optimal control, expanded", r"u = " + lx(r["u_star"])))
     return rows

@@ -11,8 +11,9 @@ st.markdown(
     "Every equation below is derived by **sympy** from the energies of the arm — none is "
     "copied from the paper. The numbers are the paper's (Salehi & Nikoobin). The numerical "
     "solver runs on code generated from exactly these expressions. Symbols: link angles "
-    "θ1, θ3 (θ3 relative to link 1), motor angles θ2, θ4; states x1 … x8 (eq. 26), "
-    "costates x9 … x16. The state space and the costate equations are written, as a paper "
+    "$\\theta_1, \\theta_3$ ($\\theta_3$ relative to link 1), motor angles "
+    "$\\theta_2, \\theta_4$; states $x_1 \\dots x_8$ (eq. 26), costates "
+    "$x_9 \\dots x_{16}$. The state space and the costate equations are written, as a paper "
     "would, in a few named quantities (d11, d12, d22, Δ, …); their fully expanded forms are "
     "one click away in each step and in the .tex file.")
 
@@ -210,11 +211,28 @@ STEPS.update({heading: (lambda eq=eq, heading=heading, intro=intro: plain_step(e
               for eq, heading, intro in SECTIONS[3:]})
 STEPS["7. Costates (eq. 33)"] = costate_step
 STEPS["8. Control (eqs. 34–36)"] = control_step
-STEPS["9. Rigid arm"] = lambda: plain_step(
-    "rigid", "9. The rigid arm (stiffness → ∞)",
-    "Motor and link turn together (q1 = q2) and the motor inertia adds to the links: "
-    "(D + J) q'' + C + G = U, 4 states y1 … y4 = θ1, θ1', θ3, θ3'. It is the reference of the "
-    "stiffness study.")
+
+
+def rigid_step() -> None:
+    st.header("9. The rigid arm (stiffness → ∞)")
+    st.markdown("Motor and link turn together (q1 = q2) and the motor inertia adds to the links: "
+                "(D + J) q'' + C + G = U, 4 states y1 … y4 = θ1, θ1', θ3, θ3' and their "
+                "costates y5 … y8. It is the reference of the stiffness study.")
+    rigid = by_eq.get("rigid", [])
+    show_row(*rigid[0][1:])
+    named_block(by_eq.get("rigid-named", []))
+    states = [r for r in rigid if r[1].startswith("Rigid state equation")]
+    st.markdown("**State equations**")
+    st.latex(aligned_block(latex for _, _, latex in states))
+    for _, title, latex in rigid[1:]:
+        if (_, title, latex) not in states:
+            show_row(title, latex)
+    expanded = by_eq.get("rigid-expanded", [])
+    expanded_block(expanded, "rigid", "rigid arm")
+    source_block(rigid + by_eq.get("rigid-named", []) + expanded, "rigid")
+
+
+STEPS["9. Rigid arm"] = rigid_step
 ALL = "All steps"
 
 step = st.radio("Step", [*STEPS, ALL], horizontal=True, key="fj.derivation.step",

@@ -131,3 +131,52 @@ def test_costate_differences_horizontal_and_with_gravity(derivation):
     assert costate_differences(False) == {9: False, 10: True, 11: True, 12: True, 13: False,
                                           14: True, 15: True, 16: True}
     assert costate_differences(True) == {i: True for i in range(9, 17)}
+
+
+# --- the rigid arm ----------------------------------------------------------------------------
+def _rigid_point(der, seed: int):
+    """As :func:`_exact_point`, for the rigid arm's states y1..y4, costates y5..y8, torques."""
+    rng = random.Random(seed)
+    r = der.rigid
+    values = {sym: sp.Rational(rng.randint(1, 40), rng.randint(1, 17)) for sym in der.params.values()}
+    for sym in list(r["x"]) + list(r["psi"]) + list(r["u"]):
+        values[sym] = sp.Rational(rng.randint(-40, 40), rng.randint(1, 17))
+    unit = {}
+    for sym in r["x"]:
+        t = sp.Rational(rng.randint(-30, 30), rng.randint(1, 13))
+        unit[sym] = ((1 - t ** 2) + 2 * t * sp.I) / (1 + t ** 2)
+    return values, unit
+
+
+def test_rigid_compact_form_expands_to_the_derived_rigid_arm(derivation):
+    """M = D + J, the state equations and the optimal control of the rigid arm in named
+    quantities give the derived expressions exactly; a wrong term would be caught."""
+    der, rc = derivation, derivation.rigid["compact"]
+    names = {n.symbol for n in rc.definitions}
+    seen = set()
+    for named in rc.definitions:  # every definition uses only earlier names
+        assert not (named.definition.free_symbols & (names - seen)), named.symbol
+        seen.add(named.symbol)
+    pairs = [(rc.M, der.rigid["D"]), (rc.f, der.rigid["f"]), (rc.u_star, der.rigid["u_star"])]
+    for seed in SEEDS:
+        point = _rigid_point(der, seed)
+        for compact, full in pairs:
+            expanded = rc.expand(compact)
+            assert not (expanded.free_symbols & names)
+            for c, e in zip(expanded, full):
+                assert _value(c, point) == _value(e, point), (compact, seed)
+    # the check can fail: the motor inertia of the wrong joint in m22 changes the value
+    wrong = rc.expand(rc.f).xreplace({der.params["J2"]: der.params["J1"]})
+    point = _rigid_point(der, SEEDS[0])
+    assert _value(wrong[1], point) != _value(der.rigid["f"][1], point)
+
+
+def test_rigid_rows_are_short_and_keep_the_expanded_forms(derivation):
+    rows = derivation.equations(gravity=False, bounds="speed")
+    rigid = [(eq, tex) for eq, _, tex in rows if eq == "rigid"]
+    assert len(rigid) == 6 and max(len(t) for _, t in rigid) < 300
+    named = " ".join(tex for eq, _, tex in rows if eq == "rigid-named")
+    for name in ("m_{11}", "m_{12}", "m_{22}", r"\Delta", r"\nu_{1}", "J_{1}"):
+        assert name in named
+    expanded = [tex for eq, _, tex in rows if eq == "rigid-expanded"]
+    assert len(expanded) == 6 and max(len(t) for t in expanded) > 1000
