@@ -21,10 +21,10 @@ _LONG = 1200  # characters of LaTeX above which an expression is drawn only on r
 _WIDTH = 300  # characters of LaTeX per displayed line (KaTeX scrolls sideways beyond)
 
 c1, c2 = st.columns(2)
-gravity = c1.toggle("Include gravity (vertical plane)", value=False,
-                    key="fj.derivation.gravity",
-                    help="The paper's cases are all in the horizontal plane (g = 0); with "
-                         "gravity the G terms and the static torques appear.")
+gravity = c1.radio("Plane of motion", [False, True], horizontal=True, key="fj.derivation.gravity",
+                   format_func=lambda g: "vertical (with gravity)" if g else "horizontal (g = 0)",
+                   help="The paper's cases are all in the horizontal plane (g = 0); with "
+                        "gravity the G terms and the static torques appear.")
 bounds = c2.radio("Torque bounds", ["speed", "constant"], horizontal=True,
                   format_func=lambda k: "speed–torque line (eq. 36)" if k == "speed"
                   else "constant ±τs (eq. 22)")

@@ -75,7 +75,7 @@ def test_derivation_page_steps_through_and_marks_the_printed_costate_lines():
     assert len(at.code) == 1 and "d_{11}" in at.code[0].value
     tex = [d for d in at.get("download_button") if d.label.startswith("Download the whole")]
     assert tex
-    at.toggle(key="fj.derivation.gravity").set_value(True).run()  # gravity: x9 and x13 miss the ∂G/∂x terms too
+    at.radio(key="fj.derivation.gravity").set_value(True).run()  # gravity: x9 and x13 miss the ∂G/∂x terms too
     assert not at.exception
     assert len([w for w in at.warning if "differs" in w.value]) == 8
 
