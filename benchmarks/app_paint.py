@@ -9,8 +9,9 @@
    ``--repeat`` samples each: a new browser profile (nothing cached: the worst case, a
    student's very first visit), a new tab of the same browser (HTTP cache warm, a new
    Streamlit session), and in-app navigation by the sidebar links (same session).  Recorded
-   are the times to the page's title and to its last element (the script has run to the
-   end and the browser shows everything, LaTeX included).
+   are the times to the page's title, to its last element (the script has run to the end
+   and the browser shows the page, LaTeX included), and to everything: that and the
+   sidebar's preset picker.
 3. Cached rerun: for each page, ``streamlit.testing.v1.AppTest`` runs the app, then reruns
    it ``--repeat`` times with nothing changed (the single-solve page after a Solve, so its
    figures come from the caches); the wall time of each rerun is recorded.
@@ -88,26 +89,35 @@ MODES = {
 }
 
 
-def _open(page, url: str, path: str, marker: str) -> tuple[float, float]:
+#: the sidebar's preset picker (on every page; the floor page has no sidebar)
+SIDEBAR = '[data-testid="stSidebar"] [data-testid="stSelectbox"]'
+
+
+def _open(page, url: str, path: str, marker: str, sidebar: bool = True) -> tuple[float, float, float]:
+    """Times to the title, to the page's last element, and to everything (sidebar included)."""
     t0 = time.perf_counter()
     page.goto(f"{url}/{path}")
     page.wait_for_selector("h1", timeout=60_000)
     title = time.perf_counter() - t0
     page.wait_for_selector(f"text={marker}", timeout=60_000)
-    return title, time.perf_counter() - t0
+    content = time.perf_counter() - t0
+    if sidebar:
+        page.wait_for_selector(SIDEBAR, timeout=60_000)
+    return title, content, time.perf_counter() - t0
 
 
 def paint_times(url: str, repeat: int, floor_url: str | None = None
-                ) -> dict[str, dict[str, tuple[list[float], list[float]]]]:
-    """mode -> page -> (times to the title, times to the page's last element); with
-    ``floor_url`` also the reference page (key :data:`FLOOR`) in the first two modes."""
+                ) -> dict[str, dict[str, tuple[list[float], list[float], list[float]]]]:
+    """mode -> page -> (times to the title, to the page's last element, to everything with
+    the sidebar); with ``floor_url`` also the reference page (key :data:`FLOOR`) in the first
+    two modes."""
     from playwright.sync_api import sync_playwright
-    out = {mode: {p: ([], []) for p in PAGES} for mode in MODES.values()}
+    out = {mode: {p: ([], [], []) for p in PAGES} for mode in MODES.values()}
     targets = [(url, path, marker) for path, marker in PAGES.items()]
     if floor_url:
         targets.append((floor_url, FLOOR, "end of the floor page"))
         for mode in ("cold", "tab"):
-            out[mode][FLOOR] = ([], [])
+            out[mode][FLOOR] = ([], [], [])
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         # warm-up: every page once, then a single solve (kernels, derivation, workers)
@@ -120,20 +130,20 @@ def paint_times(url: str, repeat: int, floor_url: str | None = None
         page.get_by_role("button", name="Solve", exact=True).click()
         page.wait_for_selector(".vega-embed canvas, .vega-embed svg", timeout=180_000)
         if floor_url:
-            _open(page, floor_url, "", "end of the floor page")
+            _open(page, floor_url, "", "end of the floor page", sidebar=False)
         for _ in range(repeat):
             for base, path, marker in targets:
                 where = "" if path == FLOOR else path
                 cold = browser.new_context(viewport={"width": 1400, "height": 1000})
-                t, c = _open(cold.new_page(), base, where, marker)
+                times = _open(cold.new_page(), base, where, marker, sidebar=path != FLOOR)
                 cold.close()
-                out["cold"][path][0].append(t)
-                out["cold"][path][1].append(c)
+                for i, v in enumerate(times):
+                    out["cold"][path][i].append(v)
                 tab = ctx.new_page()
-                t, c = _open(tab, base, where, marker)
+                times = _open(tab, base, where, marker, sidebar=path != FLOOR)
                 tab.close()
-                out["tab"][path][0].append(t)
-                out["tab"][path][1].append(c)
+                for i, v in enumerate(times):
+                    out["tab"][path][i].append(v)
         # in-app navigation: one session walks the sidebar links
         page.goto(f"{url}/")
         page.wait_for_selector(f"text={PAGES['']}", timeout=60_000)
@@ -147,6 +157,8 @@ def paint_times(url: str, repeat: int, floor_url: str | None = None
                 out["nav"][path][0].append(time.perf_counter() - t0)
                 page.wait_for_selector(f"text={PAGES[path]}", timeout=60_000)
                 out["nav"][path][1].append(time.perf_counter() - t0)
+                page.wait_for_selector(SIDEBAR, timeout=60_000)
+                out["nav"][path][2].append(time.perf_counter() - t0)
         ctx.close()
         browser.close()
     return out
@@ -183,17 +195,17 @@ def report(title: str, times: dict[str, list[float]], target: float) -> None:
         print(f"  {path or 'home':<14} {med:>10.3f} {max(samples):>9.3f}  {flag}")
 
 
-def report_paint(mode: str, times: dict[str, tuple[list[float], list[float]]]) -> None:
+def report_paint(mode: str, times: dict[str, tuple[list[float], list[float], list[float]]]) -> None:
     print(f"\nFirst paint — {mode}")
-    print(f"  {'page':<14} {'title (s)':>10} {'complete (s)':>13} {'max complete':>13}"
-          f"  target ≤ {TARGET_PAINT:g} s")
-    for path, (title, complete) in times.items():
+    print(f"  {'page':<14} {'title (s)':>10} {'content (s)':>12} {'complete (s)':>13} "
+          f"{'max complete':>13}  target ≤ {TARGET_PAINT:g} s")
+    for path, (title, content, complete) in times.items():
         med = statistics.median(complete)
         flag = "ok" if med <= TARGET_PAINT else "SLOW"
         if path == FLOOR:
             flag = "(reference: title and one line of text)"
-        print(f"  {path or 'home':<14} {statistics.median(title):>10.3f} {med:>13.3f} "
-              f"{max(complete):>13.3f}  {flag}")
+        print(f"  {path or 'home':<14} {statistics.median(title):>10.3f} "
+              f"{statistics.median(content):>12.3f} {med:>13.3f} {max(complete):>13.3f}  {flag}")
 
 
 def main() -> None:
@@ -220,7 +232,8 @@ def main() -> None:
                     server.wait(timeout=30)
         rerun = rerun_times(args.repeat)
     print(f"warm server; {args.repeat} samples per page; 'title' = the page's title shown, "
-          "'complete' = its last element shown (LaTeX drawn)")
+          "'content' = its last element shown (LaTeX drawn), 'complete' = that and the "
+          "sidebar's preset picker")
     for mode, key in MODES.items():
         report_paint(mode, paint[key])
     report("Cached rerun with AppTest (nothing changed)", rerun, TARGET_RERUN)
