@@ -4,7 +4,8 @@ Robust (A) and direct (B, IPOPT on a 100-interval transcription) are run alterna
 process for each weighting; the script prints the payloads found (beside the paper's 11.3 / 11.1 kg),
 the median times and the median pairwise ratio B/A. The paper's algorithm (Fig. 3) is timed once
 per weighting (it is slow by nature: every failed payload runs the BVP up to the mesh cap).
-Then the stiffness study (8 stiffness values + the rigid arm, 2 worker processes) is timed once.
+Then the stiffness study (8 stiffness values + the rigid arm, 2 worker processes) is timed once,
+and each of its maxima is checked (untimed) by the direct method on 200 intervals.
 
     python benchmarks/payload_speed.py [--repeats 5] [--skip-paper] [--skip-study]
 """
@@ -14,6 +15,7 @@ import argparse
 import statistics
 import time
 
+from flexjoint.direct import max_payload_direct
 from flexjoint.kernels import kernels
 from flexjoint.payload import PAPER_RESULTS, max_payload
 from flexjoint.presets import load_preset
@@ -63,8 +65,12 @@ def main(argv=None):
         print(f"stiffness study: {len(st.points)} stiffness values + rigid in {ts:.2f} s (2 worker processes)")
         print(f"  rigid arm maximum: {st.rigid_max_payload:.4f} kg")
         for p in st.points:
+            # the second method at every point (not timed): IPOPT on 200 intervals, enough for the
+            # joint vibration up to k = 1e5 (see direct.vibration_steps)
+            d = max_payload_direct(sc.replace(k=(p.stiffness, p.stiffness)), intervals=200)
             print(f"  k = {p.stiffness:9.1f} N·m/rad: max payload {p.max_payload:.4f} kg "
-                  f"({p.max_payload / st.rigid_max_payload - 1:+.2%} vs rigid), peak |x5| at "
+                  f"({p.max_payload / st.rigid_max_payload - 1:+.2%} vs rigid; direct {d.payload:.4f} kg, "
+                  f"{p.max_payload / d.payload - 1:+.3%}), peak |x5| at "
                   f"{st.payload:g} kg {p.peak_deflection[0]:.2e} rad, RMS vibration {p.vibration_rms:.2e}")
 
 

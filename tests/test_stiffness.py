@@ -48,6 +48,22 @@ def test_study_physics_is_sensible(study):
         assert lo <= p.max_payload <= hi
 
 
+def test_study_maxima_agree_with_the_direct_method(study, preset):
+    """The study's curve is checked point by point by the second method: IPOPT on a
+    200-interval transcription finds the same maximum within 0.3 % at k = 500 (where the soft
+    arm carries more than the rigid one) and at k = 5000 (near the dip of the curve)."""
+    from flexjoint.direct import max_payload_direct
+
+    s, _ = study
+    sc = preset("stiffness_study")
+    for p in s.points:
+        d = max_payload_direct(sc.replace(k=(p.stiffness, p.stiffness)), intervals=200)
+        assert d.success, d.message
+        assert abs(p.max_payload - d.payload) <= 3e-3 * d.payload, (p.stiffness, p.max_payload, d.payload)
+    soft = s.points[0]
+    assert soft.stiffness == 500.0 and soft.max_payload > s.rigid_max_payload  # spring energy helps
+
+
 def test_study_table_has_one_row_per_point(study):
     s, _ = study
     table = s.table()
