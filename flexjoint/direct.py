@@ -73,6 +73,8 @@ __all__ = [
     "DirectResult",
     "max_payload_direct",
     "feasible_direct",
+    "optimal_direct",
+    "running_cost",
     "SCHEMES",
     "INFEASIBLE_AT_ZERO",
     "arm_terms",
@@ -196,6 +198,12 @@ def dynamics_expr(ca, x, u, mp, arm):
     return ca.vertcat(x[1], x2dot, x[3], x4dot, x[5], q1dd_1 - x2dot, x[7], q1dd_2 - x4dot)
 
 
+def running_cost(ca, X, U, r, w):
+    """The paper's running cost L = ½ (uᵀ R u + xᵀ W x) (eq. 31) at every column of X (8, m),
+    U (2, m); r = (r1, r2), w = (w1 … w8) in state order. Returns a (1, m) row."""
+    return 0.5 * (ca.mtimes(ca.transpose(r), U ** 2) + ca.mtimes(ca.transpose(w), X ** 2))
+
+
 @functools.lru_cache(maxsize=1)
 def _dynamics_function():
     """casadi Function f(x (8), u (2), mp, arm (13)) -> x' (8)."""
@@ -236,7 +244,9 @@ def _scales(scenario, mp_guess):
 #   p[17]    tf                        p[18:20] start link angles (θ1, θ3)   p[20:22] end
 #   p[22:30] s_x                       p[30:32] s_u                          p[32]    s_mp
 #   p[33]    weight of −mp/s_mp        p[34]    weight of the effort ∫(u/τs)² dt / tf
-_NP = 35
+#   p[35]    weight of the paper's cost ½∫(uᵀRu + xᵀWx) dt (eq. 31)
+#   p[36:38] R = (r1, r2)              p[38:46] W = (w1 … w8) in state order x1..x8
+_NP = 46
 
 
 @dataclass(frozen=True)
@@ -266,7 +276,8 @@ def _transcription(scheme, N, bounds, tol, max_iter):
     arm, tau, om, tf = p[0:13], p[13:15], p[15:17], p[17]
     q_start, q_end = p[18:20], p[20:22]
     s_x, s_u, s_mp = p[22:30], p[30:32], p[32]
-    w_payload, w_effort = p[33], p[34]
+    w_payload, w_effort, w_paper = p[33], p[34], p[35]
+    r_w, x_w = p[36:38], p[38:46]
 
     # unpack the flat vector (layout in the module docstring)
     i = 1
@@ -294,6 +305,8 @@ def _transcription(scheme, N, bounds, tol, max_iter):
         defect = X[:, 1:] - X[:, :-1] - h / 2 * (F[:, :-1] + F[:, 1:])
         add(defect * inv_sx_N, 0.0, 0.0)
         effort = ca.sum1(ca.sum2((Us[:, :-1] ** 2 + Us[:, 1:] ** 2) / 2)) / N
+        L = running_cost(ca, X, U, r_w, x_w)
+        paper = h * (ca.sum2(L) - (L[0] + L[N]) / 2)
     else:
         Xc = ca.repmat(s_x, 1, N) * Xcs
         Uc = ca.repmat(s_u, 1, N) * Ucs
@@ -303,6 +316,8 @@ def _transcription(scheme, N, bounds, tol, max_iter):
         add(mid * inv_sx_N, 0.0, 0.0)
         add(simpson * inv_sx_N, 0.0, 0.0)
         effort = ca.sum1(ca.sum2((Us[:, :-1] ** 2 + 4 * Ucs ** 2 + Us[:, 1:] ** 2) / 6)) / N
+        L, Lc = running_cost(ca, X, U, r_w, x_w), running_cost(ca, Xc, Uc, r_w, x_w)
+        paper = h / 6 * (ca.sum2(L[:, :-1] + L[:, 1:]) + 4 * ca.sum2(Lc))
 
     # rest states at both ends (eq. 37); with g > 0 the spring holds the static deflection
     # x5 = −G1/k1, x7 = −G2/k2 at this payload, so the motor angle = link angle − deflection
@@ -324,7 +339,7 @@ def _transcription(scheme, N, bounds, tol, max_iter):
             add(Uk[1, :] / tau[1] + Xk[3, :] / om[1], -1.0, 1.0)
 
     g_all = ca.vertcat(*rows)
-    objective = -w_payload * z[0] + w_effort * effort
+    objective = -w_payload * z[0] + w_effort * effort + w_paper * paper
     opts = {
                 "print_time": False,
         "ipopt.print_level": 0,
@@ -377,6 +392,9 @@ class DirectResult:
         Torque bounds at the nodes (eq. 11 / eq. 36).
     x_mid, u_mid : ndarray, shape (8, N) and (2, N), or None
         Hermite–Simpson midpoint states and torques (None for the trapezoidal scheme).
+    cost : float
+        The paper's running cost ½∫(uᵀRu + xᵀWx) dt (eq. 31) of the trajectory, by the
+        scheme's own quadrature (Simpson for Hermite–Simpson, trapezoidal otherwise).
     scenario : Scenario
         The scenario solved (payload field unchanged).
     """
@@ -398,6 +416,7 @@ class DirectResult:
     u_upper: np.ndarray = field(repr=False)
     x_mid: np.ndarray | None = field(repr=False, default=None)
     u_mid: np.ndarray | None = field(repr=False, default=None)
+    cost: float = float("nan")
     scenario: object = field(repr=False, default=None)
 
     @property
@@ -531,7 +550,8 @@ def _rigid_torque(scenario, q, qd, qdd, mp):
 
 
 def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, max_iter, tol):
-    """One NLP solve. mode "max": maximise mp; mode "feasible": mp fixed, min effort."""
+    """One NLP solve. mode "max": maximise mp; "feasible": mp fixed, min effort ∫(u/τs)²;
+    "paper": mp fixed, min the paper's cost ½∫(uᵀRu + xᵀWx) dt."""
     _check_options(scheme, intervals)
     if scenario.bounds not in ("constant", "speed"):
         raise ValueError(f"scenario.bounds = {scenario.bounds!r} is not allowed: "
@@ -540,7 +560,7 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     N = int(intervals)
     tr = _transcription(scheme, N, scenario.bounds, float(tol), int(max_iter))
 
-    if mode == "feasible":
+    if mode in ("feasible", "paper"):
         mp_guess = float(payload)
     elif payload_guess is not None:
         mp_guess = float(payload_guess)
@@ -550,9 +570,10 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
         mp_guess = float(scenario.payload)
     s_x, s_u, s_mp = _scales(scenario, mp_guess)
     q0, qf = scenario.start_joints(), scenario.end_joints()
-    weights = (1.0, _TIE_BREAK) if mode == "max" else (0.0, 1.0)
+    weights = {"max": (1.0, _TIE_BREAK, 0.0), "feasible": (0.0, 1.0, 0.0),
+               "paper": (0.0, 0.0, 1.0)}[mode]
     p = np.concatenate([_arm_vector(scenario), scenario.tau_s, scenario.omega_s, [scenario.tf],
-                        q0, qf, s_x, s_u, [s_mp], weights])
+                        q0, qf, s_x, s_u, [s_mp], weights, scenario.R, scenario.state_weights])
 
     z0 = _initial_guess(scenario, scheme, N, s_x, s_u, s_mp, mp_guess, warm)
     lbz = np.full(tr.n_z, -np.inf)
@@ -565,7 +586,7 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     if scenario.bounds == "constant":  # eq. 11 with ±τs: |u/τs| ≤ 1
         for sl in u_slices:
             lbz[sl], ubz[sl] = -1.0, 1.0
-    if mode == "feasible":
+    if mode in ("feasible", "paper"):
         lbz[0] = ubz[0] = z0[0]
     else:
         lbz[0] = 0.0
@@ -585,12 +606,19 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     lo, hi = torque_bounds(scenario, X)
     defects = np.abs(interval_defects(scenario, scheme, t, X, U, Uc, max(mp, 0.0)))
     status = str(stats.get("return_status", "unknown"))
+    r_w, x_w = np.asarray(scenario.R, float), np.asarray(scenario.state_weights, float)
+    L = 0.5 * (r_w @ U ** 2 + x_w @ X ** 2)
+    h = scenario.tf / N
+    if scheme == "hermite-simpson":
+        cost = h / 6 * float(np.sum(L[:-1] + L[1:]) + 4 * np.sum(0.5 * (r_w @ Uc ** 2 + x_w @ Xc ** 2)))
+    else:
+        cost = h * float(np.sum(L) - (L[0] + L[-1]) / 2)
     return dict(
         status=status, solved=status in _SOLVED, infeasible=status in _INFEASIBLE,
         payload=mp, t=t, x=X, u=U, intervals=N, scheme=scheme,
         iterations=int(stats.get("iter_count", 0)), wall_time=wall,
         max_defect=float(defects.max()), defect_by_state=defects.max(axis=1),
-        u_lower=lo, u_upper=hi, x_mid=Xc, u_mid=Uc, scenario=scenario,
+        u_lower=lo, u_upper=hi, x_mid=Xc, u_mid=Uc, cost=cost, scenario=scenario,
     )
 
 
@@ -622,6 +650,36 @@ def feasible_direct(scenario, payload, *, intervals=100, scheme="hermite-simpson
                f"between the two points in tf = {scenario.tf:g} s (IPOPT: {r['status']})")
     else:
         msg = f"the solver did not converge (IPOPT: {r['status']}); feasibility is undecided"
+    return _result(r, r["solved"], msg)
+
+
+def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=None,
+                   max_iter=3000, tol=1e-8):
+    """The paper's optimal motion by direct transcription: the second method for
+    :func:`flexjoint.solve.solve`.
+
+    Minimises the paper's running cost ½∫(uᵀRu + xᵀWx) dt (eq. 31, with the scenario's R, W1,
+    W2) at the scenario's payload, subject to the dynamics (eq. 29), the rest states at both
+    ends (eq. 37) and the torque bounds — the same problem that ``solve`` answers through
+    Pontryagin's conditions, here without the costates.  The modified control law (eq. 24,
+    ``motion.ramp``) is not part of it: compare with ``solve(..., modified_law=False)``.
+
+    Returns
+    -------
+    DirectResult
+        ``success`` when IPOPT solved the NLP; ``cost`` is the minimum found.
+    """
+    r = _solve(scenario, mode="paper", payload=float(scenario.payload), intervals=intervals,
+               scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol)
+    r["payload"] = float(scenario.payload)
+    if r["solved"]:
+        msg = (f"optimal motion with {scenario.payload:g} kg: cost {r['cost']:.6g} "
+               f"({r['scheme']}, {r['intervals']} intervals, max defect {r['max_defect']:.1e})")
+    elif r["infeasible"]:
+        msg = (f"infeasible: no torque history within the bounds carries {scenario.payload:g} kg "
+               f"between the two points in tf = {scenario.tf:g} s (IPOPT: {r['status']})")
+    else:
+        msg = f"the solver did not converge (IPOPT: {r['status']})"
     return _result(r, r["solved"], msg)
 
 

@@ -236,3 +236,29 @@ def test_coarse_mesh_for_a_stiff_joint_is_said():
     assert 11.5 < r.payload < 12.5
     assert "use more intervals" in r.message
     assert "use more intervals" not in solved(CASE42A).message
+
+
+# -- the second method for the paper's figures (Figs. 5–8) -------------------------------------
+@pytest.mark.parametrize("name", ["case41a_least_effort", "case41b_least_vibration"])
+def test_optimal_direct_reproduces_the_indirect_solution(name):
+    """The paper's cost minimised by IPOPT on 200 Hermite–Simpson intervals gives the motion the
+    indirect method (Pontryagin + collocation) finds: torques within 1 % of their peak, every
+    state within 1 % of its peak, the cost within 0.1 % (case 4-1 without the eq. 24 ramps;
+    measured: 0.06 % / 0.7 % of the peak torque, states ≤ 0.22 %, cost −0.003 % / −0.02 %)."""
+    from flexjoint.direct import optimal_direct
+    from flexjoint.solve import solve
+
+    sc = load_preset(name).replace(ramp=0.0)
+    s = solve(sc)
+    d = optimal_direct(sc, intervals=200)
+    assert s.success and d.success, (s.message, d.message)
+    u = np.vstack([np.interp(d.t, s.t, row) for row in s.u])
+    x = np.vstack([np.interp(d.t, s.t, row) for row in s.x])
+    assert np.max(np.abs(u - d.u)) <= 0.01 * np.max(np.abs(s.u))
+    peaks = np.max(np.abs(s.x), axis=1)
+    assert np.all(np.max(np.abs(x - d.x), axis=1) <= 0.01 * peaks)
+    assert abs(d.cost - s.cost["total"]) <= 1e-3 * s.cost["total"]
+    # the weights matter: least vibration has the smaller deflection rate x6 (Fig. 6)
+    if name == "case41b_least_vibration":
+        effort = optimal_direct(load_preset("case41a_least_effort").replace(ramp=0.0), intervals=200)
+        assert np.max(np.abs(d.x[5])) < np.max(np.abs(effort.x[5]))

@@ -1,0 +1,52 @@
+"""The paper's optimal motions (case 4-1, Figs. 5–8) by two independent methods.
+
+The indirect method (``flexjoint.solve.solve``: Pontryagin's conditions, banded collocation)
+against the direct one (``flexjoint.direct.optimal_direct``: the same cost, dynamics, end states
+and torque bounds transcribed with Hermite–Simpson and solved by IPOPT), for least effort and
+least vibration, without the eq. 24 ramps, on 100, 200 and 400 intervals. Printed per run: the
+largest torque difference (N·m, and relative to the peak torque), the largest state difference
+relative to each state's peak (worst state), the two costs, and the wall times.
+
+    python benchmarks/second_method.py
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from flexjoint.direct import optimal_direct
+from flexjoint.kernels import kernels
+from flexjoint.presets import load_preset
+from flexjoint.solve import solve
+
+CASES = ("case41a_least_effort", "case41b_least_vibration")
+
+
+def main() -> None:
+    kernels()
+    for name in CASES:
+        sc = load_preset(name).replace(ramp=0.0)
+        t0 = time.perf_counter()
+        s = solve(sc)
+        t_ind = time.perf_counter() - t0
+        print(f"{name} (no ramps): indirect cost {s.cost['total']:.6f}, {s.nodes} nodes, "
+              f"{t_ind:.2f} s; {s.message}")
+        peaks = np.max(np.abs(s.x), axis=1)
+        for n in (100, 200, 400):
+            t0 = time.perf_counter()
+            d = optimal_direct(sc, intervals=n)
+            t_dir = time.perf_counter() - t0
+            u = np.vstack([np.interp(d.t, s.t, row) for row in s.u])
+            x = np.vstack([np.interp(d.t, s.t, row) for row in s.x])
+            du = float(np.max(np.abs(u - d.u)))
+            dx = np.max(np.abs(x - d.x), axis=1) / peaks
+            worst = int(np.argmax(dx))
+            print(f"  direct N = {n:3d}: cost {d.cost:.6f} ({d.cost / s.cost['total'] - 1:+.1e}); "
+                  f"max |Δu| {du:.4f} N·m ({du / np.max(np.abs(s.u)):.2%} of the peak); "
+                  f"max |Δx| / peak {dx[worst]:.1e} (x{worst + 1}); {d.iterations} IPOPT "
+                  f"iterations, {t_dir:.2f} s{'' if d.success else '; ' + d.message}")
+
+
+if __name__ == "__main__":
+    main()
