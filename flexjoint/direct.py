@@ -641,16 +641,10 @@ def feasible_direct(scenario, payload, *, intervals=100, scheme="hermite-simpson
         raise ValueError(f"payload = {payload!r} is not allowed: a payload must be ≥ 0 kg")
     r = _solve(scenario, mode="feasible", payload=float(payload), intervals=intervals,
                scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol)
-    r["payload"] = float(payload)
-    if r["solved"]:
-        msg = (f"feasible: the arm carries {payload:g} kg between the two points in "
-               f"tf = {scenario.tf:g} s within the torque bounds")
-    elif r["infeasible"]:
-        msg = (f"infeasible: no torque history within the bounds carries {payload:g} kg "
-               f"between the two points in tf = {scenario.tf:g} s (IPOPT: {r['status']})")
-    else:
-        msg = f"the solver did not converge (IPOPT: {r['status']}); feasibility is undecided"
-    return _result(r, r["solved"], msg)
+    return _fixed_payload_result(r, scenario, float(payload),
+                                 f"feasible: the arm carries {payload:g} kg between the two points "
+                                 f"in tf = {scenario.tf:g} s within the torque bounds",
+                                 "; feasibility is undecided")
 
 
 def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=None,
@@ -671,15 +665,23 @@ def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=No
     """
     r = _solve(scenario, mode="paper", payload=float(scenario.payload), intervals=intervals,
                scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol)
-    r["payload"] = float(scenario.payload)
+    return _fixed_payload_result(
+        r, scenario, float(scenario.payload),
+        f"optimal motion with {scenario.payload:g} kg: cost {r['cost']:.6g} ({r['scheme']}, "
+        f"{r['intervals']} intervals, max defect {r['max_defect']:.1e})", "")
+
+
+def _fixed_payload_result(r, scenario, payload, solved_text, undecided_suffix):
+    """DirectResult of a solve at a fixed payload: ``solved_text``, "infeasible: …", or
+    "the solver did not converge …" + ``undecided_suffix``."""
+    r["payload"] = payload
     if r["solved"]:
-        msg = (f"optimal motion with {scenario.payload:g} kg: cost {r['cost']:.6g} "
-               f"({r['scheme']}, {r['intervals']} intervals, max defect {r['max_defect']:.1e})")
+        msg = solved_text
     elif r["infeasible"]:
-        msg = (f"infeasible: no torque history within the bounds carries {scenario.payload:g} kg "
+        msg = (f"infeasible: no torque history within the bounds carries {payload:g} kg "
                f"between the two points in tf = {scenario.tf:g} s (IPOPT: {r['status']})")
     else:
-        msg = f"the solver did not converge (IPOPT: {r['status']})"
+        msg = f"the solver did not converge (IPOPT: {r['status']}){undecided_suffix}"
     return _result(r, r["solved"], msg)
 
 
