@@ -75,6 +75,7 @@ __all__ = [
     "feasible_direct",
     "optimal_direct",
     "running_cost",
+    "trajectory_difference",
     "SCHEMES",
     "INFEASIBLE_AT_ZERO",
     "arm_terms",
@@ -669,6 +670,28 @@ def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=No
         r, scenario, float(scenario.payload),
         f"optimal motion with {scenario.payload:g} kg: cost {r['cost']:.6g} ({r['scheme']}, "
         f"{r['intervals']} intervals, max defect {r['max_defect']:.1e})", "")
+
+
+def trajectory_difference(solution, result) -> dict:
+    """How far an indirect :class:`~flexjoint.solve.Solution` and a :class:`DirectResult` of
+    the same problem are apart, on the direct mesh (the indirect solution interpolated).
+
+    Returns a dict: ``cost_indirect``, ``cost_direct``, ``cost_rel`` (direct / indirect − 1),
+    ``torque_max`` (max |Δu|, N·m), ``torque_rel`` (that over the indirect peak torque),
+    ``state_rel`` (max over states of max |Δx_i| / max |x_i|) and ``state_worst`` ("x5" …).
+    """
+    t = result.t
+    u = np.vstack([np.interp(t, solution.t, row) for row in solution.u])
+    x = np.vstack([np.interp(t, solution.t, row) for row in solution.x])
+    peaks = np.maximum(np.max(np.abs(solution.x), axis=1), 1e-300)
+    state = np.max(np.abs(x - result.x), axis=1) / peaks
+    worst = int(np.argmax(state))
+    du = float(np.max(np.abs(u - result.u)))
+    cost = float(solution.cost["total"])
+    return {"cost_indirect": cost, "cost_direct": float(result.cost),
+            "cost_rel": float(result.cost) / cost - 1.0 if cost else float("nan"),
+            "torque_max": du, "torque_rel": du / float(np.max(np.abs(solution.u))),
+            "state_rel": float(state[worst]), "state_worst": f"x{worst + 1}"}
 
 
 def _fixed_payload_result(r, scenario, payload, solved_text, undecided_suffix):

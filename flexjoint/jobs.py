@@ -56,9 +56,9 @@ __all__ = ["JobRunner", "Job", "JobResult", "Progress", "KINDS", "DEFAULT_BUDGET
            "DONE", "FAILED", "CANCELLED", "TIMED_OUT"]
 
 #: Job kinds and the package function each runs.
-KINDS = ("solve", "max_payload", "stiffness")
+KINDS = ("solve", "max_payload", "stiffness", "direct_check")
 #: Seconds a job of each kind may take unless ``time_budget`` says otherwise.
-DEFAULT_BUDGETS = {"solve": 60.0, "max_payload": 300.0, "stiffness": 300.0}
+DEFAULT_BUDGETS = {"solve": 60.0, "max_payload": 300.0, "stiffness": 300.0, "direct_check": 120.0}
 
 #: ``JobResult.status`` values.
 DONE = "done"              # the package function returned; ``value`` is its result
@@ -220,13 +220,23 @@ def _run_stiffness(sc: Any, options: dict, budget: float, events: Any, stop: Cal
                                **options)
 
 
-_RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _run_stiffness}
+def _run_direct_check(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
+    from .direct import optimal_direct
+    # the paper's problem without the eq. 24 ramps (the direct transcription has no ramps)
+    return optimal_direct(sc.replace(ramp=0.0), **options)
+
+
+#: kinds that report no progress and share the solve lane (seconds, not minutes)
+_QUICK = ("solve", "direct_check")
+
+_RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _run_stiffness,
+            "direct_check": _run_direct_check}
 
 
 def _outcome(kind: str, value: Any, user_stop: bool) -> tuple[str, str]:
     """(status, message) of a result the package returned."""
-    if kind == "solve":
-        return (TIMED_OUT if value.status == 5 else DONE), value.message
+    if kind in ("solve", "direct_check"):
+        return (TIMED_OUT if getattr(value, "status", None) == 5 else DONE), value.message
     if kind == "max_payload":
         message = value.reason
         if value.cancelled and user_stop:
@@ -522,7 +532,7 @@ class JobRunner:
 
     # -- resources
     def _lane(self, kind: str) -> str:
-        return "search" if kind != "solve" and self.search_workers > 0 else "solve"
+        return "search" if kind not in _QUICK and self.search_workers > 0 else "solve"
 
     def _executor(self, lane: str = "solve") -> ProcessPoolExecutor:
         pool = self._pools.get(lane)
@@ -564,7 +574,8 @@ class JobRunner:
 
         Parameters
         ----------
-        kind : "solve", "max_payload" or "stiffness".
+        kind : "solve", "max_payload", "stiffness" or "direct_check" (the paper's problem by
+            direct transcription, :func:`flexjoint.direct.optimal_direct`).
         scenario_toml : the scenario as TOML text (e.g. ``presets.scenario_to_toml(sc)``).
         time_budget : seconds (default :data:`DEFAULT_BUDGETS` of the kind).
         owner : who asks (e.g. a session id), for :meth:`Job.cancel`.
@@ -599,7 +610,7 @@ class JobRunner:
 
     def _start(self, key: str, kind: str, scenario_toml: str, options: dict, budget: float) -> Job:
         events = cancel = None
-        if kind != "solve":
+        if kind not in _QUICK:
             try:
                 events, cancel = self._channels()
             except Exception:  # noqa: BLE001 - no manager: the job runs without progress or stop

@@ -739,6 +739,13 @@ def solve_many(scenarios: Mapping[str, Scenario]) -> dict[str, Solved]:
     return out
 
 
+def direct_check(sc: Scenario) -> Solved:
+    """The paper's problem of ``sc`` (no ramps) by direct transcription, on a worker
+    (:func:`flexjoint.direct.optimal_direct`, 200 intervals); identical scenarios are shared."""
+    res = runner().submit("direct_check", solve_key(sc), owner=_session_id(), intervals=200).result()
+    return Solved(res.value, res.status, res.message)
+
+
 #: What to try when a solve does not converge, by :data:`flexjoint.solve.STATUS_MESSAGES` status.
 HINTS = {
     1: "Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "

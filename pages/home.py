@@ -37,7 +37,7 @@ st.markdown(
 | page | what you see |
 |---|---|
 | **Model derivation** | The equations derived by sympy from the energies, step by step with the paper's numbers: eq. 2 → state variables (eq. 26) → state space (eq. 29) → Hamiltonian (eq. 32) → exact costate equations beside the printed eq. 33 → control law and bounds (eqs. 34–36) → the rigid arm. Download as a LaTeX file. |
-| **Single solve** | Edit payload, stiffness, weights, bounds, time and end points, press *Solve*, and get the paper's figures: deflections (Fig. 5), deflection rates (Fig. 6), motor speeds (Fig. 7), torques with their bounds (Fig. 8), link angles, the tip path, the costates and the arm itself with a time slider. Overlay least effort and least vibration. |
+| **Single solve** | Edit payload, stiffness, weights, bounds, time and end points, press *Solve*, and get the paper's figures: deflections (Fig. 5), deflection rates (Fig. 6), motor speeds (Fig. 7), torques with their bounds (Fig. 8), link angles, the tip path, the costates and the arm itself with a time slider. Overlay least effort and least vibration, and check the result with a second method (direct transcription solved by IPOPT). |
 | **Maximum payload** | The paper's search (Fig. 3), a robust search of the true feasibility limit, and a check by a second method (direct transcription); live progress; the result beside the paper's 11.3 / 11.1 kg; the trajectories at the maximum (Figs. 9–11). |
 | **Stiffness study** | Maximum payload and vibration against joint stiffness, with the rigid arm as the reference. |
 

@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint import charts, export, ui
+from flexjoint import charts, direct, export, ui
 
 ui.require_router()
 
@@ -45,7 +45,7 @@ if submitted and sc is not None:
     token = hashlib.sha256("\n".join(label + "\n" + ui.solve_key(s)
                                      for label, s in scenarios.items()).encode()).hexdigest()
     st.session_state["fj.solve.result"] = {"cases": solutions, "token": token,
-                                           "scenario": sc}
+                                           "scenario": sc, "scenarios": scenarios}
 
 result = st.session_state.get("fj.solve.result")
 if result is None:
@@ -104,6 +104,37 @@ if first.t.size:
 cols[5].metric("solve time", f"{first.wall_time:.2f} s", help=f"{first.nodes} mesh nodes")
 st.caption(f"Metrics above: **{first_label}**. All cases:")
 st.table(metrics_table(solutions))
+
+st.markdown(
+    "**Second method.** The same problem — the paper's cost, the dynamics, the rest states at "
+    "both ends and the torque bounds — transcribed directly (200 Hermite–Simpson intervals) and "
+    "solved by IPOPT, without costates. Where the two agree, the figures below are the optimum, "
+    "not an artefact of one method. (The transcription has no eq. 24 ramps: with ramps it is "
+    "compared with the first pass, the optimum without them.)")
+if st.button("Check with a second method (direct transcription, IPOPT)", key="fj.solve.check"):
+    with st.spinner("Solving the same problem by direct transcription …"):
+        checks = {label: ui.direct_check(result.get("scenarios", {}).get(label, result["scenario"]))
+                  for label in solutions}
+    st.session_state["fj.solve.check_result"] = {"token": result["token"], "checks": checks}
+check = st.session_state.get("fj.solve.check_result")
+if check is not None and check["token"] == result["token"]:
+    rows = {}
+    for label, checked in check["checks"].items():
+        sol = solutions[label]
+        ref = sol.first_pass if sol.first_pass is not None and sol.first_pass.t.size else sol
+        if checked.solution is None or not checked.solution.success:
+            rows[label] = {"direct method": checked.message}
+            continue
+        d = direct.trajectory_difference(ref, checked.solution)
+        rows[label] = {
+            "compared with": "the first pass (no ramps)" if ref is not sol else "this solution",
+            "cost, this method": f"{d['cost_indirect']:.6g}",
+            "cost, direct method": f"{d['cost_direct']:.6g} ({d['cost_rel']:+.3%})",
+            "largest torque difference": f"{d['torque_max']:.3g} N·m ({d['torque_rel']:.2%} of the peak)",
+            "largest state difference": f"{d['state_rel']:.2%} of the peak of {d['state_worst']}",
+            "direct method": checked.message,
+        }
+    st.table(pd.DataFrame(rows))
 
 shown = ui.shown(result["cases"])
 if not shown:

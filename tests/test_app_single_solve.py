@@ -56,3 +56,24 @@ def test_overlay_solves_both_weightings():
     # the vibration weights shrink the deflections (case 4-1, Figs. 5–6)
     peak = at.table[0].value.loc["peak deflection |x5| (deg)"].astype(float)
     assert peak["least vibration"] < peak["least effort"]
+
+
+def test_second_method_check_agrees_with_the_solution():
+    """'Check with a second method' solves the same problem by direct transcription (IPOPT)
+    on a worker and shows how far apart the two are: on the default preset (least effort, no
+    ramps) the torques agree within 1 % of their peak and the costs within 0.1 %."""
+    at = open_page("single_solve")
+    button(at, "Solve").click().run()
+    assert not [b for b in at.button if b.label.startswith("Check with a second method")][0].value
+    button(at, "Check with a second method (direct transcription, IPOPT)").click().run()
+    assert not at.exception
+    table = at.table[-1].value
+    assert "largest torque difference" in table.index and "cost, direct method" in table.index
+    column = table.iloc[:, 0]
+    assert column["compared with"] == "this solution"
+    torque = float(column["largest torque difference"].split("(")[1].split("%")[0])
+    assert torque < 1.0, column["largest torque difference"]
+    cost = float(column["cost, direct method"].split("(")[1].split("%")[0])
+    assert abs(cost) < 0.1, column["cost, direct method"]
+    at.run()  # a rerun keeps the check (same solve)
+    assert at.table[-1].value.equals(table)

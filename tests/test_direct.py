@@ -258,6 +258,11 @@ def test_optimal_direct_reproduces_the_indirect_solution(name):
     peaks = np.max(np.abs(s.x), axis=1)
     assert np.all(np.max(np.abs(x - d.x), axis=1) <= 0.01 * peaks)
     assert abs(d.cost - s.cost["total"]) <= 1e-3 * s.cost["total"]
+    # the page's summary of the same comparison
+    diff = direct.trajectory_difference(s, d)
+    assert diff["torque_max"] == pytest.approx(np.max(np.abs(u - d.u)))
+    assert diff["state_rel"] == pytest.approx(np.max(np.max(np.abs(x - d.x), axis=1) / peaks))
+    assert diff["cost_rel"] == pytest.approx(d.cost / s.cost["total"] - 1)
     # the weights matter: least vibration has the smaller deflection rate x6 (Fig. 6)
     if name == "case41b_least_vibration":
         effort = optimal_direct(load_preset("case41a_least_effort").replace(ramp=0.0), intervals=200)
