@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
-
-from flexjoint.direct import optimal_direct
+from flexjoint.direct import optimal_direct, trajectory_difference
 from flexjoint.kernels import kernels
 from flexjoint.presets import load_preset
 from flexjoint.solve import solve
@@ -32,20 +30,15 @@ def main() -> None:
         t_ind = time.perf_counter() - t0
         print(f"{name} (no ramps): indirect cost {s.cost['total']:.6f}, {s.nodes} nodes, "
               f"{t_ind:.2f} s; {s.message}")
-        peaks = np.max(np.abs(s.x), axis=1)
         for n in (100, 200, 400):
             t0 = time.perf_counter()
             d = optimal_direct(sc, intervals=n)
             t_dir = time.perf_counter() - t0
-            u = np.vstack([np.interp(d.t, s.t, row) for row in s.u])
-            x = np.vstack([np.interp(d.t, s.t, row) for row in s.x])
-            du = float(np.max(np.abs(u - d.u)))
-            dx = np.max(np.abs(x - d.x), axis=1) / peaks
-            worst = int(np.argmax(dx))
-            print(f"  direct N = {n:3d}: cost {d.cost:.6f} ({d.cost / s.cost['total'] - 1:+.1e}); "
-                  f"max |Δu| {du:.4f} N·m ({du / np.max(np.abs(s.u)):.2%} of the peak); "
-                  f"max |Δx| / peak {dx[worst]:.1e} (x{worst + 1}); {d.iterations} IPOPT "
-                  f"iterations, {t_dir:.2f} s{'' if d.success else '; ' + d.message}")
+            diff = trajectory_difference(s, d)
+            print(f"  direct N = {n:3d}: cost {d.cost:.6f} ({diff['cost_rel']:+.1e}); "
+                  f"max |Δu| {diff['torque_max']:.4f} N·m ({diff['torque_rel']:.2%} of the peak); "
+                  f"max |Δx| / peak {diff['state_rel']:.1e} ({diff['state_worst']}); {d.iterations} "
+                  f"IPOPT iterations, {t_dir:.2f} s{'' if d.success else '; ' + d.message}")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ __all__ = ["solve_banded_bvp", "separated_rows"]
 _GBTRF, _GBTRS = get_lapack_funcs(("gbtrf", "gbtrs"), (np.empty((1, 1)),))
 
 
-def separated_rows(dbc_dya, dbc_dyb, dbc_dp=None):
+def separated_rows(dbc_dya, dbc_dyb):
     """Split boundary conditions by the end they depend on, from their Jacobians.
 
     Returns ``(rows_a, rows_b)`` index arrays, or ``None`` if some condition depends on both ends.

@@ -550,17 +550,12 @@ def costate_differences(gravity: bool) -> dict[int, bool]:
     return out
 
 
-#: Row kinds of :func:`derivation_steps` that belong to the section of an equation number
-#: (for :func:`tex_rows`).
-_TEX_SECTION = {"29-named": "29", "29-expanded": "29", "rigid-named": "rigid",
-                "rigid-expanded": "rigid"}
-
-
 def tex_rows(rows):
-    """Derivation rows for :func:`flexjoint.export.derivation_tex`: the named quantities and
-    the expanded state equations go into the section of eq. 29, the rigid arm's into its own
-    (the costate kinds all start with "33" and stay in the costate section)."""
-    return [(_TEX_SECTION.get(eq, eq), title, latex) for eq, title, latex in rows]
+    """Derivation rows for :func:`flexjoint.export.derivation_tex`: a row kind ``"<eq>-<form>"``
+    (the named quantities, the expanded forms: "29-named", "rigid-expanded", …) goes into the
+    section of its equation ``<eq>``; the costate kinds all start with "33" and stay as they are
+    (the costate section takes them all)."""
+    return [(eq if eq.startswith("33") else eq.split("-")[0], title, latex) for eq, title, latex in rows]
 
 
 def _named_rows(named, kind, lx):

@@ -199,10 +199,21 @@ def dynamics_expr(ca, x, u, mp, arm):
     return ca.vertcat(x[1], x2dot, x[3], x4dot, x[5], q1dd_1 - x2dot, x[7], q1dd_2 - x4dot)
 
 
-def running_cost(ca, X, U, r, w):
+def running_cost(X, U, r, w):
     """The paper's running cost L = ½ (uᵀ R u + xᵀ W x) (eq. 31) at every column of X (8, m),
-    U (2, m); r = (r1, r2), w = (w1 … w8) in state order. Returns a (1, m) row."""
-    return 0.5 * (ca.mtimes(ca.transpose(r), U ** 2) + ca.mtimes(ca.transpose(w), X ** 2))
+    U (2, m); r = (r1, r2), w = (w1 … w8) in state order.  Casadi columns give a (1, m) row,
+    NumPy vectors an (m,) array."""
+    return 0.5 * (r.T @ U ** 2 + w.T @ X ** 2)
+
+
+def _quadrature(total, h, L, Lc=None):
+    """∫ L dt from node values ``L`` (and midpoint values ``Lc``) on a uniform mesh of step
+    ``h``: the trapezoidal rule, or Simpson's with the midpoints (Hermite–Simpson).  ``total``
+    sums a row: ``casadi.sum2`` or ``numpy.sum``."""
+    ends = L[0] + L[-1]
+    if Lc is None:
+        return h * (total(L) - ends / 2)
+    return h / 6 * (2 * total(L) - ends + 4 * total(Lc))
 
 
 @functools.lru_cache(maxsize=1)
@@ -305,9 +316,8 @@ def _transcription(scheme, N, bounds, tol, max_iter):
     if scheme == "trapezoidal":
         defect = X[:, 1:] - X[:, :-1] - h / 2 * (F[:, :-1] + F[:, 1:])
         add(defect * inv_sx_N, 0.0, 0.0)
-        effort = ca.sum1(ca.sum2((Us[:, :-1] ** 2 + Us[:, 1:] ** 2) / 2)) / N
-        L = running_cost(ca, X, U, r_w, x_w)
-        paper = h * (ca.sum2(L) - (L[0] + L[N]) / 2)
+        effort = _quadrature(ca.sum2, 1 / N, ca.sum1(Us ** 2))
+        paper = _quadrature(ca.sum2, h, running_cost(X, U, r_w, x_w))
     else:
         Xc = ca.repmat(s_x, 1, N) * Xcs
         Uc = ca.repmat(s_u, 1, N) * Ucs
@@ -316,9 +326,8 @@ def _transcription(scheme, N, bounds, tol, max_iter):
         simpson = X[:, 1:] - X[:, :-1] - h / 6 * (F[:, :-1] + 4 * Fc + F[:, 1:])
         add(mid * inv_sx_N, 0.0, 0.0)
         add(simpson * inv_sx_N, 0.0, 0.0)
-        effort = ca.sum1(ca.sum2((Us[:, :-1] ** 2 + 4 * Ucs ** 2 + Us[:, 1:] ** 2) / 6)) / N
-        L, Lc = running_cost(ca, X, U, r_w, x_w), running_cost(ca, Xc, Uc, r_w, x_w)
-        paper = h / 6 * (ca.sum2(L[:, :-1] + L[:, 1:]) + 4 * ca.sum2(Lc))
+        effort = _quadrature(ca.sum2, 1 / N, ca.sum1(Us ** 2), ca.sum1(Ucs ** 2))
+        paper = _quadrature(ca.sum2, h, running_cost(X, U, r_w, x_w), running_cost(Xc, Uc, r_w, x_w))
 
     # rest states at both ends (eq. 37); with g > 0 the spring holds the static deflection
     # x5 = −G1/k1, x7 = −G2/k2 at this payload, so the motor angle = link angle − deflection
@@ -608,12 +617,8 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     defects = np.abs(interval_defects(scenario, scheme, t, X, U, Uc, max(mp, 0.0)))
     status = str(stats.get("return_status", "unknown"))
     r_w, x_w = np.asarray(scenario.R, float), np.asarray(scenario.state_weights, float)
-    L = 0.5 * (r_w @ U ** 2 + x_w @ X ** 2)
-    h = scenario.tf / N
-    if scheme == "hermite-simpson":
-        cost = h / 6 * float(np.sum(L[:-1] + L[1:]) + 4 * np.sum(0.5 * (r_w @ Uc ** 2 + x_w @ Xc ** 2)))
-    else:
-        cost = h * float(np.sum(L) - (L[0] + L[-1]) / 2)
+    cost = float(_quadrature(np.sum, scenario.tf / N, running_cost(X, U, r_w, x_w),
+                             None if Xc is None else running_cost(Xc, Uc, r_w, x_w)))
     return dict(
         status=status, solved=status in _SOLVED, infeasible=status in _INFEASIBLE,
         payload=mp, t=t, x=X, u=U, intervals=N, scheme=scheme,

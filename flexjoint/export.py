@@ -34,6 +34,7 @@ __all__ = [
     "records_csv",
     "scenario_toml",
     "derivation_tex",
+    "aligned_lines",
     "latex_lines",
     "aligned",
     "tex_text",
@@ -274,10 +275,10 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
         if bounds == "speed" else r"Constant torque bounds $\pm\tau_s$ (eq.~22).")
     out = [_TEX_PREAMBLE % {"title": "Flexjoint: model derivation", "intro": intro}]
     section = None
-    for eq, title, latex in rows:
-        # "29-named", "29-expanded" (compact and expanded forms) belong to their equation's section
-        key = "33-exact" if eq.startswith("33") else eq.split("-")[0] if eq.split("-")[0] in _SECTION_NAMES else eq
-        name = _SECTION_NAMES.get(key, f"Equation {eq}")
+    from .derivation import tex_rows  # sympy: imported only when a document is written
+
+    for eq, title, latex in tex_rows(rows):
+        name = _SECTION_NAMES.get("33-exact" if eq.startswith("33") else eq, f"Equation {eq}")
         if name != section:
             out.append(f"\\section*{{{tex_text(name)}}}\n")
             section = name
@@ -325,10 +326,19 @@ def latex_lines(latex: str, width: int = _BREAK_EVERY) -> list[str]:
 def aligned(latex: str, width: int = 160) -> str:
     """A long expression as a KaTeX / LaTeX ``aligned`` block of broken lines."""
     lines = latex_lines(latex, width)
-    if len(lines) <= 1:
-        return latex
-    body = r"\\ &\quad ".join(lines)
-    return r"\begin{aligned}&" + body + r"\end{aligned}"
+    return latex if len(lines) <= 1 else _aligned_block([lines])
+
+
+def aligned_lines(expressions, width: int = 160) -> str:
+    """Several expressions as one left-aligned ``aligned`` block, one per line, each long one
+    broken at top-level ``+`` / ``−`` into indented continuation lines."""
+    return _aligned_block([latex_lines(latex, width) for latex in expressions])
+
+
+def _aligned_block(broken) -> str:
+    """``aligned`` block of expressions given as their broken lines (continuations indented)."""
+    out = [("&" if i == 0 else r"&\quad ") + part for lines in broken for i, part in enumerate(lines)]
+    return r"\begin{aligned}" + r"\\ ".join(out) + r"\end{aligned}"
 
 
 def _display(latex: str) -> str:

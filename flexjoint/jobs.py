@@ -235,8 +235,10 @@ _RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _
 
 def _outcome(kind: str, value: Any, user_stop: bool) -> tuple[str, str]:
     """(status, message) of a result the package returned."""
-    if kind in ("solve", "direct_check"):
-        return (TIMED_OUT if getattr(value, "status", None) == 5 else DONE), value.message
+    if kind == "solve":
+        return (TIMED_OUT if value.status == 5 else DONE), value.message
+    if kind == "direct_check":
+        return DONE, value.message
     if kind == "max_payload":
         message = value.reason
         if value.cancelled and user_stop:

@@ -203,20 +203,32 @@ def _source_key() -> str:
     return h.hexdigest()[:16]
 
 
+def _trusted(path: Path) -> bool:
+    """The file and its folder belong to this user and are writable by nobody else."""
+    for p in (path, path.parent):
+        st = os.stat(p)
+        if st.st_uid != os.getuid() or st.st_mode & 0o022:
+            return False
+    return True
+
+
 def _load_sources() -> dict[str, str]:
     """Generated sources, from the on-disk cache when its key matches (derivation takes seconds)."""
-    # JSON, not pickle: the cache folder may be shared, and loading it must never run code
+    # The cached text is compiled and run (``_compile``), so it is read only from a file that this
+    # user wrote and nobody else can change; anything else is derived afresh (and not trusted).
+    # JSON, not pickle: reading the file itself never runs code.
     path = _cache_dir() / f"kernels-{_source_key()}.json"
     try:
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-        if isinstance(data, dict) and all(isinstance(v, str) for v in data.values()):
-            return data
+        if _trusted(path):
+            with open(path, encoding="utf-8") as fh:
+                data = json.load(fh)
+            if isinstance(data, dict) and all(isinstance(v, str) for v in data.values()):
+                return data
     except (OSError, ValueError):
         pass
     src = _model_sources()
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile("w", encoding="utf-8", dir=path.parent, delete=False) as fh:
             json.dump(src, fh)
         os.replace(fh.name, path)

@@ -437,11 +437,7 @@ def _set_endpoint_key(table: dict[str, Any], prefix: str, leaf: str, index: str 
                         f"switch it to that form, or set {prefix}.{_POSE_KEY.get(kind, 'joints_deg')}")
         if index is None:
             table[leaf] = value
-            table["kind"] = form
-            table.pop(_POSE_KEY["joints" if form == "point" else "point"], None)
-            return
-        _set_element(table, leaf, int(index), key, f"{prefix}.{leaf}", value)
-        return
+            leaf, value = "kind", form  # the kind follows the form (and drops the other's key)
     if index is not None:
         _set_element(table, leaf, int(index), key, f"{prefix}.{leaf}", value)
         return

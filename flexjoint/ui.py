@@ -688,9 +688,7 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
                    differs: Mapping[int, bool]) -> bytes:
     """The whole derivation (``derivation_rows``: compact and expanded forms) as a LaTeX
     document, UTF-8 (runs when the download is clicked, outside the page's script)."""
-    from .derivation import tex_rows
-    return export.derivation_tex(tex_rows(rows), gravity=gravity, bounds=bounds,
-                                 differs=differs).encode("utf-8")
+    return export.derivation_tex(rows, gravity=gravity, bounds=bounds, differs=differs).encode("utf-8")
 
 
 # ------------------------------------------------------------------ background work

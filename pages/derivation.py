@@ -90,15 +90,6 @@ def show_row(title: str, latex: str, draw_long: bool = False) -> None:
         st.latex(export.aligned(latex, _WIDTH))
 
 
-def aligned_block(lines) -> str:
-    """Several displayed lines, left-aligned, long ones broken at top-level + and −."""
-    out = []
-    for line in lines:
-        out += [("&" if i == 0 else r"&\quad ") + part
-                for i, part in enumerate(export.latex_lines(line, _WIDTH))]
-    return r"\begin{aligned}" + r"\\ ".join(out) + r"\end{aligned}"
-
-
 def named_block(named_rows) -> None:
     """The named quantities: what each is (one line each), then their definitions in one block."""
     if not named_rows:
@@ -106,7 +97,7 @@ def named_block(named_rows) -> None:
     st.markdown("**Named quantities**  \n" + "  \n".join(
         f"${formula}$: {head[0].lower() + head[1:]}" for head, _, formula in
         (title.partition(": ") for _, title, _ in named_rows)))
-    st.latex(aligned_block(latex for _, _, latex in named_rows))
+    st.latex(export.aligned_lines((latex for _, _, latex in named_rows), _WIDTH))
 
 
 def long_block(step_rows, key: str, label: str = "Long expressions of this step") -> None:
@@ -157,7 +148,7 @@ def state_step() -> None:
     named, compact, expanded = (by_eq.get(k, []) for k in ("29-named", "29", "29-expanded"))
     named_block(named)
     st.markdown("**State equations**")
-    st.latex(aligned_block(latex for _, _, latex in compact))
+    st.latex(export.aligned_lines((latex for _, _, latex in compact), _WIDTH))
     expanded_block(expanded, "29", "state equations")
     source_block(named + compact + expanded, "29")
 
@@ -183,8 +174,8 @@ def costate_step() -> None:
             st.warning(f"**differs** — the printed line {NOTES[index]}.")
         else:
             st.success("**same** — the printed line agrees with the exact one.")
-        st.latex(aligned_block(f"{label}\\quad {latex}" for label, (_, _, latex)
-                               in zip(labels, lines)))
+        st.latex(export.aligned_lines((f"{label}\\quad {latex}" for label, (_, _, latex)
+                                       in zip(labels, lines)), _WIDTH))
     expanded = by_eq.get("33-expanded", [])
     expanded_block(expanded, "33", "exact costate equations")
     source_block(by_eq.get("33-named", []) + [r for k in kinds for r in by_eq.get(k, [])]
@@ -219,14 +210,14 @@ def rigid_step() -> None:
                 "(D + J) q'' + C + G = U, 4 states y1 … y4 = θ1, θ1', θ3, θ3' and their "
                 "costates y5 … y8. It is the reference of the stiffness study.")
     rigid = by_eq.get("rigid", [])
-    show_row(*rigid[0][1:])
+    model, *rest = rigid  # M = D + J first, then the state equations and the control
+    show_row(*model[1:])
     named_block(by_eq.get("rigid-named", []))
-    states = [r for r in rigid if r[1].startswith("Rigid state equation")]
+    states = [r for r in rest if r[1].startswith("Rigid state equation")]
     st.markdown("**State equations**")
-    st.latex(aligned_block(latex for _, _, latex in states))
-    for _, title, latex in rigid[1:]:
-        if (_, title, latex) not in states:
-            show_row(title, latex)
+    st.latex(export.aligned_lines((latex for _, _, latex in states), _WIDTH))
+    for _, title, latex in (r for r in rest if r not in states):
+        show_row(title, latex)
     expanded = by_eq.get("rigid-expanded", [])
     expanded_block(expanded, "rigid", "rigid arm")
     source_block(rigid + by_eq.get("rigid-named", []) + expanded, "rigid")

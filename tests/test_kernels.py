@@ -5,10 +5,14 @@ mesh nodes is exercised) and compared entry by entry with the derivation's expre
 sympy at the same numbers: ``|kernel − sympy| ≤ 1e-10 (1 + |sympy|)``. Jacobians are compared with
 sympy's own differentiation of the derivation's right-hand sides (not with the kernels' source).
 """
+import json
+import os
+
 import numpy as np
 import pytest
 import sympy as sp
 
+from flexjoint import kernels as K
 from flexjoint.derivation import PARAM_NAMES
 from flexjoint.kernels import param_vector, saturate, total_jacobian
 
@@ -163,3 +167,19 @@ def test_saturate_and_total_jacobian_by_hand():
     B = np.array([[[1.0, 0.0]], [[0.0, 2.0]]]).reshape(2, 2, 1)  # (n=2, 2 controls, m=1)
     du = np.array([[[3.0, 0.0]], [[0.0, 4.0]]]).reshape(2, 2, 1)
     assert total_jacobian(A, B, du)[:, :, 0].tolist() == [[3.0, 0.0], [0.0, 8.0]]
+
+
+def test_cached_source_is_read_only_from_a_file_nobody_else_can_change(tmp_path, monkeypatch):
+    """The cached kernel text is compiled and run, so a cache file that another user could have
+    written (group- or world-writable) is ignored and the source derived afresh."""
+    folder = tmp_path / "cache"
+    folder.mkdir(mode=0o700)
+    monkeypatch.setenv("FLEXJOINT_CACHE", str(folder))
+    monkeypatch.setattr(K, "_model_sources", lambda: {"k": "derived"})
+    path = K._cache_dir() / f"kernels-{K._source_key()}.json"
+    path.write_text(json.dumps({"k": "cached"}), encoding="utf-8")
+    os.chmod(path, 0o600)
+    assert K._load_sources() == {"k": "cached"}
+    os.chmod(path, 0o666)
+    assert K._load_sources() == {"k": "derived"}
+    assert os.stat(path).st_mode & 0o077 == 0  # rewritten, private to this user

@@ -26,6 +26,7 @@ def load_test_module():
 
 def test_five_sessions_and_a_search_all_finish_with_the_server_healthy(tmp_path, capsys):
     if not CHROMIUM.exists():
+        # local runs only: under CI (set by .ci/run) conftest.py fails the session instead
         pytest.skip("Debian's Chromium is not installed at /usr/bin/chromium (apt-get install chromium)")
     pytest.importorskip("playwright.async_api", reason="playwright is not installed (the 'test' extra)")
     lt = load_test_module()
