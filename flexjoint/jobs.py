@@ -134,6 +134,8 @@ def _start_worker(nice: int = 0) -> None:
         os.environ.setdefault(var, "1")
     from .kernels import kernels
     kernels()
+    # the modules the jobs run, imported now rather than on each worker's first job (~1 s)
+    from . import payload, presets, solve, stiffness  # noqa: F401
 
 
 def portable(obj: Any) -> Any:
@@ -165,12 +167,40 @@ def portable(obj: Any) -> Any:
     return replace(obj, **changes) if changes else obj
 
 
+def _builtin(value: Any) -> Any:
+    """``value`` as plain Python data (NumPy scalars → float/int/bool, tuples and lists kept)."""
+    if isinstance(value, (tuple, list)):
+        return type(value)(_builtin(v) for v in value)
+    item = getattr(value, "item", None)
+    return item() if callable(item) and getattr(value, "ndim", None) == 0 else value
+
+
+def _event_record(obj: Any) -> tuple[str, dict]:
+    """A progress record (:class:`~flexjoint.payload.SearchStep`, a stiffness point) as its class
+    name and a dict of plain fields.
+
+    The events go through the manager's queue, and the manager process unpickles what it holds:
+    a package dataclass would make it import the whole package (numpy, scipy, the kernels) on a
+    search's first step, ~0.7 s that the first search of every server waited for.
+    """
+    return type(obj).__name__, {f.name: _builtin(getattr(obj, f.name)) for f in fields(obj)}
+
+
+def _from_record(record: tuple[str, dict]) -> Any:
+    """The record of :func:`_event_record` as its object again (server side)."""
+    from .payload import SearchStep
+    from .stiffness import StiffnessPoint
+    name, values = record
+    cls = {"SearchStep": SearchStep, "StiffnessPoint": StiffnessPoint}[name]
+    return cls(**values)
+
+
 def _send(events: Any, item: tuple) -> None:
-    """Put a progress event; a lost connection to the manager only loses progress."""
+    """Put a progress event (plain data only); a lost connection to the manager only loses progress."""
     if events is None:
         return
     try:
-        events.put(item)
+        events.put(tuple(_event_record(v) if is_dataclass(v) else v for v in item))
     except Exception:  # noqa: BLE001 - progress is best effort
         pass
 
@@ -428,10 +458,10 @@ class Job:
                 if event[0] == "started":
                     self._started, self.worker_pid = True, event[1]
                 elif event[0] == "step":
-                    self._steps.append(event[1])
+                    self._steps.append(_from_record(event[1]))
                 elif event[0] == "point":
                     self._done, self._total = event[1], event[2]
-                    self._steps.append(event[3])
+                    self._steps.append(_from_record(event[3]))
 
     # -- result
     def result(self, timeout: float | None = None) -> JobResult | None:
@@ -547,15 +577,30 @@ class JobRunner:
                                                            max_tasks_per_child=self._max_tasks)
         return pool
 
+    def _start_manager(self) -> Any:
+        """The manager process that holds the progress queues and cancel flags (started once)."""
+        with self._lock:
+            if self._manager is None and not self._closed:
+                _install_spawn_guard()
+                self._manager = self._ctx.Manager()
+            return self._manager
+
     def _channels(self) -> tuple[Any, Any]:
         """A progress queue and a cancel flag that the workers can reach (manager proxies)."""
-        if self._manager is None:
-            _install_spawn_guard()
-            self._manager = self._ctx.Manager()
-        return self._manager.Queue(), self._manager.Event()
+        manager = self._start_manager()
+        if manager is None:
+            raise RuntimeError("the job runner has been shut down")
+        return manager.Queue(), manager.Event()
+
+    def _start_manager_quietly(self) -> None:
+        try:
+            self._start_manager()
+        except Exception:  # noqa: BLE001 - the first search starts it, or runs without progress
+            pass
 
     def warm_up(self) -> None:
-        """Start the workers now (each compiles the kernels) instead of on the first job.
+        """Start the workers now (each compiles the kernels) instead of on the first job, and
+        the manager process in the background (0.2–0.7 s that the first search would wait for).
 
         Cheap to call on every page view: only the first call does anything.
         """
@@ -568,6 +613,7 @@ class JobRunner:
         for pool, size in pools:
             for _ in range(size):
                 pool.submit(os.getpid)
+        threading.Thread(target=self._start_manager_quietly, name="flexjoint-manager", daemon=True).start()
 
     # -- jobs
     def submit(self, kind: str, scenario_toml: str, *, time_budget: float | None = None,

@@ -94,6 +94,37 @@ def test_identical_scenarios_have_one_key_whatever_their_titles():
     assert jobs._job_key("solve", "not toml", {}, 60.0) == jobs._job_key("solve", "not toml", {}, 60.0)
 
 
+def _only_builtins(value) -> bool:
+    if isinstance(value, (tuple, list)):
+        return all(_only_builtins(v) for v in value)
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _only_builtins(v) for k, v in value.items())
+    return type(value) in (str, int, float, bool, type(None))
+
+
+def test_progress_events_travel_as_plain_data_and_come_back_equal():
+    """The manager process unpickles what its queues hold: progress records must not make it
+    import the package (that cost the first search of every server ~0.7 s)."""
+    import numpy as np
+
+    from flexjoint.payload import SearchStep
+    from flexjoint.stiffness import StiffnessPoint
+    step = SearchStep(index=np.int64(3), payload=np.float64(12.04), step=float("nan"), converged=np.bool_(True),
+                      status=0, message="converged", end_error=1e-9, nodes=151, wall_time=0.02,
+                      eps=np.float64(3e-4), upper_bound=12.044)
+    point = StiffnessPoint(stiffness=500.0, max_payload=np.float64(12.54), success=True,
+                           peak_deflection=(np.float64(0.14), np.float64(0.02)), vibration_rms=0.96)
+    for obj in (step, point):
+        record = jobs._event_record(obj)
+        assert _only_builtins(record), record
+        # a pickle that names no module but the builtins: the manager imports nothing to read it
+        assert b"flexjoint" not in pickle.dumps(record) and b"numpy" not in pickle.dumps(record)
+        back = jobs._from_record(record)
+        assert type(back) is type(obj)
+        assert repr(back) == repr(type(obj)(**{k: jobs._builtin(v) for k, v in vars(obj).items()}))
+    assert jobs._from_record(jobs._event_record(step)).payload == 12.04
+
+
 def test_spawn_guard_keeps_workers_from_running_the_app(monkeypatch):
     from multiprocessing import spawn
 
