@@ -244,8 +244,13 @@ class _MaxLoad:
         self._check(A)
         return A, B
 
+    @property
+    def _ends_move(self):
+        """Do the rest states depend on the payload? Only through the static deflection (g > 0)."""
+        return self.model == "flexible" and float(self.scenario.g) != 0.0
+
     def ends(self, mp):
-        key = round(float(mp), 12)
+        key = round(float(mp), 12) if self._ends_move else 0.0
         if key not in self._bc_cache:
             if len(self._bc_cache) > 64:
                 self._bc_cache.clear()
@@ -265,11 +270,12 @@ class _MaxLoad:
         dyb[h + np.arange(h), np.arange(h)] = 1.0
         dya[2 * h, n - 1] = 1.0
         dyb[2 * h + 1, n - 1] = 1.0
-        # boundary states move with the payload only through the static deflection (g > 0)
+        dp = np.zeros((n + 1, 1))
+        if not self._ends_move:
+            return dya, dyb, dp
         d = 1e-6 * max(1.0, abs(p[0]))
         a0, af = self.ends(p[0] + d)
         b0, bf = self.ends(p[0] - d)
-        dp = np.zeros((n + 1, 1))
         dp[:h, 0] = -(a0 - b0) / (2 * d)
         dp[h:2 * h, 0] = -(af - bf) / (2 * d)
         return dya, dyb, dp

@@ -121,6 +121,19 @@ def test_robust_both_weightings_reach_the_same_limit(robust):
     assert abs(a.payload - b.payload) <= 1e-3 * a.payload
 
 
+def test_with_gravity_robust_agrees_with_the_direct_bound(preset):
+    """In a vertical plane the rest states carry the payload's static spring deflection, so the
+    boundary conditions move with the unknown payload (their payload derivative is in the BC
+    Jacobian). Demo preset, 1 kg start: robust 6.4456 kg, direct 6.4467 kg (measured, −0.016 %)."""
+    sc = preset("vertical_plane_demo")
+    assert sc.g > 0
+    r = robust_max_payload(sc)
+    d = max_payload(sc, method="direct", intervals=100)
+    assert r.success and d.success, (r.reason, d.reason)
+    assert abs(r.payload - d.payload) <= 3e-3 * d.payload
+    assert r.payload <= d.payload * (1 + 1e-4)  # robust: a lower bound (up to the NLP's tolerance)
+
+
 def test_stiff_joint_maximum_is_within_half_a_percent_of_the_rigid_arm(robust):
     """k = 1e5 N·m/rad: flexible maximum within 0.5 % of the rigid arm's (measured 12.1380 vs
     12.1422 kg, −0.035 %)."""
