@@ -47,12 +47,14 @@ def point_rows(points):
             "time (s)": p.wall_time,
             "message": p.message,
         })
-    return pd.DataFrame(rows)
+    # the rigid arm has no joint deflection: a dash, not "None"
+    return pd.DataFrame(rows).style.format(na_rep="—", precision=4)
 
 
 if job is None:
     st.info("Press **Run the study**. Each stiffness is a maximum-payload search plus one "
-            "solve; the points run in parallel on the server's workers (about a minute).")
+            "solve; the points run one after another on one of the server's workers, so that "
+            "other sessions keep the rest (5–10 s for the default 8 stiffnesses).")
     st.stop()
 
 st.header("Progress")

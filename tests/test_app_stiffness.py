@@ -1,6 +1,8 @@
 """AppTest: the stiffness page runs a (small) study and shows the three plots and the CSV."""
 from __future__ import annotations
 
+import pyarrow as pa
+
 from flexjoint.presets import load_preset
 from app_helpers import button, charts, has_metric, open_page, run_until, texts
 
@@ -19,3 +21,8 @@ def test_small_study_shows_payload_deflection_and_vibration_against_stiffness():
     assert any(d.label.startswith("CSV: the study") for d in at.get("download_button"))
     log = at.dataframe[0].value
     assert list(log["stiffness (N·m/rad)"]) == ["2,000", "20,000", "rigid arm"]
+    # the rigid arm has no joint deflection: its cells show a dash, not "None"
+    shown = pa.ipc.open_stream(at.dataframe[0].proto.arrow_data.styler.display_values).read_all().to_pandas()
+    rigid = shown[shown["stiffness (N·m/rad)"] == "rigid arm"].iloc[0]
+    assert rigid["peak |x5| (deg)"] == rigid["peak |x7| (deg)"] == rigid["RMS vibration"] == "—"
+    assert shown["max payload (kg)"].str.fullmatch(r"\d+\.\d{4}").all()
