@@ -853,7 +853,7 @@ def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
     if job.done():
         res = job.result(0)
         p = job.progress
-        st.progress(1.0, text=f"finished after {p.elapsed:.0f} s — {res.status}")
+        st.progress(1.0, text=f"finished after {p.elapsed:.{1 if p.elapsed < 10 else 0}f} s — {res.status}")
         if p.steps:
             st.dataframe(table(p.steps), width="stretch", hide_index=True)
         if res.value is None:
