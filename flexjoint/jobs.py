@@ -30,7 +30,10 @@ study points received so far); ``job.cancel()`` stops a search or study between 
 steps, and a job that has not started at once.
 
 Results cross the process boundary as plain picklable objects: the package's result dataclasses
-with their scipy objects dropped (``Solution.sol = None``; see :func:`portable`).
+with their scipy objects dropped (``Solution.sol = None``; see :func:`portable`).  Progress goes
+through a multiprocessing manager's queue, whose process unpickles what it holds, so progress
+records travel as builtin data only (:func:`_event_record`) and the manager never imports the
+package.
 """
 from __future__ import annotations
 
