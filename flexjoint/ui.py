@@ -20,8 +20,10 @@ Charts are serialised once per result (``st.cache_resource`` with ``max_entries`
 from __future__ import annotations
 
 import json
+import logging
 import math
 import os
+import threading
 import uuid
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -702,8 +704,35 @@ def runner() -> JobRunner:
 
 
 def warm_up() -> None:
-    """Start the worker processes in the background (cheap after the first call)."""
+    """Start the worker processes, and derive the model for the derivation page's default view,
+    in the background (cheap after the first call)."""
     runner().warm_up()
+    _derive_in_background()
+
+
+_DERIVE_THREAD = "flexjoint-derivation"
+
+
+@st.cache_resource(show_spinner=False)
+def _derive_in_background() -> threading.Thread:
+    """Once per server process: a thread that fills the derivation page's caches for its default
+    view (horizontal plane, speed–torque line) — about 9 s of sympy that the first visitor of that
+    page would otherwise wait for.  A page that asks meanwhile waits for the same computation
+    (``st.cache_resource`` computes each entry once)."""
+    def work() -> None:
+        try:
+            derivation_rows(False, "speed")
+            costate_differences(False)
+        except Exception:  # noqa: BLE001 - the page computes it itself, with its own message
+            pass
+
+    # the cached functions ask for a session's context, which this thread has not: Streamlit's
+    # warning about that says nothing useful in the server log
+    logging.getLogger("streamlit.runtime.scriptrunner_utils.script_run_context").addFilter(
+        lambda record: record.threadName != _DERIVE_THREAD)
+    thread = threading.Thread(target=work, name=_DERIVE_THREAD, daemon=True)
+    thread.start()
+    return thread
 
 
 def _session_id() -> str:

@@ -59,3 +59,36 @@ def test_derivation_tex_holds_the_compact_and_the_expanded_forms(derivation):
     costates = tex[tex.index(r"\section*{Costate equations"):tex.index(r"\section*{Optimal control")]
     assert r"\mu_{1} =" in costates and "exact minus printed" in costates
     assert costates.count("differs from the exact line") == 6
+
+
+def test_every_page_view_starts_the_background_derivation(monkeypatch):
+    """``warm_up`` (run by the router on every page view) starts the derivation for the
+    derivation page's default view, so its first visitor does not wait ~9 s for sympy."""
+    from flexjoint import ui
+
+    calls = []
+    monkeypatch.setattr(ui, "_derive_in_background", lambda: calls.append(1))
+    at = AppTest.from_file("../app.py", default_timeout=120)
+    at.run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert calls
+
+
+def test_background_derivation_fills_the_pages_caches(monkeypatch):
+    """After the thread, the default view's rows and costate comparison come from the cache:
+    deriving again would raise here."""
+    from flexjoint import derivation, ui
+
+    thread = ui._derive_in_background()
+    assert thread.name == "flexjoint-derivation"
+    thread.join(300)
+    assert not thread.is_alive()
+
+    def no_more(*args, **kwargs):
+        raise AssertionError("derived again: the background thread did not fill the cache")
+
+    monkeypatch.setattr(derivation.Derivation, "equations", no_more)
+    monkeypatch.setattr(derivation, "costate_differences", no_more)
+    rows = ui.derivation_rows(False, "speed")
+    assert rows and all(len(r) == 3 for r in rows)
+    assert sum(ui.costate_differences(False).values()) == 6  # 6 of the 8 printed eq. 33 lines differ
