@@ -204,6 +204,8 @@ class _MaxLoad:
         self.eps = float(eps)
         self.deadline = deadline
         self._bc_cache = {}
+        # the rest states depend on the payload only through the static deflection (g > 0)
+        self._ends_move = model == "flexible" and float(scenario.g) != 0.0
 
     def set_speed_scale(self, factor):
         """Scale the no-load speeds ω_s by ``factor`` (∞ → constant bounds): the bound homotopy."""
@@ -243,11 +245,6 @@ class _MaxLoad:
         A, B = self.ml["jac"](Y, self.params(p[0]))
         self._check(A)
         return A, B
-
-    @property
-    def _ends_move(self):
-        """Do the rest states depend on the payload? Only through the static deflection (g > 0)."""
-        return self.model == "flexible" and float(self.scenario.g) != 0.0
 
     def ends(self, mp):
         key = round(float(mp), 12) if self._ends_move else 0.0
