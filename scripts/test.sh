@@ -13,13 +13,17 @@ fi
 .venv/bin/python -m pip install --quiet -e '.[test]'
 
 # The browser tests drive Debian's Chromium through Playwright; Playwright's own
-# browser download ("playwright install") is never used.
-if [ ! -x /usr/bin/chromium ]; then
+# browser download ("playwright install") is never used. The LaTeX export test compiles the
+# derivation with pdflatex (texlive-latex-base, ~25 s to install).
+PACKAGES=""
+[ -x /usr/bin/chromium ] || PACKAGES="$PACKAGES chromium"
+command -v pdflatex >/dev/null 2>&1 || PACKAGES="$PACKAGES texlive-latex-base"
+if [ -n "$PACKAGES" ]; then
     export DEBIAN_FRONTEND=noninteractive
     SUDO=""
     [ "$(id -u)" -eq 0 ] || SUDO="sudo"
     $SUDO apt-get update
-    $SUDO apt-get install -y --no-install-recommends chromium
+    $SUDO apt-get install -y --no-install-recommends $PACKAGES
 fi
 
 exec .venv/bin/python -m pytest "$@"

@@ -7,6 +7,7 @@ again.  Each fixture documents what it returns.
 from __future__ import annotations
 
 import os
+import shutil
 from pathlib import Path
 
 import pytest
@@ -15,11 +16,17 @@ from flexjoint.presets import load_preset
 
 
 def pytest_sessionstart(session):
-    """In CI the browser tests must run: a missing Chromium fails the run instead of skipping them
-    (``scripts/test.sh`` installs Debian's package; only a local run may skip)."""
-    if os.environ.get("CI") and not Path("/usr/bin/chromium").exists():
+    """In CI the browser tests and the LaTeX compile test must run: a missing Chromium or
+    pdflatex fails the run instead of skipping them (``scripts/test.sh`` installs Debian's
+    packages; only a local run may skip)."""
+    if not os.environ.get("CI"):
+        return
+    if not Path("/usr/bin/chromium").exists():
         raise pytest.UsageError("CI: /usr/bin/chromium is missing, the browser tests would be skipped "
                                 "(install Debian's chromium: apt-get install -y chromium)")
+    if shutil.which("pdflatex") is None:
+        raise pytest.UsageError("CI: pdflatex is missing, the LaTeX export test would be skipped "
+                                "(apt-get install -y texlive-latex-base)")
 
 
 @pytest.fixture(scope="session")
