@@ -1,4 +1,4 @@
-"""Mesh convergence and timings of the direct maximum-payload method (flexjoint.direct).
+"""Mesh convergence and timings of the direct maximum-payload method (flexjoint.solvers.direct).
 
 Prints, as Markdown tables:
   1. the maximum payload against the number of intervals N = 50, 100, 200, 400 for both
@@ -31,8 +31,8 @@ import argparse
 import statistics
 import time
 
-from flexjoint.direct import SCHEMES, _transcription, max_payload_direct
-from flexjoint.presets import load_preset
+from flexjoint.solvers.direct import SCHEMES, _transcription, max_payload_direct
+from flexjoint.files.presets import load_preset
 
 
 def cases():

@@ -15,11 +15,11 @@ import argparse
 import statistics
 import time
 
-from flexjoint.direct import max_payload_direct
-from flexjoint.kernels import kernels
-from flexjoint.payload import PAPER_RESULTS, max_payload
-from flexjoint.presets import load_preset
-from flexjoint.stiffness import stiffness_study
+from flexjoint.solvers.direct import max_payload_direct
+from flexjoint.model.kernels import kernels
+from flexjoint.studies.payload import PAPER_RESULTS, max_payload
+from flexjoint.files.presets import load_preset
+from flexjoint.studies.stiffness import stiffness_study
 
 
 def timed(fn):

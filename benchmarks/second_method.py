@@ -1,7 +1,7 @@
 """The paper's optimal motions (case 4-1, Figs. 5–8) by two independent methods.
 
-The indirect method (``flexjoint.solve.solve``: Pontryagin's conditions, banded collocation)
-against the direct one (``flexjoint.direct.optimal_direct``: the same cost, dynamics, end states
+The indirect method (``flexjoint.solvers.solve.solve``: Pontryagin's conditions, banded collocation)
+against the direct one (``flexjoint.solvers.direct.optimal_direct``: the same cost, dynamics, end states
 and torque bounds transcribed with Hermite–Simpson and solved by IPOPT), for least effort and
 least vibration, without the eq. 24 ramps, on 100, 200 and 400 intervals. Printed per run: the
 largest torque difference (N·m, and relative to the peak torque), the largest state difference
@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import time
 
-from flexjoint.direct import optimal_direct, trajectory_difference
-from flexjoint.kernels import kernels
-from flexjoint.presets import load_preset
-from flexjoint.solve import solve
+from flexjoint.solvers.direct import optimal_direct, trajectory_difference
+from flexjoint.model.kernels import kernels
+from flexjoint.files.presets import load_preset
+from flexjoint.solvers.solve import solve
 
 CASES = ("case41a_least_effort", "case41b_least_vibration")
 

@@ -1,7 +1,7 @@
 """Benchmark: case 4-1 single solve, generated kernels + analytic Jacobian vs a plain baseline.
 
-A — :func:`flexjoint.solve.solve` (CSE-generated vectorised kernels, analytic 16×16 Jacobian,
-    the banded collocation solver of :mod:`flexjoint.collocation`).
+A — :func:`flexjoint.solvers.solve.solve` (CSE-generated vectorised kernels, analytic 16×16 Jacobian,
+    the banded collocation solver of :mod:`flexjoint.solvers.collocation`).
 A' — the same, but with scipy's own ``solve_bvp`` (SuperLU) instead of the banded solver: shows how
     much of A's lead is the kernels + Jacobian and how much the linear algebra.
 B — the same BVP, same initial guess, same mesh and tolerances, but with the right-hand side
@@ -23,10 +23,10 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import solve_bvp
 
-from flexjoint import solve as S
-from flexjoint.derivation import PARAM_NAMES, derive
-from flexjoint.kernels import kernels, param_vector
-from flexjoint.presets import load_preset
+from flexjoint.solvers import solve as S
+from flexjoint.model.derivation import PARAM_NAMES, derive
+from flexjoint.model.kernels import kernels, param_vector
+from flexjoint.files.presets import load_preset
 
 
 def baseline_problem(scenario):

@@ -1,4 +1,4 @@
 """``python -m flexjoint …``: the command line (see :mod:`flexjoint.cli`)."""
-from .cli import main
+from flexjoint.cli import main
 
 raise SystemExit(main())

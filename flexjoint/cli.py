@@ -5,17 +5,17 @@ Subcommands
 ``presets``
     List the presets: name, shipped or user, title.
 ``solve --preset NAME [--set KEY=VALUE …] [--csv out.csv] [--modified-law | --no-modified-law]``
-    One solve (:func:`flexjoint.solve.solve`); prints a summary and writes every time series
-    (:meth:`flexjoint.solve.Solution.table`, SI units, angles in rad) to the CSV file.
+    One solve (:func:`flexjoint.solvers.solve.solve`); prints a summary and writes every time series
+    (:meth:`flexjoint.solvers.solve.Solution.table`, SI units, angles in rad) to the CSV file.
 ``max-payload --preset NAME [--method paper|robust|direct] [--csv history.csv]``
-    The maximum payload (:func:`flexjoint.payload.max_payload`, paper §2-5 / Fig. 3) beside the
+    The maximum payload (:func:`flexjoint.studies.payload.max_payload`, paper §2-5 / Fig. 3) beside the
     paper's 11.3 / 11.1 kg; the CSV holds the search history, one step a row.
 ``stiffness --preset NAME [--k K …] [--csv out.csv]``
-    The stiffness study (:func:`flexjoint.stiffness.stiffness_study`); the CSV holds one row per
+    The stiffness study (:func:`flexjoint.studies.stiffness.stiffness_study`); the CSV holds one row per
     stiffness.
 
 Every subcommand that takes a preset also takes ``--set KEY=VALUE`` (dotted preset keys, parsed by
-:func:`flexjoint.scenario.parse_set_options`, never evaluated) and ``--check`` (validate the inputs
+:func:`flexjoint.model.scenario.parse_set_options`, never evaluated) and ``--check`` (validate the inputs
 and the output path, print the scenario, do not compute).
 
 Exit status: 0 done; 1 the computation did not converge / the motion is infeasible (the plain
@@ -54,7 +54,7 @@ _COMMANDS = ("presets", "solve", "max-payload", "stiffness")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .presets import DEFAULT_PRESET
+    from flexjoint.files.presets import DEFAULT_PRESET
 
     parser = _Parser(prog="python -m flexjoint",
                      description="Optimal trajectories of a two-link flexible-joint arm (Salehi & Nikoobin).")
@@ -128,8 +128,8 @@ def _one_line(text):
 # ----------------------------------------------------------------------------------------------
 def _scenario(args):
     """The preset with the --set values applied; a UsageError names the flag and the key."""
-    from .presets import load_preset
-    from .scenario import ScenarioError, parse_set_options
+    from flexjoint.files.presets import load_preset
+    from flexjoint.model.scenario import ScenarioError, parse_set_options
 
     try:
         sc = load_preset(args.preset)
@@ -214,7 +214,7 @@ def _check_only(args, sc, extra=()):
 # subcommands
 # ----------------------------------------------------------------------------------------------
 def _cmd_presets(args) -> int:
-    from .presets import list_presets
+    from flexjoint.files.presets import list_presets
 
     rows = list_presets()
     width = max((len(n) for n, _, _ in rows), default=4)
@@ -225,8 +225,8 @@ def _cmd_presets(args) -> int:
 
 
 def _cmd_solve(args) -> int:
-    from .export import table_csv
-    from .solve import solve
+    from flexjoint.files.export import table_csv
+    from flexjoint.solvers.solve import solve
 
     sc = _scenario(args)
     path = _csv_path(args)
@@ -269,8 +269,8 @@ def _cmd_solve(args) -> int:
 
 
 def _cmd_max_payload(args) -> int:
-    from .export import table_csv
-    from .payload import PAPER_RESULTS, max_payload
+    from flexjoint.files.export import table_csv
+    from flexjoint.studies.payload import PAPER_RESULTS, max_payload
 
     sc = _scenario(args)
     path = _csv_path(args)
@@ -314,7 +314,7 @@ def _cmd_max_payload(args) -> int:
 
 
 def _stiffness_values(args, sc):
-    from .stiffness import stiffness_values
+    from flexjoint.studies.stiffness import stiffness_values
 
     if args.k is not None:
         for k in args.k:
@@ -329,8 +329,8 @@ def _stiffness_values(args, sc):
 def _cmd_stiffness(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from .export import table_csv
-    from .stiffness import stiffness_study
+    from flexjoint.files.export import table_csv
+    from flexjoint.studies.stiffness import stiffness_study
 
     sc = _scenario(args)
     path = _csv_path(args)

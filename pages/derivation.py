@@ -1,7 +1,9 @@
 """Model derivation: the sympy-derived equations, step by step with the paper's numbers."""
 import streamlit as st
 
-from flexjoint import export, ui
+from flexjoint.files import export
+
+from flexjoint.app import ui
 
 ui.require_router()
 

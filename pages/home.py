@@ -1,7 +1,7 @@
 """Home: what the paper does, what each page shows, how to cite, the printed equations' defects."""
 import streamlit as st
 
-from flexjoint import ui
+from flexjoint.app import ui
 
 ui.require_router()
 

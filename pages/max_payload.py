@@ -5,8 +5,12 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint import charts, export, ui
-from flexjoint.payload import PAPER_RESULTS as PAPER
+from flexjoint.files import charts
+
+from flexjoint.files import export
+
+from flexjoint.app import ui
+from flexjoint.studies.payload import PAPER_RESULTS as PAPER
 
 ui.require_router()
 

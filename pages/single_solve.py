@@ -5,7 +5,13 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint import charts, direct, export, ui
+from flexjoint.files import charts
+
+from flexjoint.solvers import direct
+
+from flexjoint.files import export
+
+from flexjoint.app import ui
 
 ui.require_router()
 

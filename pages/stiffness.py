@@ -5,7 +5,11 @@ import numpy as np
 import pandas as pd
 import streamlit as st
 
-from flexjoint import charts, export, ui
+from flexjoint.files import charts
+
+from flexjoint.files import export
+
+from flexjoint.app import ui
 
 ui.require_router()
 

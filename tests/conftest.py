@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from flexjoint.presets import load_preset
+from flexjoint.files.presets import load_preset
 
 
 def pytest_sessionstart(session):
@@ -33,7 +33,7 @@ def pytest_sessionstart(session):
 def compiled():
     """``kernels()`` — ``{"flex": Kernels, "rigid": Kernels}``, compiled once for the session
     (generated source from the on-disk cache; the first run ever generates it, ~1–2 min)."""
-    from flexjoint.kernels import kernels
+    from flexjoint.model.kernels import kernels
 
     return kernels()
 
@@ -41,7 +41,7 @@ def compiled():
 @pytest.fixture(scope="session")
 def derivation():
     """``derive()`` — the sympy derivation (takes ~10 s on first use in a process)."""
-    from flexjoint.derivation import derive
+    from flexjoint.model.derivation import derive
 
     return derive()
 
@@ -78,17 +78,17 @@ def memoised(preset):
 
 @pytest.fixture(scope="session")
 def solved(compiled, preset):
-    """``solved(name, **solve_kwargs)`` — :func:`flexjoint.solve.solve` of a shipped preset, memoised
+    """``solved(name, **solve_kwargs)`` — :func:`flexjoint.solvers.solve.solve` of a shipped preset, memoised
     for the whole session by (name, keyword arguments), so tests in different modules share solves.
     Keyword values must be hashable (tuples for stiffness)."""
-    from flexjoint.solve import solve
+    from flexjoint.solvers.solve import solve
 
     return _memoised(solve, preset)
 
 
 @pytest.fixture(scope="session")
 def solved_rigid(compiled, preset):
-    """``solved_rigid(name, **kwargs)`` — memoised :func:`flexjoint.solve.solve_rigid` of a preset."""
-    from flexjoint.solve import solve_rigid
+    """``solved_rigid(name, **kwargs)`` — memoised :func:`flexjoint.solvers.solve.solve_rigid` of a preset."""
+    from flexjoint.solvers.solve import solve_rigid
 
     return _memoised(solve_rigid, preset)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from flexjoint.presets import MAX_PRESET_BYTES
+from flexjoint.files.presets import MAX_PRESET_BYTES
 
 CONFIG = Path(__file__).resolve().parent.parent / ".streamlit" / "config.toml"
 

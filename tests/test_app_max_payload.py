@@ -2,7 +2,7 @@
 paper's 11.3 / 11.1 kg, trajectories at the maximum for both weightings, and Stop."""
 from __future__ import annotations
 
-from flexjoint.presets import load_preset
+from flexjoint.files.presets import load_preset
 from app_helpers import TIMEOUT, button, charts, has_metric, open_page, run_until, texts
 
 CASE = "case42a_max_payload_least_effort"

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from flexjoint.presets import scenario_to_toml
+from flexjoint.files.presets import scenario_to_toml
 from app_helpers import button, open_page, texts
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-from flexjoint.presets import load_preset
+from flexjoint.files.presets import load_preset
 from app_helpers import button, charts, has_metric, open_page, run_until, texts
 
 

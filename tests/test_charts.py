@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from flexjoint import charts
-from flexjoint.payload import PayloadResult, SearchStep
-from flexjoint.stiffness import StiffnessPoint, StiffnessStudy
+from flexjoint.files import charts
+from flexjoint.studies.payload import PayloadResult, SearchStep
+from flexjoint.studies.stiffness import StiffnessPoint, StiffnessStudy
 
 
 @pytest.fixture(scope="module")

@@ -17,8 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flexjoint import cli
-from flexjoint.payload import PAPER_RESULTS
-from flexjoint.presets import save_preset, shipped_preset_dir
+from flexjoint.studies.payload import PAPER_RESULTS
+from flexjoint.files.presets import save_preset, shipped_preset_dir
 
 REPO = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p.stem for p in shipped_preset_dir().glob("*.toml"))

@@ -6,7 +6,7 @@ import pytest
 from scipy.integrate import solve_bvp
 from scipy.integrate._bvp import compute_jac_indices, construct_global_jac
 
-from flexjoint import collocation as C
+from flexjoint.solvers import collocation as C
 
 
 # --- a parameter problem: Mathieu's equation, the eigenvalue as unknown (scipy's own example) ----
@@ -176,8 +176,8 @@ def test_coupled_boundary_conditions_fall_back_to_solve_bvp():
 
 def test_flexible_arm_solve_identical_to_solve_bvp(monkeypatch):
     """The project's own 16-unknown BVP (case 4-1, speed bounds active): same mesh, same answer."""
-    from flexjoint import solve as S
-    from flexjoint.presets import load_preset
+    from flexjoint.solvers import solve as S
+    from flexjoint.files.presets import load_preset
 
     sc = load_preset("case41a_least_effort")
     got = S.solve(sc, modified_law=False)
@@ -199,8 +199,8 @@ def test_bad_mesh_rejected():
 def test_payload_parameter_with_gravity_matches_solve_bvp(monkeypatch):
     """Robust maximum payload in a vertical plane: the boundary states move with the payload
     (static spring deflection), so the conditions at a depend on p too — same answer either way."""
-    from flexjoint import payload as P
-    from flexjoint.presets import load_preset
+    from flexjoint.studies import payload as P
+    from flexjoint.files.presets import load_preset
 
     sc = load_preset("vertical_plane_demo").replace(bounds="constant")
     got = P.robust_max_payload(sc, max_steps=3)

@@ -1,4 +1,4 @@
-"""The symbolic derivation (flexjoint.derivation) against hand derivations and the paper.
+"""The symbolic derivation (flexjoint.model.derivation) against hand derivations and the paper.
 
 Symbolic identities are checked by ``sympy.simplify(a - b) == 0``; where an expression is only
 claimed to *differ*, a seeded random point shows a non-zero difference (|Δ| > 1e-6).
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from flexjoint.derivation import PARAM_NAMES, derive, hand_model
+from flexjoint.model.derivation import PARAM_NAMES, derive, hand_model
 
 RNG_SEED = 20240611
 

@@ -18,7 +18,7 @@ import random
 import pytest
 import sympy as sp
 
-from flexjoint.derivation import Named, costate_differences
+from flexjoint.model.derivation import Named, costate_differences
 
 SEEDS = (11, 12)
 
@@ -104,7 +104,7 @@ def test_compact_costates_are_short_and_show_what_eq33_leaves_out(derivation):
 
 
 def test_rows_show_the_compact_form_and_keep_the_expanded_one(derivation):
-    from flexjoint.derivation import tex_rows
+    from flexjoint.model.derivation import tex_rows
 
     rows = derivation.equations(gravity=False, bounds="speed")
     kinds = [eq for eq, _, _ in rows]

@@ -1,4 +1,4 @@
-"""Direct transcription (CasADi + IPOPT) of the maximum payload, flexjoint.direct.
+"""Direct transcription (CasADi + IPOPT) of the maximum payload, flexjoint.solvers.direct.
 
 Reference values (case 4-2: k = 5000 N·m/rad, constant bounds ±104 N·m, tf = 1 s):
 maximum payload 12.04 kg (Hermite–Simpson, N = 100: 12.0403 kg; N = 400: 12.0408 kg;
@@ -13,14 +13,14 @@ import pytest
 
 casadi = pytest.importorskip("casadi")
 
-from flexjoint import direct  # noqa: E402
-from flexjoint.direct import (  # noqa: E402
+from flexjoint.solvers import direct  # noqa: E402
+from flexjoint.solvers.direct import (  # noqa: E402
     INFEASIBLE_AT_ZERO,
     feasible_direct,
     interval_defects,
     max_payload_direct,
 )
-from flexjoint.presets import load_preset  # noqa: E402
+from flexjoint.files.presets import load_preset  # noqa: E402
 
 CASE42A = "case42a_max_payload_least_effort"
 CASE42B = "case42b_max_payload_least_vibration"
@@ -48,7 +48,7 @@ def _f(x, u, mp, scenario):
 
 def test_dynamics_match_symbolic_derivation(compiled):
     """Hand-written eq. 29 in CasADi = the lead's sympy-derived kernel, at random points."""
-    from flexjoint.kernels import param_vector
+    from flexjoint.model.kernels import param_vector
 
     rng = np.random.default_rng(7)
     base = load_preset("vertical_plane_demo")  # g = 9.81: gravity terms are exercised
@@ -245,8 +245,8 @@ def test_optimal_direct_reproduces_the_indirect_solution(name):
     indirect method (Pontryagin + collocation) finds: torques within 1 % of their peak, every
     state within 1 % of its peak, the cost within 0.1 % (case 4-1 without the eq. 24 ramps;
     measured: 0.06 % / 0.7 % of the peak torque, states ≤ 0.22 %, cost −0.003 % / −0.02 %)."""
-    from flexjoint.direct import optimal_direct
-    from flexjoint.solve import solve
+    from flexjoint.solvers.direct import optimal_direct
+    from flexjoint.solvers.solve import solve
 
     sc = load_preset(name).replace(ramp=0.0)
     s = solve(sc)

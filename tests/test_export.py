@@ -11,9 +11,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from flexjoint import charts, export
-from flexjoint.payload import SearchStep
-from flexjoint.presets import load_preset, scenario_from_toml_bytes
+from flexjoint.files import charts
+
+from flexjoint.files import export
+from flexjoint.studies.payload import SearchStep
+from flexjoint.files.presets import load_preset, scenario_from_toml_bytes
 
 
 @pytest.fixture(scope="module")

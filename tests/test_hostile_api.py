@@ -21,11 +21,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from flexjoint import jobs
-from flexjoint.jobs import FAILED, JobResult, JobRunner
-from flexjoint.presets import load_preset, scenario_to_toml
-from flexjoint.scenario import FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError
-from flexjoint.solve import STATUS_MESSAGES, Solution, solve
+from flexjoint.app import jobs
+from flexjoint.app.jobs import FAILED, JobResult, JobRunner
+from flexjoint.files.presets import load_preset, scenario_to_toml
+from flexjoint.model.scenario import FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError
+from flexjoint.solvers.solve import STATUS_MESSAGES, Solution, solve
 
 BASE = Scenario()
 ATTR_OF_KEY = {key: attr for attr, key in FIELD_KEYS.items()}
@@ -187,7 +187,7 @@ def test_solve_never_raises_on_valid_extremes(payload, tf, k, bounds):
 
 @pytest.mark.slow
 def test_robust_search_on_an_infeasible_case_says_infeasible_at_0_kg():
-    from flexjoint.payload import max_payload
+    from flexjoint.studies.payload import max_payload
 
     sc = load_preset("case42a_max_payload_least_effort").replace(tau_s=(5.0, 5.0))
     r = max_payload(sc, "robust", time_budget=120)

@@ -1,4 +1,4 @@
-"""The shared job runner (flexjoint.jobs): results, sharing, progress, cancel, failures.
+"""The shared job runner (flexjoint.app.jobs): results, sharing, progress, cancel, failures.
 
 Most tests share one runner with a single worker process (starting a worker costs a few
 seconds: it imports scipy and loads the kernels).  The tests that break a worker on purpose
@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from flexjoint import jobs
-from flexjoint.jobs import CANCELLED, DONE, FAILED, TIMED_OUT, JobResult, JobRunner, portable
-from flexjoint.presets import load_preset, scenario_to_toml
+from flexjoint.app import jobs
+from flexjoint.app.jobs import CANCELLED, DONE, FAILED, TIMED_OUT, JobResult, JobRunner, portable
+from flexjoint.files.presets import load_preset, scenario_to_toml
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = load_preset("table1_base")
@@ -67,8 +67,8 @@ def test_work_reports_a_bad_method_by_name():
 
 
 def test_portable_drops_scipy_objects_and_unpicklable_details():
-    from flexjoint.payload import PayloadResult
-    from flexjoint.solve import solve
+    from flexjoint.studies.payload import PayloadResult
+    from flexjoint.solvers.solve import solve
 
     sol = solve(BASE, time_budget=30)
     assert sol.sol is not None
@@ -107,8 +107,8 @@ def test_progress_events_travel_as_plain_data_and_come_back_equal():
     import the package (that cost the first search of every server ~0.7 s)."""
     import numpy as np
 
-    from flexjoint.payload import SearchStep
-    from flexjoint.stiffness import StiffnessPoint
+    from flexjoint.studies.payload import SearchStep
+    from flexjoint.studies.stiffness import StiffnessPoint
     step = SearchStep(index=np.int64(3), payload=np.float64(12.04), step=float("nan"), converged=np.bool_(True),
                       status=0, message="converged", end_error=1e-9, nodes=151, wall_time=0.02,
                       eps=np.float64(3e-4), upper_bound=12.044)

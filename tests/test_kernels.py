@@ -1,4 +1,4 @@
-"""Generated numeric kernels (flexjoint.kernels) against sympy ``subs`` of the derivation.
+"""Generated numeric kernels (flexjoint.model.kernels) against sympy ``subs`` of the derivation.
 
 Every kernel is evaluated at seeded random nodes (three columns at once, so the vectorisation over
 mesh nodes is exercised) and compared entry by entry with the derivation's expressions evaluated by
@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from flexjoint import kernels as K
-from flexjoint.derivation import PARAM_NAMES
-from flexjoint.kernels import param_vector, saturate, total_jacobian
+from flexjoint.model import kernels as K
+from flexjoint.model.derivation import PARAM_NAMES
+from flexjoint.model.kernels import param_vector, saturate, total_jacobian
 
 RTOL = 1e-10
 NODES = 3

@@ -1,4 +1,4 @@
-"""Forward and inverse kinematics of the planar two-link arm (flexjoint.kinematics)."""
+"""Forward and inverse kinematics of the planar two-link arm (flexjoint.model.kinematics)."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flexjoint.kinematics import (
+from flexjoint.model.kinematics import (
     elbow_position,
     forward_kinematics,
     inverse_kinematics,
@@ -15,7 +15,7 @@ from flexjoint.kinematics import (
     reach_limits,
     tip_position,
 )
-from flexjoint.scenario import ScenarioError
+from flexjoint.model.scenario import ScenarioError
 
 UNIT = (1.0, 1.0)
 

@@ -2,7 +2,7 @@
 
 * nothing evaluates text as code: no ``eval``, ``sympify``, ``parse_expr`` (nor sympy's
   ``S("...")``, ``pandas.eval``, ``runpy``, ``sympy.parsing``) anywhere;
-* ``exec`` / ``compile`` only in :mod:`flexjoint.kernels`, on the source it printed from sympy
+* ``exec`` / ``compile`` only in :mod:`flexjoint.model.kernels`, on the source it printed from sympy
   itself (inside ``_compile``);
 * nothing renders text as HTML unless the text is a literal written here: every
   ``unsafe_allow_html=True`` call and every ``st.html`` has a string constant as its first
@@ -97,7 +97,7 @@ def is_text_constant(node: ast.AST) -> bool:
 
 def test_sources_are_found():
     names = {rel(p) for p in SOURCES}
-    assert {"app.py", "flexjoint/ui.py", "flexjoint/presets.py", "flexjoint/kernels.py",
+    assert {"app.py", "flexjoint/app/ui.py", "flexjoint/files/presets.py", "flexjoint/model/kernels.py",
             "pages/single_solve.py"} <= names
 
 
@@ -155,7 +155,7 @@ def html_renders(mod: ast.Module) -> list[str]:
 
 def test_sources_are_found():
     names = {rel(p) for p in SOURCES}
-    assert {"app.py", "flexjoint/ui.py", "flexjoint/presets.py", "flexjoint/kernels.py",
+    assert {"app.py", "flexjoint/app/ui.py", "flexjoint/files/presets.py", "flexjoint/model/kernels.py",
             "pages/single_solve.py"} <= names
 
 

@@ -1,5 +1,5 @@
-"""Maximum payload (flexjoint.payload): the paper's search apart from the physics, the robust mode
-against the direct transcription (flexjoint.direct, CasADi/IPOPT), the rigid limit, cancellation and
+"""Maximum payload (flexjoint.studies.payload): the paper's search apart from the physics, the robust mode
+against the direct transcription (flexjoint.solvers.direct, CasADi/IPOPT), the rigid limit, cancellation and
 the infeasible case.
 
 Reference figures (measured on this machine): case 4-2 robust 12.0397 kg (least effort) and
@@ -11,7 +11,7 @@ import threading
 import numpy as np
 import pytest
 
-from flexjoint.payload import PAPER_RESULTS, max_payload, paper_search, robust_max_payload
+from flexjoint.studies.payload import PAPER_RESULTS, max_payload, paper_search, robust_max_payload
 
 LIMIT = 7.37  # the stand-in arm's true maximum, kg
 CASE_A, CASE_B = "case42a_max_payload_least_effort", "case42b_max_payload_least_vibration"
@@ -177,7 +177,7 @@ class _FakeSolution:
 def fake_physics(monkeypatch):
     """``fake_physics(limit, verdict)``: the paper method's solve converges iff mp ≤ limit; the
     direct feasibility check at 0 kg answers ``verdict``; returns the list of verdict calls."""
-    import flexjoint.payload as payload
+    import flexjoint.studies.payload as payload
 
     def setup(limit, verdict):
         calls = []
@@ -217,7 +217,7 @@ def test_paper_method_at_zero_asks_the_independent_check(preset, fake_physics, v
 def test_robust_without_a_start_asks_the_independent_check(preset, monkeypatch, verdict, infeasible):
     """No least-effort start even with relaxed bounds: the direct check decides between
     "infeasible at 0 kg" and "could not start" (never a silent NaN without a reason)."""
-    import flexjoint.payload as payload
+    import flexjoint.studies.payload as payload
 
     monkeypatch.setattr(payload, "_start_guess", lambda *a, **k: None)
     monkeypatch.setattr(payload, "_zero_payload_verdict", lambda *a, **k: (verdict, "stand-in check"))

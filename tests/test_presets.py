@@ -1,4 +1,4 @@
-"""Preset files: shipped presets, user presets, uploads, atomic saves (flexjoint.presets)."""
+"""Preset files: shipped presets, user presets, uploads, atomic saves (flexjoint.files.presets)."""
 
 import multiprocessing
 import os
@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from flexjoint import presets
-from flexjoint.presets import (
+from flexjoint.files import presets
+from flexjoint.files.presets import (
     DEFAULT_PRESET,
     delete_user_preset,
     list_presets,
@@ -20,7 +20,7 @@ from flexjoint.presets import (
     shipped_preset_dir,
     user_preset_dir,
 )
-from flexjoint.scenario import Scenario, ScenarioError
+from flexjoint.model.scenario import Scenario, ScenarioError
 
 SHIPPED = sorted(p.stem for p in shipped_preset_dir().glob("*.toml"))
 

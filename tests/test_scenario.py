@@ -1,4 +1,4 @@
-"""Scenario validation, dotted keys, ``--set`` parsing (flexjoint.scenario)."""
+"""Scenario validation, dotted keys, ``--set`` parsing (flexjoint.model.scenario)."""
 
 import math
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from flexjoint.scenario import (
+from flexjoint.model.scenario import (
     FIELD_KEYS,
     FIELD_SPECS,
     Endpoint,

@@ -1,4 +1,4 @@
-"""Single solves (flexjoint.solve): Jacobian, costates, optimality, residuals, limits, failure paths.
+"""Single solves (flexjoint.solvers.solve): Jacobian, costates, optimality, residuals, limits, failure paths.
 
 Every numerical claim is checked against an independent recomputation with an explicit tolerance:
 finite differences of the right-hand side and of a Hamiltonian assembled here, the collocation
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flexjoint.derivation import PARAM_NAMES
-from flexjoint.kernels import param_vector, saturate
-from flexjoint.solve import STATUS_MESSAGES, ControlLaw, _Problem, boundary_states, solve, static_torque
+from flexjoint.model.derivation import PARAM_NAMES
+from flexjoint.model.kernels import param_vector, saturate
+from flexjoint.solvers.solve import STATUS_MESSAGES, ControlLaw, _Problem, boundary_states, solve, static_torque
 
 CASE_A, CASE_B = "case41a_least_effort", "case41b_least_vibration"
 RAMP = 0.05
@@ -452,9 +452,9 @@ def test_bad_ramp_is_a_value_error_naming_the_field(preset, ramp):
     (dict(stiffness="stiff"), "arm.k"),
 ])
 def test_invalid_overrides_name_the_field(kw, field):
-    from flexjoint.presets import load_preset
-    from flexjoint.scenario import ScenarioError
-    from flexjoint.solve import solve_rigid
+    from flexjoint.files.presets import load_preset
+    from flexjoint.model.scenario import ScenarioError
+    from flexjoint.solvers.solve import solve_rigid
 
     sc = load_preset("table1_base")
     with pytest.raises(ScenarioError) as err:

@@ -1,4 +1,4 @@
-"""Stiffness study (flexjoint.stiffness): executor passed in, progress, cancellation, the table.
+"""Stiffness study (flexjoint.studies.stiffness): executor passed in, progress, cancellation, the table.
 
 Two stiffness values of the ``stiffness_study`` preset (constant bounds, least effort, 2 kg) keep
 the study short (~6 s with two threads).
@@ -9,7 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from flexjoint.stiffness import StiffnessStudy, stiffness_study, stiffness_values
+from flexjoint.studies.stiffness import StiffnessStudy, stiffness_study, stiffness_values
 
 K_VALUES = (5000.0, 500.0)  # given unsorted on purpose
 
@@ -52,7 +52,7 @@ def test_study_maxima_agree_with_the_direct_method(study, preset):
     """The study's curve is checked point by point by the second method: IPOPT on a
     200-interval transcription finds the same maximum within 0.3 % at k = 500 (where the soft
     arm carries more than the rigid one) and at k = 5000 (near the dip of the curve)."""
-    from flexjoint.direct import max_payload_direct
+    from flexjoint.solvers.direct import max_payload_direct
 
     s, _ = study
     sc = preset("stiffness_study")

@@ -1,4 +1,4 @@
-"""flexjoint.ui helpers run inside a Streamlit script (AppTest.from_function)."""
+"""flexjoint.app.ui helpers run inside a Streamlit script (AppTest.from_function)."""
 from __future__ import annotations
 
 import pytest
@@ -9,7 +9,7 @@ def _stop_script(stopped: bool) -> None:
     """A page that holds a fake payload job in its session and presses Stop once."""
     import streamlit as st
 
-    from flexjoint import ui
+    from flexjoint.app import ui
 
     class FakeJob:
         def __init__(self, result):
@@ -45,8 +45,8 @@ def test_stop_job_drops_a_job_it_no_longer_follows(stopped):
 
 
 def test_derivation_tex_holds_the_compact_and_the_expanded_forms(derivation):
-    from flexjoint import ui
-    from flexjoint.derivation import costate_differences
+    from flexjoint.app import ui
+    from flexjoint.model.derivation import costate_differences
 
     rows = derivation.equations(gravity=False, bounds="speed")
     tex = ui.derivation_tex(rows, gravity=False, bounds="speed",
@@ -64,7 +64,7 @@ def test_derivation_tex_holds_the_compact_and_the_expanded_forms(derivation):
 def test_every_page_view_starts_the_background_derivation(monkeypatch):
     """``warm_up`` (run by the router on every page view) starts the derivation for the
     derivation page's default view, so its first visitor does not wait ~9 s for sympy."""
-    from flexjoint import ui
+    from flexjoint.app import ui
 
     calls = []
     monkeypatch.setattr(ui, "_derive_in_background", lambda: calls.append(1))
@@ -77,7 +77,8 @@ def test_every_page_view_starts_the_background_derivation(monkeypatch):
 def test_background_derivation_fills_the_pages_caches(monkeypatch):
     """After the thread, the default view's rows and costate comparison come from the cache:
     deriving again would raise here."""
-    from flexjoint import derivation, ui
+    from flexjoint.model import derivation
+    from flexjoint.app import ui
 
     thread = ui._derive_in_background()
     assert thread.name == "flexjoint-derivation"

@@ -3,12 +3,12 @@
 The necessary conditions form a two-point boundary value problem — 8 states and 8 costates,
 16 boundary conditions (start and end states fixed, eq. 37) — solved with
 :func:`scipy.integrate.solve_bvp` (the same 4th-order collocation algorithm as MATLAB's ``bvp4c``
-used by the paper) with the analytic Jacobian of :mod:`flexjoint.kernels`, run by
-:func:`flexjoint.collocation.solve_banded_bvp` — that algorithm step for step, with a banded LAPACK
+used by the paper) with the analytic Jacobian of :mod:`flexjoint.model.kernels`, run by
+:func:`flexjoint.solvers.collocation.solve_banded_bvp` — that algorithm step for step, with a banded LAPACK
 factorisation in place of SuperLU (same iterates, same meshes, about twice as fast here).
 
 Unknown vector at a mesh node (shape (16,) — columns of ``Y`` shape (16, m)):
-``Y = [x1 … x8, x9 … x16]``, states in :mod:`flexjoint.layout` order, then their costates.
+``Y = [x1 … x8, x9 … x16]``, states in :mod:`flexjoint.model.layout` order, then their costates.
 
 A solve never raises on non-convergence: :class:`Solution` carries ``success``, an integer
 ``status`` and a plain-language ``message``. Only invalid arguments raise ``ValueError``.
@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import kinematics
-from .collocation import solve_banded_bvp
-from .derivation import PARAM_NAMES
-from .layout import DEFLECTION, DEFLECTION_RATE
-from .kernels import kernels, param_vector, saturate, total_jacobian
+from flexjoint.model import kinematics
+from flexjoint.solvers.collocation import solve_banded_bvp
+from flexjoint.model.derivation import PARAM_NAMES
+from flexjoint.model.layout import DEFLECTION, DEFLECTION_RATE
+from flexjoint.model.kernels import kernels, param_vector, saturate, total_jacobian
 
 __all__ = ["Solution", "solve", "solve_rigid", "boundary_states", "static_torque", "ControlLaw",
            "STATUS_MESSAGES"]
@@ -101,7 +101,7 @@ class Solution:
     """Result of one solve.
 
     Arrays are sampled on a uniform output grid ``t`` (shape (m,)); the collocation mesh itself is
-    ``mesh`` (``nodes`` points). ``x`` has shape (8, m) (flexible: :mod:`flexjoint.layout`) or (4, m)
+    ``mesh`` (``nodes`` points). ``x`` has shape (8, m) (flexible: :mod:`flexjoint.model.layout`) or (4, m)
     (rigid: θ1, θ1', θ3, θ3'); ``costate`` the same; ``u``, ``u_lower``, ``u_upper`` (2, m);
     ``link_angles`` (2, m) = [θ1, θ3]; ``tip`` (2, m) end-effector x, y; ``elbow`` (2, m).
     """
@@ -181,7 +181,7 @@ class Solution:
 
     def table(self) -> dict[str, np.ndarray]:
         """Every time series as named columns (for CSV export)."""
-        from .layout import RIGID_STATE_NAMES, STATE_NAMES
+        from flexjoint.model.layout import RIGID_STATE_NAMES, STATE_NAMES
         names = STATE_NAMES if self.model == "flexible" else RIGID_STATE_NAMES
         cols = {"t": self.t}
         for i, n in enumerate(names):
@@ -591,7 +591,7 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
 
     Parameters
     ----------
-    scenario : :class:`flexjoint.scenario.Scenario` (validated).
+    scenario : :class:`flexjoint.model.scenario.Scenario` (validated).
     payload, stiffness : override the scenario's payload (kg) and joint stiffness (N·m/rad, 2-tuple).
     guess : a previous :class:`Solution` to warm-start from (its mesh and all 16 unknowns).
     modified_law : use the modified control law of eq. 24 (default: on when ``scenario.ramp > 0``).
@@ -608,7 +608,7 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
     -------
     Solution — never raises for non-convergence; ``success``/``status``/``message`` say what happened.
     With the modified law the first (unmodified) pass is kept in ``first_pass``. Invalid overrides
-    raise :class:`flexjoint.scenario.ScenarioError` (a ``ValueError``) naming the field.
+    raise :class:`flexjoint.model.scenario.ScenarioError` (a ``ValueError``) naming the field.
     """
     _check_overrides(scenario, payload, stiffness)
     ramp = float(scenario.ramp if ramp is None else ramp)

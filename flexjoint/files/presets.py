@@ -6,7 +6,7 @@ live in the folder named by the environment variable ``FLEXJOINT_USER_PRESETS``
 (default ``~/.local/share/flexjoint/presets``), read at every call.
 
 A preset's name is its file stem (``[a-z0-9_-]``, 1..64 characters, see
-:func:`flexjoint.scenario.validate_name`); the ``meta.name`` inside the file is replaced
+:func:`flexjoint.model.scenario.validate_name`); the ``meta.name`` inside the file is replaced
 by it on loading.  Files are parsed with :mod:`tomllib` only and written with
 ``tomli_w`` behind a comment header that documents the units.  Saving is atomic: the text
 goes to a temporary file in the same folder, is flushed and fsynced, then
@@ -29,7 +29,7 @@ from typing import IO, Any
 
 import tomli_w
 
-from flexjoint.scenario import Scenario, ScenarioError, validate_name
+from flexjoint.model.scenario import Scenario, ScenarioError, validate_name
 
 __all__ = [
     "DEFAULT_PRESET",
@@ -48,7 +48,7 @@ __all__ = [
 DEFAULT_PRESET = "table1_base"
 MAX_PRESET_BYTES = 1024 * 1024  # 1 MiB, the same as the app's upload limit
 USER_PRESETS_ENV = "FLEXJOINT_USER_PRESETS"
-_SHIPPED_DIR = Path(__file__).resolve().parent.parent / "presets"
+_SHIPPED_DIR = Path(__file__).resolve().parents[2] / "presets"
 _SUFFIX = ".toml"
 
 TOML_HEADER = """\
@@ -251,7 +251,7 @@ def delete_user_preset(name: str) -> None:
 def scenario_from_toml_bytes(data: bytes | bytearray | memoryview | str) -> Scenario:
     """Parse an uploaded preset file.
 
-    Missing keys take the defaults of :class:`~flexjoint.scenario.Scenario` (Table 1);
+    Missing keys take the defaults of :class:`~flexjoint.model.scenario.Scenario` (Table 1);
     a missing ``meta.name`` is ``"custom"``.
 
     Raises

@@ -1,9 +1,9 @@
 """Altair charts of the results: the paper's figures and the search / study plots.
 
-Pure functions: a :class:`~flexjoint.solve.Solution` (or a mapping ``label -> Solution``
+Pure functions: a :class:`~flexjoint.solvers.solve.Solution` (or a mapping ``label -> Solution``
 for an overlay of cases, e.g. least effort against least vibration), a payload-search
 result or a stiffness study in, an :class:`altair.Chart` out.  Nothing here imports
-Streamlit; the pages render the charts and :mod:`flexjoint.export` turns them into PNG /
+Streamlit; the pages render the charts and :mod:`flexjoint.files.export` turns them into PNG /
 SVG files.
 
 Figures follow M. Salehi, A. Nikoobin, "Optimal trajectory planning of flexible joint
@@ -20,7 +20,7 @@ manipulator: maximum load carrying capacity – minimum vibration":
 * :func:`search_history`, :func:`payload_vs_stiffness`, :func:`deflection_vs_stiffness`,
   :func:`vibration_vs_stiffness` — maximum payload search (Fig. 3) and the stiffness study.
 
-State rows come from :mod:`flexjoint.layout` (x1..x8 in the paper's numbering).  Angles
+State rows come from :mod:`flexjoint.model.layout` (x1..x8 in the paper's numbering).  Angles
 are shown in degrees, speeds of the motors in rad/s (the unit of the no-load speed ωs of
 the torque line, eq. 36), deflection rates in deg/s.  Every chart carries axis titles with
 units, a legend, the width of its container (``width="container"``; the exporter fixes a
@@ -36,7 +36,7 @@ import altair as alt
 import numpy as np
 import pandas as pd
 
-from . import layout
+from flexjoint.model import layout
 
 __all__ = [
     "QUANTITIES",

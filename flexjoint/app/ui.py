@@ -6,13 +6,13 @@ do.  Pages call these helpers and one function of the package each; no numerics 
 
 Session state (keys start with ``fj.``):
 
-``fj.scenario``  the current :class:`~flexjoint.scenario.Scenario`, shared by all pages;
+``fj.scenario``  the current :class:`~flexjoint.model.scenario.Scenario`, shared by all pages;
 ``fj.preset``    name of the preset it came from; ``fj.edited`` whether it was edited since;
 ``fj.version``   bumped whenever the scenario is replaced, so editor widgets re-read it;
 ``fj.flash``     messages to show once after the next rerun.
 
 Heavy work runs only on a button, in worker processes: the server's
-:class:`~flexjoint.jobs.JobRunner` (held with ``st.cache_resource``), so that one long solve
+:class:`~flexjoint.app.jobs.JobRunner` (held with ``st.cache_resource``), so that one long solve
 does not freeze the pages of other sessions; identical jobs (same scenario up to its
 ``[meta]`` texts) are computed once and shared, and the runner's memory of jobs is bounded.
 Charts are serialised once per result (``st.cache_resource`` with ``max_entries``).
@@ -32,11 +32,11 @@ from typing import Any
 
 import streamlit as st
 
-from . import export
-from .jobs import Job, JobRunner
-from .presets import (DEFAULT_PRESET, list_presets, load_preset, save_preset,
+from flexjoint.files import export
+from flexjoint.app.jobs import Job, JobRunner
+from flexjoint.files.presets import (DEFAULT_PRESET, list_presets, load_preset, save_preset,
                       scenario_from_toml_bytes, scenario_to_toml)
-from .scenario import FIELD_SPECS, Scenario, ScenarioError
+from flexjoint.model.scenario import FIELD_SPECS, Scenario, ScenarioError
 
 __all__ = [
     "WEIGHTINGS", "md", "require_router", "init", "scenario", "set_scenario", "sidebar",
@@ -63,7 +63,7 @@ WEIGHTINGS: dict[str, dict[str, tuple[float, ...]]] = {
 }
 
 _K = "fj."
-_APP_DIR = Path(__file__).resolve().parent.parent
+_APP_DIR = Path(__file__).resolve().parents[2]
 
 
 # ------------------------------------------------------------------ text safety
@@ -357,7 +357,7 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
     if ep.point is not None:
         point = ep.point
     else:
-        from .kinematics import tip_position
+        from flexjoint.model.kinematics import tip_position
         tip = tip_position(joints[0], joints[1], sc.L)
         point = (round(float(tip[0]), 4), round(float(tip[1]), 4))
     help_j = "joint angle in degrees, allowed −360 … 360. Used when 'given as' is joint angles."
@@ -611,7 +611,7 @@ def show_chart(chart: Any, name: str, key: str) -> None:
     """Render a chart (Altair chart, spec dict/JSON or :class:`ChartSpec`) with PNG / SVG
     download buttons.
 
-    The files are rendered server-side by :mod:`flexjoint.export` only when a button is
+    The files are rendered server-side by :mod:`flexjoint.files.export` only when a button is
     clicked.
     """
     prepared = chart if isinstance(chart, ChartSpec) else prepare_chart(chart)
@@ -659,14 +659,14 @@ def chart_specs(token: str, build: Callable[[], dict[str, Any]]) -> dict[str, Ch
 @st.cache_resource(show_spinner="Loading the compiled model …")
 def kernels() -> Any:
     """The generated NumPy kernels, compiled once per server process."""
-    from .kernels import kernels as build
+    from flexjoint.model.kernels import kernels as build
     return build()
 
 
 @st.cache_resource(show_spinner="Deriving the model with sympy (a few seconds, once) …")
 def derivation() -> Any:
     """The sympy derivation, once per server process."""
-    from .derivation import derive
+    from flexjoint.model.derivation import derive
     return derive()
 
 
@@ -679,10 +679,10 @@ def derivation_rows(gravity: bool, bounds: str) -> list[tuple[str, str, str]]:
 @st.cache_resource(max_entries=4, show_spinner="Comparing the exact costate equations with "
                                                 "the printed eq. 33 …")
 def costate_differences(gravity: bool) -> dict[int, bool]:
-    """:func:`flexjoint.derivation.costate_differences` (costate 9..16 -> whether the exact
+    """:func:`flexjoint.model.derivation.costate_differences` (costate 9..16 -> whether the exact
     line differs from the printed eq. 33), once per server process and option."""
     derivation()  # with its own spinner, if it is not derived yet
-    from .derivation import costate_differences as compare
+    from flexjoint.model.derivation import costate_differences as compare
     return compare(gravity)
 
 
@@ -696,7 +696,7 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
 # ------------------------------------------------------------------ background work
 @st.cache_resource(show_spinner=False)
 def runner() -> JobRunner:
-    """The server's :class:`~flexjoint.jobs.JobRunner`: worker processes shared by every
+    """The server's :class:`~flexjoint.app.jobs.JobRunner`: worker processes shared by every
     session (single solves in one pool, searches and studies in another); identical jobs
     are computed once and shared."""
     return JobRunner(budgets={"solve": SOLVE_BUDGET, "max_payload": PAYLOAD_BUDGET,
@@ -747,7 +747,7 @@ def solve_key(sc: Scenario) -> str:
 
 @dataclass
 class Solved:
-    """A single solve as the pages show it: the :class:`~flexjoint.solve.Solution` (or None
+    """A single solve as the pages show it: the :class:`~flexjoint.solvers.solve.Solution` (or None
     when the worker failed) and the job's plain-language message."""
 
     solution: Any
@@ -768,12 +768,12 @@ def solve_many(scenarios: Mapping[str, Scenario]) -> dict[str, Solved]:
 
 def direct_check(sc: Scenario) -> Solved:
     """The paper's problem of ``sc`` (no ramps) by direct transcription, on a worker
-    (:func:`flexjoint.direct.optimal_direct`, 200 intervals); identical scenarios are shared."""
+    (:func:`flexjoint.solvers.direct.optimal_direct`, 200 intervals); identical scenarios are shared."""
     res = runner().submit("direct_check", solve_key(sc), owner=_session_id(), intervals=200).result()
     return Solved(res.value, res.status, res.message)
 
 
-#: What to try when a solve does not converge, by :data:`flexjoint.solve.STATUS_MESSAGES` status.
+#: What to try when a solve does not converge, by :data:`flexjoint.solvers.solve.STATUS_MESSAGES` status.
 HINTS = {
     1: "Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "
        "mesh cap (solver.max_nodes in the Scenario panel).",
@@ -871,7 +871,7 @@ def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], A
 
 def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
                table: Callable[[Sequence], Any], what: str) -> Any:
-    """Progress of a background job, then its :class:`~flexjoint.jobs.JobResult`.
+    """Progress of a background job, then its :class:`~flexjoint.app.jobs.JobResult`.
 
     While the job runs, a fragment refreshes the progress bar and the step table every
     half second in the browser without rerunning the page (the buttons stay usable), and the

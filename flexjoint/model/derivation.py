@@ -20,7 +20,7 @@ Everything here is sympy; nothing is numeric. The steps follow the paper:
 
 All physical parameters stay symbols, so one derivation serves every scenario;
 :func:`derive` caches it for the process. The numeric kernels are generated from it in
-:mod:`flexjoint.kernels`.
+:mod:`flexjoint.model.kernels`.
 """
 from __future__ import annotations
 
@@ -551,7 +551,7 @@ def costate_differences(gravity: bool) -> dict[int, bool]:
 
 
 def tex_rows(rows):
-    """Derivation rows for :func:`flexjoint.export.derivation_tex`: a row kind ``"<eq>-<form>"``
+    """Derivation rows for :func:`flexjoint.files.export.derivation_tex`: a row kind ``"<eq>-<form>"``
     (the named quantities, the expanded forms: "29-named", "rigid-expanded", …) goes into the
     section of its equation ``<eq>``; the costate kinds all start with "33" and stay as they are
     (the costate section takes them all)."""

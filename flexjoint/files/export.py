@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .presets import scenario_to_toml
+from flexjoint.files.presets import scenario_to_toml
 
 __all__ = [
     "EXPORT_WIDTH",
@@ -171,7 +171,7 @@ def records_csv(records: Iterable[Any], columns: Sequence[str] | None = None) ->
 
 
 def scenario_toml(scenario: Any) -> bytes:
-    """The scenario as a preset file (the units header of :mod:`flexjoint.presets`), UTF-8."""
+    """The scenario as a preset file (the units header of :mod:`flexjoint.files.presets`), UTF-8."""
     return scenario_to_toml(scenario).encode("utf-8")
 
 
@@ -255,7 +255,7 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
 
     Parameters
     ----------
-    rows : from :meth:`flexjoint.derivation.Derivation.equations`.
+    rows : from :meth:`flexjoint.model.derivation.Derivation.equations`.
     gravity, bounds : the options the rows were made with (named in the introduction).
     differs : costate index 9..16 -> whether the exact line differs from the printed eq. 33.
 
@@ -275,7 +275,7 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
         if bounds == "speed" else r"Constant torque bounds $\pm\tau_s$ (eq.~22).")
     out = [_TEX_PREAMBLE % {"title": "Flexjoint: model derivation", "intro": intro}]
     section = None
-    from .derivation import tex_rows  # sympy: imported only when a document is written
+    from flexjoint.model.derivation import tex_rows  # sympy: imported only when a document is written
 
     for eq, title, latex in tex_rows(rows):
         name = _SECTION_NAMES.get("33-exact" if eq.startswith("33") else eq, f"Equation {eq}")

@@ -12,9 +12,9 @@ loads the compiled kernels once when it starts (:func:`_start_worker`).
 ================  ==============================================  ======================
 kind              runs in the worker                              default time budget
 ================  ==============================================  ======================
-``"solve"``       :func:`flexjoint.solve.solve`                   60 s
-``"max_payload"`` :func:`flexjoint.payload.max_payload` (method)  300 s
-``"stiffness"``   :func:`flexjoint.stiffness.stiffness_study`,    300 s (whole study)
+``"solve"``       :func:`flexjoint.solvers.solve.solve`                   60 s
+``"max_payload"`` :func:`flexjoint.studies.payload.max_payload` (method)  300 s
+``"stiffness"``   :func:`flexjoint.studies.stiffness.stiffness_study`,    300 s (whole study)
                   its points one after another in the worker
 ================  ==============================================  ======================
 
@@ -69,7 +69,7 @@ FAILED = "failed"          # it raised, or the worker died; ``value`` is None
 CANCELLED = "cancelled"    # stopped by the user; ``value`` is the partial result or None
 TIMED_OUT = "timed out"    # the time budget ran out; ``value`` is the partial result
 
-_APP_DIR = Path(__file__).resolve().parent.parent
+_APP_DIR = Path(__file__).resolve().parents[2]
 _MESSAGE_MAX = 300
 
 
@@ -79,8 +79,8 @@ class JobResult:
 
     ``status`` is one of ``"done"``, ``"failed"``, ``"cancelled"``, ``"timed out"``;
     ``message`` says what happened in plain language (never a traceback); ``value`` is the
-    package's result — a :class:`~flexjoint.solve.Solution`, a
-    :class:`~flexjoint.payload.PayloadResult` or a :class:`~flexjoint.stiffness.StiffnessStudy`
+    package's result — a :class:`~flexjoint.solvers.solve.Solution`, a
+    :class:`~flexjoint.studies.payload.PayloadResult` or a :class:`~flexjoint.studies.stiffness.StiffnessStudy`
     (with ``sol`` dropped) — or None when there is none.  ``done`` does not mean converged:
     ``value.success`` says that.
     """
@@ -101,8 +101,8 @@ class JobResult:
 class Progress:
     """What a running job has reported so far.
 
-    ``steps``: every :class:`~flexjoint.payload.SearchStep` (max_payload) or
-    :class:`~flexjoint.stiffness.StiffnessPoint` (stiffness; the rigid arm is the point with
+    ``steps``: every :class:`~flexjoint.studies.payload.SearchStep` (max_payload) or
+    :class:`~flexjoint.studies.stiffness.StiffnessPoint` (stiffness; the rigid arm is the point with
     ``stiffness = inf``) received, oldest first.  ``done`` / ``total``: points finished and
     planned (stiffness; ``total`` is None for a search).  ``state``: ``"queued"`` (waiting for a
     worker), ``"running"`` or ``"finished"``.  ``elapsed``: seconds since submission.
@@ -135,17 +135,20 @@ def _start_worker(nice: int = 0) -> None:
             pass
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
-    from .kernels import kernels
+    from flexjoint.model.kernels import kernels
     kernels()
     # the modules the jobs run, imported now rather than on each worker's first job (~1 s)
-    from . import payload, presets, solve, stiffness  # noqa: F401
+    from flexjoint.studies import payload  # noqa: F401
+    from flexjoint.files import presets  # noqa: F401
+    from flexjoint.solvers import solve  # noqa: F401
+    from flexjoint.studies import stiffness  # noqa: F401
 
 
 def portable(obj: Any) -> Any:
     """``obj`` without the parts that cannot cross a process boundary.
 
     Drops ``Solution.sol`` (scipy's interpolant holds closures) — also of ``first_pass``, of a
-    :class:`~flexjoint.payload.PayloadResult`'s ``solution`` and inside ``details`` dicts — and
+    :class:`~flexjoint.studies.payload.PayloadResult`'s ``solution`` and inside ``details`` dicts — and
     leaves out any ``details`` entry that still does not pickle.
     """
     if not is_dataclass(obj) or isinstance(obj, type):
@@ -179,7 +182,7 @@ def _builtin(value: Any) -> Any:
 
 
 def _event_record(obj: Any) -> tuple[str, dict]:
-    """A progress record (:class:`~flexjoint.payload.SearchStep`, a stiffness point) as its class
+    """A progress record (:class:`~flexjoint.studies.payload.SearchStep`, a stiffness point) as its class
     name and a dict of plain fields.
 
     The events go through the manager's queue, and the manager process unpickles what it holds:
@@ -191,8 +194,8 @@ def _event_record(obj: Any) -> tuple[str, dict]:
 
 def _from_record(record: tuple[str, dict]) -> Any:
     """The record of :func:`_event_record` as its object again (server side)."""
-    from .payload import SearchStep
-    from .stiffness import StiffnessPoint
+    from flexjoint.studies.payload import SearchStep
+    from flexjoint.studies.stiffness import StiffnessPoint
     name, values = record
     cls = {"SearchStep": SearchStep, "StiffnessPoint": StiffnessPoint}[name]
     return cls(**values)
@@ -233,19 +236,19 @@ def _plain(exc: BaseException) -> str:
 
 
 def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
-    from .solve import solve
+    from flexjoint.solvers.solve import solve
     return solve(sc, time_budget=budget, **options)
 
 
 def _run_max_payload(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
-    from .payload import max_payload
+    from flexjoint.studies.payload import max_payload
     # the search keeps its own time budget (and says so in its reason); ``stop`` is the user's
     return max_payload(sc, progress=lambda step: _send(events, ("step", step)), cancel=stop,
                        time_budget=budget, **options)
 
 
 def _run_stiffness(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
-    from .stiffness import stiffness_study
+    from flexjoint.studies.stiffness import stiffness_study
     # The points run one after another here: the pool's other workers serve other sessions.
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-study") as one:
         return stiffness_study(sc, executor=one, cancel=stop, time_budget=budget,
@@ -254,7 +257,7 @@ def _run_stiffness(sc: Any, options: dict, budget: float, events: Any, stop: Cal
 
 
 def _run_direct_check(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
-    from .direct import optimal_direct
+    from flexjoint.solvers.direct import optimal_direct
     # the paper's problem without the eq. 24 ramps (the direct transcription has no ramps)
     return optimal_direct(sc.replace(ramp=0.0), **options)
 
@@ -301,8 +304,8 @@ def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: A
 
     _send(events, ("started", os.getpid()))
     try:
-        from .presets import scenario_from_toml_bytes
-        from .scenario import ScenarioError
+        from flexjoint.files.presets import scenario_from_toml_bytes
+        from flexjoint.model.scenario import ScenarioError
     except Exception as exc:  # noqa: BLE001 - a broken installation is a result too
         return JobResult(kind, FAILED, _plain(exc), None, time.perf_counter() - t0)
     try:
@@ -380,7 +383,7 @@ def _install_spawn_guard() -> None:
 def _canonical(scenario_toml: str) -> str:
     """The scenario's TOML without its descriptive ``[meta]`` texts (the raw text if invalid)."""
     try:
-        from .presets import scenario_from_toml_bytes, scenario_to_toml
+        from flexjoint.files.presets import scenario_from_toml_bytes, scenario_to_toml
         sc = scenario_from_toml_bytes(scenario_toml)
         return scenario_to_toml(sc.replace(name="custom", title="", description=""))
     except Exception:  # noqa: BLE001 - the worker reports the error; the key is just the text
@@ -626,7 +629,7 @@ class JobRunner:
         Parameters
         ----------
         kind : "solve", "max_payload", "stiffness" or "direct_check" (the paper's problem by
-            direct transcription, :func:`flexjoint.direct.optimal_direct`).
+            direct transcription, :func:`flexjoint.solvers.direct.optimal_direct`).
         scenario_toml : the scenario as TOML text (e.g. ``presets.scenario_to_toml(sc)``).
         time_budget : seconds (default :data:`DEFAULT_BUDGETS` of the kind).
         owner : who asks (e.g. a session id), for :meth:`Job.cancel`.

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from flexjoint.scenario import ScenarioError
+from flexjoint.model.scenario import ScenarioError
 
 __all__ = [
     "elbow_position",

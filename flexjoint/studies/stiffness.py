@@ -3,11 +3,11 @@
 The paper announces (but does not print) a study of several stiffness values against the rigid
 arm. Two curves over a log-spaced range of joint stiffness ``k`` (both joints alike):
 
-* the maximum payload (robust mode, :func:`flexjoint.payload.robust_max_payload`) beside the rigid
+* the maximum payload (robust mode, :func:`flexjoint.studies.payload.robust_max_payload`) beside the rigid
   arm's maximum (same method on the rigid model, motor inertia added to the links);
 * at a fixed payload (``study.payload``), the peak deflections ``|x5|, |x7|``, peak deflection rates
   and the RMS vibration of ``x5..x8`` of the least-effort / least-vibration solution
-  (:func:`flexjoint.solve.solve`, the scenario's weights).
+  (:func:`flexjoint.solvers.solve.solve`, the scenario's weights).
 
 Independent stiffness values run in parallel through a :class:`concurrent.futures.Executor` passed in
 (a process pool by default); any executor with ``submit`` returning futures — e.g. Dask's
@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .payload import _cancelled, robust_max_payload
-from .solve import solve
+from flexjoint.studies.payload import _cancelled, robust_max_payload
+from flexjoint.solvers.solve import solve
 
 __all__ = ["StiffnessPoint", "StiffnessStudy", "stiffness_study", "stiffness_values", "study_point"]
 

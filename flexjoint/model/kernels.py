@@ -2,8 +2,8 @@
 
 Each kernel is Python/NumPy source printed from sympy after common sub-expression elimination
 (CSE), compiled once per process and cached. Kernels are vectorised over mesh nodes: a state
-array has shape ``(n, m)`` (row = variable in :mod:`flexjoint.layout` order, column = node) and
-the parameters arrive as one flat tuple in :data:`flexjoint.derivation.PARAM_NAMES` order,
+array has shape ``(n, m)`` (row = variable in :mod:`flexjoint.model.layout` order, column = node) and
+the parameters arrive as one flat tuple in :data:`flexjoint.model.derivation.PARAM_NAMES` order,
 flattened once per solve (:func:`param_vector`), never looked up in a dict in the hot loop.
 
 Kernels of the flexible arm (``Y = [x1..x8, x9..x16]``, shape (16, m); ``u`` shape (2, m)):
@@ -44,7 +44,7 @@ import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from .derivation import PARAM_NAMES, derive
+from flexjoint.model.derivation import PARAM_NAMES, derive
 
 __all__ = ["Kernels", "kernels", "param_vector", "total_jacobian", "generate_source", "generate_scalar_source",
            "saturate"]

@@ -17,9 +17,9 @@ solved by IPOPT (the copy bundled with casadi).  Feasibility does not depend on 
 case 4-2 presets (least effort, least vibration) have one and the same maximum payload.
 
 The dynamics are written here by hand from METHOD.md §1–3, deliberately apart from the
-symbolic derivation in ``flexjoint.derivation``, so that the two can be cross-checked.
+symbolic derivation in ``flexjoint.model.derivation``, so that the two can be cross-checked.
 
-State layout (the paper's numbering, as in ``flexjoint.layout``):
+State layout (the paper's numbering, as in ``flexjoint.model.layout``):
     x1 = θ2 motor-1 angle, x2 = x1', x3 = θ4 motor-2 angle, x4 = x3',
     x5 = θ1 − θ2 joint-1 deflection, x6 = x5', x7 = θ3 − θ4 joint-2 deflection, x8 = x7'.
 Link angles θ1 = x1 + x5 (absolute), θ3 = x3 + x7 (link 2 relative to link 1).
@@ -656,7 +656,7 @@ def feasible_direct(scenario, payload, *, intervals=100, scheme="hermite-simpson
 def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=None,
                    max_iter=3000, tol=1e-8):
     """The paper's optimal motion by direct transcription: the second method for
-    :func:`flexjoint.solve.solve`.
+    :func:`flexjoint.solvers.solve.solve`.
 
     Minimises the paper's running cost ½∫(uᵀRu + xᵀWx) dt (eq. 31, with the scenario's R, W1,
     W2) at the scenario's payload, subject to the dynamics (eq. 29), the rest states at both
@@ -678,7 +678,7 @@ def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=No
 
 
 def trajectory_difference(solution, result) -> dict:
-    """How far an indirect :class:`~flexjoint.solve.Solution` and a :class:`DirectResult` of
+    """How far an indirect :class:`~flexjoint.solvers.solve.Solution` and a :class:`DirectResult` of
     the same problem are apart, on the direct mesh (the indirect solution interpolated).
 
     Returns a dict: ``cost_indirect``, ``cost_direct``, ``cost_rel`` (direct / indirect − 1),

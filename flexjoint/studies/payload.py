@@ -3,16 +3,16 @@
 Three methods, one result type (:class:`PayloadResult`):
 
 ``"paper"`` — the paper's algorithm, faithfully (Fig. 3): from a start payload, raise it by a step
-    while the boundary value problem of :func:`flexjoint.solve.solve` still converges to the accuracy
+    while the boundary value problem of :func:`flexjoint.solvers.solve.solve` still converges to the accuracy
     ``ε`` (``solver.tol``), warm-started from the last converged solution; on failure halve the step;
     stop when the step is below ``e`` (``search.accuracy``). Its answer is where the *solver* stops
     converging, which depends on the mesh cap and the weights, not only on the arm.
 
 ``"robust"`` — the feasibility limit: the largest payload for which an admissible torque history
     exists. It solves the regularised maximum-payload problem of
-    :func:`flexjoint.derivation.maximum_payload_problem` — maximise ``mp − ε ∫ L̃ dt`` with the torque
+    :func:`flexjoint.model.derivation.maximum_payload_problem` — maximise ``mp − ε ∫ L̃ dt`` with the torque
     bounds built in by ``u = c(x) + τ s``, ``|s| < 1``, and the payload as an unknown parameter of
-    the collocation solve (:mod:`flexjoint.collocation`) with its own costate condition
+    the collocation solve (:mod:`flexjoint.solvers.collocation`) with its own costate condition
     ``∫ ψᵀ ∂f/∂mp dt = 1`` — and continues ``ε → 0``.
     Each converged step is strictly admissible, so its payload ``p(ε)`` is a proven lower bound;
     and since the barrier ``φ ≤ ln 2``, ``p_max ≤ p(ε) + ε B`` with
@@ -24,7 +24,7 @@ Three methods, one result type (:class:`PayloadResult`):
     regularised conditions almost exactly (``s = tanh(u/τ) ≈ u/τ``).
 
 ``"direct"`` — an independent check: a direct transcription solved by IPOPT
-    (:mod:`flexjoint.direct`), returning the NLP's maximum.
+    (:mod:`flexjoint.solvers.direct`), returning the NLP's maximum.
 
 Feasibility does not depend on the weights, so the true maximum is one number for both weightings;
 the weights only select which trajectory is shown at the maximum.
@@ -39,11 +39,11 @@ from typing import Callable
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from . import kinematics
-from .collocation import solve_banded_bvp
-from .derivation import PARAM_NAMES
-from .kernels import kernels, param_vector
-from .solve import STATUS_MESSAGES, Solution, _Abort, boundary_states, solve, solve_rigid
+from flexjoint.model import kinematics
+from flexjoint.solvers.collocation import solve_banded_bvp
+from flexjoint.model.derivation import PARAM_NAMES
+from flexjoint.model.kernels import kernels, param_vector
+from flexjoint.solvers.solve import STATUS_MESSAGES, Solution, _Abort, boundary_states, solve, solve_rigid
 
 __all__ = ["SearchStep", "PayloadResult", "max_payload", "paper_search", "robust_max_payload",
            "PAPER_RESULTS", "METHODS"]
@@ -76,7 +76,7 @@ class PayloadResult:
     """Result of a maximum-payload search.
 
     ``payload`` is the maximum found (kg); ``solution`` the trajectory there (a
-    :class:`flexjoint.solve.Solution`, or None); ``history`` every step; ``reason`` the plain-language
+    :class:`flexjoint.solvers.solve.Solution`, or None); ``history`` every step; ``reason`` the plain-language
     stopping reason; ``details`` method-specific figures (e.g. ``upper_bound`` of the robust bracket).
     """
 
@@ -115,14 +115,14 @@ def _infeasible_reason(scenario, why: str) -> str:
 def _zero_payload_verdict(scenario, model="flexible", stiffness=None):
     """Is a motion within the bounds possible at 0 kg? ``("feasible" | "infeasible" | "undecided", text)``.
 
-    Asks the direct transcription's feasibility NLP (:func:`flexjoint.direct.feasible_direct`), an
+    Asks the direct transcription's feasibility NLP (:func:`flexjoint.solvers.direct.feasible_direct`), an
     independent check used when an indirect method cannot tell "no motion at all" from "the solver
     did not start". The direct model is the flexible arm only: a rigid model is left undecided.
     """
     if model != "flexible":
         return "undecided", "no independent check for the rigid model"
     try:
-        from . import direct
+        from flexjoint.solvers import direct
         sc = scenario if stiffness is None else scenario.replace(k=tuple(float(v) for v in stiffness))
         r = direct.feasible_direct(sc, 0.0)
     except Exception as exc:  # noqa: BLE001 — any failure of the check leaves the question open
@@ -323,7 +323,7 @@ def _start_guess(scenario, model, payload, stiffness, time_budget, tol, remesh):
     Yb = base.sol.sol(t)
     h = K.n // 2
     p = param_vector(scenario, payload=payload, stiffness=stiffness if model == "flexible" else None)
-    from .solve import _Problem, ControlLaw  # the least-effort torques, with their saturation
+    from flexjoint.solvers.solve import _Problem, ControlLaw  # the least-effort torques, with their saturation
     prob = _Problem(model, scenario.bounds, p, None, None, ControlLaw(), float(scenario.tf), None)
     u = prob.torques(t, Yb)[0]
     if relaxed:
@@ -377,7 +377,7 @@ def _speed_homotopy(ml, mesh, Y, p, tol, max_nodes, result, progress, cancel):
 
 def _solution_from_maxload(ml: _MaxLoad, sol, scenario, samples=401) -> Solution:
     """A :class:`Solution` for the trajectory at the maximum (for the charts and CSV)."""
-    from .solve import _Problem, ControlLaw
+    from flexjoint.solvers.solve import _Problem, ControlLaw
     t = np.linspace(0.0, float(scenario.tf), samples)
     Y = sol.sol(t)
     mp = float(sol.p[0])
@@ -645,7 +645,7 @@ def _paper(scenario, *, progress, cancel, time_budget, stiffness=None, trial_bud
 
 
 def _direct(scenario, *, progress=None, stiffness=None, intervals=100, **kw):
-    from . import direct
+    from flexjoint.solvers import direct
     sc = scenario if stiffness is None else scenario.replace(k=tuple(stiffness))
     t0 = time.perf_counter()
     r = direct.max_payload_direct(sc, intervals=intervals, **kw)

@@ -364,7 +364,7 @@ class Endpoint:
         """
         if self.kind == "joints":
             return (math.radians(self.joints_deg[0]), math.radians(self.joints_deg[1]))
-        from flexjoint.kinematics import inverse_kinematics  # kinematics imports this module
+        from flexjoint.model.kinematics import inverse_kinematics  # kinematics imports this module
         theta1, theta3 = inverse_kinematics(self.point, L, self.elbow, field=field)
         return float(theta1), float(theta3)
 
