@@ -54,7 +54,7 @@ def convergence_table(intervals):
             cells = []
             for n in intervals:
                 r = max_payload_direct(scenario, intervals=n, scheme=scheme)
-                flag = "" if r.success else f" ({r.status})"
+                flag = "" if r.success else f" ({r.status}: {r.solver_status})"
                 cells.append(f"{r.payload:.4f} kg{flag} [{r.iterations} it, {r.wall_time:.1f} s, "
                              f"defect {r.max_defect:.0e}]")
             print(f"| {label} | {scheme} | " + " | ".join(cells) + " |", flush=True)

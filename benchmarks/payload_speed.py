@@ -58,7 +58,7 @@ def main(argv=None):
               f"(min {min(ratios):.2f}, max {max(ratios):.2f})")
         if not args.skip_paper:
             tp, rp = timed(lambda: max_payload(sc, "paper"))
-            print(f"  paper's algorithm: {rp.payload:.3f} kg in {tp:.1f} s, {len(rp.history)} trials; {rp.reason}")
+            print(f"  paper's algorithm: {rp.payload:.3f} kg in {tp:.1f} s, {len(rp.history)} trials; {rp.message}")
     if not args.skip_study:
         sc = load_preset("stiffness_study")
         ts, st = timed(lambda: stiffness_study(sc))

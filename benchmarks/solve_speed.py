@@ -64,7 +64,7 @@ def main(argv=None):
     sc = load_preset(args.preset)
     kernels()  # compile once (cached on disk), outside the timing
     fun_b, bc_b, x0, xf = baseline_problem(sc)
-    mesh, Y0 = S._rigid_guess(sc, sc.payload, sc.k, x0, xf, sc.nodes, None)
+    mesh, Y0 = S._rigid_guess(sc, x0, xf, sc.nodes, None)
 
     def run_a():
         t = time.perf_counter()
@@ -83,7 +83,7 @@ def main(argv=None):
     def run_b():
         t = time.perf_counter()
         # the baseline also starts from the rigid-arm guess, so only kernels and Jacobian differ
-        m, Yg = S._rigid_guess(sc, sc.payload, sc.k, x0, xf, sc.nodes, None)
+        m, Yg = S._rigid_guess(sc, x0, xf, sc.nodes, None)
         with np.errstate(all="ignore"):
             r = solve_bvp(fun_b, bc_b, m, Yg, tol=sc.tol, max_nodes=sc.max_nodes, bc_tol=sc.bc_tol)
         return time.perf_counter() - t, r.status == 0, r.x.size

@@ -243,7 +243,7 @@ def _cmd_solve(args) -> int:
     except ValueError as exc:  # invalid argument combinations are the only errors solve raises
         raise UsageError(str(exc)) from None
     print(f"law: {'modified (eq. 24), ramps ' + format(sc.ramp, 'g') + ' s' if modified else 'optimal (eqs. 22/35)'}")
-    print(f"converged: {'yes' if s.success else 'no'} (status {s.status}) — {s.message}")
+    print(f"status: {s.status} (collocation code {s.code}) — {s.message}")
     if s.t.size:
         deg = 180.0 / math.pi
         d, r, u = s.peak_deflection, s.peak_deflection_rate, s.peak_torque
@@ -287,18 +287,19 @@ def _cmd_max_payload(args) -> int:
     print(f"method: {args.method}")
     t0 = time.perf_counter()
 
-    def progress(step):
-        state = "converged" if step.converged else f"failed (status {step.status})"
+    def progress(event):
+        step = event.record
+        state = "converged" if step.converged else f"{step.status} (code {step.code})"
         extra = f", ε = {step.eps:.3g}" if math.isfinite(step.eps) else ""
         print(f"  step {step.index}: {step.payload:.4f} kg {state}, {step.nodes} nodes{extra}, "
               f"{step.wall_time:.2f} s", flush=True)
 
     r = max_payload(sc, method=args.method, progress=progress)
-    print(f"maximum payload: {r.payload:.4f} kg ({'found' if r.success else 'not found'})")
+    print(f"maximum payload: {r.payload:.4f} kg (status: {r.status})")
     lo, hi = r.details.get("lower_bound"), r.details.get("upper_bound")
     if lo is not None and hi is not None and np.isfinite(lo) and np.isfinite(hi):
         print(f"certified bracket: [{lo:.4f}, {hi:.4f}] kg")
-    print(f"reason: {r.reason}")
+    print(f"why it ended: {r.message}")
     print("paper (case 4-2): " + ", ".join(f"{v:g} kg {k}" for k, v in PAPER_RESULTS.items())
           + " — the paper's figure is where its solver stopped converging; the feasibility limit does not "
             "depend on the weights")
@@ -308,7 +309,7 @@ def _cmd_max_payload(args) -> int:
     if line:
         print(line)
     if not r.success:
-        _err(f"no maximum payload: {r.reason}")
+        _err(f"no maximum payload: {r.message}")
         return EXIT_FAILED
     return EXIT_OK
 
@@ -342,7 +343,8 @@ def _cmd_stiffness(args) -> int:
         print(line)
     print(f"stiffness values: {ks_text} N·m/rad; fixed payload of the deflection study {sc.study_payload:g} kg")
 
-    def progress(done, total, point):
+    def progress(event):
+        point, done, total = event.record, event.done, event.total
         name = "rigid arm" if math.isinf(point.stiffness) else f"k = {point.stiffness:g} N·m/rad"
         print(f"  {done}/{total} {name}: maximum {point.max_payload:.4f} kg"
               + ("" if point.success else f" (not converged: {_one_line(point.message)})"), flush=True)
@@ -360,7 +362,8 @@ def _cmd_stiffness(args) -> int:
     line = _write_csv(path, table_csv(st.table()))
     if line:
         print(line)
-    failed = [p for p in st.points if not (p.success and p.solve_success)]
+    print(f"status: {st.status} — {_one_line(st.message)}")
+    failed = [p for p in st.points if not (p.success and p.solve_status.success)]
     if failed or not np.isfinite(st.rigid_max_payload):
         what = ", ".join(f"k = {p.stiffness:g}" for p in failed) or "the rigid arm"
         _err(f"the study did not converge at {what}: " + _one_line(failed[0].message if failed else st.rigid_message))

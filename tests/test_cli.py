@@ -87,7 +87,7 @@ def test_solve_prints_the_summary_and_writes_every_time_series(capsys, tmp_path,
     for j, name in enumerate(header):
         np.testing.assert_allclose(data[:, j], table[name], rtol=1e-12, atol=1e-12)
     deg = 180 / math.pi
-    for text in ("converged: yes (status 0)", "cost: effort", "peak deflection: |x5|",
+    for text in ("status: converged (collocation code 0)", "cost: effort", "peak deflection: |x5|",
                  f"{s.peak_deflection[0] * deg:.4g} deg", "peak deflection rate", "peak torque: |u1|",
                  f"{s.peak_torque[0]:.4g} N·m", "boundary-condition residual", "collocation residual",
                  f"nodes: {s.nodes}", "time:", f"csv: {path}"):
@@ -122,7 +122,7 @@ def test_non_convergence_exits_1_with_the_plain_reason(capsys, tmp_path):
     path = tmp_path / "never.csv"
     code, out, err = run(capsys, "solve", "--set", "solver.max_nodes=101", "--csv", str(path))
     assert code == 1
-    assert "converged: no (status 1)" in out
+    assert "status: stalled (collocation code 1) — did not converge: the mesh cap" in out
     assert path.exists() and "(not converged" in out   # the last iterate, labelled as such
     assert err.strip().splitlines() == [err.strip()] and "mesh cap" in err and "Traceback" not in err
 
@@ -172,7 +172,7 @@ def test_max_payload_robust_prints_result_and_history(capsys, tmp_path):
     assert code == 0, err
     line = next(x for x in out.splitlines() if x.startswith("maximum payload:"))
     assert abs(float(line.split()[2]) - 12.04) <= 0.03   # the feasibility limit, ~12.04 kg
-    for text in ("reason: converged", "certified bracket", "time:",
+    for text in ("why it ended: converged", "certified bracket", "time:",
                  *(f"{v:g} kg {k}" for k, v in PAPER_RESULTS.items())):
         assert text in out, text
     header, rows = _read_csv(path)
@@ -205,7 +205,7 @@ def test_module_entry_point_as_a_subprocess(tmp_path):
     ok = subprocess.run([sys.executable, "-m", "flexjoint", "solve", "--preset", "table1_base", "--csv", str(path)],
                         capture_output=True, text=True, cwd=REPO, timeout=300)
     assert ok.returncode == 0, ok.stderr
-    assert "converged: yes" in ok.stdout and path.stat().st_size > 10_000
+    assert "status: converged" in ok.stdout and path.stat().st_size > 10_000
     bad = subprocess.run([sys.executable, "-m", "flexjoint", "solve", "--set", "arm.k=-1,5"],
                          capture_output=True, text=True, cwd=REPO, timeout=300)
     assert bad.returncode == 2

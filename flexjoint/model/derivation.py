@@ -29,8 +29,10 @@ from functools import lru_cache
 
 import sympy as sp
 
+from flexjoint.model.bounds import BOUND_KINDS, band_centre, torque_bounds
+
 __all__ = ["PARAM_NAMES", "Derivation", "Named", "CompactForm", "RigidCompactForm", "derive",
-           "hand_model", "compact_form", "rigid_compact_form", "costate_differences",
+           "hand_model", "compact_form", "rigid_compact_form", "costate_differences", "printed_eq33",
            "derivation_steps", "tex_rows"]
 
 #: Order of the flat parameter vector every generated kernel takes (see :func:`kernels.param_vector`).
@@ -112,9 +114,12 @@ def _lagrange(Lag, coords, t):
 def _torque_bounds(p, speed1, speed2):
     """Lower and upper torque bounds by kind: ±τs (eq. 22) or the speed–torque line (eqs. 23, 36)
     on the motor speeds ``speed1``, ``speed2``. Returns ``(lower, upper)`` dicts of Matrix (2,1)."""
-    line = sp.Matrix([p["tau1"] / p["om1"] * speed1, p["tau2"] / p["om2"] * speed2])
-    tau = sp.Matrix([p["tau1"], p["tau2"]])
-    return {"constant": -tau, "speed": -tau - line}, {"constant": tau, "speed": tau - line}
+    lower, upper = {}, {}
+    for kind in BOUND_KINDS:
+        pairs = [torque_bounds(kind, p[f"tau{i}"], p[f"om{i}"], w) for i, w in ((1, speed1), (2, speed2))]
+        lower[kind] = sp.Matrix([lo for lo, _ in pairs])
+        upper[kind] = sp.Matrix([hi for _, hi in pairs])
+    return lower, upper
 
 
 def _inertia_constants(p):
@@ -218,22 +223,35 @@ def _flexible(p):
     P = 1 / detD
     d11, d12, d22 = D[0, 0], D[0, 1], D[1, 1]
     X = list(x) + list(psi)  # X[i] is the paper's x_{i+1}
-    printed = sp.Matrix([
-        -w[0] * X[0],
-        -w[1] * X[1] - X[8],
-        -w[2] * X[2],
-        -w[3] * X[3] - X[10],
-        -w[4] * X[4] + P * p["k1"] * (X[13] * d22 - X[15] * d12) - p["k1"] * (X[9] - X[13]) / p["J1"],
-        -w[5] * X[5] - X[12],
-        -w[6] * X[6] + P * p["k2"] * (X[15] * d11 - X[13] * d12) - p["k2"] * (X[11] - X[15]) / p["J1"],
-        -w[7] * X[7] - X[14],
-    ])
+    printed = printed_eq33(p, X, P * (X[13] * d22 - X[15] * d12), P * (X[15] * d11 - X[13] * d12))
     energies = {"T_links": T_links, "T_motors": T_motors, "V_gravity": V_gravity, "V_spring": V_spring,
                 "Lagrangian": Lag, "coordinates": (th1, th2, th3, th4), "t": t}
     return dict(params=p, x=x, psi=psi, u=u, energies=energies, link_equations=link_eqs,
                 motor_equations=motor_eqs, D=D, C=C, G=G, K=K, J=Jm, f=f, L=Lcost, H=H,
                 costate_rhs=costate_rhs, printed_eq33=printed, u_star=u_star,
                 u_upper=u_upper, u_lower=u_lower)
+
+
+def printed_eq33(p, X, mu1, mu2):
+    """The costate equations exactly as the paper prints them (eq. 33) — the one typed copy.
+
+    ``X[i]`` is the paper's ``x_{i+1}`` (states then costates); ``mu1``, ``mu2`` are its link-row
+    terms ``P (d22 x14 − d12 x16)`` and ``P (d11 x16 − d12 x14)`` with ``P = 1/det D``, passed in so
+    that the same lines serve in the expanded form (:class:`Derivation`) and in named quantities
+    (:class:`CompactForm`).  Its defects are kept on purpose, for the comparison: no dependence of D
+    and C on ``x3 + x7`` or of C on the velocities, and ``J_r1`` in the x15 line where ``J_r2`` belongs.
+    """
+    w = [p[f"w{i}"] for i in range(1, 9)]
+    return sp.Matrix([
+        -w[0] * X[0],
+        -w[1] * X[1] - X[8],
+        -w[2] * X[2],
+        -w[3] * X[3] - X[10],
+        -w[4] * X[4] + p["k1"] * mu1 - p["k1"] * (X[9] - X[13]) / p["J1"],
+        -w[5] * X[5] - X[12],
+        -w[6] * X[6] + p["k2"] * mu2 - p["k2"] * (X[11] - X[15]) / p["J1"],
+        -w[7] * X[7] - X[14],
+    ])
 
 
 def _rigid(p, D, C, G):
@@ -311,10 +329,7 @@ def maximum_payload_problem(p, x, psi, u, f, speed_rows):
     s_law = sp.Matrix([-sp.tanh(sigma[i] / (eps * r[i] * tau[i])) for i in range(2)])
     out = {"eps": eps, "mp": p["mp"], "z": z}
     for kind in ("constant", "speed"):
-        if kind == "constant":
-            c = sp.Matrix([0, 0])
-        else:
-            c = sp.Matrix([-tau[0] / p["om1"] * x[speed_rows[0]], -tau[1] / p["om2"] * x[speed_rows[1]]])
+        c = sp.Matrix([band_centre(kind, tau[i], p[f"om{i + 1}"], x[speed_rows[i]]) for i in range(2)])
         u_of = c + sp.Matrix([tau[0] * s[0], tau[1] * s[1]])
         fs = f.subs({u[0]: u_of[0], u[1]: u_of[1]})
         # H without the barrier: the barrier depends on s only, so it drops out of ∂H/∂x
@@ -476,10 +491,8 @@ def compact_form(der: Derivation) -> CompactForm:
     link_spring = {4: p["k1"] * mu1, 6: p["k2"] * mu2}
     exact = sp.Matrix([-w[j] * x[j] + kinematic.get(j, 0) + motor_spring.get(j, 0)
                        + link_spring.get(j, 0) + coupling[via[j]] for j in range(8)])
-    # the printed eq. 33, with μ for its P (d22 x14 − d12 x16) and its J1 in the x15 line
-    printed_mu = sp.Matrix([-w[j] * x[j] + kinematic.get(j, 0) for j in range(8)])
-    printed_mu[4] += link_spring[4] + motor_spring[4]
-    printed_mu[6] += link_spring[6] - p["k2"] * (X[11] - X[15]) / p["J1"]
+    # the printed eq. 33, with μ for its P (d22 x14 − d12 x16)
+    printed_mu = printed_eq33(p, X, mu1, mu2)
     printed = printed_mu.xreplace({mu1: P * (X[13] * d22 - X[15] * d12),
                                    mu2: P * (X[15] * d11 - X[13] * d12)})
     return CompactForm(definitions=definitions, f=f, costate_rhs=exact, printed_eq33=printed,

@@ -273,14 +273,18 @@ def kernels() -> dict[str, Kernels]:
     return out
 
 
-def param_vector(scenario, payload: float | None = None, stiffness=None) -> tuple[float, ...]:
-    """Flatten a scenario into the kernels' parameter tuple (:data:`PARAM_NAMES` order)."""
+@lru_cache(maxsize=256)
+def param_vector(scenario) -> tuple[float, ...]:
+    """Flatten a scenario into the kernels' parameter tuple (:data:`PARAM_NAMES` order).
+
+    The scenario alone decides it (vary it with ``scenario.replace``); a scenario is frozen and
+    hashable, so the tuple is built once per scenario and then read from this cache.
+    """
     s = scenario
-    k = s.k if stiffness is None else stiffness
     w = s.state_weights
     vals = dict(
         L1=s.L[0], L2=s.L[1], m1=s.m[0], m2=s.m[1], I1=s.I[0], I2=s.I[1], Lc1=s.Lc[0], Lc2=s.Lc[1],
-        J1=s.J[0], J2=s.J[1], k1=k[0], k2=k[1], mp=s.payload if payload is None else payload, g=s.g,
+        J1=s.J[0], J2=s.J[1], k1=s.k[0], k2=s.k[1], mp=s.payload, g=s.g,
         r1=s.R[0], r2=s.R[1], tau1=s.tau_s[0], tau2=s.tau_s[1], om1=s.omega_s[0], om2=s.omega_s[1],
         **{f"w{i + 1}": w[i] for i in range(8)},
     )

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from flexjoint.model.scenario import ScenarioError
+from flexjoint.model.errors import ScenarioError
 
 __all__ = [
     "elbow_position",

@@ -28,6 +28,7 @@ form it does not use (``motion.end.point[0]`` on a joints endpoint) is an error.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 import re
@@ -37,6 +38,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import tomli_w
+
+from flexjoint.model.errors import ScenarioError, _num, _show
+from flexjoint.model.kinematics import inverse_kinematics
 
 __all__ = [
     "ScenarioError",
@@ -58,48 +63,6 @@ _DESCRIPTION_MAX = 5000
 _ANGLE_LIMIT_DEG = 360.0
 _POINT_LIMIT = 100.0
 _SAME_POSE_RAD = 1e-9
-
-
-class ScenarioError(ValueError):
-    """Invalid scenario input.
-
-    Attributes
-    ----------
-    field : str
-        Dotted TOML key of the offending input, e.g. ``"arm.k[1]"`` or ``"meta.name"``.
-    value : object
-        The rejected value.
-    allowed : str
-        What would have been accepted, in words with units.
-    """
-
-    def __init__(self, field: str, value: Any, allowed: str, message: str | None = None):
-        self.field = field
-        self.value = value
-        self.allowed = allowed
-        if message is None:
-            message = f"{field} = {_show(value)} is not allowed: {allowed}"
-        super().__init__(message)
-
-
-def _show(value: Any) -> str:
-    """Short printable form of a user value for error messages (never raises)."""
-    try:
-        if isinstance(value, float):
-            text = _num(value)
-        elif isinstance(value, tuple):
-            text = _show(list(value))
-        else:
-            text = repr(value)
-    except Exception:  # e.g. ints above the str-conversion digit limit
-        text = f"<{type(value).__name__}>"
-    return text if len(text) <= 80 else text[:77] + "..."
-
-
-def _num(x: float) -> str:
-    """Compact number: 1e9 rather than 1e+09."""
-    return re.sub(r"e([+-])0*(\d)", lambda m: "e" + m.group(1).replace("+", "") + m.group(2),
-                  f"{x:g}")
 
 
 # --------------------------------------------------------------------------- specs
@@ -364,7 +327,6 @@ class Endpoint:
         """
         if self.kind == "joints":
             return (math.radians(self.joints_deg[0]), math.radians(self.joints_deg[1]))
-        from flexjoint.model.kinematics import inverse_kinematics  # kinematics imports this module
         theta1, theta3 = inverse_kinematics(self.point, L, self.elbow, field=field)
         return float(theta1), float(theta3)
 
@@ -666,6 +628,18 @@ class Scenario:
         return Scenario.from_toml_dict(d)
 
     # -- TOML
+    @functools.cached_property
+    def canonical_toml(self) -> str:
+        """The one canonical text of what this scenario computes: its TOML without the ``[meta]``
+        texts (name, title, description), which change no result.
+
+        Two scenarios that compute the same thing have the same text, so it serves as the key of
+        every cache and job (computed once per scenario object).
+        """
+        d = self.to_toml_dict()
+        del d["meta"]
+        return tomli_w.dumps(d)
+
     def to_toml_dict(self) -> dict[str, Any]:
         """Nested dict in the preset layout (lists, not tuples; fresh on every call)."""
         d: dict[str, Any] = {}
@@ -814,3 +788,31 @@ def _toml_value(raw: str) -> Any:
         return tomllib.loads(f"v = {raw}")["v"]
     except (tomllib.TOMLDecodeError, KeyError):
         return _NOT_TOML
+
+
+# ------------------------------------------------------------------ the paper's weightings
+#: The paper's two weightings of the cost (case 4-1, eq. 9 / 31), as dotted keys for
+#: :meth:`Scenario.with_values`: least effort (W1 = W2 = 0) and least vibration
+#: (W1 = diag(1), W2 = diag(1, 1, 100, 100)), both with R = diag(0.00961).
+WEIGHTINGS: dict[str, dict[str, list[float]]] = {
+    "least effort": {"weights.W1": [0.0, 0.0, 0.0, 0.0], "weights.W2": [0.0, 0.0, 0.0, 0.0],
+                     "weights.R": [0.00961, 0.00961]},
+    "least vibration": {"weights.W1": [1.0, 1.0, 1.0, 1.0], "weights.W2": [1.0, 1.0, 100.0, 100.0],
+                        "weights.R": [0.00961, 0.00961]},
+}
+
+
+def weighting_of(scenario: Scenario) -> str:
+    """The name in :data:`WEIGHTINGS` whose W1, W2 and R ``scenario`` has, or ``"custom"``."""
+    current = {"weights.W1": scenario.W1, "weights.W2": scenario.W2, "weights.R": scenario.R}
+    for name, values in WEIGHTINGS.items():
+        if all(tuple(current[key]) == tuple(value) for key, value in values.items()):
+            return name
+    return "custom"
+
+
+def with_weighting(scenario: Scenario, name: str) -> Scenario:
+    """``scenario`` with the W1, W2 and R of the weighting ``name`` (a key of :data:`WEIGHTINGS`)."""
+    if name not in WEIGHTINGS:
+        raise ScenarioError("weighting", name, f"must be one of {', '.join(WEIGHTINGS)}")
+    return scenario.with_values(WEIGHTINGS[name])

@@ -69,6 +69,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from flexjoint.model import bounds
+from flexjoint.status import Status, message
+
 __all__ = [
     "DirectResult",
     "max_payload_direct",
@@ -77,7 +80,6 @@ __all__ = [
     "running_cost",
     "trajectory_difference",
     "SCHEMES",
-    "INFEASIBLE_AT_ZERO",
     "arm_terms",
     "dynamics_expr",
     "torque_bounds",
@@ -87,10 +89,6 @@ __all__ = [
 
 SCHEMES = ("hermite-simpson", "trapezoidal")
 
-INFEASIBLE_AT_ZERO = (
-    "motion is infeasible even with no payload: the torque bounds cannot move the arm "
-    "between the two points in tf"
-)
 
 #: IPOPT return statuses that count as a solved NLP.
 _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
@@ -278,7 +276,7 @@ def _unknown_sizes(scheme, N):
 
 
 @functools.lru_cache(maxsize=16)
-def _transcription(scheme, N, bounds, tol, max_iter):
+def _transcription(scheme, N, bounds_kind, tol, max_iter):
     """Build (once) the NLP for one scheme, mesh size and bound type."""
     ca = _casadi()
     f = _dynamics_function()
@@ -340,13 +338,14 @@ def _transcription(scheme, N, bounds, tol, max_iter):
         add((node[6] + G2 / k2) / s_x[6], 0.0, 0.0)
         add(ca.vertcat(node[1], node[3], node[5], node[7]) / s_x[[1, 3, 5, 7]], 0.0, 0.0)
 
-    # speed-dependent bounds (eq. 36, on the motor speeds x2, x4):
-    #   −1 ≤ u/τs + ω/ωs ≤ 1
-    if bounds == "speed":
+    # speed-dependent bounds (eq. 36, on the motor speeds x2, x4), scaled by τs:
+    #   −1 ≤ (u − c)/τs ≤ 1 around the band's centre c = −(τs/ωs)·ω
+    if bounds_kind == "speed":
         pairs = [(U, X)] + ([(Uc, Xc)] if scheme == "hermite-simpson" else [])
         for Uk, Xk in pairs:
-            add(Uk[0, :] / tau[0] + Xk[1, :] / om[0], -1.0, 1.0)
-            add(Uk[1, :] / tau[1] + Xk[3, :] / om[1], -1.0, 1.0)
+            for i, speed_row in enumerate((1, 3)):
+                centre = bounds.band_centre("speed", tau[i], om[i], Xk[speed_row, :])
+                add((Uk[i, :] - centre) / tau[i], -1.0, 1.0)
 
     g_all = ca.vertcat(*rows)
     objective = -w_payload * z[0] + w_effort * effort + w_paper * paper
@@ -373,12 +372,14 @@ class DirectResult:
 
     Attributes
     ----------
-    success : bool
-        IPOPT solved the NLP (and, for the maximum payload, the motion is feasible).
-    status : str
+    status : Status
+        CONVERGED when IPOPT solved the NLP (for the maximum payload: a feasible motion at that
+        payload), INFEASIBLE when no motion satisfies the constraints (for the maximum payload:
+        not even at 0 kg), STALLED when IPOPT stopped without an answer.
+    solver_status : str
         IPOPT ``return_status`` (e.g. "Solve_Succeeded", "Infeasible_Problem_Detected").
     message : str
-        Plain-language outcome.
+        Plain-language outcome, made from ``status``.
     payload : float
         Maximum payload (``max_payload_direct``) or the fixed payload (``feasible_direct``), kg.
     t : ndarray, shape (N+1,)
@@ -409,8 +410,8 @@ class DirectResult:
         The scenario solved (payload field unchanged).
     """
 
-    success: bool
-    status: str
+    status: Status
+    solver_status: str
     message: str
     payload: float
     t: np.ndarray = field(repr=False)
@@ -430,6 +431,11 @@ class DirectResult:
     scenario: object = field(repr=False, default=None)
 
     @property
+    def success(self) -> bool:
+        """IPOPT solved the NLP (``status`` is CONVERGED)."""
+        return self.status is Status.CONVERGED
+
+    @property
     def link_angles(self):
         """(2, N+1) link angles θ1 = x1 + x5, θ3 = x3 + x7, rad."""
         return np.vstack([self.x[0] + self.x[4], self.x[2] + self.x[6]])
@@ -442,12 +448,8 @@ def torque_bounds(scenario, x):
     U± = ±τs − (τs/ωs)·ω_motor.
     """
     tau = np.asarray(scenario.tau_s, float)[:, None]
-    if scenario.bounds == "speed":
-        omega = np.vstack([x[1], x[3]])
-        drop = tau / np.asarray(scenario.omega_s, float)[:, None] * omega
-        return -tau - drop, tau - drop
-    ones = np.ones((1, x.shape[1]))
-    return -tau * ones, tau * ones
+    omega_s = np.asarray(scenario.omega_s, float)[:, None]
+    return bounds.torque_bounds(scenario.bounds, tau, omega_s, np.vstack([x[1], x[3]]))
 
 
 def vibration_steps(scenario, payload, intervals):
@@ -615,12 +617,12 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     t = np.linspace(0.0, scenario.tf, N + 1)
     lo, hi = torque_bounds(scenario, X)
     defects = np.abs(interval_defects(scenario, scheme, t, X, U, Uc, max(mp, 0.0)))
-    status = str(stats.get("return_status", "unknown"))
+    solver_status = str(stats.get("return_status", "unknown"))
     r_w, x_w = np.asarray(scenario.R, float), np.asarray(scenario.state_weights, float)
     cost = float(_quadrature(np.sum, scenario.tf / N, running_cost(X, U, r_w, x_w),
                              None if Xc is None else running_cost(Xc, Uc, r_w, x_w)))
     return dict(
-        status=status, solved=status in _SOLVED, infeasible=status in _INFEASIBLE,
+        solver_status=solver_status, solved=solver_status in _SOLVED, infeasible=solver_status in _INFEASIBLE,
         payload=mp, t=t, x=X, u=U, intervals=N, scheme=scheme,
         iterations=int(stats.get("iter_count", 0)), wall_time=wall,
         max_defect=float(defects.max()), defect_by_state=defects.max(axis=1),
@@ -628,9 +630,9 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     )
 
 
-def feasible_direct(scenario, payload, *, intervals=100, scheme="hermite-simpson", warm=None,
+def feasible_direct(scenario, *, intervals=100, scheme="hermite-simpson", warm=None,
                     max_iter=3000, tol=1e-8):
-    """Is there a torque history within the bounds that carries ``payload`` kg?
+    """Is there a torque history within the bounds that carries the scenario's payload?
 
     Solves the transcribed motion (see the module docstring) at a fixed payload, minimising
     the effort ∫ Σ (u_i/τs_i)² dt / tf so that the answer is one smooth trajectory.  The
@@ -639,16 +641,14 @@ def feasible_direct(scenario, payload, *, intervals=100, scheme="hermite-simpson
     Returns
     -------
     DirectResult
-        ``success`` True when IPOPT found a feasible (effort-optimal) motion.  When IPOPT
-        reports infeasibility, ``success`` is False and ``message`` starts with "infeasible".
+        ``status`` CONVERGED when IPOPT found a feasible (effort-optimal) motion, INFEASIBLE when
+        IPOPT reports that none exists, STALLED when it stopped undecided.
     """
-    if not (isinstance(payload, (int, float, np.floating)) and math.isfinite(payload)
-            and payload >= 0):
-        raise ValueError(f"payload = {payload!r} is not allowed: a payload must be ≥ 0 kg")
-    r = _solve(scenario, mode="feasible", payload=float(payload), intervals=intervals,
+    payload = float(scenario.payload)
+    r = _solve(scenario, mode="feasible", payload=payload, intervals=intervals,
                scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol)
-    return _fixed_payload_result(r, scenario, float(payload),
-                                 f"feasible: the arm carries {payload:g} kg between the two points "
+    return _fixed_payload_result(r, scenario, payload,
+                                 f"the arm carries {payload:g} kg between the two points "
                                  f"in tf = {scenario.tf:g} s within the torque bounds",
                                  "; feasibility is undecided")
 
@@ -673,7 +673,7 @@ def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=No
                scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol)
     return _fixed_payload_result(
         r, scenario, float(scenario.payload),
-        f"optimal motion with {scenario.payload:g} kg: cost {r['cost']:.6g} ({r['scheme']}, "
+        f"the optimal motion with {scenario.payload:g} kg: cost {r['cost']:.6g} ({r['scheme']}, "
         f"{r['intervals']} intervals, max defect {r['max_defect']:.1e})", "")
 
 
@@ -700,23 +700,22 @@ def trajectory_difference(solution, result) -> dict:
 
 
 def _fixed_payload_result(r, scenario, payload, solved_text, undecided_suffix):
-    """DirectResult of a solve at a fixed payload: ``solved_text``, "infeasible: …", or
-    "the solver did not converge …" + ``undecided_suffix``."""
+    """DirectResult of a solve at a fixed payload: CONVERGED with ``solved_text``, INFEASIBLE, or
+    STALLED ("IPOPT stopped …" + ``undecided_suffix``)."""
     r["payload"] = payload
     if r["solved"]:
-        msg = solved_text
-    elif r["infeasible"]:
-        msg = (f"infeasible: no torque history within the bounds carries {payload:g} kg "
-               f"between the two points in tf = {scenario.tf:g} s (IPOPT: {r['status']})")
-    else:
-        msg = f"the solver did not converge (IPOPT: {r['status']}){undecided_suffix}"
-    return _result(r, r["solved"], msg)
+        return _result(r, Status.CONVERGED, solved_text)
+    if r["infeasible"]:
+        return _result(r, Status.INFEASIBLE,
+                       f"no torque history within the bounds carries {payload:g} kg between the two "
+                       f"points in tf = {scenario.tf:g} s (IPOPT: {r['solver_status']})")
+    return _result(r, Status.STALLED, f"IPOPT stopped undecided ({r['solver_status']}){undecided_suffix}")
 
 
-def _result(r, success, message):
+def _result(r, status, detail):
     r = dict(r)
     del r["solved"], r["infeasible"]
-    return DirectResult(success=bool(success), message=message, **r)
+    return DirectResult(status=status, message=message(status, detail), **r)
 
 
 def max_payload_direct(scenario, *, intervals=100, scheme="hermite-simpson", payload_guess=None,
@@ -749,30 +748,32 @@ def max_payload_direct(scenario, *, intervals=100, scheme="hermite-simpson", pay
     -------
     DirectResult
         ``payload`` is the maximum payload in kg.  If even mp = 0 is infeasible, ``success`` is
-        False, ``payload`` is 0.0 and ``message`` is ``INFEASIBLE_AT_ZERO``.
+        INFEASIBLE and ``payload`` is 0.0.
     """
     kw = dict(intervals=intervals, scheme=scheme, max_iter=max_iter, tol=tol)
     r = _solve(scenario, mode="max", payload=None, payload_guess=payload_guess, warm=warm, **kw)
     if not r["solved"]:
         # Decide between "no motion at all" and "the solver lost its way": solve the
         # feasibility problem at 0 kg, and if it is feasible restart from that trajectory.
-        zero = feasible_direct(scenario, 0.0, **kw)
-        if not zero.success and zero.status in _INFEASIBLE:
+        zero = feasible_direct(scenario.replace(payload=0.0), **kw)
+        if zero.status is Status.INFEASIBLE:
             r["payload"] = 0.0
-            return _result(r, False, INFEASIBLE_AT_ZERO)
+            return _result(r, Status.INFEASIBLE,
+                           "even with no payload the torque bounds cannot move the arm between the two "
+                           f"points in tf = {scenario.tf:g} s")
         if zero.success:
             spent = r["wall_time"] + zero.wall_time
             r = _solve(scenario, mode="max", payload=None, payload_guess=None, warm=zero, **kw)
             r["wall_time"] += spent
     if r["solved"]:
-        msg = (f"maximum payload {r['payload']:.4g} kg: the heaviest tip mass the torque bounds "
+        msg = (f"the maximum payload is {r['payload']:.4g} kg: the heaviest tip mass the torque bounds "
                f"can carry between the two points in tf = {scenario.tf:g} s "
                f"({r['scheme']}, {r['intervals']} intervals, max defect {r['max_defect']:.1e})")
         steps = vibration_steps(scenario, r["payload"], r["intervals"])
         if steps < 1.0:
             msg += (f"; the mesh is coarse for the joint vibration ({steps:.2f} intervals per "
                     "radian of its phase): use more intervals")
-    else:
-        msg = (f"the solver did not converge (IPOPT: {r['status']}); the maximum payload is "
-               "undecided — try more iterations, another mesh or a payload guess")
-    return _result(r, r["solved"], msg)
+        return _result(r, Status.CONVERGED, msg)
+    return _result(r, Status.STALLED,
+                   f"IPOPT stopped without an answer ({r['solver_status']}); the maximum payload is "
+                   "undecided — try more iterations, another mesh or a payload guess")

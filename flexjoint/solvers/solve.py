@@ -10,8 +10,11 @@ factorisation in place of SuperLU (same iterates, same meshes, about twice as fa
 Unknown vector at a mesh node (shape (16,) — columns of ``Y`` shape (16, m)):
 ``Y = [x1 … x8, x9 … x16]``, states in :mod:`flexjoint.model.layout` order, then their costates.
 
-A solve never raises on non-convergence: :class:`Solution` carries ``success``, an integer
-``status`` and a plain-language ``message``. Only invalid arguments raise ``ValueError``.
+A solve never raises on non-convergence: :class:`Solution` carries a :class:`~flexjoint.status.Status`
+(``status``), the collocation solver's detailed ``code`` (0–6, :data:`CODE_MESSAGES`) and a message
+made from both. Only invalid arguments raise ``ValueError``.  What is solved is the scenario given:
+to change the payload or the stiffness, solve ``scenario.replace(payload=…)`` (one way to vary a
+scenario, so that the scenario is always the cache key of its result).
 """
 from __future__ import annotations
 
@@ -22,28 +25,36 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from flexjoint.model import kinematics
-from flexjoint.solvers.collocation import solve_banded_bvp
-from flexjoint.model.derivation import PARAM_NAMES
-from flexjoint.model.layout import DEFLECTION, DEFLECTION_RATE
 from flexjoint.model.kernels import kernels, param_vector, saturate, total_jacobian
+from flexjoint.model.layout import DEFLECTION, DEFLECTION_RATE, RIGID_STATE_NAMES, STATE_NAMES
+from flexjoint.solvers.collocation import solve_banded_bvp
+from flexjoint.status import Status, message
 
 __all__ = ["Solution", "solve", "solve_rigid", "boundary_states", "static_torque", "ControlLaw",
-           "STATUS_MESSAGES"]
+           "CODE_MESSAGES", "CODE_STATUS", "code_message", "build_solution"]
 
-#: Plain-language reasons, by status. 0–3 are the collocation solver's (solve_bvp's); 4–6 are ours.
-STATUS_MESSAGES = {
-    0: "converged: the collocation residual and all boundary conditions meet the requested tolerances",
-    1: ("did not converge: the mesh cap was reached before the residual met the tolerance. Near the "
+#: The detail of each collocation code: 0–3 are the collocation solver's (solve_bvp's); 4–6 are ours.
+CODE_MESSAGES = {
+    0: "the collocation residual and all boundary conditions meet the requested tolerances",
+    1: ("the mesh cap was reached before the residual met the tolerance. Near the "
         "maximum payload this means the torque bounds barely allow the motion; otherwise raise "
         "solver.max_nodes or loosen solver.tol"),
-    2: ("did not converge: the Newton iteration met a singular Jacobian — typically the torques sit on "
+    2: ("the Newton iteration met a singular Jacobian — typically the torques sit on "
         "their bounds so long that the costates no longer steer the motion (payload too large for the "
         "bounds, or a poor initial guess)"),
-    3: "did not converge: the requested tolerance is below what double precision can resolve on this mesh",
-    4: "did not converge: the integration produced NaN or infinite values (the iteration diverged)",
-    5: "stopped: the time budget for this solve ran out before it converged",
-    6: "did not converge: the boundary conditions are not met to solver.bc_tol",
+    3: "the requested tolerance is below what double precision can resolve on this mesh",
+    4: "the integration produced NaN or infinite values (the iteration diverged)",
+    5: "before the solve converged",
+    6: "the boundary conditions are not met to solver.bc_tol",
 }
+#: The status of each collocation code.
+CODE_STATUS = {0: Status.CONVERGED, 1: Status.STALLED, 2: Status.STALLED, 3: Status.STALLED,
+               4: Status.FAILED, 5: Status.BUDGET, 6: Status.STALLED}
+
+
+def code_message(code: int) -> str:
+    """The message of a collocation code, made from its status: ``"did not converge: the mesh cap …"``."""
+    return message(CODE_STATUS[code], CODE_MESSAGES[code])
 
 
 class _Abort(Exception):
@@ -100,14 +111,17 @@ class ControlLaw:
 class Solution:
     """Result of one solve.
 
+    ``status`` (:class:`~flexjoint.status.Status`) says what became of it, ``code`` the collocation
+    solver's detail (:data:`CODE_MESSAGES`), ``message`` both in words; ``scenario`` is exactly the
+    scenario solved (its payload and stiffness are :attr:`payload`, :attr:`stiffness`).
     Arrays are sampled on a uniform output grid ``t`` (shape (m,)); the collocation mesh itself is
     ``mesh`` (``nodes`` points). ``x`` has shape (8, m) (flexible: :mod:`flexjoint.model.layout`) or (4, m)
     (rigid: θ1, θ1', θ3, θ3'); ``costate`` the same; ``u``, ``u_lower``, ``u_upper`` (2, m);
     ``link_angles`` (2, m) = [θ1, θ3]; ``tip`` (2, m) end-effector x, y; ``elbow`` (2, m).
     """
 
-    success: bool
-    status: int
+    status: Status
+    code: int
     message: str
     model: str
     t: np.ndarray
@@ -126,13 +140,26 @@ class Solution:
     nodes: int
     mesh: np.ndarray
     wall_time: float
-    payload: float
-    stiffness: tuple
-    scenario: object = None
+    scenario: object
     sol: object = field(default=None, repr=False)
     law: ControlLaw | None = None
     first_pass: "Solution | None" = field(default=None, repr=False)
     ramp_jump: float = float("nan")  # eq. 24: largest torque jump at t1, t2 (N·m); NaN without ramps
+
+    @property
+    def success(self) -> bool:
+        """Converged (``status`` is CONVERGED)."""
+        return self.status is Status.CONVERGED
+
+    @property
+    def payload(self) -> float:
+        """The tip payload of the scenario solved, kg."""
+        return float(self.scenario.payload)
+
+    @property
+    def stiffness(self) -> tuple:
+        """The joint stiffness of the scenario solved, N·m/rad."""
+        return tuple(self.scenario.k)
 
     @property
     def _empty(self) -> bool:
@@ -181,7 +208,6 @@ class Solution:
 
     def table(self) -> dict[str, np.ndarray]:
         """Every time series as named columns (for CSV export)."""
-        from flexjoint.model.layout import RIGID_STATE_NAMES, STATE_NAMES
         names = STATE_NAMES if self.model == "flexible" else RIGID_STATE_NAMES
         cols = {"t": self.t}
         for i, n in enumerate(names):
@@ -207,17 +233,16 @@ def _gravity_torque(p, theta1, theta3):
     return kernels()["flex"].gravity(Y, p)[0]
 
 
-def static_torque(scenario, theta, payload=None):
+def static_torque(scenario, theta):
     """Static-equilibrium torques U = G(q) at link angles ``theta = (θ1, θ3)`` (zero when g = 0)."""
-    p = param_vector(scenario, payload=payload)
-    return _gravity_torque(p, theta[0], theta[1])[:, 0]
+    return _gravity_torque(param_vector(scenario), theta[0], theta[1])[:, 0]
 
 
-def boundary_states(scenario, payload=None, stiffness=None, model="flexible"):
+def boundary_states(scenario, model="flexible"):
     """Start and end states (eq. 37) as arrays; with gravity the rest states carry the static
     spring deflection ``x5 = −G1/k1``, ``x7 = −G2/k2`` (motor angle = link angle − deflection)."""
-    k = scenario.k if stiffness is None else stiffness
-    p = param_vector(scenario, payload=payload, stiffness=k)
+    k = scenario.k
+    p = param_vector(scenario)
     out = []
     for q in (scenario.start_joints(), scenario.end_joints()):
         if model == "rigid":
@@ -248,7 +273,7 @@ def _initial_guess(x0, xf, t, n):
     return Y
 
 
-def _rigid_guess(scenario, payload, stiffness, x0, xf, nodes, time_budget):
+def _rigid_guess(scenario, x0, xf, nodes, time_budget):
     """Initial guess for the flexible BVP from the rigid arm's solution (cheap: 8 unknowns).
 
     States: link angles and speeds of the rigid optimum; the deflection is the quasi-static one of
@@ -257,18 +282,17 @@ def _rigid_guess(scenario, payload, stiffness, x0, xf, nodes, time_budget):
     fixes the deflection-rate costates and ``ψ5 ≈ −ψ6'`` (the x6 line of ψ' = −∂H/∂x without
     the small velocity-coupling terms). Returns ``(mesh, Y)`` or ``None`` if the rigid solve fails.
     """
-    rigid = _run("rigid", scenario, payload=payload, stiffness=None, guess=None, law=ControlLaw(),
-                 time_budget=time_budget, samples=3)
+    rigid = _run("rigid", scenario, guess=None, law=ControlLaw(), time_budget=time_budget, samples=3)
     if not rigid.success:
         return None
     t = np.linspace(0.0, float(scenario.tf), max(int(nodes), 2 * rigid.nodes))
     Yr = rigid.sol.sol(t)
-    prob = _Problem("rigid", scenario.bounds, param_vector(scenario, payload=payload), None, None,
+    prob = _Problem("rigid", scenario.bounds, param_vector(scenario), None, None,
                     ControlLaw(), float(scenario.tf), None)
     u = prob.torques(t, Yr)[0]
     acc = prob.K.rhs(Yr, u, prob.p)[0][[1, 3]]
     J = np.asarray(scenario.J, float)[:, None]
-    k = np.asarray(stiffness, float)[:, None]
+    k = np.asarray(scenario.k, float)[:, None]
     r = np.asarray(scenario.R, float)[:, None]
     delta = (J * acc - u) / k
     ddelta = np.gradient(delta, t, axis=1)
@@ -456,38 +480,55 @@ class _Trajectory:
         return self.sol(self.x)
 
 
-def _outputs(prob: _Problem, traj: _Trajectory, model, scenario, samples):
+def _output_grid(prob: _Problem, samples):
+    """The uniform output grid; with eq. 24 ramps also both sides of the torque jumps at t1, t2."""
     t = np.linspace(0.0, prob.tf, samples)
     if prob.law.ramp > 0:
-        # sample both sides of the torque jumps at t1, t2
         t1, t2 = prob.interval
         d = 1e-9 * prob.tf
         t = np.unique(np.concatenate([t, [t1 - d, t1, t2, t2 + d]]))
-    Y = traj.sol(t)
-    u, u_star, lo, hi, _ = prob.torques(t, Y)
-    h = prob.half
-    x, lam = Y[:h], Y[h:]
+    return t
+
+
+def build_solution(model, scenario, t, Y, torques, *, code, bc_residual, collocation_residual, mesh, nodes,
+                   wall_time, sol=None, law=None, detail=None) -> Solution:
+    """The one builder of a :class:`Solution` from sampled unknowns (single solve and robust mode).
+
+    Parameters
+    ----------
+    model : "flexible" or "rigid".
+    scenario : the scenario solved (its payload is the payload of the trajectory).
+    t : (m,) output times.  Y : (n, m) states then costates at ``t`` (:mod:`flexjoint.model.layout` order).
+    torques : ``(u, u_star, lower, upper)``, each (2, m): applied, unclipped optimal, bounds.
+    code : collocation code (:data:`CODE_MESSAGES`); ``detail`` replaces its words in the message.
+    mesh, nodes : the collocation mesh (times) and its number of nodes.
+    """
+    h = Y.shape[0] // 2
+    x, lam = Y[:h], Y[h:2 * h]
+    u, u_star, lo, hi = torques
     if model == "flexible":
         links = np.vstack([x[0] + x[4], x[2] + x[6]])
     else:
         links = np.vstack([x[0], x[2]])
     elbow, tip = kinematics.forward_kinematics(links[0], links[1], scenario.L)
-    pv = dict(zip(PARAM_NAMES, prob.p))
-    r = np.array([pv["r1"], pv["r2"]])
-    w = np.array([pv[f"w{i}"] for i in range(1, h + 1)])
-    effort = 0.5 * np.trapezoid(r @ (u * u), t)
-    state = 0.5 * np.trapezoid(w @ (x * x), t)
-    return dict(t=t, x=x, costate=lam, u=u, u_star=u_star, u_lower=lo, u_upper=hi, link_angles=links,
-                tip=np.asarray(tip), elbow=np.asarray(elbow),
-                cost={"effort": float(effort), "state": float(state), "total": float(effort + state)})
+    r = np.asarray(scenario.R, float)
+    w = np.asarray(scenario.state_weights[:h], float)
+    effort = 0.5 * float(np.trapezoid(r @ (u * u), t))
+    state = 0.5 * float(np.trapezoid(w @ (x * x), t))
+    status = CODE_STATUS[code]
+    return Solution(status=status, code=int(code),
+                    message=code_message(code) if detail is None else message(status, detail),
+                    model=model, t=t, x=x, costate=lam, u=u, u_star=u_star, u_lower=lo, u_upper=hi,
+                    link_angles=links, tip=np.asarray(tip), elbow=np.asarray(elbow),
+                    cost={"effort": effort, "state": state, "total": effort + state},
+                    bc_residual=float(bc_residual), collocation_residual=float(collocation_residual),
+                    nodes=int(nodes), mesh=mesh, wall_time=float(wall_time), scenario=scenario, sol=sol, law=law)
 
 
-def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, samples, tol=None, max_nodes=None):
+def _run(model, scenario, *, guess, law, time_budget, samples, tol=None, max_nodes=None):
     start = time.perf_counter()
-    payload = scenario.payload if payload is None else float(payload)
-    stiffness = tuple(scenario.k) if stiffness is None else tuple(float(v) for v in stiffness)
-    p = param_vector(scenario, payload=payload, stiffness=stiffness)
-    x0, xf = boundary_states(scenario, payload=payload, stiffness=stiffness, model=model)
+    p = param_vector(scenario)
+    x0, xf = boundary_states(scenario, model=model)
     tf = float(scenario.tf)
     deadline = None if time_budget is None else start + float(time_budget)
     prob = _Problem(model, scenario.bounds, p, x0, xf, law, tf, deadline)
@@ -504,27 +545,27 @@ def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, sample
     else:
         g = None
         if model == "flexible":
-            g = _rigid_guess(scenario, payload, stiffness, x0, xf, scenario.nodes, time_budget)
+            g = _rigid_guess(scenario, x0, xf, scenario.nodes, time_budget)
         if g is None:
             m0 = np.linspace(0.0, tf, int(scenario.nodes))
             g = (m0, _initial_guess(x0, xf, m0, n))
         mesh = np.unique(np.concatenate([[ta, tb], g[0][(g[0] > ta) & (g[0] < tb)]]))
         Y0 = _interp_columns(g[0], g[1], mesh)
     Y0[: n // 2, 0], Y0[: n // 2, -1] = prob.x0, prob.xf
-    status, sol = 0, None
+    code, sol = 0, None
     try:
         with np.errstate(all="ignore"):
             sol = solve_banded_bvp(prob.fun, prob.bc, mesh, Y0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
                                    tol=float(scenario.tol if tol is None else tol),
                                    max_nodes=int(scenario.max_nodes if max_nodes is None else max_nodes),
                                    bc_tol=float(scenario.bc_tol))
-        status = int(sol.status)
+        code = int(sol.status)
     except _Abort as exc:
-        status = exc.status
+        code = exc.status
     except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError):
-        status = 2
+        code = 2
     if sol is None:
-        return _failed(model, status, time.perf_counter() - start, payload, stiffness, scenario, law)
+        return _failed(model, code, time.perf_counter() - start, scenario, law)
     bc_res = float(np.max(np.abs(prob.bc(sol.y[:, 0], sol.y[:, -1]))))
     ramps = None
     if law.ramp > 0:
@@ -532,18 +573,17 @@ def _run(model, scenario, *, payload, stiffness, guess, law, time_budget, sample
         ramps = (_ramp_ivp(prob, sol.y[:, 0], (ta, 0.0)), _ramp_ivp(prob, sol.y[:, -1], (tb, tf)))
         bc_res = max(bc_res, float(np.max(np.abs(ramps[0].y[: n // 2, -1] - x0))),
                      float(np.max(np.abs(ramps[1].y[: n // 2, -1] - xf))))
-    if status == 0 and bc_res > scenario.bc_tol:
-        status = 6
+    if code == 0 and bc_res > scenario.bc_tol:
+        code = 6
     traj = _Trajectory(prob, sol, ramps)
-    out = _outputs(prob, traj, model, scenario, samples)
-    wall = time.perf_counter() - start
-    if not np.all(np.isfinite(out["x"])):
-        return _failed(model, 4, wall, payload, stiffness, scenario, law)
-    return Solution(success=status == 0, status=status, message=STATUS_MESSAGES.get(status, sol.message),
-                    model=model, bc_residual=bc_res,
-                    collocation_residual=float(np.max(sol.rms_residuals)) if sol.rms_residuals.size else 0.0,
-                    nodes=int(sol.x.size), mesh=traj.x, wall_time=wall, payload=payload, stiffness=stiffness,
-                    scenario=scenario, sol=traj, law=law, **out)
+    t = _output_grid(prob, samples)
+    Y = traj.sol(t)
+    if not np.all(np.isfinite(Y[: n // 2])):
+        return _failed(model, 4, time.perf_counter() - start, scenario, law)
+    u, u_star, lo, hi, _ = prob.torques(t, Y)
+    return build_solution(model, scenario, t, Y, (u, u_star, lo, hi), code=code, bc_residual=bc_res,
+                          collocation_residual=float(np.max(sol.rms_residuals)) if sol.rms_residuals.size else 0.0,
+                          mesh=traj.x, nodes=sol.x.size, wall_time=time.perf_counter() - start, sol=traj, law=law)
 
 
 def _interp_columns(tg, Yg, t):
@@ -551,39 +591,27 @@ def _interp_columns(tg, Yg, t):
     return np.vstack([np.interp(t, tg, row) for row in Yg])
 
 
-def _failed(model, status, wall, payload, stiffness, scenario, law):
+def _failed(model, code, wall, scenario, law):
     e = np.zeros((2, 0))
     n = 8 if model == "flexible" else 4
-    return Solution(success=False, status=status, message=STATUS_MESSAGES[status], model=model,
+    return Solution(status=CODE_STATUS[code], code=int(code), message=code_message(code), model=model,
                     t=np.zeros(0), x=np.zeros((n, 0)), costate=np.zeros((n, 0)), u=e, u_star=e, u_lower=e,
                     u_upper=e, link_angles=e, tip=e, elbow=e, cost={"effort": np.nan, "state": np.nan,
                                                                      "total": np.nan},
                     bc_residual=np.inf, collocation_residual=np.inf, nodes=0, mesh=np.zeros(0),
-                    wall_time=wall, payload=payload, stiffness=stiffness, scenario=scenario, law=law)
+                    wall_time=wall, scenario=scenario, law=law)
 
 
 def _law_values(sol: Solution, t1, t2):
     """Optimal-law torques just inside [t1, t2] of a solution (the U11, U12 of eq. 24)."""
     Y = sol.sol.sol(np.array([t1, t2]))
-    prob = _Problem(sol.model, sol.scenario.bounds, param_vector(sol.scenario, payload=sol.payload,
-                                                                 stiffness=sol.stiffness),
-                    None, None, ControlLaw(), float(sol.scenario.tf), None)
+    prob = _Problem(sol.model, sol.scenario.bounds, param_vector(sol.scenario), None, None, ControlLaw(),
+                    float(sol.scenario.tf), None)
     u = prob.torques(np.array([t1, t2]), Y, phase="optimal")[0]
     return u[:, 0], u[:, 1]
 
 
-def _check_overrides(scenario, payload, stiffness):
-    """Validate API overrides like scenario fields: a ScenarioError naming ``payload.mass`` / ``arm.k``."""
-    values = {}
-    if payload is not None:
-        values["payload.mass"] = payload
-    if stiffness is not None:
-        values["arm.k"] = stiffness
-    if values:
-        scenario.with_values(values)
-
-
-def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = None,
+def solve(scenario, *, guess: Solution | None = None,
           modified_law: bool | None = None, ramp: float | None = None, time_budget: float | None = None,
           samples: int = 401, tol=None, max_nodes=None, ramp_passes: int = 1,
           ramp_tol: float | None = None) -> Solution:
@@ -591,8 +619,8 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
 
     Parameters
     ----------
-    scenario : :class:`flexjoint.model.scenario.Scenario` (validated).
-    payload, stiffness : override the scenario's payload (kg) and joint stiffness (N·m/rad, 2-tuple).
+    scenario : :class:`flexjoint.model.scenario.Scenario` (validated): exactly what is solved; vary it
+        with ``scenario.replace(payload=…, k=…)``.
     guess : a previous :class:`Solution` to warm-start from (its mesh and all 16 unknowns).
     modified_law : use the modified control law of eq. 24 (default: on when ``scenario.ramp > 0``).
     ramp : ramp length in s for eq. 24 (default ``scenario.ramp``, 0.05 s in the paper).
@@ -601,16 +629,15 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
         values, so the torque still jumps at ``t1``, ``t2`` (``Solution.ramp_jump``). With
         ``ramp_passes > 1`` the ramp end values are re-read from each re-solve (a fixed-point
         iteration) until the jump is below ``ramp_tol`` N·m (default 1e-3 of the stall torque).
-    time_budget : seconds after which the solve stops with status 5.
+    time_budget : seconds for the whole solve, its eq. 24 passes included; then it stops with status
+        BUDGET (code 5).
     samples : points of the uniform output grid.
 
     Returns
     -------
-    Solution — never raises for non-convergence; ``success``/``status``/``message`` say what happened.
-    With the modified law the first (unmodified) pass is kept in ``first_pass``. Invalid overrides
-    raise :class:`flexjoint.model.scenario.ScenarioError` (a ``ValueError``) naming the field.
+    Solution — never raises for non-convergence; ``status``/``code``/``message`` say what happened.
+    With the modified law the first (unmodified) pass is kept in ``first_pass``.
     """
-    _check_overrides(scenario, payload, stiffness)
     ramp = float(scenario.ramp if ramp is None else ramp)
     if modified_law is None:
         modified_law = ramp > 0
@@ -618,15 +645,13 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
         raise ValueError(f"motion.ramp = {ramp} is not allowed: the ramp must be > 0 and < tf/2 = {scenario.tf / 2} s")
     if int(ramp_passes) < 1:
         raise ValueError(f"ramp_passes = {ramp_passes} is not allowed: at least 1 re-solve")
-    kw = dict(payload=payload, stiffness=stiffness, time_budget=time_budget, samples=samples, tol=tol,
-              max_nodes=max_nodes)
+    kw = dict(time_budget=time_budget, samples=samples, tol=tol, max_nodes=max_nodes)
     t_start = time.perf_counter()
     first = _run("flexible", scenario, guess=guess, law=ControlLaw(), **kw)
     if not modified_law or not first.success:
         return first
     q0, qf = scenario.start_joints(), scenario.end_joints()
-    pl = first.payload
-    u0, uf = static_torque(scenario, q0, pl), static_torque(scenario, qf, pl)
+    u0, uf = static_torque(scenario, q0), static_torque(scenario, qf)
     t1, t2 = ramp, scenario.tf - ramp
     u11, u12 = _law_values(first, t1, t2)
     limit = float(1e-3 * min(scenario.tau_s)) if ramp_tol is None else float(ramp_tol)
@@ -650,13 +675,12 @@ def solve(scenario, *, payload=None, stiffness=None, guess: Solution | None = No
     return current
 
 
-def solve_rigid(scenario, *, payload=None, guess: Solution | None = None, time_budget=None,
+def solve_rigid(scenario, *, guess: Solution | None = None, time_budget=None,
                 samples: int = 401, tol=None, max_nodes=None) -> Solution:
     """Solve the same problem for the rigid arm (stiffness → ∞, motor inertia added to the links).
 
     States ``[θ1, θ1', θ3, θ3']``, weights ``w1..w4`` on them, the same torque bounds on the motor
     (= link) speeds. Same return conventions as :func:`solve`.
     """
-    _check_overrides(scenario, payload, None)
-    return _run("rigid", scenario, payload=payload, stiffness=None, guess=guess, law=ControlLaw(),
-                time_budget=time_budget, samples=samples, tol=tol, max_nodes=max_nodes)
+    return _run("rigid", scenario, guess=guess, law=ControlLaw(), time_budget=time_budget, samples=samples,
+                tol=tol, max_nodes=max_nodes)

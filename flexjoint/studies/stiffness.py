@@ -12,7 +12,8 @@ arm. Two curves over a log-spaced range of joint stiffness ``k`` (both joints al
 Independent stiffness values run in parallel through a :class:`concurrent.futures.Executor` passed in
 (a process pool by default); any executor with ``submit`` returning futures — e.g. Dask's
 ``distributed.Client.get_executor()`` — plugs in unchanged. Progress is reported after every point
-and the study can be cancelled between points (results so far are returned).
+(``progress(ProgressEvent)``, :mod:`flexjoint.status`) and the study can be cancelled between points;
+``time_budget`` is for the whole study. A stopped study returns the points finished so far.
 """
 from __future__ import annotations
 
@@ -22,40 +23,62 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexjoint.studies.payload import _cancelled, robust_max_payload
 from flexjoint.solvers.solve import solve
+from flexjoint.status import ProgressEvent, Status, message
+from flexjoint.studies.payload import _cancelled, robust_max_payload
 
 __all__ = ["StiffnessPoint", "StiffnessStudy", "stiffness_study", "stiffness_values", "study_point"]
 
 
 @dataclass
 class StiffnessPoint:
-    """Results at one stiffness (N·m/rad, both joints)."""
+    """Results at one stiffness (N·m/rad, both joints); ``stiffness = inf`` is the rigid arm.
+
+    ``status`` is the maximum-payload search's; ``solve_status`` the fixed-payload solve's.
+    """
 
     stiffness: float
     max_payload: float
-    success: bool
+    status: Status
     peak_deflection: tuple = (float("nan"), float("nan"))
     peak_deflection_rate: tuple = (float("nan"), float("nan"))
     vibration_rms: float = float("nan")
     wall_time: float = 0.0
     message: str = ""
     payload_bracket: tuple = (float("nan"), float("nan"))
-    solve_success: bool = False
+    solve_status: Status = Status.FAILED
+
+    def __post_init__(self) -> None:
+        self.status = Status(self.status)  # also when rebuilt from plain data (the app's jobs)
+        self.solve_status = Status(self.solve_status)
+
+    @property
+    def success(self) -> bool:
+        """The maximum payload at this stiffness converged."""
+        return self.status is Status.CONVERGED
 
 
 @dataclass
 class StiffnessStudy:
-    """All points of a study, sorted by stiffness, and the rigid arm's maximum."""
+    """All points of a study, sorted by stiffness, and the rigid arm's maximum.
+
+    ``status``: CONVERGED when every point and the rigid arm converged, STALLED when some did not,
+    CANCELLED / BUDGET when the study was stopped (the points so far are kept); ``message`` in words.
+    """
 
     stiffness: np.ndarray
     points: list
     rigid_max_payload: float
     payload: float
-    cancelled: bool = False
+    status: Status
+    message: str
     wall_time: float = 0.0
     rigid_message: str = ""
     details: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status is Status.CONVERGED
 
     def table(self) -> dict[str, list]:
         """One row per stiffness (CSV export)."""
@@ -73,7 +96,7 @@ class StiffnessStudy:
             "peak_rate_x6": [p.peak_deflection_rate[0] for p in P],
             "peak_rate_x8": [p.peak_deflection_rate[1] for p in P],
             "vibration_rms": [p.vibration_rms for p in P],
-            "converged": [p.success and p.solve_success for p in P],
+            "converged": [p.success and p.solve_status is Status.CONVERGED for p in P],
             "message": [p.message for p in P],
         }
 
@@ -89,25 +112,39 @@ def stiffness_values(scenario, k_values=None) -> np.ndarray:
 
 
 def study_point(scenario, k: float, time_budget: float | None = None) -> StiffnessPoint:
-    """Maximum payload and fixed-payload vibration at stiffness ``k`` (one worker's job)."""
+    """Maximum payload and fixed-payload vibration at stiffness ``k`` (one worker's job).
+
+    ``time_budget``: seconds for this point (search and solve together).
+    """
     t0 = time.perf_counter()
-    kk = (float(k), float(k))
-    mp = robust_max_payload(scenario, stiffness=kk, time_budget=time_budget)
-    s = solve(scenario, payload=float(scenario.study_payload), stiffness=kk, modified_law=False,
-              time_budget=time_budget, samples=401)
-    msg = mp.reason if s.success else f"{mp.reason}; fixed-payload solve: {s.message}"
+    at = scenario.replace(k=(float(k), float(k)))
+    mp = robust_max_payload(at, time_budget=time_budget)
+    left = None if time_budget is None else max(time_budget - (time.perf_counter() - t0), 1e-3)
+    s = solve(at.replace(payload=float(scenario.study_payload)), modified_law=False, time_budget=left,
+              samples=401)
+    msg = mp.message if s.success else f"{mp.message}; fixed-payload solve: {s.message}"
     return StiffnessPoint(
-        stiffness=float(k), max_payload=float(mp.payload), success=bool(mp.success),
+        stiffness=float(k), max_payload=float(mp.payload), status=mp.status,
         peak_deflection=s.peak_deflection if s.success else (np.nan, np.nan),
         peak_deflection_rate=s.peak_deflection_rate if s.success else (np.nan, np.nan),
         vibration_rms=s.vibration_rms if s.success else np.nan, wall_time=time.perf_counter() - t0,
         message=msg, payload_bracket=(mp.details.get("lower_bound", np.nan), mp.details.get("upper_bound", np.nan)),
-        solve_success=bool(s.success))
+        solve_status=s.status)
 
 
 def _rigid_point(scenario, time_budget=None):
-    r = robust_max_payload(scenario, model="rigid", time_budget=time_budget)
-    return r
+    return robust_max_payload(scenario, model="rigid", time_budget=time_budget)
+
+
+def _study_status(points, rigid, stop):
+    """Status and message of a study from its points and how it ended."""
+    n, ok = len(points), sum(p.success for p in points)
+    if stop is not None:
+        return stop, f"after {n} stiffness values"
+    every = ok == n and rigid is not None and rigid.success
+    status = Status.CONVERGED if every else Status.STALLED
+    rigid_text = rigid.message if rigid is not None else "not computed"
+    return status, f"{n} stiffness values, {ok} with a converged maximum payload; rigid arm: {rigid_text}"
 
 
 def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None, progress=None, cancel=None,
@@ -119,56 +156,64 @@ def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None
     scenario : Scenario (its weights, bounds, motion; ``study.*`` fields for the range and payload).
     k_values : stiffness values (N·m/rad) instead of the scenario's log-spaced range.
     executor : a ``concurrent.futures`` executor; default a process pool of 2 workers, shut down after.
-    progress : ``callable(done, total, point)`` after each point (the rigid arm counts as a point, k = inf).
+    progress : ``callable(ProgressEvent)`` after each point (``event.record`` the point; the rigid arm
+        counts as a point, k = inf; ``event.total`` the number of points).
     cancel : ``callable() -> bool`` or an Event; checked as points complete — pending points are
-        cancelled and the finished ones returned with ``cancelled=True``.
-    time_budget : seconds per solve inside each point.
+        cancelled and the finished ones returned with status CANCELLED.
+    time_budget : seconds for the whole study: each point gets what is left when it is submitted, and
+        once it is spent the study returns the finished points with status BUDGET.
     """
     t0 = time.perf_counter()
+    deadline = None if time_budget is None else t0 + float(time_budget)
     k = stiffness_values(scenario, k_values)
     own = executor is None
     ex = ProcessPoolExecutor(max_workers=2) if own else executor
     points: list[StiffnessPoint] = []
     rigid = None
-    cancelled = False
+    stop = None
     try:
         futures = {ex.submit(_rigid_point, scenario, time_budget): None}
         futures.update({ex.submit(study_point, scenario, float(kv), time_budget): float(kv) for kv in k})
         total = len(futures)
-        done = 0
-        for fut in as_completed(futures):
-            kv = futures[fut]
-            try:
-                res = fut.result()
-            except Exception as exc:  # a worker crash becomes a failed point, never a traceback
-                res = None
-                msg = f"worker failed: {type(exc).__name__}: {exc}"
-            done += 1
-            if kv is None:
-                rigid = res
+        left = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
+        try:
+            for done, fut in enumerate(as_completed(futures, timeout=left), start=1):
+                kv = futures[fut]
+                try:
+                    res = fut.result()
+                except Exception as exc:  # a worker crash becomes a failed point, never a traceback
+                    res = None
+                    msg = message(Status.FAILED, f"the worker stopped: {type(exc).__name__}: {exc}")
+                if kv is None:
+                    rigid = res
+                    point = StiffnessPoint(stiffness=float("inf"), max_payload=float(res.payload) if res else np.nan,
+                                           status=res.status if res else Status.FAILED,
+                                           message=res.message if res else msg)
+                else:
+                    point = res if res is not None else StiffnessPoint(stiffness=kv, max_payload=np.nan,
+                                                                        status=Status.FAILED, message=msg)
+                    points.append(point)
                 if progress is not None:
-                    progress(done, total, StiffnessPoint(stiffness=float("inf"),
-                                                         max_payload=float(res.payload) if res else np.nan,
-                                                         success=bool(res and res.success),
-                                                         message=res.reason if res else msg))
-            else:
-                pt = res if res is not None else StiffnessPoint(stiffness=kv, max_payload=np.nan, success=False,
-                                                                message=msg)
-                points.append(pt)
-                if progress is not None:
-                    progress(done, total, pt)
-            if _cancelled(cancel):
-                cancelled = True
-                for f in futures:
-                    f.cancel()
-                break
+                    progress(ProgressEvent(record=point, done=done, total=total))
+                if _cancelled(cancel):
+                    stop = Status.CANCELLED
+                    break
+                if deadline is not None and time.perf_counter() > deadline and done < total:
+                    stop = Status.BUDGET
+                    break
+        except TimeoutError:
+            stop = Status.BUDGET
+        if stop is not None:
+            for f in futures:
+                f.cancel()
     finally:
         if own:
-            ex.shutdown(wait=not cancelled, cancel_futures=True)
+            ex.shutdown(wait=stop is None, cancel_futures=True)
     points.sort(key=lambda p: p.stiffness)
+    status, detail = _study_status(points, rigid, stop)
     return StiffnessStudy(stiffness=np.array([p.stiffness for p in points]), points=points,
                           rigid_max_payload=float(rigid.payload) if rigid is not None else float("nan"),
-                          payload=float(scenario.study_payload), cancelled=cancelled,
+                          payload=float(scenario.study_payload), status=status, message=message(status, detail),
                           wall_time=time.perf_counter() - t0,
-                          rigid_message=rigid.reason if rigid is not None else "not computed",
+                          rigid_message=rigid.message if rigid is not None else "not computed",
                           details={"rigid": rigid})

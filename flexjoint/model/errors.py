@@ -1,0 +1,53 @@
+"""The error of bad scenario input, apart from the scenario so that kinematics can raise it too.
+
+:class:`ScenarioError` names the dotted TOML key of the offending input (``arm.k[1]``), the value
+and the allowed range; it is a ``ValueError``, the only exception bad input raises.
+"""
+from __future__ import annotations
+
+import re
+from typing import Any
+
+__all__ = ["ScenarioError"]
+
+
+class ScenarioError(ValueError):
+    """Invalid scenario input.
+
+    Attributes
+    ----------
+    field : str
+        Dotted TOML key of the offending input, e.g. ``"arm.k[1]"`` or ``"meta.name"``.
+    value : object
+        The rejected value.
+    allowed : str
+        What would have been accepted, in words with units.
+    """
+
+    def __init__(self, field: str, value: Any, allowed: str, message: str | None = None):
+        self.field = field
+        self.value = value
+        self.allowed = allowed
+        if message is None:
+            message = f"{field} = {_show(value)} is not allowed: {allowed}"
+        super().__init__(message)
+
+
+def _show(value: Any) -> str:
+    """Short printable form of a user value for error messages (never raises)."""
+    try:
+        if isinstance(value, float):
+            text = _num(value)
+        elif isinstance(value, tuple):
+            text = _show(list(value))
+        else:
+            text = repr(value)
+    except Exception:  # e.g. ints above the str-conversion digit limit
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _num(x: float) -> str:
+    """Compact number: 1e9 rather than 1e+09."""
+    return re.sub(r"e([+-])0*(\d)", lambda m: "e" + m.group(1).replace("+", "") + m.group(2),
+                  f"{x:g}")
