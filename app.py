@@ -4,8 +4,8 @@
 
 Pages (``pages/``): Home, Model derivation, Single solve, Maximum payload, Stiffness study.
 The sidebar holds the preset picker and the current scenario's key values; the scenario is
-kept in the session and shared by every page (see :func:`flexjoint.app.ui.run_router`).
+kept in the session and shared by every page (see :func:`flexjoint.app.router.run_router`).
 """
-from flexjoint.app import ui
+from flexjoint.app import router
 
-ui.run_router()
+router.run_router()

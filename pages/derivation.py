@@ -1,14 +1,13 @@
 """Model derivation: the sympy-derived equations, step by step with the paper's numbers."""
 import streamlit as st
 
+from flexjoint.app import derivation_cache, editors, figures, router
 from flexjoint.files import export
 
-from flexjoint.app import ui
-
-ui.require_router()
+router.require_router()
 
 st.title("Model derivation")
-ui.scenario_panel()
+editors.scenario_panel()
 st.markdown(
     "Every equation below is derived by **sympy** from the energies of the arm — none is "
     "copied from the paper. The numbers are the paper's (Salehi & Nikoobin). The numerical "
@@ -31,11 +30,11 @@ bounds = c2.radio("Torque bounds", ["speed", "constant"], horizontal=True,
                   format_func=lambda k: "speed–torque line (eq. 36)" if k == "speed"
                   else "constant ±τs (eq. 22)")
 
-rows = ui.derivation_rows(gravity, bounds)
-differs = ui.costate_differences(gravity)
+rows = derivation_cache.derivation_rows(gravity, bounds)
+differs = derivation_cache.costate_differences(gravity)
 
-ui.download("Download the whole derivation (.tex)",
-            lambda: ui.derivation_tex(rows, gravity=gravity, bounds=bounds, differs=differs),
+figures.download("Download the whole derivation (.tex)",
+            lambda: derivation_cache.derivation_tex(rows, gravity=gravity, bounds=bounds, differs=differs),
             f"flexjoint_derivation_{'gravity' if gravity else 'horizontal'}_{bounds}.tex",
             "application/x-tex", key="derivation.tex")
 st.caption("A complete LaTeX document (amsmath) with the compact and the expanded forms; "

@@ -1,12 +1,12 @@
 """Home: what the paper does, what each page shows, how to cite, the printed equations' defects."""
 import streamlit as st
 
-from flexjoint.app import ui
+from flexjoint.app import editors, router, text
 
-ui.require_router()
+router.require_router()
 
 st.title("Flexjoint: optimal motion of a two-link arm with flexible joints")
-ui.scenario_panel()
+editors.scenario_panel()
 
 st.markdown(
     """
@@ -82,7 +82,7 @@ CITATION = (
     "Predecessor: M. H. Korayem, A. Nikoobin, Int. J. Adv. Manuf. Technol. 37 (2008) 1045–1060.\n"
     "Joint model: M. W. Spong, \"Modeling and control of elastic joint robots\", J. Dyn. Syst. Meas. Control 109 (1987)."
 )
-st.markdown("> " + "  \n> ".join(ui.md(line) for line in CITATION.splitlines()))
+st.markdown("> " + "  \n> ".join(text.md(line) for line in CITATION.splitlines()))
 # the copyable block is drawn only when opened: a code block costs a first paint ~0.3 s
 citation = st.expander("Citation as plain text (copy)", key="fj.home.citation", on_change="rerun")
 with citation:

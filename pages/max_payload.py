@@ -5,14 +5,12 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.files import charts
-
-from flexjoint.files import export
-
-from flexjoint.app import ui
+from flexjoint.app import editors, figures, job_widgets, router, state, text
+from flexjoint.files import charts, export
+from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.studies.payload import PAPER_RESULTS as PAPER
 
-ui.require_router()
+router.require_router()
 
 METHODS = {
     "paper": "Paper's algorithm (Fig. 3): raise the payload while the BVP converges",
@@ -30,15 +28,15 @@ st.markdown(
     "(k = 5000 N·m/rad, constant bounds ±104 N·m) reports **11.3 kg** with least-effort "
     "weights and **11.1 kg** with least-vibration weights.")
 
-ui.scenario_panel()
-sc = ui.scenario()
+editors.scenario_panel()
+sc = state.scenario()
 
 bounds = (f"constant bounds ±{sc.tau_s[0]:g} N·m" if sc.bounds == "constant"
           else "speed–torque bounds (eq. 36)")
 st.markdown(
-    f"**This search:** {ui.md(sc.title)} — stiffness {sc.k[0]:g}, {sc.k[1]:g} N·m/rad; "
+    f"**This search:** {text.md(sc.title)} — stiffness {sc.k[0]:g}, {sc.k[1]:g} N·m/rad; "
     f"{bounds}; "
-    f"tf = {sc.tf:g} s; weights: {ui.weighting_of(sc)}. Paper's algorithm: start "
+    f"tf = {sc.tf:g} s; weights: {weighting_of(sc)}. Paper's algorithm: start "
     f"{sc.search_start:g} kg, step {sc.search_step:g} kg, accuracy e = {sc.search_accuracy:g} kg, "
     f"BVP tolerance ε = {sc.tol:g} (change them in the Scenario panel).")
 
@@ -46,12 +44,12 @@ method = st.radio("Method", list(METHODS), format_func=METHODS.get, key="fj.payl
 
 def start():
     st.session_state.pop("fj.payload.both_result", None)
-    ui.start_payload_job(sc, method)
+    job_widgets.start_payload_job(sc, method)
 
 
-ui.job_buttons("payload", "Find the maximum payload",
+job_widgets.job_buttons("payload", "Find the maximum payload",
                "Stops after the step that is running; the best payload so far is kept.", start)
-job, job_sc = ui.session_job("payload")
+job, job_sc = job_widgets.session_job("payload")
 
 
 def step_rows(steps):
@@ -102,7 +100,7 @@ def progress_of(job, p):
 if job is not None:
     st.header("Search")
     st.caption(f"Method: {METHODS.get(job.options.get('method'), '')}")
-    outcome = ui.follow_job(job, progress_of, step_rows, "search")
+    outcome = job_widgets.follow_job(job, progress_of, step_rows, "search")
     result = outcome.value
     found = result.payload
     if outcome.status == "cancelled":
@@ -121,11 +119,11 @@ if job is not None:
               delta_color="off")
     m4.metric("search time", f"{result.wall_time:.1f} s",
               help=f"{len(result.history)} steps")
-    st.markdown(f"**Why it stopped:** {ui.md(result.reason)}")
+    st.markdown(f"**Why it stopped:** {text.md(result.reason)}")
     numbers = {k: v for k, v in (result.details or {}).items()
                if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numbers:
-        st.caption("Details: " + ui.md(", ".join(f"{k} = {v:.6g}" for k, v in numbers.items())))
+        st.caption("Details: " + text.md(", ".join(f"{k} = {v:.6g}" for k, v in numbers.items())))
     if job_sc.k != (5000.0, 5000.0) or job_sc.bounds != "constant":
         st.caption("Your scenario is not the paper's case 4-2 (k = 5000 N·m/rad, constant "
                    "bounds), so its numbers are not directly comparable.")
@@ -139,10 +137,10 @@ if job is not None:
         "paper's algorithm with the robust search and the direct method here.")
 
     st.subheader("Search history")
-    history = ui.chart_specs(f"history|{job.key}", lambda: {"history": charts.search_history(
+    history = figures.chart_specs(f"history|{job.key}", lambda: {"history": charts.search_history(
         result, {f"{k} (paper)": v for k, v in PAPER.items()})})
-    ui.show_chart(history["history"], "payload_search", "fig.search")
-    ui.download("CSV: search steps", lambda: export.records_csv(result.history),
+    figures.show_chart(history["history"], "payload_search", "fig.search")
+    figures.download("CSV: search steps", lambda: export.records_csv(result.history),
                 f"payload_search_{result.method}.csv", "text/csv", key="csv.search")
 
     st.header("Trajectories at the maximum (Figs. 9–11)")
@@ -160,12 +158,12 @@ if job is not None:
         try:
             base = job_sc.replace(payload=payload)
         except Exception as exc:  # a ScenarioError naming payload.mass
-            ui.show_error(exc)
+            text.show_error(exc)
         else:
-            scen = {name: ui.with_weighting(base, name) for name in ui.WEIGHTINGS}
+            scen = {name: with_weighting(base, name) for name in WEIGHTINGS}
             with st.spinner("Solving both weightings …"):
-                sols = ui.solve_many(scen)
-            token = hashlib.sha256("".join(ui.solve_key(s) for s in scen.values())
+                sols = job_widgets.solve_many(scen)
+            token = hashlib.sha256("".join(job_widgets.solve_key(s) for s in scen.values())
                                    .encode()).hexdigest()
             st.session_state["fj.payload.both_result"] = {"cases": sols, "token": token,
                                                    "payload": payload}
@@ -173,8 +171,8 @@ if job is not None:
     cases = {}
     if both is not None:
         for label, solved in both["cases"].items():
-            ui.show_status(f"{label} at {both['payload']:g} kg", solved)
-        cases = {f"{k}, {both['payload']:g} kg": v for k, v in ui.shown(both["cases"]).items()}
+            job_widgets.show_status(f"{label} at {both['payload']:g} kg", solved)
+        cases = {f"{k}, {both['payload']:g} kg": v for k, v in job_widgets.shown(both["cases"]).items()}
         token = both["token"]
     elif result.solution is not None and result.solution.t.size:
         cases = {f"{result.method} search, {result.solution.payload:.2f} kg": result.solution}
@@ -188,14 +186,14 @@ if job is not None:
                 out[f"motor_speed_{j}"] = charts.time_series(cases, "motor_speed", j, figure="")
             return out
 
-        specs = ui.chart_specs(token, build)
+        specs = figures.chart_specs(token, build)
         for name, title in (("torque", "Torques and bounds"), ("deflection", "Joint deflections"),
                             ("motor_speed", "Motor speeds")):
-            ui.chart_pair(specs, name, "max_payload_", title)
+            figures.chart_pair(specs, name, "max_payload_", title)
         cols = st.columns(len(cases))
         for i, (label, sol) in enumerate(cases.items()):
             with cols[i]:
-                ui.download(f"CSV: {label}", lambda sol=sol: export.solution_csv(sol),
+                figures.download(f"CSV: {label}", lambda sol=sol: export.solution_csv(sol),
                             f"max_payload_{i + 1}.csv", "text/csv", key=f"csv.mp.{i}")
 else:
     st.info("Choose a method and press **Find the maximum payload**. The paper's algorithm "

@@ -5,15 +5,12 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.files import charts
-
+from flexjoint.app import editors, figures, job_widgets, router, state
+from flexjoint.files import charts, export
+from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers import direct
 
-from flexjoint.files import export
-
-from flexjoint.app import ui
-
-ui.require_router()
+router.require_router()
 
 st.title("Single solve")
 st.markdown(
@@ -22,24 +19,24 @@ st.markdown(
     "press **Solve** — nothing is computed while you type. Identical scenarios are solved "
     "once and shared by everyone using the app.")
 
-ui.scenario_panel()
-ui.weighting_buttons()
+editors.scenario_panel()
+editors.weighting_buttons()
 overlay = st.checkbox(
     "Overlay least effort and least vibration (solves the same scenario with both weightings)",
     key="fj.overlay",
     help="least effort: W1 = W2 = 0; least vibration: W1 = diag(1), W2 = diag(1, 1, 100, 100) "
          "(case 4-1 of the paper). Takes effect on the next Solve.")
-submitted, sc = ui.quick_editor("Solve")
+submitted, sc = editors.quick_editor("Solve")
 
 def cases_for(sc, overlay):
-    current = ui.weighting_of(sc)
+    current = weighting_of(sc)
     if not overlay:
-        return {current: sc}
+        return {"custom weights" if current == "custom" else current: sc}
     cases = {}
-    if current == "custom weights":
+    if current == "custom":
         cases["custom weights"] = sc
-    for name in ui.WEIGHTINGS:
-        cases[name] = ui.with_weighting(sc, name)
+    for name in WEIGHTINGS:
+        cases[name] = with_weighting(sc, name)
     return cases
 
 
@@ -47,8 +44,8 @@ if submitted and sc is not None:
     scenarios = cases_for(sc, overlay)
     with st.spinner(f"Solving {len(scenarios)} problem(s) … a first solve takes from under a "
                     "second to about half a minute"):
-        solutions = ui.solve_many(scenarios)
-    token = hashlib.sha256("\n".join(label + "\n" + ui.solve_key(s)
+        solutions = job_widgets.solve_many(scenarios)
+    token = hashlib.sha256("\n".join(label + "\n" + job_widgets.solve_key(s)
                                      for label, s in scenarios.items()).encode()).hexdigest()
     st.session_state["fj.solve.result"] = {"cases": solutions, "token": token,
                                            "scenario": sc, "scenarios": scenarios}
@@ -58,12 +55,12 @@ if result is None:
     st.info("Press **Solve** to compute the optimal motion of the current scenario.")
     st.stop()
 
-if result["scenario"] != ui.scenario():
+if result["scenario"] != state.scenario():
     st.caption("The results below are of the scenario as it was when you last pressed Solve.")
 
 st.header("Result")
 for label, solved in result["cases"].items():
-    ui.show_status(label, solved)
+    job_widgets.show_status(label, solved)
 solutions = {label: s.solution for label, s in result["cases"].items() if s.solution is not None}
 if not solutions:
     st.stop()
@@ -119,7 +116,7 @@ st.markdown(
     "compared with the first pass, the optimum without them.)")
 if st.button("Check with a second method (direct transcription, IPOPT)", key="fj.solve.check"):
     with st.spinner("Solving the same problem by direct transcription …"):
-        checks = {label: ui.direct_check(result.get("scenarios", {}).get(label, result["scenario"]))
+        checks = {label: job_widgets.direct_check(result.get("scenarios", {}).get(label, result["scenario"]))
                   for label in solutions}
     st.session_state["fj.solve.check_result"] = {"token": result["token"], "checks": checks}
 check = st.session_state.get("fj.solve.check_result")
@@ -142,7 +139,7 @@ if check is not None and check["token"] == result["token"]:
         }
     st.table(pd.DataFrame(rows))
 
-shown = ui.shown(result["cases"])
+shown = job_widgets.shown(result["cases"])
 if not shown:
     st.stop()
 with_first_pass = False
@@ -172,11 +169,11 @@ def build():
     return out
 
 
-specs = ui.chart_specs(token, build)
+specs = figures.chart_specs(token, build)
 
 
 def pair(name, title, caption=""):
-    ui.chart_pair(specs, name, "", title, caption)
+    figures.chart_pair(specs, name, "", title, caption)
 
 
 pair("deflection", "Joint deflections x5, x7 (Fig. 5)",
@@ -190,23 +187,23 @@ pair("link_angle", "Link angles θ1 = x1 + x5, θ3 = x3 + x7")
 st.subheader("The arm and its tip path")
 left, right = st.columns(2)
 with left:
-    ui.show_chart(specs["arm"], "arm_pose", "fig.arm")
+    figures.show_chart(specs["arm"], "arm_pose", "fig.arm")
 with right:
-    ui.show_chart(specs["workspace"], "tip_path", "fig.workspace")
+    figures.show_chart(specs["workspace"], "tip_path", "fig.workspace")
 
 st.subheader("Costates x9 … x16")
 st.caption(f"Of **{next(iter(shown))}**. The costate of a state is the sensitivity of the "
            "optimal cost to it; the torques follow from x10, x12, x14, x16 (eq. 34).")
-ui.show_chart(specs["costates"], "costates", "fig.costates")
+figures.show_chart(specs["costates"], "costates", "fig.costates")
 
 st.subheader("Downloads")
 cols = st.columns(len(shown) + 1)
 for i, (label, sol) in enumerate(shown.items()):
     with cols[i]:
-        ui.download(f"CSV: {label} (all time series)", lambda sol=sol: export.solution_csv(sol),
+        figures.download(f"CSV: {label} (all time series)", lambda sol=sol: export.solution_csv(sol),
                     f"solve_{label.replace(' ', '_')}.csv", "text/csv", key=f"csv.{i}")
 with cols[-1]:
-    ui.download("Scenario (TOML)", lambda: export.scenario_toml(result["scenario"]),
+    figures.download("Scenario (TOML)", lambda: export.scenario_toml(result["scenario"]),
                 f"{result['scenario'].name}.toml", "application/toml", key="toml.solved")
 st.caption("CSV columns: t (s); x1 … x8 and their costates; u1, u2 with their bounds (N·m); "
            "link angles theta1, theta3; tip and elbow positions (m). Angles in radians.")

@@ -5,13 +5,11 @@ import numpy as np
 import pandas as pd
 import streamlit as st
 
-from flexjoint.files import charts
+from flexjoint.app import editors, figures, job_widgets, router, state, text
+from flexjoint.files import charts, export
+from flexjoint.model.scenario import weighting_of
 
-from flexjoint.files import export
-
-from flexjoint.app import ui
-
-ui.require_router()
+router.require_router()
 
 st.title("Stiffness study")
 st.markdown(
@@ -22,20 +20,20 @@ st.markdown(
     "links) is the reference: as k grows the flexible arm should approach it. The paper "
     "announces this comparison but does not print it.")
 
-ui.scenario_panel()
-sc = ui.scenario()
+editors.scenario_panel()
+sc = state.scenario()
 values = np.geomspace(sc.study_k_min, sc.study_k_max, sc.study_n)
 st.markdown(
     f"**This study:** {sc.study_n} stiffness values from {sc.study_k_min:g} to "
     f"{sc.study_k_max:g} N·m/rad ({', '.join(f'{v:,.0f}' for v in values)}); fixed payload "
-    f"{sc.study_payload:g} kg for the vibration; weights: {ui.weighting_of(sc)}; "
+    f"{sc.study_payload:g} kg for the vibration; weights: {weighting_of(sc)}; "
     f"{'constant' if sc.bounds == 'constant' else 'speed–torque'} bounds; tf = {sc.tf:g} s. "
     "Change the range in the Scenario panel (Stiffness study).")
 
-ui.job_buttons("study", "Run the study",
+job_widgets.job_buttons("study", "Run the study",
                "Stops after the points that are running; finished points are kept.",
-               lambda: ui.start_study_job(sc))
-job, job_sc = ui.session_job("study")
+               lambda: job_widgets.start_study_job(sc))
+job, job_sc = job_widgets.session_job("study")
 
 
 def point_rows(points):
@@ -70,7 +68,7 @@ def progress_of(job, p):
             f"{p.done} of {total} points (the rigid arm counts as one) — {p.elapsed:.0f} s")
 
 
-outcome = ui.follow_job(job, progress_of, point_rows, "study")
+outcome = job_widgets.follow_job(job, progress_of, point_rows, "study")
 study = outcome.value
 if outcome.status in ("cancelled", "timed out"):
     st.warning(f"{'Stopped' if outcome.status == 'cancelled' else 'The time budget ran out'}: "
@@ -80,24 +78,24 @@ st.header("Results")
 m1, m2, m3 = st.columns(3)
 m1.metric("rigid arm: maximum payload", f"{study.rigid_max_payload:.2f} kg"
           if math.isfinite(study.rigid_max_payload) else "not computed",
-          help=ui.md(getattr(study, "rigid_message", "")))
+          help=text.md(getattr(study, "rigid_message", "")))
 ok = [p for p in study.points if math.isfinite(p.max_payload)]
 if ok:
     stiffest = max(ok, key=lambda p: p.stiffness)
     m2.metric(f"flexible, k = {stiffest.stiffness:,.0f}", f"{stiffest.max_payload:.2f} kg")
 m3.metric("study time", f"{study.wall_time:.0f} s")
 
-specs = ui.chart_specs(f"study|{job.key}|{len(study.points)}|{outcome.status}", lambda: {
+specs = figures.chart_specs(f"study|{job.key}|{len(study.points)}|{outcome.status}", lambda: {
     "payload": charts.payload_vs_stiffness(study),
     "deflection": charts.deflection_vs_stiffness(study),
     "vibration": charts.vibration_vs_stiffness(study),
 })
-ui.show_chart(specs["payload"], "max_payload_vs_stiffness", "fig.study.payload")
+figures.show_chart(specs["payload"], "max_payload_vs_stiffness", "fig.study.payload")
 left, right = st.columns(2)
 with left:
-    ui.show_chart(specs["deflection"], "deflection_vs_stiffness", "fig.study.deflection")
+    figures.show_chart(specs["deflection"], "deflection_vs_stiffness", "fig.study.deflection")
 with right:
-    ui.show_chart(specs["vibration"], "vibration_vs_stiffness", "fig.study.vibration")
-ui.download("CSV: the study (one row per stiffness)", lambda: export.table_csv(study.table()),
+    figures.show_chart(specs["vibration"], "vibration_vs_stiffness", "fig.study.vibration")
+figures.download("CSV: the study (one row per stiffness)", lambda: export.table_csv(study.table()),
             "stiffness_study.csv", "text/csv", key="csv.study")
 st.caption("CSV: stiffness in N·m/rad, payloads in kg, deflections in rad, rates in rad/s.")

@@ -126,9 +126,12 @@ def test_progress_events_travel_as_plain_data_and_come_back_equal():
 
 
 def test_spawn_guard_keeps_workers_from_running_the_app(monkeypatch):
+    """The folders given as ``guard_dirs`` (the app passes its own and ``pages/``) are never a
+    worker's ``__main__``, even as ``sys.argv[0]``; other scripts only if they are argv[0]."""
     from multiprocessing import spawn
 
-    jobs._install_spawn_guard()
+    monkeypatch.setattr(jobs, "_GUARDED_DIRS", set())
+    jobs._install_spawn_guard((ROOT, ROOT / "pages"))
     fake = types.ModuleType("__main__")
     fake.__file__ = str(ROOT / "pages" / "single_solve.py")
     monkeypatch.setitem(sys.modules, "__main__", fake)
@@ -146,6 +149,42 @@ def test_spawn_guard_keeps_workers_from_running_the_app(monkeypatch):
     for argv in ([], [""], ["-c"]):
         monkeypatch.setattr(sys, "argv", argv)
         assert "init_main_from_path" not in spawn.get_preparation_data("w")
+
+
+def test_the_runner_knows_no_app_paths_but_those_it_is_given(monkeypatch):
+    """Without ``guard_dirs`` a page script that is ``sys.argv[0]`` is kept (the runner does not
+    know the app); the runner passes its ``guard_dirs`` to the guard when it starts a pool."""
+    from multiprocessing import spawn
+
+    monkeypatch.setattr(jobs, "_GUARDED_DIRS", set())
+    jobs._install_spawn_guard()
+    page = ROOT / "pages" / "single_solve.py"
+    fake = types.ModuleType("__main__")
+    fake.__file__ = str(page)
+    monkeypatch.setitem(sys.modules, "__main__", fake)
+    monkeypatch.setattr(sys, "argv", [str(page)])
+    assert spawn.get_preparation_data("w")["init_main_from_path"] == str(page)
+    assert not hasattr(jobs, "_APP_DIR")
+    r = JobRunner(workers=1, guard_dirs=(ROOT / "pages",))
+    assert r.guard_dirs == ((ROOT / "pages").resolve(),)
+    installed = []
+    monkeypatch.setattr(jobs, "_install_spawn_guard", lambda dirs=(): installed.append(dirs))
+    r._executor("solve")
+    r.shutdown(wait=True)
+    assert installed == [r.guard_dirs]
+
+
+def test_the_app_guards_its_router_and_pages():
+    """The app's runner (``job_widgets.runner``) guards the folder of app.py and pages/."""
+    from flexjoint.app import APP_ROOT, PAGES_DIR, job_widgets
+
+    assert (APP_ROOT / "app.py").is_file() and (PAGES_DIR / "home.py").is_file()
+    r = job_widgets.runner()
+    try:
+        assert set(r.guard_dirs) == {APP_ROOT.resolve(), PAGES_DIR.resolve()}
+    finally:
+        job_widgets.runner.clear()
+        r.shutdown(wait=True)
 
 
 def _spawn() -> None:

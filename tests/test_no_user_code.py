@@ -21,10 +21,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SOURCES = sorted([*(ROOT / "flexjoint").glob("*.py"), ROOT / "app.py", *(ROOT / "pages").glob("*.py")])
-APP_SOURCES = [p for p in SOURCES if p.name == "app.py" or p.parent.name == "pages"
-               or p.name in ("ui.py", "charts.py", "export.py")]
-KERNELS = ROOT / "flexjoint" / "kernels.py"
+SOURCES = sorted([*(ROOT / "flexjoint").rglob("*.py"), ROOT / "app.py", *(ROOT / "pages").glob("*.py")])
+#: What the app shows: the router and the pages, the app package, and the charts and files.
+APP_SOURCES = [p for p in SOURCES if p.name == "app.py" or p.parent.name in ("pages", "app")
+               or p.relative_to(ROOT).as_posix() in ("flexjoint/files/charts.py",
+                                                    "flexjoint/files/export.py")]
+KERNELS = ROOT / "flexjoint" / "model" / "kernels.py"
 
 #: Calls that turn text into code, wherever they appear (function or method name).
 EVALUATORS = {"eval", "sympify", "parse_expr", "parse_latex", "parse_mathematica", "evaluate"}
@@ -95,12 +97,6 @@ def is_text_constant(node: ast.AST) -> bool:
     return isinstance(node, ast.Constant) and isinstance(node.value, str)
 
 
-def test_sources_are_found():
-    names = {rel(p) for p in SOURCES}
-    assert {"app.py", "flexjoint/app/ui.py", "flexjoint/files/presets.py", "flexjoint/model/kernels.py",
-            "pages/single_solve.py"} <= names
-
-
 def evaluations(mod: ast.Module) -> list[str]:
     """Places where ``mod`` evaluates text as code."""
     bad = []
@@ -155,8 +151,11 @@ def html_renders(mod: ast.Module) -> list[str]:
 
 def test_sources_are_found():
     names = {rel(p) for p in SOURCES}
-    assert {"app.py", "flexjoint/app/ui.py", "flexjoint/files/presets.py", "flexjoint/model/kernels.py",
+    assert {"app.py", "flexjoint/app/editors.py", "flexjoint/app/router.py",
+            "flexjoint/files/presets.py", "flexjoint/model/kernels.py",
             "pages/single_solve.py"} <= names
+    assert {"flexjoint/app/editors.py", "flexjoint/app/figures.py", "flexjoint/app/text.py",
+            "flexjoint/files/charts.py", "pages/single_solve.py"} <= {rel(p) for p in APP_SOURCES}
 
 
 @pytest.mark.parametrize("snippet", [
@@ -217,7 +216,7 @@ def test_html_only_from_literal_strings(path):
 
 
 def test_presets_are_parsed_with_tomllib_only():
-    mod = tree(ROOT / "flexjoint" / "presets.py")
+    mod = tree(ROOT / "flexjoint" / "files" / "presets.py")
     modules = imported_modules(mod)
     assert "tomllib" in modules
     others = {m for m in modules if m.split(".")[0] in OTHER_PARSERS}
@@ -254,6 +253,6 @@ def test_uploads_go_only_to_the_toml_parser():
                                 and c in p.args for p in calls)
                 assert parent_ok, f"{rel(path)} line {c.lineno}: uploaded bytes used outside the TOML parser"
     assert found, "no file uploader found in the app"
-    ui = tree(ROOT / "flexjoint" / "ui.py")
-    apply = next(n for n in ast.walk(ui) if isinstance(n, ast.FunctionDef) and n.name == "apply_upload")
+    editors = tree(ROOT / "flexjoint" / "app" / "editors.py")
+    apply = next(n for n in ast.walk(editors) if isinstance(n, ast.FunctionDef) and n.name == "apply_upload")
     assert "scenario_from_toml_bytes" in {call_name(n) for n in ast.walk(apply) if isinstance(n, ast.Call)}

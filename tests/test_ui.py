@@ -1,4 +1,5 @@
-"""flexjoint.app.ui helpers run inside a Streamlit script (AppTest.from_function)."""
+"""The app helpers (flexjoint.app.job_widgets, derivation_cache, router) run inside a Streamlit
+script (AppTest.from_function, AppTest.from_file)."""
 from __future__ import annotations
 
 import pytest
@@ -9,7 +10,7 @@ def _stop_script(stopped: bool) -> None:
     """A page that holds a fake payload job in its session and presses Stop once."""
     import streamlit as st
 
-    from flexjoint.app import ui
+    from flexjoint.app import job_widgets
 
     class FakeJob:
         def __init__(self, result):
@@ -25,7 +26,7 @@ def _stop_script(stopped: bool) -> None:
         ss["fj.job.payload.scenario"] = "the scenario"
         ss["fj.job.study"] = FakeJob(True)  # another kind's job is left alone
         ss["pressed"] = True
-        ss["returned"] = ui.stop_job(ss["fj.job.payload"])
+        ss["returned"] = job_widgets.stop_job(ss["fj.job.payload"])
 
 
 @pytest.mark.parametrize("stopped", [False, True])
@@ -45,11 +46,11 @@ def test_stop_job_drops_a_job_it_no_longer_follows(stopped):
 
 
 def test_derivation_tex_holds_the_compact_and_the_expanded_forms(derivation):
-    from flexjoint.app import ui
+    from flexjoint.app import derivation_cache
     from flexjoint.model.derivation import costate_differences
 
     rows = derivation.equations(gravity=False, bounds="speed")
-    tex = ui.derivation_tex(rows, gravity=False, bounds="speed",
+    tex = derivation_cache.derivation_tex(rows, gravity=False, bounds="speed",
                             differs=costate_differences(False)).decode("utf-8")
     assert tex.startswith(r"\documentclass") and tex.rstrip().endswith(r"\end{document}")
     assert "Equation 29" not in tex  # named and expanded rows sit in the eq. 29 section
@@ -64,10 +65,10 @@ def test_derivation_tex_holds_the_compact_and_the_expanded_forms(derivation):
 def test_every_page_view_starts_the_background_derivation(monkeypatch):
     """``warm_up`` (run by the router on every page view) starts the derivation for the
     derivation page's default view, so its first visitor does not wait ~9 s for sympy."""
-    from flexjoint.app import ui
+    from flexjoint.app import derivation_cache
 
     calls = []
-    monkeypatch.setattr(ui, "_derive_in_background", lambda: calls.append(1))
+    monkeypatch.setattr(derivation_cache, "derive_in_background", lambda: calls.append(1))
     at = AppTest.from_file("../app.py", default_timeout=120)
     at.run()
     assert not at.exception, [e.value for e in at.exception]
@@ -78,9 +79,9 @@ def test_background_derivation_fills_the_pages_caches(monkeypatch):
     """After the thread, the default view's rows and costate comparison come from the cache:
     deriving again would raise here."""
     from flexjoint.model import derivation
-    from flexjoint.app import ui
+    from flexjoint.app import derivation_cache
 
-    thread = ui._derive_in_background()
+    thread = derivation_cache.derive_in_background()
     assert thread.name == "flexjoint-derivation"
     thread.join(300)
     assert not thread.is_alive()
@@ -90,6 +91,6 @@ def test_background_derivation_fills_the_pages_caches(monkeypatch):
 
     monkeypatch.setattr(derivation.Derivation, "equations", no_more)
     monkeypatch.setattr(derivation, "costate_differences", no_more)
-    rows = ui.derivation_rows(False, "speed")
+    rows = derivation_cache.derivation_rows(False, "speed")
     assert rows and all(len(r) == 3 for r in rows)
-    assert sum(ui.costate_differences(False).values()) == 6  # 6 of the 8 printed eq. 33 lines differ
+    assert sum(derivation_cache.costate_differences(False).values()) == 6  # 6 of the 8 printed eq. 33 lines differ

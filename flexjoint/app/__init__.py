@@ -1,3 +1,24 @@
-"""The Streamlit app: router and page list, session state, sidebar, editors, widgets and the
-job plumbing the pages use.  The only part of the package that imports streamlit.
+"""The Streamlit app: the only part of the package that imports Streamlit.
+
+One module per room, so that a reader finds each by its name:
+
+===================  ==========================================================================
+``router``           the page list, ``st.navigation``, the first line of every page
+``state``            the session's scenario (``fj.*`` keys of ``st.session_state``), flash messages
+``text``             Markdown-safe text and error messages
+``sidebar``          the preset picker and the current scenario's key values
+``editors``          the scenario editors: quick form, every field, weightings, save / upload
+``figures``          charts serialised once per result, with PNG / SVG and file downloads
+``derivation_cache`` the sympy derivation cached per server, derived in the background
+``job_widgets``      solves and background jobs as the pages use them: Run / Stop, progress
+``jobs``             the job runner (worker processes); standard library only at import time
+===================  ==========================================================================
+
+:data:`APP_ROOT` is the folder of ``app.py``; :data:`PAGES_DIR` holds the page scripts.
 """
+from pathlib import Path
+
+#: The folder of ``app.py`` (the router script Streamlit runs).
+APP_ROOT = Path(__file__).resolve().parents[2]
+#: The folder of the page scripts.
+PAGES_DIR = APP_ROOT / "pages"

@@ -69,8 +69,10 @@ FAILED = "failed"          # it raised, or the worker died; ``value`` is None
 CANCELLED = "cancelled"    # stopped by the user; ``value`` is the partial result or None
 TIMED_OUT = "timed out"    # the time budget ran out; ``value`` is the partial result
 
-_APP_DIR = Path(__file__).resolve().parents[2]
 _MESSAGE_MAX = 300
+#: Folders whose scripts a spawned worker never runs as its ``__main__`` (see
+#: :func:`_install_spawn_guard`); filled from ``JobRunner(guard_dirs=...)``.
+_GUARDED_DIRS: set[Path] = set()
 
 
 @dataclass
@@ -348,22 +350,25 @@ def _keeps_main(path: str) -> bool:
         main = Path(path).resolve()
     except OSError:
         return False
-    if main.parent in (_APP_DIR, _APP_DIR / "pages"):
+    if main.parent in _GUARDED_DIRS:
         return False
     return main == _real_script()
 
 
-def _install_spawn_guard() -> None:
+def _install_spawn_guard(guard_dirs: tuple[str | Path, ...] = ()) -> None:
     """Keep worker processes from re-running a page script, or any main script but the real one.
 
     A process started with the "spawn" method re-executes the parent's ``__main__`` file
-    (``init_main_from_path``) before working. Streamlit runs ``app.py`` and the pages as the
-    module ``__main__`` — and an embedding program may set any file there — so a worker would run
-    a page (or worse, whatever file that is) once more. The workers only need :mod:`flexjoint`:
-    the step is dropped unless the path is the script this process really started with
-    (``sys.argv[0]``), and always for this app's own scripts (Streamlit sets ``sys.argv[0]`` to
-    ``app.py``).
+    (``init_main_from_path``) before working. Streamlit runs its app scripts (the router and
+    the pages) as the module ``__main__`` — and an embedding program may set any file there —
+    so a worker would run a page (or worse, whatever file that is) once more. The workers only
+    need :mod:`flexjoint`: the step is dropped unless the path is the script this process really
+    started with (``sys.argv[0]``), and always for a script in one of ``guard_dirs`` (Streamlit
+    sets ``sys.argv[0]`` to the router script, so the app passes its folders here).
+
+    ``guard_dirs`` are added to the process-wide set: the patch is installed once per process.
     """
+    _GUARDED_DIRS.update(Path(d).resolve() for d in guard_dirs)
     from multiprocessing import spawn
     get = spawn.get_preparation_data
     if getattr(get, "_flexjoint_guard", False):
@@ -543,11 +548,15 @@ class JobRunner:
     max_tasks_per_child : a worker is replaced after this many jobs (bounds its memory).
     worker_nice : niceness added to the workers (default ``FLEXJOINT_WORKER_NICE``, else 5), so
         that the server's own process, which serves the pages, goes first on busy cores.
+    guard_dirs : folders whose scripts a worker must never run as its ``__main__`` — a program
+        that runs its scripts as ``__main__`` (Streamlit: the router and the pages) passes their
+        folders.  Whatever is passed, a worker runs no ``__main__`` but the script the process
+        was started with (``sys.argv[0]``); see :func:`_install_spawn_guard`.
     """
 
     def __init__(self, workers: int | None = None, *, search_workers: int | None = None, max_jobs: int = 64,
                  budgets: dict[str, float] | None = None, max_tasks_per_child: int = 100,
-                 worker_nice: int | None = None):
+                 worker_nice: int | None = None, guard_dirs: tuple[str | Path, ...] = ()):
         if workers is None:
             workers = int(os.environ.get("FLEXJOINT_WORKERS", "2"))
         if search_workers is None:
@@ -560,6 +569,7 @@ class JobRunner:
         if worker_nice is None:
             worker_nice = int(os.environ.get("FLEXJOINT_WORKER_NICE", "5"))
         self.worker_nice = max(0, int(worker_nice))
+        self.guard_dirs = tuple(Path(d).resolve() for d in guard_dirs)
         self._lock = threading.RLock()
         self._jobs: OrderedDict[str, Job] = OrderedDict()
         self._ctx = multiprocessing.get_context("spawn")
@@ -575,7 +585,7 @@ class JobRunner:
     def _executor(self, lane: str = "solve") -> ProcessPoolExecutor:
         pool = self._pools.get(lane)
         if pool is None:
-            _install_spawn_guard()
+            _install_spawn_guard(self.guard_dirs)
             size = self.workers if lane == "solve" else self.search_workers
             pool = self._pools[lane] = ProcessPoolExecutor(max_workers=size, mp_context=self._ctx,
                                                            initializer=_start_worker,
@@ -587,7 +597,7 @@ class JobRunner:
         """The manager process that holds the progress queues and cancel flags (started once)."""
         with self._lock:
             if self._manager is None and not self._closed:
-                _install_spawn_guard()
+                _install_spawn_guard(self.guard_dirs)
                 self._manager = self._ctx.Manager()
             return self._manager
 

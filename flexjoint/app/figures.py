@@ -1,0 +1,99 @@
+"""Charts and downloads: a chart is serialised once per result and shown with PNG / SVG buttons.
+
+Building and validating an Altair chart costs tens of ms; :func:`chart_specs` keeps the
+serialised form per result (``st.cache_resource`` with ``max_entries``), shared by sessions, so
+that a rerun only copies bytes.  Files are produced when a download button is clicked.
+"""
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import streamlit as st
+
+from flexjoint.files import export
+
+__all__ = ["ChartSpec", "prepare_chart", "show_chart", "chart_pair", "chart_specs", "download"]
+
+
+def download(label: str, data: Callable[[], bytes] | bytes, file_name: str, mime: str,
+             key: str, icon: str | None = None) -> None:
+    """A download button; a callable ``data`` is produced only when clicked (no rerun)."""
+    st.download_button(label, data=data, file_name=file_name, mime=mime, key=key,
+                        on_click="ignore", icon=icon)
+
+
+def _spec_json(chart: Any) -> str:
+    if isinstance(chart, str):
+        return chart
+    return json.dumps(chart if isinstance(chart, dict) else chart.to_dict())
+
+
+@dataclass(frozen=True)
+class ChartSpec:
+    """A chart ready to show: full Vega-Lite JSON (for exports), the spec without its data
+    and the data sets as Arrow IPC bytes (what Streamlit sends to the browser)."""
+
+    text: str
+    light: str
+    datasets: dict
+
+
+def prepare_chart(chart: Any) -> ChartSpec:
+    """Serialise a chart once: later reruns only copy bytes (no Altair validation)."""
+    from streamlit import dataframe_util
+    text = _spec_json(chart)
+    spec = json.loads(text)
+    datasets = {name: dataframe_util.convert_anything_to_arrow_bytes(values)
+                for name, values in spec.pop("datasets", {}).items()}
+    return ChartSpec(text=text, light=json.dumps(spec), datasets=datasets)
+
+
+def show_chart(chart: Any, name: str, key: str) -> None:
+    """Render a chart (Altair chart, spec dict/JSON or :class:`ChartSpec`) with PNG / SVG
+    download buttons.
+
+    The files are rendered server-side by :mod:`flexjoint.files.export` only when a button is
+    clicked.
+    """
+    prepared = chart if isinstance(chart, ChartSpec) else prepare_chart(chart)
+    spec = json.loads(prepared.light)
+    if prepared.datasets:
+        spec["datasets"] = dict(prepared.datasets)
+    stretch = spec.get("width") == "container"
+    st.vega_lite_chart(spec=spec, theme=None, width="stretch" if stretch else "content",
+                       key=f"{key}.chart")
+    text = prepared.text
+    with st.container(horizontal=True, gap="small"):
+        download("PNG", lambda: export.chart_png(text), f"{name}.png", "image/png",
+                 key=f"{key}.png")
+        download("SVG", lambda: export.chart_svg(text), f"{name}.svg", "image/svg+xml",
+                 key=f"{key}.svg")
+
+
+def chart_pair(specs: Mapping[str, Any], name: str, file_prefix: str, title: str,
+               caption: str = "") -> None:
+    """Joint 1 and joint 2 of one figure side by side (``specs[name_1]``, ``specs[name_2]``)."""
+    st.subheader(title)
+    if caption:
+        st.caption(caption)
+    for joint, column in zip((1, 2), st.columns(2)):
+        with column:
+            show_chart(specs[f"{name}_{joint}"], f"{file_prefix}{name}_joint{joint}",
+                       f"fig.{file_prefix}{name}.{joint}")
+
+
+@st.cache_resource(max_entries=48, show_spinner=False)
+def _specs(token: str, _build: Callable[[], dict[str, Any]]) -> dict[str, ChartSpec]:
+    return {name: prepare_chart(chart) for name, chart in _build().items()}
+
+
+def chart_specs(token: str, build: Callable[[], dict[str, Any]]) -> dict[str, ChartSpec]:
+    """A set of charts serialised once per ``token`` and shared by sessions.
+
+    Building and validating Altair charts costs tens of ms each; the cached form makes a
+    rerun cheap.  ``token`` must identify the data (e.g. the solve keys).
+    """
+    return _specs(token, build)

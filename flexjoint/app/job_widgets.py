@@ -1,0 +1,216 @@
+"""Solves and background jobs as the pages use them: the server's job runner, single solves
+shared by every session, Run / Stop buttons and the live progress of a search or study.
+
+Heavy work runs only on a button, in worker processes: the server's
+:class:`~flexjoint.app.jobs.JobRunner` (held with ``st.cache_resource``), so that one long solve
+does not freeze the pages of other sessions; identical jobs (same scenario up to its
+``[meta]`` texts) are computed once and shared, and the runner's memory of jobs is bounded.
+
+Session state: ``fj.job.payload`` / ``fj.job.study`` hold the job this session started last of
+each kind, ``fj.job.payload.scenario`` / ``fj.job.study.scenario`` the scenario it runs on.
+"""
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import streamlit as st
+
+from flexjoint.app import APP_ROOT, PAGES_DIR
+from flexjoint.app.jobs import Job, JobRunner
+from flexjoint.app.state import KEY as _K
+from flexjoint.app.state import session_id as _session_id
+from flexjoint.app.text import md
+from flexjoint.files.presets import scenario_to_toml
+from flexjoint.model.scenario import Scenario
+
+__all__ = ["SOLVE_BUDGET", "PAYLOAD_BUDGET", "STUDY_BUDGET", "runner", "solve_key", "Solved",
+           "solve_many", "direct_check", "HINTS", "show_status", "shown", "start_payload_job",
+           "start_study_job", "session_job", "stop_job", "job_buttons", "follow_job"]
+
+#: Seconds one single solve may take before it stops (status 5, "time budget").
+SOLVE_BUDGET = float(os.environ.get("FLEXJOINT_SOLVE_BUDGET", "120"))
+#: Seconds one payload search may take.
+PAYLOAD_BUDGET = float(os.environ.get("FLEXJOINT_PAYLOAD_BUDGET", "600"))
+#: Seconds per solve inside a stiffness study.
+STUDY_BUDGET = float(os.environ.get("FLEXJOINT_STUDY_BUDGET", "300"))
+
+
+@st.cache_resource(show_spinner=False)
+def runner() -> JobRunner:
+    """The server's :class:`~flexjoint.app.jobs.JobRunner`: worker processes shared by every
+    session (single solves in one pool, searches and studies in another); identical jobs
+    are computed once and shared.  Its workers never run the app's scripts (``app.py`` and
+    the pages), which Streamlit runs as ``__main__``."""
+    return JobRunner(budgets={"solve": SOLVE_BUDGET, "max_payload": PAYLOAD_BUDGET,
+                              "stiffness": STUDY_BUDGET},
+                     guard_dirs=(APP_ROOT, PAGES_DIR))
+
+
+def solve_key(sc: Scenario) -> str:
+    """A scenario's identity for caches: its TOML text without the descriptive ``[meta]``."""
+    return scenario_to_toml(sc.replace(name="custom", title="", description=""))
+
+
+@dataclass
+class Solved:
+    """A single solve as the pages show it: the :class:`~flexjoint.solvers.solve.Solution` (or None
+    when the worker failed) and the job's plain-language message."""
+
+    solution: Any
+    status: str
+    message: str
+
+
+def solve_many(scenarios: Mapping[str, Scenario]) -> dict[str, Solved]:
+    """Solve several scenarios on the workers (in parallel) and wait for all of them."""
+    jobs = {label: runner().submit("solve", solve_key(sc), owner=_session_id())
+            for label, sc in scenarios.items()}
+    out = {}
+    for label, job in jobs.items():
+        res = job.result()
+        out[label] = Solved(res.value, res.status, res.message)
+    return out
+
+
+def direct_check(sc: Scenario) -> Solved:
+    """The paper's problem of ``sc`` (no ramps) by direct transcription, on a worker
+    (:func:`flexjoint.solvers.direct.optimal_direct`, 200 intervals); identical scenarios are shared."""
+    res = runner().submit("direct_check", solve_key(sc), owner=_session_id(), intervals=200).result()
+    return Solved(res.value, res.status, res.message)
+
+
+#: What to try when a solve does not converge, by :data:`flexjoint.solvers.solve.STATUS_MESSAGES` status.
+HINTS = {
+    1: "Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "
+       "mesh cap (solver.max_nodes in the Scenario panel).",
+    2: "Try a smaller payload or a longer final time: the torques are on their bounds too long.",
+    3: "Loosen solver.tol in the Scenario panel.",
+    4: "Try a smaller payload, a longer final time or a smaller step between start and end.",
+    5: "The solve took too long. Try a looser tolerance or a smaller payload; when many people "
+       "solve at once, try again in a minute.",
+    6: "Loosen solver.bc_tol or raise solver.max_nodes in the Scenario panel.",
+}
+
+
+def show_status(label: str, solved: Solved) -> None:
+    """One line per solve: converged (green), not converged with a hint (yellow), failed."""
+    sol = solved.solution
+    if sol is None:
+        st.error(f"**{md(label)}**: {md(solved.message)}")
+    elif sol.success:
+        st.success(f"**{md(label)}**: {md(sol.message)}.")
+    else:
+        last = (" The curves below are the solver's last iterate, not an optimum."
+                if sol.t.size else "")
+        st.warning(f"**{md(label)}**: {md(sol.message)}. {HINTS.get(sol.status, '')}{last}")
+
+
+def shown(solved: Mapping[str, Solved]) -> dict[str, Any]:
+    """The solutions that have time series to plot, by label."""
+    return {label: s.solution for label, s in solved.items()
+            if s.solution is not None and s.solution.t.size}
+
+
+def start_payload_job(sc: Scenario, method: str) -> Job:
+    """Start (or join) the maximum-payload search of ``sc`` by ``method`` on the workers."""
+    job = runner().submit("max_payload", solve_key(sc), owner=_session_id(), method=method)
+    st.session_state[_K + "job.payload"] = job
+    st.session_state[_K + "job.payload.scenario"] = sc
+    return job
+
+
+def start_study_job(sc: Scenario) -> Job:
+    """Start (or join) the stiffness study of ``sc`` on the workers."""
+    job = runner().submit("stiffness", solve_key(sc), owner=_session_id())
+    st.session_state[_K + "job.study"] = job
+    st.session_state[_K + "job.study.scenario"] = sc
+    return job
+
+
+def session_job(kind: str) -> tuple[Job | None, Scenario | None]:
+    """The job this session started last for ``kind`` ("payload" or "study") and the
+    scenario it runs on (the session's scenario may have changed since)."""
+    return (st.session_state.get(f"{_K}job.{kind}"),
+            st.session_state.get(f"{_K}job.{kind}.scenario"))
+
+
+def stop_job(job: Job) -> bool:
+    """This session stops watching; the job is cancelled if nobody else watches it.
+
+    Returns what ``job.cancel`` returns: whether a stop was requested.  If not (the job had
+    already finished, or other sessions still watch it), the session forgets the job, so that
+    its page does not keep showing a job it no longer follows.
+    """
+    stopped = job.cancel(_session_id())
+    if not stopped:
+        ss = st.session_state
+        for kind in ("payload", "study"):
+            if ss.get(f"{_K}job.{kind}") is job:
+                del ss[f"{_K}job.{kind}"]
+                ss.pop(f"{_K}job.{kind}.scenario", None)
+    return stopped
+
+
+def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], Any]) -> None:
+    """Run and Stop buttons of a background job.
+
+    Run calls ``start`` (which starts or joins the job) and reruns, so that Stop is enabled
+    at once; Stop detaches this session and cancels the job if nobody else watches it.
+    """
+    job, _ = session_job(kind)
+    running = job is not None and not job.done() and not job.cancel_requested
+    with st.container(horizontal=True):
+        run = st.button(run_label, type="primary", disabled=running, key=f"{_K}{kind}.run")
+        stop = st.button("Stop", disabled=not running, key=f"{_K}{kind}.stop", help=stop_help)
+    if run:
+        start()
+        st.rerun()
+    if stop and job is not None:
+        stop_job(job)
+        st.rerun()
+
+
+def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
+               table: Callable[[Sequence], Any], what: str) -> Any:
+    """Progress of a background job, then its :class:`~flexjoint.app.jobs.JobResult`.
+
+    While the job runs, a fragment refreshes the progress bar and the step table every
+    half second in the browser without rerunning the page (the buttons stay usable), and the
+    page stops drawing here; when the job ends the fragment reruns the whole page.  A job
+    that produced nothing (``value`` None) is reported as "The ``what`` failed: …" and the
+    page stops; otherwise the result is returned.
+    """
+    if job.done():
+        res = job.result(0)
+        p = job.progress
+        st.progress(1.0, text=f"finished after {p.elapsed:.{1 if p.elapsed < 10 else 0}f} s — {res.status}")
+        if p.steps:
+            st.dataframe(table(p.steps), width="stretch", hide_index=True)
+        if res.value is None:
+            st.error(f"The {md(what)} failed: {md(res.message)}")
+            st.stop()
+        return res
+
+    @st.fragment(run_every=0.5)
+    def live() -> None:
+        if job.done():
+            st.rerun(scope="app")
+        p = job.progress
+        if p.state == "queued":
+            st.progress(0.0, text=f"waiting for a free worker … {p.elapsed:.0f} s")
+        else:
+            fraction, text = progress(job, p)
+            if not math.isfinite(fraction):  # e.g. a first search step that did not converge
+                fraction = 0.02
+            st.progress(min(max(fraction, 0.02), 0.99), text=text)
+        if job.cancel_requested:
+            st.info("Stopping after the step that is running …")
+        if p.steps:
+            st.dataframe(table(p.steps), width="stretch", hide_index=True)
+
+    live()
+    st.stop()

@@ -1,0 +1,90 @@
+"""The sidebar of every page: the preset picker and the current scenario's key values."""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import streamlit as st
+
+from flexjoint.app import state
+from flexjoint.app.state import KEY
+from flexjoint.app.text import md
+from flexjoint.files.presets import list_presets
+from flexjoint.model.scenario import Scenario, weighting_of
+
+__all__ = ["sidebar", "key_values"]
+
+
+def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
+    return {n: (t if shipped else f"{t} (yours)") for n, t, shipped in rows}
+
+
+def _on_pick() -> None:
+    state.load(st.session_state.get(KEY + "preset_picker"))
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def _pair(v: Sequence[float]) -> str:
+    return ", ".join(_fmt(a) for a in v)
+
+
+def _endpoint_text(ep: Any, joints: tuple[float, float]) -> str:
+    deg = ", ".join(f"{math.degrees(a):.1f}°" for a in joints)
+    if ep.kind == "point":
+        return f"tip ({_pair(ep.point)}) m, elbow {ep.elbow} → θ = ({deg})"
+    return f"θ = ({deg})"
+
+
+def key_values(sc: Scenario) -> list[tuple[str, str]]:
+    """The scenario's key values as (name, value with unit) rows for the sidebar."""
+    w = weighting_of(sc)
+    if w == "custom":
+        weights = f"custom: W1 = ({_pair(sc.W1)}), W2 = ({_pair(sc.W2)})"
+    else:
+        weights = w
+    bounds = (f"speed–torque line (eq. 36), τs = {_pair(sc.tau_s)} N·m, "
+              f"ωs = {_pair(sc.omega_s)} rad/s" if sc.bounds == "speed"
+              else f"constant ±τs = ±{_pair(sc.tau_s)} N·m")
+    return [
+        ("payload", f"{_fmt(sc.payload)} kg"),
+        ("stiffness k1, k2", f"{_pair(sc.k)} N·m/rad"),
+        ("torque bounds", bounds),
+        ("weights", f"{weights}; R = ({_pair(sc.R)})"),
+        ("final time tf", f"{_fmt(sc.tf)} s"),
+        ("ramps (eq. 24)", "off" if sc.ramp == 0 else f"{_fmt(sc.ramp)} s"),
+        ("gravity", "horizontal plane (g = 0)" if sc.g == 0 else f"g = {_fmt(sc.g)} m/s²"),
+        ("start", _endpoint_text(sc.start, sc.start_joints())),
+        ("end", _endpoint_text(sc.end, sc.end_joints())),
+    ]
+
+
+def sidebar() -> None:
+    """Preset picker and the current scenario's key values (every page)."""
+    state.init()
+    ss = st.session_state
+    rows = list_presets()
+    titles = _preset_title(rows)
+    names = [n for n, _, _ in rows]
+    current = ss.get(KEY + "preset")
+    if current not in names and current is not None:
+        names.append(current)
+        titles[current] = f"{current} (not on disk)"
+    if ss.get(KEY + "preset_picker") not in names:
+        ss[KEY + "preset_picker"] = current if current in names else names[0]
+    with st.sidebar:
+        st.selectbox("Preset", names, key=KEY + "preset_picker",
+                     format_func=lambda n: titles.get(n, n),
+                     on_change=_on_pick,
+                     help="Shipped presets are the paper's cases; yours are saved in your presets "
+                          "folder. Edit and save in the 'Scenario and presets' panel of any page.")
+        sc = state.scenario()
+        status = "edited, not saved" if ss.get(KEY + "edited") else "as saved"
+        st.markdown(f"**Current scenario** ({status})  \n{md(sc.title)}")
+        lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
+        st.markdown(lines)
+        st.caption("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
+                   "Angles in degrees on screen, radians in CSV files.")
