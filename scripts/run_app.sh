@@ -10,7 +10,7 @@ command -v "$PYTHON" >/dev/null 2>&1 || PYTHON=python3
 if [ ! -x .venv/bin/python ]; then
     "$PYTHON" -m venv .venv
 fi
-.venv/bin/python -m pip install --quiet -e '.[direct]'   # with casadi: the second-method checks
+.venv/bin/python -m pip install --quiet -e '.[app,direct]'   # the app, with casadi for the second-method checks
 
 if [ -f app.py ]; then
     exec .venv/bin/streamlit run app.py --server.headless true "$@"
