@@ -13,7 +13,16 @@ def test_robust_search_and_both_weightings_at_the_maximum():
     at.radio(key="fj.payload.method").set_value("robust").run()
     button(at, "Find the maximum payload").click().run()
     assert not at.exception, [e.value for e in at.exception]
-    assert not button(at, "Stop").disabled or at.metric  # running (or already finished)
+    # the page follows the job it started: a progress bar at once, and while the search runs
+    # Stop is enabled and Run is not; a search that already ended shows its result
+    assert at.session_state["fj.job.payload"].options["method"] == "robust"
+    bars = at.get("progress")
+    assert bars, "no progress bar after pressing Run"
+    if bars[0].proto.text.startswith("finished after"):
+        assert has_metric("maximum payload found")(at)
+    else:
+        assert not button(at, "Stop").disabled
+        assert button(at, "Find the maximum payload").disabled
     run_until(at, has_metric("maximum payload found"))
     assert "finished after" in at.get("progress")[0].proto.text
     metrics = {m.label: m.value for m in at.metric}
