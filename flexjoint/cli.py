@@ -15,8 +15,10 @@ Subcommands
     stiffness.
 
 Every subcommand that takes a preset also takes ``--set KEY=VALUE`` (dotted preset keys, parsed by
-:func:`flexjoint.model.scenario.parse_set_options`, never evaluated) and ``--check`` (validate the inputs
-and the output path, print the scenario, do not compute).
+:func:`flexjoint.model.scenario.parse_set_options`, never evaluated), ``--check`` (validate the inputs
+and the output path, print the scenario, do not compute) and ``--time-budget S`` (wall-clock seconds
+for the whole computation, default :data:`DEFAULT_TIME_BUDGET` = 600 s; when it runs out the command
+prints "time budget ran out after … s", the best result so far, and exits 1).
 
 Exit status: 0 done; 1 the computation did not converge / the motion is infeasible (the plain
 reason is printed); 2 bad input — one line on stderr naming the flag or preset key and what is
@@ -36,6 +38,8 @@ import numpy as np
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_USAGE"]
 
 EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+#: Seconds a command may compute unless --time-budget says otherwise (10 minutes).
+DEFAULT_TIME_BUDGET = 600.0
 _K_MAX = 1e9  # N·m/rad, the scenario's stiffness limit
 
 
@@ -71,6 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--csv", metavar="PATH", help="write the results to this CSV file")
         p.add_argument("--check", action="store_true",
                        help="only validate the inputs and the CSV path, print the scenario, do not compute")
+        p.add_argument("--time-budget", type=float, default=DEFAULT_TIME_BUDGET, metavar="S",
+                       help=f"seconds for the whole computation (default {DEFAULT_TIME_BUDGET:g}); when they run "
+                            "out, the best result so far is printed")
 
     p = sub.add_parser("solve", help="one solve: summary and every time series as CSV")
     scenario_options(p)
@@ -126,6 +133,21 @@ def _one_line(text):
 # ----------------------------------------------------------------------------------------------
 # inputs
 # ----------------------------------------------------------------------------------------------
+def _budget(args) -> float:
+    budget = args.time_budget
+    if not (math.isfinite(budget) and 0 < budget <= 7 * 86400):
+        raise UsageError(f"--time-budget {budget:g} is not allowed: must be a number of seconds > 0 and ≤ 604800 "
+                         "(a week)")
+    return float(budget)
+
+
+def _budget_line(status, t0) -> str | None:
+    from flexjoint.status import Status
+    if status is Status.BUDGET:
+        return f"time budget ran out after {time.perf_counter() - t0:.1f} s (--time-budget)"
+    return None
+
+
 def _scenario(args):
     """The preset with the --set values applied; a UsageError names the flag and the key."""
     from flexjoint.files.presets import load_preset
@@ -175,9 +197,10 @@ def _write_csv(path: Path | None, data: bytes) -> str:
 
 
 def _scenario_lines(sc) -> list[str]:
+    from flexjoint.files.presets import plain_text
     ramp = f"{sc.ramp:g} s" if sc.ramp > 0 else "off"
     return [
-        f"preset: {sc.name} — {sc.title}",
+        f"preset: {sc.name} — {plain_text(sc.title)}",
         f"arm: k = {_pair(sc.k)} N·m/rad, J = {_pair(sc.J)} kg·m², payload {sc.payload:g} kg, g = {sc.g:g} m/s²",
         f"bounds: {sc.bounds} (τs = {_pair(sc.tau_s)} N·m"
         + (f", ωs = {_pair(sc.omega_s)} rad/s)" if sc.bounds == "speed" else ")"),
@@ -214,13 +237,16 @@ def _check_only(args, sc, extra=()):
 # subcommands
 # ----------------------------------------------------------------------------------------------
 def _cmd_presets(args) -> int:
-    from flexjoint.files.presets import list_presets
+    from flexjoint.files.presets import list_presets, plain_text, preset_problems
 
     rows = list_presets()
+    problems = preset_problems()
     width = max((len(n) for n, _, _ in rows), default=4)
     print(f"{'name':<{width}}  {'kind':<7}  title")
     for name, title, shipped in rows:
-        print(f"{name:<{width}}  {'shipped' if shipped else 'user':<7}  {title}")
+        print(f"{name:<{width}}  {'shipped' if shipped else 'user':<7}  {plain_text(title)}")
+    for name, reason in problems:
+        print(f"{name:<{width}}  {'user':<7}  {plain_text(reason, 300)}")
     return EXIT_OK
 
 
@@ -238,10 +264,14 @@ def _cmd_solve(args) -> int:
         return _check_only(args, sc)
     for line in _scenario_lines(sc):
         print(line)
+    budget = _budget(args)
+    t0 = time.perf_counter()
     try:
-        s = solve(sc, modified_law=modified)
+        s = solve(sc, modified_law=modified, time_budget=budget)
     except ValueError as exc:  # invalid argument combinations are the only errors solve raises
         raise UsageError(str(exc)) from None
+    if _budget_line(s.status, t0):
+        print(_budget_line(s.status, t0))
     print(f"law: {'modified (eq. 24), ramps ' + format(sc.ramp, 'g') + ' s' if modified else 'optimal (eqs. 22/35)'}")
     print(f"status: {s.status} (collocation code {s.code}) — {s.message}")
     if s.t.size:
@@ -280,6 +310,7 @@ def _cmd_max_payload(args) -> int:
         except ImportError:
             raise UsageError("--method direct needs CasADi: install it with pip install -e '.[direct]' "
                              "(or use --method paper or robust)") from None
+    budget = _budget(args)
     if args.check:
         return _check_only(args, sc, [f"method: {args.method}"])
     for line in _scenario_lines(sc):
@@ -294,7 +325,13 @@ def _cmd_max_payload(args) -> int:
         print(f"  step {step.index}: {step.payload:.4f} kg {state}, {step.nodes} nodes{extra}, "
               f"{step.wall_time:.2f} s", flush=True)
 
-    r = max_payload(sc, method=args.method, progress=progress)
+    try:
+        r = max_payload(sc, method=args.method, progress=progress, time_budget=budget)
+    except ValueError as exc:  # a search the inputs make impossible (e.g. a tiny search.step)
+        raise UsageError(str(exc)) from None
+    if _budget_line(r.status, t0):
+        print(_budget_line(r.status, t0))
+        print(f"best so far: {r.payload:.4f} kg")
     print(f"maximum payload: {r.payload:.4f} kg (status: {r.status})")
     lo, hi = r.details.get("lower_bound"), r.details.get("upper_bound")
     if lo is not None and hi is not None and np.isfinite(lo) and np.isfinite(hi):
@@ -336,6 +373,7 @@ def _cmd_stiffness(args) -> int:
     sc = _scenario(args)
     path = _csv_path(args)
     ks = _stiffness_values(args, sc)
+    budget = _budget(args)
     ks_text = ", ".join(f"{k:g}" for k in ks)
     if args.check:
         return _check_only(args, sc, [f"stiffness values: {ks_text} N·m/rad"])
@@ -349,8 +387,11 @@ def _cmd_stiffness(args) -> int:
         print(f"  {done}/{total} {name}: maximum {point.max_payload:.4f} kg"
               + ("" if point.success else f" (not converged: {_one_line(point.message)})"), flush=True)
 
+    t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.workers) as ex:
-        st = stiffness_study(sc, ks, executor=ex, progress=progress)
+        st = stiffness_study(sc, ks, executor=ex, progress=progress, time_budget=budget)
+    if _budget_line(st.status, t0):
+        print(_budget_line(st.status, t0) + f"; {len(st.points)} of {len(ks)} stiffness values finished")
     deg = 180.0 / math.pi
     print(f"{'k N·m/rad':>12} {'max kg':>9} {'/rigid':>7} {'|x5| deg':>9} {'|x7| deg':>9} {'RMS x5..x8':>11}")
     for p in st.points:

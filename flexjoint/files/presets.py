@@ -12,7 +12,18 @@ by it on loading.  Files are parsed with :mod:`tomllib` only and written with
 goes to a temporary file in the same folder, is flushed and fsynced, then
 ``os.replace``-d over the old file, all under an ``fcntl.flock`` lock on
 ``<folder>/.lock``, so two concurrent saves leave one complete file and a failed save
-leaves the old one untouched.
+leaves the old one untouched.  A save never replaces an existing preset unless asked to
+(``overwrite=True``): of two saves racing for one new name, one wins and the other gets a
+:class:`PresetExistsError`.  Temporary files of saves interrupted by a crash are removed the
+next time the folder is read (:func:`sweep_interrupted_saves`); saved files get the mode the
+user's umask allows.
+
+Reading is bounded and isolated: a file is checked against :data:`READ_LIMITS` (size, nesting
+depth, number of values, digits of an integer, length of a string) before and while it is
+parsed, and *any* failure of the parser becomes a :class:`~flexjoint.model.errors.ScenarioError`
+of the field ``file`` — no parser exception (RecursionError, ValueError, MemoryError…) ever
+leaves this module.  A listing never fails because of one file: an unreadable user file is left
+out of :func:`list_presets` and reported by :func:`preset_problems` as ``"unreadable: <reason>"``.
 """
 
 from __future__ import annotations
@@ -34,6 +45,11 @@ from flexjoint.model.scenario import Scenario, ScenarioError, validate_name
 __all__ = [
     "DEFAULT_PRESET",
     "MAX_PRESET_BYTES",
+    "READ_LIMITS",
+    "PresetExistsError",
+    "preset_problems",
+    "sweep_interrupted_saves",
+    "plain_text",
     "USER_PRESETS_ENV",
     "shipped_preset_dir",
     "user_preset_dir",
@@ -47,6 +63,10 @@ __all__ = [
 
 DEFAULT_PRESET = "table1_base"
 MAX_PRESET_BYTES = 1024 * 1024  # 1 MiB, the same as the app's upload limit
+#: What a preset file may hold, checked before and while it is parsed. A real preset has depth 2
+#: ([motion.start]), about 60 values, integers of a few digits and texts of at most 5000 characters.
+READ_LIMITS = {"bytes": MAX_PRESET_BYTES, "depth": 8, "values": 10_000, "integer_digits": 30,
+               "string_length": 20_000}
 USER_PRESETS_ENV = "FLEXJOINT_USER_PRESETS"
 _SHIPPED_DIR = Path(__file__).resolve().parents[2] / "presets"
 _SUFFIX = ".toml"
@@ -99,6 +119,10 @@ def _user_path(name: str) -> Path:
     return user_preset_dir() / f"{name}{_SUFFIX}"
 
 
+class PresetExistsError(ScenarioError):
+    """A user preset of that name exists already (save with ``overwrite=True`` to replace it)."""
+
+
 def _names_in(folder: Path) -> list[str]:
     if not folder.is_dir():
         return []
@@ -113,27 +137,101 @@ def _names_in(folder: Path) -> list[str]:
     return sorted(names)
 
 
-def _title_of(path: Path) -> str:
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
+
+
+def plain_text(text: Any, max_len: int = 200) -> str:
+    """``text`` safe to print on a terminal or show as plain text: control characters (ANSI
+    escapes, carriage returns, NUL…) removed, newlines and tabs as spaces, at most ``max_len``."""
+    text = _CONTROL.sub("", str(text)).replace("\n", " ").replace("\t", " ").replace("\x1b", "")
+    return text if len(text) <= max_len else text[:max_len - 1] + "…"
+
+
+# the listing reads every file on every call (every page view of the app): remember what a file
+# said, by its path, size and modification time
+_READ_CACHE: dict[tuple, tuple[str | None, str | None]] = {}
+
+
+def _read_title(path: Path) -> tuple[str | None, str | None]:
+    """``(title, None)`` of a readable preset file, or ``(None, reason)``; never raises."""
     try:
-        meta = tomllib.loads(path.read_text(encoding="utf-8")).get("meta", {})
-        title = meta.get("title") if isinstance(meta, dict) else None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
-        return f"{path.stem} (unreadable file)"
-    return title if isinstance(title, str) and title.strip() else path.stem
+        st = path.stat()
+        key = (str(path), st.st_size, st.st_mtime_ns)
+    except OSError as exc:
+        return None, f"cannot be read ({type(exc).__name__})"
+    if key in _READ_CACHE:
+        return _READ_CACHE[key]
+    try:
+        sc = _scenario_from_bytes(path.read_bytes(), name=path.stem)
+        out = (plain_text(sc.title) if sc.title.strip() else path.stem, None)
+    except ScenarioError as exc:
+        out = (None, plain_text(str(exc), 300))
+    except Exception as exc:  # noqa: BLE001 - a listing never fails because of one file
+        out = (None, f"cannot be read ({type(exc).__name__})")
+    if len(_READ_CACHE) > 512:
+        _READ_CACHE.clear()
+    _READ_CACHE[key] = out
+    return out
 
 
 def list_presets() -> list[tuple[str, str, bool]]:
-    """All presets as ``(name, title, shipped)``: shipped ones first, each group by name.
+    """All readable presets as ``(name, title, shipped)``: shipped ones first, each group by name.
 
-    A user file with a shipped name is hidden (the shipped preset wins).  A user file
-    that cannot be parsed is listed with "(unreadable file)" in its title;
-    :func:`load_preset` then explains what is wrong with it.
+    A user file with a shipped name is hidden (the shipped preset wins).  A user file that cannot
+    be read or is not a valid preset is left out (see :func:`preset_problems`); the listing itself
+    never raises.  Titles are plain text (:func:`plain_text`).
     """
+    sweep_interrupted_saves()
     shipped = _names_in(shipped_preset_dir())
-    rows = [(n, _title_of(_shipped_path(n)), True) for n in shipped]
-    rows += [(n, _title_of(_user_path(n)), False)
-             for n in _names_in(user_preset_dir()) if n not in shipped]
+    rows = []
+    for n in shipped:
+        title, _ = _read_title(_shipped_path(n))
+        rows.append((n, title or n, True))
+    for n in _names_in(user_preset_dir()):
+        if n in shipped:
+            continue
+        title, problem = _read_title(_user_path(n))
+        if problem is None:
+            rows.append((n, title, False))
     return rows
+
+
+def preset_problems() -> list[tuple[str, str]]:
+    """User preset files that cannot be used, as ``(name, "unreadable: <reason>")``; never raises."""
+    shipped = set(_names_in(shipped_preset_dir()))
+    out = []
+    for n in _names_in(user_preset_dir()):
+        if n in shipped:
+            continue
+        _, problem = _read_title(_user_path(n))
+        if problem is not None:
+            out.append((n, f"unreadable: {problem}"))
+    return out
+
+
+_SWEPT: set[str] = set()
+
+
+def sweep_interrupted_saves(force: bool = False) -> int:
+    """Remove the temporary files of saves that a crash interrupted (``.<name>.*.tmp``).
+
+    Done under the folder's lock, so a save in progress (which holds the lock) is never touched;
+    once per folder and process unless ``force``. Returns how many files were removed.
+    """
+    folder = user_preset_dir()
+    if (str(folder) in _SWEPT and not force) or not folder.is_dir():
+        return 0
+    _SWEPT.add(str(folder))
+    removed = 0
+    try:
+        with _locked(folder):
+            for tmp in folder.glob(".*.tmp"):
+                with contextlib.suppress(OSError):
+                    tmp.unlink()
+                    removed += 1
+    except OSError:
+        pass  # a read-only folder: nothing to clean, nothing ever saved there
+    return removed
 
 
 def load_preset(name: str) -> Scenario:
@@ -159,7 +257,7 @@ def load_preset(name: str) -> Scenario:
 @contextlib.contextmanager
 def _locked(folder: Path) -> Iterator[None]:
     """Hold an exclusive ``flock`` on ``folder/.lock`` (serialises saves and deletes)."""
-    fd = os.open(folder / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+    fd = os.open(folder / ".lock", os.O_RDWR | os.O_CREAT, 0o666)  # the umask applies
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         yield
@@ -176,7 +274,7 @@ def _atomic_write(path: Path, text: str) -> None:
     """Replace ``path`` by ``text`` atomically; on any error the old file stays."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
     try:
-        os.fchmod(fd, 0o644)
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600: give the mode a new file would get
         with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
             _write_text(handle, text)
             handle.flush()
@@ -193,6 +291,13 @@ def _atomic_write(path: Path, text: str) -> None:
         os.close(dir_fd)
 
 
+def _umask() -> int:
+    """The process's umask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _refuse_shipped(name: str, action: str) -> None:
     if _shipped_path(name).exists():
         raise ScenarioError("meta.name", name,
@@ -200,7 +305,7 @@ def _refuse_shipped(name: str, action: str) -> None:
                             f"choose another name")
 
 
-def save_preset(scenario: Scenario, name: str | None = None) -> Path:
+def save_preset(scenario: Scenario, name: str | None = None, *, overwrite: bool = False) -> Path:
     """Save ``scenario`` as a user preset; return the file's path.
 
     Parameters
@@ -209,9 +314,14 @@ def save_preset(scenario: Scenario, name: str | None = None) -> Path:
         What to save; its ``name`` is replaced by ``name``.
     name : str, optional
         Preset name (file stem); default ``scenario.name``.
+    overwrite : bool
+        Replace a user preset of that name. Without it an existing name is refused — decided under
+        the folder's lock, so of two saves racing for one new name exactly one wins.
 
     Raises
     ------
+    PresetExistsError
+        A user preset of that name exists and ``overwrite`` is false (field ``meta.name``).
     ScenarioError
         Invalid name, or the name of a shipped preset (field ``meta.name``).
     """
@@ -225,6 +335,10 @@ def save_preset(scenario: Scenario, name: str | None = None) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}{_SUFFIX}"
     with _locked(folder):
+        if path.exists() and not overwrite:
+            raise PresetExistsError("meta.name", name, "a user preset of this name exists",
+                                    message=f"a user preset named {name!r} exists already (saved just now "
+                                            "or earlier): choose another name, or confirm to overwrite it")
         _atomic_write(path, text)
     return path
 
@@ -285,16 +399,77 @@ def _scenario_from_bytes(data: Any, name: str | None = None) -> Scenario:
                             message=f"file is not UTF-8 text (bad byte at offset "
                                     f"{exc.start}): a preset must be a UTF-8 TOML "
                                     f"text file") from None
+    _check_shape(text)
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError("file", "TOML", "must be valid TOML",
-                            message=f"file is not valid TOML: {exc}") from None
+                            message=f"file is not valid TOML: {plain_text(exc, 300)}") from None
+    except Exception as exc:  # noqa: BLE001 - RecursionError, ValueError (int digits), MemoryError, …
+        raise ScenarioError("file", "TOML", "must be a readable TOML file",
+                            message=f"file cannot be read as TOML ({type(exc).__name__}): "
+                                    f"{plain_text(exc, 200)}") from None
+    _check_values(d)
     if name is not None:
         meta = d.setdefault("meta", {})
         if isinstance(meta, dict):
             meta["name"] = name
     return Scenario.from_toml_dict(d)
+
+
+# strings and comments of TOML, removed before the structure is measured (brackets inside them
+# are text); the multi-line forms first
+_TOML_TEXT = re.compile(r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*',
+                        re.DOTALL)
+_BRACKETS = re.compile(r"[\[\]{}]")
+_LONG_INTEGER = re.compile(r"(?<![\w.])[+-]?\d(?:_?\d)*")
+
+
+def _refuse(what: str, limit: str) -> ScenarioError:
+    return ScenarioError("file", what, limit, message=f"file is not a preset: {what} ({limit})")
+
+
+def _check_shape(text: str) -> None:
+    """Bounds checked before parsing: nesting depth, number of values, digits of an integer."""
+    lim = READ_LIMITS
+    bare = _TOML_TEXT.sub('""', text)
+    depth = deepest = 0
+    for m in _BRACKETS.finditer(bare):
+        depth += 1 if m.group() in "[{" else -1
+        deepest = max(deepest, depth)
+        if deepest > lim["depth"]:
+            raise _refuse(f"arrays or tables nested more than {lim['depth']} deep",
+                          f"a preset has at most {lim['depth']} levels")
+    values = bare.count(",") + bare.count("=")
+    if values > lim["values"]:
+        raise _refuse(f"about {values:,} values", f"a preset has at most {lim['values']:,}")
+    for m in _LONG_INTEGER.finditer(bare):
+        if len(m.group()) > lim["integer_digits"]:
+            raise _refuse(f"a number of {len(m.group()):,} digits",
+                          f"numbers have at most {lim['integer_digits']} digits")
+
+
+def _check_values(d: Any) -> None:
+    """Bounds checked on the parsed tables: number of values, string lengths (iteratively)."""
+    lim = READ_LIMITS
+    stack, seen = [d], 0
+    while stack:
+        node = stack.pop()
+        items = node.values() if isinstance(node, dict) else node if isinstance(node, list) else ()
+        for v in items:
+            seen += 1
+            if seen > lim["values"]:
+                raise _refuse(f"more than {lim['values']:,} values", f"a preset has at most {lim['values']:,}")
+            if isinstance(v, (dict, list)):
+                stack.append(v)
+            elif isinstance(v, str) and len(v) > lim["string_length"]:
+                raise _refuse(f"a text of {len(v):,} characters",
+                              f"texts have at most {lim['string_length']:,} characters")
+        if isinstance(node, dict):
+            for k in node:
+                if len(k) > lim["string_length"]:
+                    raise _refuse(f"a key of {len(k):,} characters",
+                                  f"keys have at most {lim['string_length']:,} characters")
 
 
 # tomli_w puts every array item on its own line; arrays of plain numbers read better

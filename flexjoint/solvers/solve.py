@@ -18,6 +18,7 @@ scenario, so that the scenario is always the cache key of its result).
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -25,13 +26,15 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from flexjoint.model import kinematics
+from flexjoint.model.errors import ScenarioError
 from flexjoint.model.kernels import kernels, param_vector, saturate, total_jacobian
 from flexjoint.model.layout import DEFLECTION, DEFLECTION_RATE, RIGID_STATE_NAMES, STATE_NAMES
 from flexjoint.solvers.collocation import solve_banded_bvp
 from flexjoint.status import Status, message
 
 __all__ = ["Solution", "solve", "solve_rigid", "boundary_states", "static_torque", "ControlLaw",
-           "CODE_MESSAGES", "CODE_STATUS", "code_message", "build_solution"]
+           "CODE_MESSAGES", "CODE_STATUS", "code_message", "build_solution", "check_mesh_memory",
+           "BYTES_PER_NODE"]
 
 #: The detail of each collocation code: 0–3 are the collocation solver's (solve_bvp's); 4–6 are ours.
 CODE_MESSAGES = {
@@ -44,12 +47,44 @@ CODE_MESSAGES = {
         "bounds, or a poor initial guess)"),
     3: "the requested tolerance is below what double precision can resolve on this mesh",
     4: "the integration produced NaN or infinite values (the iteration diverged)",
-    5: "before the solve converged",
+    5: "the solve had not converged yet",
     6: "the boundary conditions are not met to solver.bc_tol",
 }
 #: The status of each collocation code.
 CODE_STATUS = {0: Status.CONVERGED, 1: Status.STALLED, 2: Status.STALLED, 3: Status.STALLED,
                4: Status.FAILED, 5: Status.BUDGET, 6: Status.STALLED}
+
+
+#: Memory one mesh node takes in a solve at its peak: the banded Newton matrix and its LU (16
+#: unknowns × 70 band rows), the Jacobian blocks at the nodes and midpoints, the residuals. Measured:
+#: 2.0 GiB for a solve that grew to 80 000 nodes (about 27 KiB each).
+BYTES_PER_NODE = 28 * 1024
+_MEMORY_ENV = "FLEXJOINT_MEMORY_LIMIT"
+
+
+def memory_limit() -> int:
+    """Bytes a single solve may plan to use: ``$FLEXJOINT_MEMORY_LIMIT`` (bytes), default 4 GiB."""
+    try:
+        return max(int(float(os.environ.get(_MEMORY_ENV, 4 * 2 ** 30))), 2 ** 20)
+    except ValueError:
+        return 4 * 2 ** 30
+
+
+def check_mesh_memory(scenario, max_nodes=None) -> None:
+    """Refuse a mesh cap whose solve would need more memory than :func:`memory_limit`.
+
+    A refinement may double the mesh before the cap is checked, so the peak is ``2 × max_nodes``
+    nodes of :data:`BYTES_PER_NODE` each. Raises :class:`ScenarioError` naming ``solver.max_nodes``.
+    """
+    cap = int(scenario.max_nodes if max_nodes is None else max_nodes)
+    need, limit = 2 * cap * BYTES_PER_NODE, memory_limit()
+    if need > limit:
+        most = limit // (2 * BYTES_PER_NODE)
+        raise ScenarioError("solver.max_nodes", cap, f"≤ {most:,}",
+                            message=f"solver.max_nodes = {cap:,} is not allowed here: a solve may refine to "
+                                    f"{2 * cap:,} nodes of about {BYTES_PER_NODE // 1024} KiB each, "
+                                    f"{need / 2 ** 30:.1f} GiB, more than the {limit / 2 ** 30:.1f} GiB a solve may "
+                                    f"use (FLEXJOINT_MEMORY_LIMIT); use solver.max_nodes ≤ {most:,}")
 
 
 def code_message(code: int) -> str:
@@ -636,8 +671,10 @@ def solve(scenario, *, guess: Solution | None = None,
     Returns
     -------
     Solution — never raises for non-convergence; ``status``/``code``/``message`` say what happened.
-    With the modified law the first (unmodified) pass is kept in ``first_pass``.
+    With the modified law the first (unmodified) pass is kept in ``first_pass``. A mesh cap beyond
+    the memory limit raises :class:`ScenarioError` (:func:`check_mesh_memory`).
     """
+    check_mesh_memory(scenario, max_nodes)
     ramp = float(scenario.ramp if ramp is None else ramp)
     if modified_law is None:
         modified_law = ramp > 0
@@ -682,5 +719,6 @@ def solve_rigid(scenario, *, guess: Solution | None = None, time_budget=None,
     States ``[θ1, θ1', θ3, θ3']``, weights ``w1..w4`` on them, the same torque bounds on the motor
     (= link) speeds. Same return conventions as :func:`solve`.
     """
+    check_mesh_memory(scenario, max_nodes)
     return _run("rigid", scenario, guess=guess, law=ControlLaw(), time_budget=time_budget, samples=samples,
                 tol=tol, max_nodes=max_nodes)

@@ -43,16 +43,21 @@ from flexjoint.model.bounds import band_centre
 from flexjoint.model.derivation import PARAM_NAMES
 from flexjoint.model.kernels import kernels, param_vector
 from flexjoint.solvers.collocation import solve_banded_bvp
+from flexjoint.model.errors import ScenarioError
 from flexjoint.solvers.solve import (CODE_MESSAGES, CODE_STATUS, ControlLaw, Solution, _Abort, _Problem, boundary_states,
-                                     build_solution, code_message, solve, solve_rigid)
+                                     build_solution, check_mesh_memory, code_message, solve, solve_rigid)
 from flexjoint.status import ProgressEvent, Status, message
 
 __all__ = ["SearchStep", "PayloadResult", "max_payload", "paper_search", "robust_max_payload",
-           "PAPER_RESULTS", "METHODS"]
+           "paper_trials", "PAPER_RESULTS", "METHODS", "PAPER_MAX_TRIALS"]
 
 #: The paper's published maxima for case 4-2 (kg), by weighting.
 PAPER_RESULTS = {"least effort": 11.3, "least vibration": 11.1}
 METHODS = ("paper", "robust", "direct")
+#: The paper's search refuses a step that would need more trials than this (each trial is a BVP
+#: solve of about 2 s near the limit: 21 trials took 30–45 s on case 4-2).
+PAPER_MAX_TRIALS = 500
+_SECONDS_PER_TRIAL = 2.0
 _MP = PARAM_NAMES.index("mp")
 _OM = (PARAM_NAMES.index("om1"), PARAM_NAMES.index("om2"))
 
@@ -558,6 +563,7 @@ def robust_max_payload(scenario, *, model="flexible", rel_gap=1e-3, shrink=0.7, 
     deadline = None if time_budget is None else t_start + float(time_budget)
     tol = float(scenario.tol if tol is None else tol)
     max_nodes = int(scenario.max_nodes if max_nodes is None else max_nodes)
+    check_mesh_memory(scenario, max_nodes)
     history: list[SearchStep] = []
     # The start solve seeds the continuation only; at exactly 0 kg the least-effort conditions of a
     # horizontal arm with W = 0 make a poor (near-degenerate) start, so start from at least 1 kg.
@@ -653,7 +659,42 @@ def max_payload(scenario, method: str = "robust", *, progress=None, cancel=None,
     return _paper(scenario, progress=progress, cancel=cancel, time_budget=time_budget, **kw)
 
 
+def paper_trials(start: float, step: float, accuracy: float, limit: float) -> int:
+    """Trials the paper's search (Fig. 3) needs to climb from ``start`` to ``limit`` kg by ``step``
+    and then halve the step down to ``accuracy``."""
+    climb = math.ceil(max(limit - start, 0.0) / step) + 1
+    return climb + max(math.ceil(math.log2(max(step / accuracy, 1.0))), 0) + 1
+
+
+def _check_paper_steps(scenario, time_budget) -> None:
+    """Refuse a ``search.step`` so small that the search would need more than PAPER_MAX_TRIALS trials.
+
+    The climb's length needs the maximum: when even the scenario's largest payload is in reach of the
+    cap nothing is computed; otherwise the robust search (under a second) estimates it.
+    """
+    start, step, acc = float(scenario.search_start), float(scenario.search_step), float(scenario.search_accuracy)
+    if paper_trials(start, step, acc, 1000.0) <= PAPER_MAX_TRIALS:
+        return
+    r = robust_max_payload(scenario, time_budget=None if time_budget is None else min(30.0, time_budget))
+    if not r.success:
+        return  # no estimate: the search runs, within its time budget and trial cap
+    limit = float(r.details["upper_bound"])
+    n = paper_trials(start, step, acc, limit)
+    if n <= PAPER_MAX_TRIALS:
+        return
+    smallest = max(limit - start, 0.0) / max(PAPER_MAX_TRIALS - 2 - math.log2(max(step / acc, 1.0)), 1.0)
+    hours = n * _SECONDS_PER_TRIAL / 3600
+    raise ScenarioError(
+        "search.step", step, f"≥ {smallest:.3g} kg",
+        message=f"search.step = {step:g} kg is not allowed: climbing from {start:g} kg to the maximum near "
+                f"{limit:.2f} kg takes about {n:,} trials, about {hours:.1f} h at ~{_SECONDS_PER_TRIAL:g} s each "
+                f"(the paper's search stops at {PAPER_MAX_TRIALS}); use search.step ≥ {smallest:.3g} kg — the "
+                f"step only sets how fast it climbs, search.accuracy = {acc:g} kg sets the precision")
+
+
 def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_nodes=None):
+    check_mesh_memory(scenario, max_nodes)
+    _check_paper_steps(scenario, time_budget)
     t_start = time.perf_counter()
     deadline = None if time_budget is None else t_start + float(time_budget)
     state = {"guess": None, "best": None}
@@ -681,7 +722,8 @@ def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_no
             event.record.index += offset
             _report(progress, event.record, event.record.index + 1)
         return paper_search(feasible, start, float(scenario.search_step), float(scenario.search_accuracy),
-                            progress=numbered, cancel=lambda: _cancelled(cancel) or out_of_time())
+                            progress=numbered, cancel=lambda: _cancelled(cancel) or out_of_time(),
+                            max_trials=PAPER_MAX_TRIALS)
 
     def stopped():
         return _cancelled(cancel) or out_of_time() or (history and history[-1].status is Status.BUDGET)
@@ -696,7 +738,7 @@ def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_no
                   f"from 0 kg; {detail}")
     if out_of_time() and not _cancelled(cancel):
         status = Status.BUDGET
-        detail = f"after {time.perf_counter() - t_start:.1f} s; {detail}"
+        detail = f"{time.perf_counter() - t_start:.1f} s spent; {detail}"
     elif best is None and stopped():
         status = Status.CANCELLED if _cancelled(cancel) else Status.BUDGET
     elif best is None:

@@ -140,7 +140,7 @@ def _study_status(points, rigid, stop):
     """Status and message of a study from its points and how it ended."""
     n, ok = len(points), sum(p.success for p in points)
     if stop is not None:
-        return stop, f"after {n} stiffness values"
+        return stop, f"{n} stiffness values finished"
     every = ok == n and rigid is not None and rigid.success
     status = Status.CONVERGED if every else Status.STALLED
     rigid_text = rigid.message if rigid is not None else "not computed"
