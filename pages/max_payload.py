@@ -119,7 +119,7 @@ if job is not None:
               delta_color="off")
     m4.metric("search time", f"{result.wall_time:.1f} s",
               help=f"{len(result.history)} steps")
-    st.markdown(f"**Why it stopped:** {text.md(result.reason)}")
+    st.markdown(f"**Why it stopped:** {text.md(result.message)}")
     numbers = {k: v for k, v in (result.details or {}).items()
                if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numbers:

@@ -75,7 +75,7 @@ def metrics_table(solutions):
     for label, sol in solutions.items():
         d5, d7 = sol.peak_deflection if sol.t.size else (math.nan, math.nan)
         rows[label] = {
-            "converged": "yes" if sol.success else f"no (status {sol.status})",
+            "converged": "yes" if sol.success else f"no ({sol.status})",
             "cost: total": sol.cost["total"],
             "cost: effort ½∫(r1 u1² + r2 u2²) dt": sol.cost["effort"],
             "cost: states ½∫Σ wi xi² dt": sol.cost["state"],

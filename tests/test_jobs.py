@@ -67,8 +67,9 @@ def test_work_reports_a_bad_method_by_name():
 
 
 def test_portable_drops_scipy_objects_and_unpicklable_details():
-    from flexjoint.studies.payload import PayloadResult
     from flexjoint.solvers.solve import solve
+    from flexjoint.status import Status
+    from flexjoint.studies.payload import PayloadResult
 
     sol = solve(BASE, time_budget=30)
     assert sol.sol is not None
@@ -77,7 +78,7 @@ def test_portable_drops_scipy_objects_and_unpicklable_details():
     light = portable(sol)
     assert light.sol is None and sol.sol is not None  # the original is untouched
     assert pickle.loads(pickle.dumps(light)).cost == pytest.approx(sol.cost)
-    pr = PayloadResult(method="robust", success=True, payload=1.0, reason="r", solution=sol,
+    pr = PayloadResult(method="robust", status=Status.CONVERGED, payload=1.0, message="r", solution=sol,
                        details={"lower_bound": 1.0, "f": lambda: 0, "inner": sol})
     out = pickle.loads(pickle.dumps(portable(pr)))
     assert out.solution.sol is None and out.details["inner"].sol is None
@@ -107,13 +108,15 @@ def test_progress_events_travel_as_plain_data_and_come_back_equal():
     import the package (that cost the first search of every server ~0.7 s)."""
     import numpy as np
 
+    from flexjoint.status import Status
     from flexjoint.studies.payload import SearchStep
     from flexjoint.studies.stiffness import StiffnessPoint
-    step = SearchStep(index=np.int64(3), payload=np.float64(12.04), step=float("nan"), converged=np.bool_(True),
-                      status=0, message="converged", end_error=1e-9, nodes=151, wall_time=0.02,
-                      eps=np.float64(3e-4), upper_bound=12.044)
-    point = StiffnessPoint(stiffness=500.0, max_payload=np.float64(12.54), success=True,
-                           peak_deflection=(np.float64(0.14), np.float64(0.02)), vibration_rms=0.96)
+    step = SearchStep(index=np.int64(3), payload=np.float64(12.04), step=float("nan"),
+                      status=Status.CONVERGED, code=np.int64(0), message="converged", end_error=1e-9,
+                      nodes=151, wall_time=0.02, eps=np.float64(3e-4), upper_bound=12.044)
+    point = StiffnessPoint(stiffness=500.0, max_payload=np.float64(12.54), status=Status.CONVERGED,
+                           peak_deflection=(np.float64(0.14), np.float64(0.02)), vibration_rms=0.96,
+                           solve_status=Status.STALLED)
     for obj in (step, point):
         record = jobs._event_record(obj)
         assert _only_builtins(record), record
@@ -123,6 +126,7 @@ def test_progress_events_travel_as_plain_data_and_come_back_equal():
         assert type(back) is type(obj)
         assert repr(back) == repr(type(obj)(**{k: jobs._builtin(v) for k, v in vars(obj).items()}))
     assert jobs._from_record(jobs._event_record(step)).payload == 12.04
+    assert jobs._from_record(jobs._event_record(point)).solve_status is Status.STALLED
 
 
 def test_spawn_guard_keeps_workers_from_running_the_app(monkeypatch):
@@ -237,7 +241,7 @@ def test_identical_submissions_share_one_job(runner):
     renamed = scenario_to_toml(BASE.replace(name="shared-copy", title="another title"))
     a = runner.submit("solve", TOML, owner="s1")
     b = runner.submit("solve", renamed, owner="s2")
-    c = runner.submit("solve", TOML, payload=1.5)
+    c = runner.submit("solve", toml_of(payload=1.5))
     assert a is b and a is not c
     assert a.result(120).ok and c.result(120).ok
     assert c.result().value.payload == pytest.approx(1.5)
@@ -256,7 +260,7 @@ def test_failures_come_back_as_results_and_are_not_shared(runner):
 def test_time_budget_gives_timed_out_and_is_not_shared(runner):
     job = runner.submit("solve", toml_of(payload=4.0), time_budget=1e-4)
     res = job.result(60)
-    assert res.status == TIMED_OUT and res.value.status == 5 and "time budget" in res.message
+    assert res.status == TIMED_OUT and res.value.status == "budget" and "time budget" in res.message
     assert runner.submit("solve", toml_of(payload=4.0), time_budget=1e-4) is not job
 
 
@@ -283,14 +287,15 @@ def test_cancel_stops_a_running_search_between_steps(runner):
     assert not job.cancel_requested
     assert job.cancel(owner="b") is True
     res = job.result(120)
-    assert res.status == CANCELLED and res.value.cancelled and "stopped by the user" in res.message
+    assert res.status == CANCELLED and res.value.status == "cancelled" and "stopped by the user" in res.message
     assert res.value.payload > 0  # the best payload so far is kept
     assert job not in runner.jobs()
 
 
 def test_cancel_before_start_never_runs(runner):
-    # a stiff arm keeps the one solve worker busy until its 4 s budget runs out
-    blocker = runner.submit("solve", toml_of(k=(1e9, 1e9)), time_budget=4.0)
+    # a stiff arm keeps the one solve worker busy until its 2 s budget runs out (it would
+    # diverge after about 3.5 s)
+    blocker = runner.submit("solve", toml_of(k=(1e9, 1e9)), time_budget=2.0)
     queued = [runner.submit("solve", toml_of(payload=p)) for p in (0.5, 0.75, 1.25)]
     last = queued[-1]
     assert last.cancel() is True

@@ -35,7 +35,7 @@ __all__ = ["SOLVE_BUDGET", "PAYLOAD_BUDGET", "STUDY_BUDGET", "runner", "solve_ke
 SOLVE_BUDGET = float(os.environ.get("FLEXJOINT_SOLVE_BUDGET", "120"))
 #: Seconds one payload search may take.
 PAYLOAD_BUDGET = float(os.environ.get("FLEXJOINT_PAYLOAD_BUDGET", "600"))
-#: Seconds per solve inside a stiffness study.
+#: Seconds one whole stiffness study may take.
 STUDY_BUDGET = float(os.environ.get("FLEXJOINT_STUDY_BUDGET", "300"))
 
 
@@ -83,7 +83,8 @@ def direct_check(sc: Scenario) -> Solved:
     return Solved(res.value, res.status, res.message)
 
 
-#: What to try when a solve does not converge, by :data:`flexjoint.solvers.solve.STATUS_MESSAGES` status.
+#: What to try when a solve does not converge, by its collocation code (``Solution.code``,
+#: :data:`flexjoint.solvers.solve.CODE_MESSAGES`).
 HINTS = {
     1: "Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "
        "mesh cap (solver.max_nodes in the Scenario panel).",
@@ -106,7 +107,7 @@ def show_status(label: str, solved: Solved) -> None:
     else:
         last = (" The curves below are the solver's last iterate, not an optimum."
                 if sol.t.size else "")
-        st.warning(f"**{md(label)}**: {md(sol.message)}. {HINTS.get(sol.status, '')}{last}")
+        st.warning(f"**{md(label)}**: {md(sol.message)}. {HINTS.get(sol.code, '')}{last}")
 
 
 def shown(solved: Mapping[str, Solved]) -> dict[str, Any]:

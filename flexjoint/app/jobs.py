@@ -37,6 +37,7 @@ package.
 """
 from __future__ import annotations
 
+import enum
 import hashlib
 import multiprocessing
 import os
@@ -176,9 +177,12 @@ def portable(obj: Any) -> Any:
 
 
 def _builtin(value: Any) -> Any:
-    """``value`` as plain Python data (NumPy scalars → float/int/bool, tuples and lists kept)."""
+    """``value`` as plain Python data (NumPy scalars → float/int/bool, a
+    :class:`~flexjoint.status.Status` → its text, tuples and lists kept)."""
     if isinstance(value, (tuple, list)):
         return type(value)(_builtin(v) for v in value)
+    if isinstance(value, enum.Enum):
+        return value.value
     item = getattr(value, "item", None)
     return item() if callable(item) and getattr(value, "ndim", None) == 0 else value
 
@@ -244,8 +248,8 @@ def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callabl
 
 def _run_max_payload(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     from flexjoint.studies.payload import max_payload
-    # the search keeps its own time budget (and says so in its reason); ``stop`` is the user's
-    return max_payload(sc, progress=lambda step: _send(events, ("step", step)), cancel=stop,
+    # the search keeps its own time budget (and says so in its message); ``stop`` is the user's
+    return max_payload(sc, progress=lambda event: _send(events, ("step", event.record)), cancel=stop,
                        time_budget=budget, **options)
 
 
@@ -254,7 +258,8 @@ def _run_stiffness(sc: Any, options: dict, budget: float, events: Any, stop: Cal
     # The points run one after another here: the pool's other workers serve other sessions.
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-study") as one:
         return stiffness_study(sc, executor=one, cancel=stop, time_budget=budget,
-                               progress=lambda done, total, point: _send(events, ("point", done, total, point)),
+                               progress=lambda event: _send(events, ("point", event.done, event.total,
+                                                                     event.record)),
                                **options)
 
 
@@ -272,37 +277,23 @@ _RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _
 
 
 def _outcome(kind: str, value: Any, user_stop: bool) -> tuple[str, str]:
-    """(status, message) of a result the package returned."""
-    if kind == "solve":
-        return (TIMED_OUT if value.status == 5 else DONE), value.message
-    if kind == "direct_check":
-        return DONE, value.message
-    if kind == "max_payload":
-        message = value.reason
-        if value.cancelled and user_stop:
-            return CANCELLED, message
-        if value.cancelled or "time budget ran out" in message:
-            return TIMED_OUT, message
-        return DONE, message
-    n, ok = len(value.points), sum(bool(p.success) for p in value.points)
-    if value.cancelled:
-        if user_stop:
-            return CANCELLED, f"stopped by the user after {n} stiffness values"
-        return TIMED_OUT, f"the time budget ran out after {n} stiffness values"
-    return DONE, (f"{n} stiffness values, {ok} with a converged maximum payload; "
-                  f"rigid arm: {value.rigid_message}")
+    """(status, message) of a result the package returned (its :class:`~flexjoint.status.Status`
+    says whether the time budget ran out or the user stopped it)."""
+    from flexjoint.status import Status
+    status = Status(value.status)
+    if status is Status.BUDGET:
+        return TIMED_OUT, value.message
+    if status is Status.CANCELLED:
+        return (CANCELLED if user_stop else TIMED_OUT), value.message
+    return DONE, value.message
 
 
 def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: Any, cancel: Any) -> JobResult:
     """Run one job in a worker; every failure becomes a :class:`JobResult` (never raises)."""
     t0 = time.perf_counter()
-    deadline = t0 + budget
 
     def user_stop() -> bool:
         return _flag(cancel)
-
-    def stop_or_late() -> bool:  # a study's budget is per solve: its whole budget is kept here
-        return _flag(cancel) or time.perf_counter() > deadline
 
     _send(events, ("started", os.getpid()))
     try:
@@ -312,8 +303,7 @@ def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: A
         return JobResult(kind, FAILED, _plain(exc), None, time.perf_counter() - t0)
     try:
         sc = scenario_from_toml_bytes(scenario_toml)
-        stop = stop_or_late if kind == "stiffness" else user_stop
-        value = _RUNNERS[kind](sc, dict(options), budget, events, stop)
+        value = _RUNNERS[kind](sc, dict(options), budget, events, user_stop)
         status, message = _outcome(kind, value, _flag(cancel))
         value = portable(value)
         pickle.dumps(value)  # fail here, as a result, rather than in the pool's result queue
