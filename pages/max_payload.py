@@ -8,6 +8,7 @@ import streamlit as st
 from flexjoint.app import editors, figures, job_widgets, router, state, text
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
+from flexjoint.status import Status
 from flexjoint.studies.payload import PAPER_RESULTS as PAPER
 
 router.require_router()
@@ -103,9 +104,9 @@ if job is not None:
     outcome = job_widgets.follow_job(job, progress_of, step_rows, "search")
     result = outcome.value
     found = result.payload
-    if outcome.status == "cancelled":
+    if outcome.status is Status.CANCELLED:
         st.warning(f"Stopped. Best payload so far: **{found:.3f} kg**.")
-    elif outcome.status == "timed out":
+    elif outcome.status is Status.BUDGET:
         st.warning(f"The time budget ran out. Best payload so far: **{found:.3f} kg**.")
     st.header("Result")
     m1, m2, m3, m4 = st.columns(4)
@@ -163,7 +164,7 @@ if job is not None:
             scen = {name: with_weighting(base, name) for name in WEIGHTINGS}
             with st.spinner("Solving both weightings …"):
                 sols = job_widgets.solve_many(scen)
-            token = hashlib.sha256("".join(job_widgets.solve_key(s) for s in scen.values())
+            token = hashlib.sha256("".join(s.canonical_toml for s in scen.values())
                                    .encode()).hexdigest()
             st.session_state["fj.payload.both_result"] = {"cases": sols, "token": token,
                                                    "payload": payload}

@@ -45,7 +45,7 @@ if submitted and sc is not None:
     with st.spinner(f"Solving {len(scenarios)} problem(s) … a first solve takes from under a "
                     "second to about half a minute"):
         solutions = job_widgets.solve_many(scenarios)
-    token = hashlib.sha256("\n".join(label + "\n" + job_widgets.solve_key(s)
+    token = hashlib.sha256("\n".join(label + "\n" + s.canonical_toml
                                      for label, s in scenarios.items()).encode()).hexdigest()
     st.session_state["fj.solve.result"] = {"cases": solutions, "token": token,
                                            "scenario": sc, "scenarios": scenarios}

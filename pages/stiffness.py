@@ -8,6 +8,7 @@ import streamlit as st
 from flexjoint.app import editors, figures, job_widgets, router, state, text
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import weighting_of
+from flexjoint.status import Status
 
 router.require_router()
 
@@ -70,8 +71,8 @@ def progress_of(job, p):
 
 outcome = job_widgets.follow_job(job, progress_of, point_rows, "study")
 study = outcome.value
-if outcome.status in ("cancelled", "timed out"):
-    st.warning(f"{'Stopped' if outcome.status == 'cancelled' else 'The time budget ran out'}: "
+if outcome.status.stopped:
+    st.warning(f"{'Stopped' if outcome.status is Status.CANCELLED else 'The time budget ran out'}: "
                f"{len(study.points)} of {job_sc.study_n} stiffness values finished.")
 
 st.header("Results")

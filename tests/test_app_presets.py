@@ -37,6 +37,30 @@ def test_save_a_new_preset_and_pick_it(user_presets):
         "(yours)" in o for o in at.sidebar.selectbox[0].options)
 
 
+def test_saving_over_an_existing_preset_asks_first_and_keeps_the_title(user_presets):
+    at = open_page("single_solve")
+    save_as(at, "shared")
+    first = (user_presets / "shared.toml").read_text()
+    # a second save to the same name (another student, or a second click) changes nothing …
+    at.session_state["fj.scenario"] = at.session_state["fj.scenario"].replace(payload=4.5)
+    at.text_input(key="fj.save_title").set_value("Heavier, 4.5 kg").run()
+    button(at, "Save as new preset").click().run()
+    assert (user_presets / "shared.toml").read_text() == first
+    assert "exists already" in texts(at.warning) and "Nothing was saved" in texts(at.warning)
+    # … until the overwrite is confirmed
+    button(at, "Overwrite shared").click().run()
+    assert not at.exception
+    saved = (user_presets / "shared.toml").read_text()
+    assert saved != first and "mass = 4.5" in saved and 'title = "Heavier, 4.5 kg"' in saved
+    assert "Overwrote preset" in texts(at.success)
+    # keeping the saved one drops the question
+    at.session_state["fj.scenario"] = at.session_state["fj.scenario"].replace(payload=5.5)
+    button(at, "Save as new preset").click().run()
+    button(at, "Keep the saved one").click().run()
+    assert not [b for b in at.button if b.label.startswith("Overwrite")]
+    assert "mass = 4.5" in (user_presets / "shared.toml").read_text()
+
+
 @pytest.mark.parametrize("name, why", [
     ("table1_base", "shipped preset"),
     ("../evil", "meta.name"),

@@ -17,7 +17,8 @@ from pathlib import Path
 import pytest
 
 from flexjoint.app import jobs
-from flexjoint.app.jobs import CANCELLED, DONE, FAILED, TIMED_OUT, JobResult, JobRunner, portable
+from flexjoint.app.jobs import JobResult, JobRunner, portable
+from flexjoint.status import Status
 from flexjoint.files.presets import load_preset, scenario_to_toml
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -57,13 +58,13 @@ def test_work_turns_every_failure_into_a_result():
     }
     for text, (needle, options) in cases.items():
         res = jobs._work("solve", text, options, 5.0, None, None)
-        assert isinstance(res, JobResult) and res.status == FAILED and res.value is None
+        assert isinstance(res, JobResult) and res.status is Status.FAILED and res.value is None
         assert needle in res.message and "Traceback" not in res.message and "\n" not in res.message
 
 
 def test_work_reports_a_bad_method_by_name():
     res = jobs._work("max_payload", TOML, {"method": "guess"}, 5.0, None, None)
-    assert res.status == FAILED and "method" in res.message and "robust" in res.message
+    assert res.status is Status.FAILED and "method" in res.message and "robust" in res.message
 
 
 def test_portable_drops_scipy_objects_and_unpicklable_details():
@@ -87,8 +88,13 @@ def test_portable_drops_scipy_objects_and_unpicklable_details():
 
 
 def test_identical_scenarios_have_one_key_whatever_their_titles():
-    renamed = scenario_to_toml(BASE.replace(name="mine", title="My copy", description="x"))
-    assert jobs._job_key("solve", TOML, {}, 60.0) == jobs._job_key("solve", renamed, {}, 60.0)
+    renamed = BASE.replace(name="mine", title="My copy", description="x")
+    assert jobs._scenario_text(BASE) == jobs._scenario_text(renamed) == BASE.canonical_toml
+    key = jobs._job_key("solve", jobs._scenario_text(BASE), {}, 60.0)
+    assert key == jobs._job_key("solve", jobs._scenario_text(renamed), {}, 60.0)
+    assert jobs._scenario_text("x = 1") == "x = 1"
+    with pytest.raises(ValueError, match="Scenario or TOML"):
+        jobs._scenario_text(3)
     assert jobs._job_key("solve", TOML, {}, 60.0) != jobs._job_key("solve", toml_of(payload=3.0), {}, 60.0)
     assert jobs._job_key("solve", TOML, {}, 60.0) != jobs._job_key("solve", TOML, {"payload": 1.0}, 60.0)
     assert jobs._job_key("solve", TOML, {}, 60.0) != jobs._job_key("max_payload", TOML, {}, 60.0)
@@ -229,7 +235,7 @@ def test_unknown_kind_is_a_programming_error():
 def test_solve_job_returns_a_plain_solution(runner):
     job = runner.submit("solve", TOML)
     res = job.result(120)
-    assert res.ok and res.status == DONE and res.kind == "solve"
+    assert res.ok and res.status is Status.CONVERGED and res.kind == "solve"
     sol = res.value
     assert sol.success and sol.sol is None and sol.x.shape[0] == 8
     assert res.message == sol.message and res.wall_time > 0
@@ -238,10 +244,10 @@ def test_solve_job_returns_a_plain_solution(runner):
 
 
 def test_identical_submissions_share_one_job(runner):
-    renamed = scenario_to_toml(BASE.replace(name="shared-copy", title="another title"))
-    a = runner.submit("solve", TOML, owner="s1")
+    renamed = BASE.replace(name="shared-copy", title="another title")
+    a = runner.submit("solve", BASE, owner="s1")
     b = runner.submit("solve", renamed, owner="s2")
-    c = runner.submit("solve", toml_of(payload=1.5))
+    c = runner.submit("solve", BASE.replace(payload=1.5))
     assert a is b and a is not c
     assert a.result(120).ok and c.result(120).ok
     assert c.result().value.payload == pytest.approx(1.5)
@@ -250,17 +256,17 @@ def test_identical_submissions_share_one_job(runner):
 def test_failures_come_back_as_results_and_are_not_shared(runner):
     bad = runner.submit("solve", TOML, bogus=True)
     res = bad.result(60)
-    assert res.status == FAILED and "bogus" in res.message and res.value is None
+    assert res.status is Status.FAILED and "bogus" in res.message and res.value is None
     again = runner.submit("solve", TOML, bogus=True)
     assert again is not bad  # a failure is computed again, not served from the map
     invalid = runner.submit("solve", TOML.replace("tf = 1.0", "tf = -1.0")).result(60)
-    assert invalid.status == FAILED and invalid.message.startswith("motion.tf")
+    assert invalid.status is Status.FAILED and invalid.message.startswith("motion.tf")
 
 
 def test_time_budget_gives_timed_out_and_is_not_shared(runner):
     job = runner.submit("solve", toml_of(payload=4.0), time_budget=1e-4)
     res = job.result(60)
-    assert res.status == TIMED_OUT and res.value.status == "budget" and "time budget" in res.message
+    assert res.status is Status.BUDGET and res.value.status == "budget" and "time budget" in res.message
     assert runner.submit("solve", toml_of(payload=4.0), time_budget=1e-4) is not job
 
 
@@ -268,7 +274,7 @@ def test_search_reports_progress_and_its_result(runner):
     job = runner.submit("max_payload", TOML, method="robust")
     assert job.kind == "max_payload" and job.time_budget == jobs.DEFAULT_BUDGETS["max_payload"]
     res = job.result(240)
-    assert res.status == DONE, res.message
+    assert res.status is Status.CONVERGED, res.message
     pr = res.value
     assert pr.success and pr.method == "robust" and 10.0 < pr.payload < 11.5
     assert pr.solution is not None and pr.solution.sol is None
@@ -287,7 +293,7 @@ def test_cancel_stops_a_running_search_between_steps(runner):
     assert not job.cancel_requested
     assert job.cancel(owner="b") is True
     res = job.result(120)
-    assert res.status == CANCELLED and res.value.status == "cancelled" and "stopped by the user" in res.message
+    assert res.status is Status.CANCELLED and res.value.status == "cancelled" and "stopped by the user" in res.message
     assert res.value.payload > 0  # the best payload so far is kept
     assert job not in runner.jobs()
 
@@ -300,8 +306,8 @@ def test_cancel_before_start_never_runs(runner):
     last = queued[-1]
     assert last.cancel() is True
     res = last.result(60)
-    assert res.status == CANCELLED and res.value is None and "before it started" in res.message
-    assert blocker.result(60).status == TIMED_OUT
+    assert res.status is Status.CANCELLED and res.value is None and "before it started" in res.message
+    assert blocker.result(60).status is Status.BUDGET
     assert all(j.result(120).ok for j in queued[:-1])
 
 
@@ -311,13 +317,13 @@ def test_a_long_search_does_not_hold_up_solves(runner):
     solved = runner.submit("solve", toml_of(payload=2.25)).result(60)
     assert solved.ok and not search.done()
     search.cancel()
-    assert search.result(120).status == CANCELLED
+    assert search.result(120).status is Status.CANCELLED
 
 
 def test_stiffness_study_runs_its_points_in_the_worker(runner):
     job = runner.submit("stiffness", TOML, k_values=[3000.0, 30000.0])
     res = job.result(240)
-    assert res.status == DONE, res.message
+    assert res.status is Status.CONVERGED, res.message
     study = res.value
     assert [p.stiffness for p in study.points] == [3000.0, 30000.0]
     assert math.isfinite(study.rigid_max_payload) and study.details["rigid"].solution.sol is None
@@ -345,7 +351,7 @@ def test_a_worker_that_dies_is_a_failed_result_and_the_runner_recovers():
         assert wait_for(lambda: job.progress.state == "running" and job.worker_pid is not None, 120)
         psutil.Process(job.worker_pid).kill()
         res = job.result(60)
-        assert res.status == FAILED and "stopped unexpectedly" in res.message
+        assert res.status is Status.FAILED and "stopped unexpectedly" in res.message
         after = r.submit("max_payload", TOML, method="robust").result(240)  # on a fresh search pool
         assert after.ok and after.value.success
     finally:

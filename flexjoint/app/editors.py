@@ -18,7 +18,7 @@ from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import flash, scenario, set_scenario, show_flash
 from flexjoint.app.text import md, show_error
 from flexjoint.files import export
-from flexjoint.files.presets import save_preset, scenario_from_toml_bytes
+from flexjoint.files.presets import PresetExistsError, save_preset, scenario_from_toml_bytes
 from flexjoint.model.scenario import (FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError,
                                       weighting_of, with_weighting)
 
@@ -243,23 +243,45 @@ def _full_editor() -> None:
         st.rerun()
 
 
-def _save(name: str) -> None:
+def _save(name: str, title: str, overwrite: bool = False) -> None:
+    st.session_state.pop(_K + "overwrite", None)
     try:
-        path = save_preset(scenario(), name)
+        sc = scenario().replace(title=title.strip() or scenario().title)
+        path = save_preset(sc, name, overwrite=overwrite)
+    except PresetExistsError:
+        # never replace a classmate's (or one's own earlier) preset without asking
+        st.session_state[_K + "overwrite"] = name
+        flash("warning", f"A preset named **{md(name)}** exists already. Nothing was saved: choose "
+                         f"another name, or confirm below to overwrite it.")
+        return
     except ScenarioError as exc:
         flash("error", f"Not saved. **{md(exc.field)}**: {md(exc)}")
         return
     except OSError as exc:
         flash("error", f"Not saved: the presets folder could not be written ({md(exc.strerror)}).")
         return
-    sc = scenario().replace(name=name)
+    sc = sc.replace(name=name)
     set_scenario(sc, preset=name, edited=False)
     st.session_state[_K + "preset_picker"] = name
-    flash("success", f"Saved as preset **{md(name)}** ({md(path.name)} in your presets folder).")
+    verb = "Overwrote" if overwrite else "Saved as"
+    flash("success", f"{verb} preset **{md(name)}** ({md(path.name)} in your presets folder).")
+
+
+def _save_inputs() -> tuple[str, str]:
+    return (str(st.session_state.get(f"{_K}save_name", "")).strip(),
+            str(st.session_state.get(f"{_K}save_title", "")))
 
 
 def _on_save() -> None:
-    _save(str(st.session_state.get(f"{_K}save_name", "")).strip())
+    _save(*_save_inputs())
+
+
+def _on_overwrite() -> None:
+    _save(*_save_inputs(), overwrite=True)
+
+
+def _on_keep() -> None:
+    st.session_state.pop(_K + "overwrite", None)
 
 
 def _on_reset() -> None:
@@ -303,6 +325,16 @@ def scenario_panel(expanded: bool = False) -> None:
                           placeholder="e.g. my_case_5kg",
                           help="1 to 64 characters from a–z, 0–9, _ and -, starting with a letter "
                                "or digit. Shipped presets cannot be overwritten.")
+            if f"{_K}save_title" not in st.session_state:
+                st.session_state[f"{_K}save_title"] = sc.title
+            st.text_input("Title", key=f"{_K}save_title", max_chars=200,
+                          help="What the preset list shows, e.g. 'Case 4-2 at 5 kg, soft joints'.")
+            pending = st.session_state.get(_K + "overwrite")
+            if pending and pending == _save_inputs()[0]:
+                with st.container(horizontal=True):
+                    st.button(f"Overwrite {pending}", on_click=_on_overwrite, key=f"{_K}overwrite.yes",
+                              type="primary")
+                    st.button("Keep the saved one", on_click=_on_keep, key=f"{_K}overwrite.no")
             with st.container(horizontal=True):
                 st.button("Save as new preset", on_click=_on_save, key=f"{_K}save",
                           type="primary")

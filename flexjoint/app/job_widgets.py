@@ -24,10 +24,10 @@ from flexjoint.app.jobs import Job, JobRunner
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import session_id as _session_id
 from flexjoint.app.text import md
-from flexjoint.files.presets import scenario_to_toml
 from flexjoint.model.scenario import Scenario
+from flexjoint.status import Status
 
-__all__ = ["SOLVE_BUDGET", "PAYLOAD_BUDGET", "STUDY_BUDGET", "runner", "solve_key", "Solved",
+__all__ = ["SOLVE_BUDGET", "PAYLOAD_BUDGET", "STUDY_BUDGET", "runner", "Solved",
            "solve_many", "direct_check", "HINTS", "show_status", "shown", "start_payload_job",
            "start_study_job", "session_job", "stop_job", "job_buttons", "follow_job"]
 
@@ -50,24 +50,19 @@ def runner() -> JobRunner:
                      guard_dirs=(APP_ROOT, PAGES_DIR))
 
 
-def solve_key(sc: Scenario) -> str:
-    """A scenario's identity for caches: its TOML text without the descriptive ``[meta]``."""
-    return scenario_to_toml(sc.replace(name="custom", title="", description=""))
-
-
 @dataclass
 class Solved:
     """A single solve as the pages show it: the :class:`~flexjoint.solvers.solve.Solution` (or None
     when the worker failed) and the job's plain-language message."""
 
     solution: Any
-    status: str
+    status: Status
     message: str
 
 
 def solve_many(scenarios: Mapping[str, Scenario]) -> dict[str, Solved]:
     """Solve several scenarios on the workers (in parallel) and wait for all of them."""
-    jobs = {label: runner().submit("solve", solve_key(sc), owner=_session_id())
+    jobs = {label: runner().submit("solve", sc, owner=_session_id())
             for label, sc in scenarios.items()}
     out = {}
     for label, job in jobs.items():
@@ -79,7 +74,7 @@ def solve_many(scenarios: Mapping[str, Scenario]) -> dict[str, Solved]:
 def direct_check(sc: Scenario) -> Solved:
     """The paper's problem of ``sc`` (no ramps) by direct transcription, on a worker
     (:func:`flexjoint.solvers.direct.optimal_direct`, 200 intervals); identical scenarios are shared."""
-    res = runner().submit("direct_check", solve_key(sc), owner=_session_id(), intervals=200).result()
+    res = runner().submit("direct_check", sc, owner=_session_id(), intervals=200).result()
     return Solved(res.value, res.status, res.message)
 
 
@@ -118,7 +113,7 @@ def shown(solved: Mapping[str, Solved]) -> dict[str, Any]:
 
 def start_payload_job(sc: Scenario, method: str) -> Job:
     """Start (or join) the maximum-payload search of ``sc`` by ``method`` on the workers."""
-    job = runner().submit("max_payload", solve_key(sc), owner=_session_id(), method=method)
+    job = runner().submit("max_payload", sc, owner=_session_id(), method=method)
     st.session_state[_K + "job.payload"] = job
     st.session_state[_K + "job.payload.scenario"] = sc
     return job
@@ -126,7 +121,7 @@ def start_payload_job(sc: Scenario, method: str) -> Job:
 
 def start_study_job(sc: Scenario) -> Job:
     """Start (or join) the stiffness study of ``sc`` on the workers."""
-    job = runner().submit("stiffness", solve_key(sc), owner=_session_id())
+    job = runner().submit("stiffness", sc, owner=_session_id())
     st.session_state[_K + "job.study"] = job
     st.session_state[_K + "job.study.scenario"] = sc
     return job

@@ -7,7 +7,8 @@ first) for searches and studies, so that a long computation of one session never
 pages of the others, and a few long searches never hold up everybody's solves.  Each worker
 loads the compiled kernels once when it starts (:func:`_start_worker`).
 
-``runner.submit(kind, scenario_toml, **options)`` returns a :class:`Job`:
+``runner.submit(kind, scenario, **options)`` returns a :class:`Job` (``scenario`` a
+:class:`~flexjoint.model.scenario.Scenario`, or TOML text):
 
 ================  ==============================================  ======================
 kind              runs in the worker                              default time budget
@@ -20,12 +21,14 @@ kind              runs in the worker                              default time b
 
 Identical submissions (same kind, same scenario up to its ``[meta]`` texts, same options) share
 one job, so a scenario that thirty sessions solve is computed once; the map of jobs is bounded
-(oldest finished jobs are forgotten first).  Failed, cancelled and timed-out jobs are never
-shared: submitting again starts afresh.
+(oldest finished jobs are forgotten first).  A scenario's key is its ``canonical_toml`` — the
+same text the worker reads, so a submission costs one serialisation and one parse.  Failed,
+cancelled and timed-out jobs are never shared: submitting again starts afresh.
 
-``job.result(timeout)`` returns a :class:`JobResult` — never raises: an exception in the worker,
-a worker that died or a job cancelled before it started all become a result with ``status`` and
-a plain-language ``message``.  ``job.progress`` is readable at any time (the search steps or
+``job.result(timeout)`` returns a :class:`JobResult` — never raises: its ``status`` is a
+:class:`~flexjoint.status.Status`, the package result's own when the worker returned one, FAILED
+for an exception in the worker or a worker that died, CANCELLED for a job stopped before it
+started; ``message`` says it in words.  ``job.progress`` is readable at any time (the search steps or
 study points received so far); ``job.cancel()`` stops a search or study between two of its
 steps, and a job that has not started at once.
 
@@ -53,22 +56,18 @@ from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
+from flexjoint.status import Status  # the standard library only
+
 # Only the standard library at import time: a worker imports this module before its
 # initializer runs, and the initializer limits the numeric libraries' threads first.
 
-__all__ = ["JobRunner", "Job", "JobResult", "Progress", "KINDS", "DEFAULT_BUDGETS", "portable",
-           "DONE", "FAILED", "CANCELLED", "TIMED_OUT"]
+__all__ = ["JobRunner", "Job", "JobResult", "Progress", "KINDS", "DEFAULT_BUDGETS", "portable"]
 
 #: Job kinds and the package function each runs.
 KINDS = ("solve", "max_payload", "stiffness", "direct_check")
 #: Seconds a job of each kind may take unless ``time_budget`` says otherwise.
 DEFAULT_BUDGETS = {"solve": 60.0, "max_payload": 300.0, "stiffness": 300.0, "direct_check": 120.0}
 
-#: ``JobResult.status`` values.
-DONE = "done"              # the package function returned; ``value`` is its result
-FAILED = "failed"          # it raised, or the worker died; ``value`` is None
-CANCELLED = "cancelled"    # stopped by the user; ``value`` is the partial result or None
-TIMED_OUT = "timed out"    # the time budget ran out; ``value`` is the partial result
 
 _MESSAGE_MAX = 300
 #: Folders whose scripts a spawned worker never runs as its ``__main__`` (see
@@ -80,24 +79,33 @@ _GUARDED_DIRS: set[Path] = set()
 class JobResult:
     """What a job produced.
 
-    ``status`` is one of ``"done"``, ``"failed"``, ``"cancelled"``, ``"timed out"``;
-    ``message`` says what happened in plain language (never a traceback); ``value`` is the
-    package's result — a :class:`~flexjoint.solvers.solve.Solution`, a
-    :class:`~flexjoint.studies.payload.PayloadResult` or a :class:`~flexjoint.studies.stiffness.StiffnessStudy`
-    (with ``sol`` dropped) — or None when there is none.  ``done`` does not mean converged:
-    ``value.success`` says that.
+    ``status`` is a :class:`~flexjoint.status.Status`: the package result's own (CONVERGED,
+    INFEASIBLE, STALLED, BUDGET, CANCELLED…) when the worker returned one, else FAILED (an
+    exception, a worker that died) or CANCELLED (stopped before it started).  ``message`` says
+    what happened in plain language (never a traceback); ``value`` is the package's result — a
+    :class:`~flexjoint.solvers.solve.Solution`, a :class:`~flexjoint.studies.payload.PayloadResult`,
+    a :class:`~flexjoint.studies.stiffness.StiffnessStudy` or a
+    :class:`~flexjoint.solvers.direct.DirectResult` (with ``sol`` dropped) — or None.
     """
 
     kind: str
-    status: str
+    status: Status
     message: str
     value: Any = None
     wall_time: float = 0.0
 
+    def __post_init__(self) -> None:
+        self.status = Status(self.status)
+
     @property
     def ok(self) -> bool:
-        """The computation ran to its end (converged or not: see ``value.success``)."""
-        return self.status == DONE
+        """The package returned a result (converged or not: see ``status``)."""
+        return self.value is not None
+
+    @property
+    def shareable(self) -> bool:
+        """A finished answer other sessions may reuse (not failed, cancelled or out of time)."""
+        return self.value is not None and self.status not in (Status.FAILED, Status.CANCELLED, Status.BUDGET)
 
 
 @dataclass(frozen=True)
@@ -276,18 +284,6 @@ _RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _
             "direct_check": _run_direct_check}
 
 
-def _outcome(kind: str, value: Any, user_stop: bool) -> tuple[str, str]:
-    """(status, message) of a result the package returned (its :class:`~flexjoint.status.Status`
-    says whether the time budget ran out or the user stopped it)."""
-    from flexjoint.status import Status
-    status = Status(value.status)
-    if status is Status.BUDGET:
-        return TIMED_OUT, value.message
-    if status is Status.CANCELLED:
-        return (CANCELLED if user_stop else TIMED_OUT), value.message
-    return DONE, value.message
-
-
 def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: Any, cancel: Any) -> JobResult:
     """Run one job in a worker; every failure becomes a :class:`JobResult` (never raises)."""
     t0 = time.perf_counter()
@@ -298,23 +294,21 @@ def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: A
     _send(events, ("started", os.getpid()))
     try:
         from flexjoint.files.presets import scenario_from_toml_bytes
-        from flexjoint.model.scenario import ScenarioError
     except Exception as exc:  # noqa: BLE001 - a broken installation is a result too
-        return JobResult(kind, FAILED, _plain(exc), None, time.perf_counter() - t0)
+        return JobResult(kind, Status.FAILED, _plain(exc), None, time.perf_counter() - t0)
     try:
         sc = scenario_from_toml_bytes(scenario_toml)
         value = _RUNNERS[kind](sc, dict(options), budget, events, user_stop)
-        status, message = _outcome(kind, value, _flag(cancel))
+        status, message = Status(value.status), value.message
         value = portable(value)
         pickle.dumps(value)  # fail here, as a result, rather than in the pool's result queue
         return JobResult(kind, status, message, value, time.perf_counter() - t0)
     except ValueError as exc:
-        # bad input: a ScenarioError or the package's own "<field> = <value> is not allowed: …"
-        text = _short(str(exc))
-        message = text if isinstance(exc, ScenarioError) or " is not allowed" in text else _plain(exc)
-        return JobResult(kind, FAILED, message, None, time.perf_counter() - t0)
+        # bad input (a ScenarioError, or an argument the package refuses): by the package's rule its
+        # message names the key or argument and what is allowed
+        return JobResult(kind, Status.FAILED, _short(str(exc)), None, time.perf_counter() - t0)
     except Exception as exc:  # noqa: BLE001 - an unexpected fault is a result too
-        return JobResult(kind, FAILED, _plain(exc), None, time.perf_counter() - t0)
+        return JobResult(kind, Status.FAILED, _plain(exc), None, time.perf_counter() - t0)
 
 
 # ----------------------------------------------------------------------------- server side
@@ -375,19 +369,18 @@ def _install_spawn_guard(guard_dirs: tuple[str | Path, ...] = ()) -> None:
     spawn.get_preparation_data = get_preparation_data
 
 
-def _canonical(scenario_toml: str) -> str:
-    """The scenario's TOML without its descriptive ``[meta]`` texts (the raw text if invalid)."""
-    try:
-        from flexjoint.files.presets import scenario_from_toml_bytes, scenario_to_toml
-        sc = scenario_from_toml_bytes(scenario_toml)
-        return scenario_to_toml(sc.replace(name="custom", title="", description=""))
-    except Exception:  # noqa: BLE001 - the worker reports the error; the key is just the text
-        return scenario_toml
+def _scenario_text(scenario: Any) -> str:
+    """What a job computes, as the text the worker reads: a Scenario's ``canonical_toml`` (its TOML
+    without the ``[meta]`` texts, the key of every cache), or TOML text as given."""
+    text = getattr(scenario, "canonical_toml", scenario)
+    if not isinstance(text, str):
+        raise ValueError(f"scenario = {type(scenario).__name__} is not allowed: give a Scenario or TOML text")
+    return text
 
 
 def _job_key(kind: str, scenario_toml: str, options: dict, budget: float) -> str:
     text = "\n".join([kind, repr(sorted((k, repr(v)) for k, v in options.items())), repr(budget),
-                      _canonical(scenario_toml)])
+                      scenario_toml])
     return hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()
 
 
@@ -477,17 +470,17 @@ class Job:
         except FutureTimeout:
             return None
         except CancelledError:
-            res = JobResult(self.kind, CANCELLED, "stopped before it started", None, 0.0)
+            res = JobResult(self.kind, Status.CANCELLED, "stopped before it started", None, 0.0)
         except BrokenProcessPool:
-            res = JobResult(self.kind, FAILED, "the worker process stopped unexpectedly (out of memory?); "
+            res = JobResult(self.kind, Status.FAILED, "the worker process stopped unexpectedly (out of memory?); "
                             "run it again", None, self._elapsed())
         except Exception as exc:  # noqa: BLE001 - e.g. a result that could not be sent back
-            res = JobResult(self.kind, FAILED, _plain(exc), None, self._elapsed())
+            res = JobResult(self.kind, Status.FAILED, _plain(exc), None, self._elapsed())
         if not isinstance(res, JobResult):
-            res = JobResult(self.kind, FAILED, "the worker returned no result", None, self._elapsed())
+            res = JobResult(self.kind, Status.FAILED, "the worker returned no result", None, self._elapsed())
         self._drain()
         self._final = res
-        if not res.ok:
+        if not res.shareable:
             self._runner._forget(self)
         return res
 
@@ -622,7 +615,7 @@ class JobRunner:
         threading.Thread(target=self._start_manager_quietly, name="flexjoint-manager", daemon=True).start()
 
     # -- jobs
-    def submit(self, kind: str, scenario_toml: str, *, time_budget: float | None = None,
+    def submit(self, kind: str, scenario: Any, *, time_budget: float | None = None,
                owner: Any = None, **options: Any) -> Job:
         """Start a job, or join the identical one that is running or has finished.
 
@@ -630,12 +623,15 @@ class JobRunner:
         ----------
         kind : "solve", "max_payload", "stiffness" or "direct_check" (the paper's problem by
             direct transcription, :func:`flexjoint.solvers.direct.optimal_direct`).
-        scenario_toml : the scenario as TOML text (e.g. ``presets.scenario_to_toml(sc)``).
+        scenario : a :class:`~flexjoint.model.scenario.Scenario` (its ``canonical_toml`` is the job's
+            key and what the worker reads), or TOML text (read by the worker as given; an invalid
+            text comes back as a FAILED result naming the key).
         time_budget : seconds (default :data:`DEFAULT_BUDGETS` of the kind).
         owner : who asks (e.g. a session id), for :meth:`Job.cancel`.
-        **options : passed to the package function — solve: ``payload``, ``stiffness``,
-            ``modified_law``, ``ramp``, ``samples``…; max_payload: ``method`` ("robust" by
-            default), ``stiffness``…; stiffness: ``k_values``.  Values must pickle.
+        **options : passed to the package function — solve: ``modified_law``, ``ramp``,
+            ``ramp_passes``, ``samples``…; max_payload: ``method`` ("robust" by default);
+            stiffness: ``k_values``.  Values must pickle.  What is computed is varied through the
+            scenario (``sc.replace(payload=…)``), never through options.
 
         Raises
         ------
@@ -645,12 +641,13 @@ class JobRunner:
         if kind not in KINDS:
             raise ValueError(f"kind = {kind!r} is not allowed: choose one of {', '.join(KINDS)}")
         budget = float(self.budgets[kind] if time_budget is None else time_budget)
+        scenario_toml = _scenario_text(scenario)
         key = _job_key(kind, scenario_toml, options, budget)
         with self._lock:
             if self._closed:
                 raise RuntimeError("the job runner has been shut down")
             job = self._jobs.get(key)
-            if job is not None and (job.cancel_requested or (job.done() and not job.result(0).ok)):
+            if job is not None and (job.cancel_requested or (job.done() and not job.result(0).shareable)):
                 job = None
             if job is None:
                 job = self._start(key, kind, scenario_toml, options, budget)
