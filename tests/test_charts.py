@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from flexjoint.files import charts
+from flexjoint.status import Status
 from flexjoint.studies.payload import PayloadResult, SearchStep
 from flexjoint.studies.stiffness import StiffnessPoint, StiffnessStudy
 
@@ -121,10 +122,12 @@ def test_bad_arguments_name_the_argument(base):
 
 
 def test_search_history_marks_outcomes_and_references():
-    steps = [SearchStep(index=i, payload=p, step=1.0, converged=ok, status=0 if ok else 1,
-                        message="m", end_error=0.0, nodes=10, wall_time=0.1)
+    steps = [SearchStep(index=i, payload=p, step=1.0, status=Status.CONVERGED if ok else Status.STALLED,
+                        code=0 if ok else 1, message="m", end_error=0.0, nodes=10, wall_time=0.1)
              for i, (p, ok) in enumerate([(0, True), (1, True), (2, False), (1.5, True)])]
-    result = PayloadResult(method="paper", success=True, payload=1.5, reason="r", history=steps)
+    assert [h.converged for h in steps] == [True, True, False, True]
+    result = PayloadResult(method="paper", status=Status.CONVERGED, payload=1.5, message="converged: r",
+                           history=steps)
     spec = charts.search_history(result, {"least effort (paper)": 11.3}).to_dict()
     values = [d for ds in spec["datasets"].values() for d in ds]
     assert {d["outcome"] for d in values if "outcome" in d} == {"converged", "did not converge"}
@@ -133,13 +136,14 @@ def test_search_history_marks_outcomes_and_references():
 
 
 def study():
-    pts = [StiffnessPoint(stiffness=k, max_payload=12 - 1000 / k, success=True,
+    pts = [StiffnessPoint(stiffness=k, max_payload=12 - 1000 / k, status=Status.CONVERGED,
                           peak_deflection=(0.1 / k ** 0.5, 0.05 / k ** 0.5),
-                          vibration_rms=1 / k ** 0.5, message="ok")
+                          vibration_rms=1 / k ** 0.5, message="ok", solve_status=Status.CONVERGED)
            for k in (500.0, 5000.0, 50000.0)]
-    pts.append(StiffnessPoint(stiffness=math.inf, max_payload=12.0, success=True))
+    pts.append(StiffnessPoint(stiffness=math.inf, max_payload=12.0, status=Status.CONVERGED))
+    assert all(p.success for p in pts)
     return StiffnessStudy(stiffness=np.array([p.stiffness for p in pts]), points=pts,
-                          rigid_max_payload=12.0, payload=2.0)
+                          rigid_max_payload=12.0, payload=2.0, status=Status.CONVERGED, message="converged")
 
 
 def test_payload_vs_stiffness_log_axis_and_rigid_rule():

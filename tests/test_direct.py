@@ -15,12 +15,13 @@ casadi = pytest.importorskip("casadi")
 
 from flexjoint.solvers import direct  # noqa: E402
 from flexjoint.solvers.direct import (  # noqa: E402
-    INFEASIBLE_AT_ZERO,
     feasible_direct,
     interval_defects,
     max_payload_direct,
 )
 from flexjoint.files.presets import load_preset  # noqa: E402
+from flexjoint.model.scenario import ScenarioError  # noqa: E402
+from flexjoint.status import Status  # noqa: E402
 
 CASE42A = "case42a_max_payload_least_effort"
 CASE42B = "case42b_max_payload_least_vibration"
@@ -60,7 +61,7 @@ def test_dynamics_match_symbolic_derivation(compiled):
         x = rng.normal(size=8) * np.array([1, 2, 1, 2, 0.02, 1, 0.02, 1])
         u = rng.uniform(-100, 100, 2)
         Y = np.concatenate([x, rng.normal(size=8)])[:, None]
-        out = compiled["flex"].rhs(Y, u[:, None], param_vector(s, payload=mp))
+        out = compiled["flex"].rhs(Y, u[:, None], param_vector(s.replace(payload=mp)))
         F = out[0] if isinstance(out, tuple) else out  # the kernel returns a 1-tuple (F,)
         ref = np.asarray(F)[:8, 0]
         np.testing.assert_allclose(_f(x, u, mp, s), ref, rtol=1e-10, atol=1e-9)
@@ -84,7 +85,8 @@ def test_case42_max_payload():
     """Feasibility limit ≈ 12.04 kg (paper: 11.3 kg by the indirect search)."""
     r = solved(CASE42A)
     assert r.success, r.message
-    assert r.status == "Solve_Succeeded"
+    assert r.status is Status.CONVERGED and r.solver_status == "Solve_Succeeded"
+    assert r.message.startswith("converged: ")
     assert 11.5 <= r.payload <= 12.5
     assert r.payload == pytest.approx(12.0403, abs=2e-3)
     assert r.scheme == "hermite-simpson" and r.intervals == 100
@@ -177,20 +179,24 @@ def test_weights_do_not_change_the_maximum_payload():
 def test_infeasible_even_with_no_payload():
     r = solved(CASE42A, fields={"tf": 0.2})
     assert not r.success
+    assert r.status is Status.INFEASIBLE
     assert r.payload == 0.0
-    assert r.message == INFEASIBLE_AT_ZERO
+    assert r.message.startswith("infeasible: even with no payload the torque bounds cannot move the arm")
+    assert "tf = 0.2 s" in r.message
 
 
 # -- feasibility at a fixed payload ----------------------------------------------------------
 def test_feasible_direct_both_sides_of_the_limit():
     s = load_preset(CASE42A)
-    below = feasible_direct(s, 5.0)
-    assert below.success and below.payload == 5.0
+    below = feasible_direct(s.replace(payload=5.0))
+    assert below.success and below.status is Status.CONVERGED and below.payload == 5.0
+    assert below.message.startswith("converged: the arm carries 5 kg")
     assert np.all(np.abs(below.u) <= np.asarray(s.tau_s)[:, None] * (1 + 1e-6))
-    above = feasible_direct(s, 20.0, intervals=50)
+    above = feasible_direct(s.replace(payload=20.0), intervals=50)
     assert not above.success
-    assert above.status == "Infeasible_Problem_Detected"
-    assert above.message.startswith("infeasible")
+    assert above.status is Status.INFEASIBLE and above.payload == 20.0
+    assert above.solver_status == "Infeasible_Problem_Detected"
+    assert above.message.startswith("infeasible: no torque history within the bounds carries 20 kg")
 
 
 # -- the independent defect check ------------------------------------------------------------
@@ -211,8 +217,15 @@ def test_bad_options_raise_value_error():
         max_payload_direct(s, scheme="euler")
     with pytest.raises(ValueError, match="intervals"):
         max_payload_direct(s, intervals=1)
-    with pytest.raises(ValueError, match="payload"):
-        feasible_direct(s, -1.0)
+    # the payload is the scenario's: an invalid one is refused when the scenario is varied
+    with pytest.raises(ScenarioError, match="payload") as err:
+        s.replace(payload=-1.0)
+    assert err.value.field == "payload.mass"
+    with pytest.raises(ScenarioError) as err:
+        s.with_values({"payload.mass": -1.0})
+    assert err.value.field == "payload.mass"
+    with pytest.raises(TypeError):
+        feasible_direct(s, 5.0)  # no payload argument any more
 
 
 def test_missing_casadi_tells_how_to_install(monkeypatch):

@@ -14,6 +14,7 @@ import pytest
 from flexjoint.files import charts
 
 from flexjoint.files import export
+from flexjoint.status import Status
 from flexjoint.studies.payload import SearchStep
 from flexjoint.files.presets import load_preset, scenario_from_toml_bytes
 
@@ -64,10 +65,11 @@ def test_table_csv_refuses_ragged_columns():
 
 
 def test_records_csv_of_search_steps():
-    steps = [SearchStep(index=0, payload=1.0, step=1.0, converged=True, status=0,
+    steps = [SearchStep(index=0, payload=1.0, step=1.0, status=Status.CONVERGED, code=0,
                         message="ok, converged", end_error=1e-9, nodes=10, wall_time=0.5)]
     rows = list(csv.DictReader(io.StringIO(export.records_csv(steps).decode())))
-    assert rows[0]["payload"] == "1.0" and rows[0]["converged"] == "True"
+    # converged is the status now: written as its word, not as "Status.CONVERGED"
+    assert rows[0]["payload"] == "1.0" and rows[0]["status"] == "converged" and rows[0]["code"] == "0"
     assert rows[0]["message"] == "ok, converged"
 
 

@@ -9,12 +9,14 @@ ScenarioError.  Here:
   field (or the one it constrains) with the allowed range;
 * ``solve`` on valid but extreme scenarios (1000 kg, tf = 0.01 s, stiffness 1e9, …) returns a
   Solution — converged, or not converged with a plain message — within its time budget;
-* a robust maximum-payload search on an infeasible case says "infeasible at 0 kg";
+* a robust maximum-payload search on an infeasible case has status INFEASIBLE and says
+  "infeasible: even with no payload (0 kg) …";
 * the job runner turns any exception in a worker into a failed result.
 """
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -22,10 +24,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flexjoint.app import jobs
-from flexjoint.app.jobs import FAILED, JobResult, JobRunner
+from flexjoint.app.jobs import JobResult, JobRunner
 from flexjoint.files.presets import load_preset, scenario_to_toml
 from flexjoint.model.scenario import FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError
-from flexjoint.solvers.solve import STATUS_MESSAGES, Solution, solve
+from flexjoint.solvers.solve import CODE_MESSAGES, CODE_STATUS, Solution, code_message, solve
+from flexjoint.status import Status
 
 BASE = Scenario()
 ATTR_OF_KEY = {key: attr for attr, key in FIELD_KEYS.items()}
@@ -155,12 +158,13 @@ EXTREMES = {
     "coarse mesh cap": {"max_nodes": 10, "nodes": 3},
 }
 BUDGET = 5.0
-PLAIN = set(STATUS_MESSAGES.values())
+PLAIN = {code_message(code) for code in CODE_MESSAGES}
 
 
 def check_solution(sol) -> None:
     assert isinstance(sol, Solution)
-    assert isinstance(sol.success, bool) and sol.status in STATUS_MESSAGES
+    assert isinstance(sol.success, bool) and isinstance(sol.status, Status) and sol.code in CODE_MESSAGES
+    assert sol.status is CODE_STATUS[sol.code] and sol.success == (sol.status is Status.CONVERGED)
     if sol.success:
         assert np.all(np.isfinite(sol.x)) and sol.x.shape[0] == 8
     else:
@@ -191,8 +195,8 @@ def test_robust_search_on_an_infeasible_case_says_infeasible_at_0_kg():
 
     sc = load_preset("case42a_max_payload_least_effort").replace(tau_s=(5.0, 5.0))
     r = max_payload(sc, "robust", time_budget=120)
-    assert r.success is False and r.payload == 0.0
-    assert r.reason.startswith("infeasible at 0 kg"), r.reason
+    assert r.success is False and r.payload == 0.0 and r.status is Status.INFEASIBLE, r.message
+    assert r.message.startswith("infeasible: even with no payload (0 kg) the torque bounds"), r.message
 
 
 # ------------------------------------------------------------------ job runner
@@ -205,12 +209,13 @@ SOLVE_OPTIONS = st.dictionaries(
 @given(SOLVE_OPTIONS)
 def test_worker_function_never_raises_whatever_the_options(options):
     res = jobs._work("solve", scenario_to_toml(BASE), options, 2.0, None, None)
-    assert isinstance(res, JobResult) and res.status in (jobs.DONE, jobs.FAILED, jobs.TIMED_OUT)
+    assert isinstance(res, JobResult) and isinstance(res.status, Status)
     assert "Traceback" not in res.message and "\n" not in res.message
-    if res.status == FAILED:
+    if res.status is Status.FAILED:
         assert res.value is None and res.message
     else:
         check_solution(res.value)
+        assert res.status is res.value.status and res.message == res.value.message
 
 
 @settings(max_examples=60, deadline=None)
@@ -219,18 +224,20 @@ def test_worker_function_on_garbage_scenario_text(text):
     if isinstance(text, bytes):
         text = text.decode("latin-1")
     res = jobs._work("max_payload", text, {}, 1.0, None, None)
-    assert isinstance(res, JobResult)
-    if res.status == FAILED:
+    assert isinstance(res, JobResult) and isinstance(res.status, Status)
+    if res.status is Status.FAILED:
         assert "Traceback" not in res.message
 
 
 def test_runner_returns_a_failed_result_when_the_worker_raises():
     with JobRunner(workers=1, search_workers=0) as r:
         toml = scenario_to_toml(BASE)
-        invalid = r.submit("solve", toml, stiffness=("a", "b")).result(120)     # ScenarioError inside
+        bad_k, n = re.subn(r"(?m)^k = .*$", 'k = ["a", "b"]', toml)           # the arm's stiffness
+        assert n == 1
+        invalid = r.submit("solve", bad_k).result(120)                         # ScenarioError inside
         unknown = r.submit("max_payload", toml, colour="red").result(120)       # TypeError inside
         for res in (invalid, unknown):
-            assert isinstance(res, JobResult) and res.status == FAILED and res.value is None
+            assert isinstance(res, JobResult) and res.status is Status.FAILED and res.value is None
             assert "Traceback" not in res.message
         assert "arm.k[0]" in invalid.message and "≤ 1e9 N·m/rad" in invalid.message
         assert "internal error" in unknown.message

@@ -151,11 +151,23 @@ def test_maxload_kernels_equal_sympy(compiled, derivation, label, kind):
 
 
 def test_param_vector_order(preset):
-    sc = preset("vertical_plane_demo")
-    p = dict(zip(PARAM_NAMES, param_vector(sc, payload=3.5, stiffness=(111.0, 222.0))))
+    sc = preset("vertical_plane_demo").replace(payload=3.5, k=(111.0, 222.0))
+    p = dict(zip(PARAM_NAMES, param_vector(sc)))
     assert (p["mp"], p["k1"], p["k2"], p["g"]) == (3.5, 111.0, 222.0, sc.g)
     assert (p["L1"], p["J2"], p["r1"], p["tau2"], p["om1"]) == (sc.L[0], sc.J[1], sc.R[0], sc.tau_s[1], sc.omega_s[0])
     assert tuple(p[f"w{i}"] for i in range(1, 9)) == tuple(sc.state_weights)
+
+
+def test_param_vector_is_the_scenarios_alone_and_cached(preset):
+    """The scenario alone decides the vector (no override arguments); equal scenarios share one
+    cached tuple, and a varied scenario gets its own."""
+    sc = preset("vertical_plane_demo")
+    assert param_vector(sc) is param_vector(sc.replace())
+    other = param_vector(sc.replace(payload=sc.payload + 1.0))
+    assert dict(zip(PARAM_NAMES, other))["mp"] == sc.payload + 1.0
+    assert dict(zip(PARAM_NAMES, param_vector(sc)))["mp"] == sc.payload
+    with pytest.raises(TypeError):
+        param_vector(sc, payload=3.5)
 
 
 def test_saturate_and_total_jacobian_by_hand():

@@ -11,6 +11,7 @@ import threading
 import numpy as np
 import pytest
 
+from flexjoint.status import ProgressEvent, Status, message
 from flexjoint.studies.payload import PAPER_RESULTS, max_payload, paper_search, robust_max_payload
 
 LIMIT = 7.37  # the stand-in arm's true maximum, kg
@@ -24,8 +25,9 @@ def _stand_in(limit=LIMIT):
     def feasible(mp):
         tried.append(mp)
         ok = mp <= limit
-        return ok, {"status": 0 if ok else 1, "message": "ok" if ok else "beyond the stand-in limit",
-                    "end_error": 0.0 if ok else 1.0, "nodes": 7}
+        return ok, {"status": Status.CONVERGED if ok else Status.STALLED, "code": 0 if ok else 1,
+                    "message": "ok" if ok else "beyond the stand-in limit", "end_error": 0.0 if ok else 1.0,
+                    "nodes": 7}
 
     return feasible, tried
 
@@ -40,10 +42,12 @@ def test_paper_search_converges_to_the_limit_from_below(accuracy):
     after each failure; the stop reason names e and the last failure."""
     feasible, tried = _stand_in()
     steps = []
-    best, reason, history, cancelled = paper_search(feasible, 0.0, 1.0, accuracy, progress=steps.append)
+    best, status, detail, history = paper_search(feasible, 0.0, 1.0, accuracy, progress=steps.append)
     assert LIMIT - accuracy < best <= LIMIT
-    assert not cancelled
-    assert steps == history and [h.payload for h in history] == tried
+    assert status is Status.CONVERGED
+    assert all(isinstance(e, ProgressEvent) and e.total is None for e in steps)
+    assert [e.record for e in steps] == history and [e.done for e in steps] == list(range(1, len(history) + 1))
+    assert [h.payload for h in history] == tried
     ok = [h.payload for h in history if h.converged]
     assert ok == sorted(ok) and ok[-1] == best
     sizes = [h.step for h in history]
@@ -52,16 +56,19 @@ def test_paper_search_converges_to_the_limit_from_below(accuracy):
         if not h.converged:
             assert nxt.step == h.step / 2
     assert all(h.converged == (h.payload <= LIMIT) for h in history)
-    assert f"e = {accuracy:g} kg" in reason
-    assert "last failure" in reason and "beyond the stand-in limit" in reason
+    assert all((h.status, h.code) == ((Status.CONVERGED, 0) if h.converged else (Status.STALLED, 1)) for h in history)
+    assert f"e = {accuracy:g} kg" in detail
+    assert "last failure" in detail and "beyond the stand-in limit" in detail
     assert min(h.payload for h in history if not h.converged) - best <= accuracy
 
 
 def test_paper_search_infeasible_at_the_start():
     feasible, _ = _stand_in(limit=-1.0)
-    best, reason, history, cancelled = paper_search(feasible, 0.0, 1.0, 0.01)
-    assert best is None and len(history) == 1 and not cancelled
-    assert reason.startswith("infeasible at 0 kg")
+    best, status, detail, history = paper_search(feasible, 0.0, 1.0, 0.01)
+    assert best is None and len(history) == 1 and status is Status.INFEASIBLE
+    assert not history[0].converged and history[0].status is Status.STALLED
+    assert "even at the start payload 0 kg" in detail and "beyond the stand-in limit" in detail
+    assert message(status, detail).startswith("infeasible: the solver did not converge even at the start payload 0 kg")
 
 
 @pytest.mark.parametrize("as_event", [False, True])
@@ -76,9 +83,11 @@ def test_paper_search_cancel_after_two_steps_returns_partial_result(as_event):
             event.set()
 
     cancel = event if as_event else event.is_set
-    best, reason, history, cancelled = paper_search(feasible, 0.0, 1.0, 0.01, progress=progress, cancel=cancel)
-    assert cancelled and len(history) == 2 and len(tried) == 2
-    assert best == 1.0 and "stopped by the user" in reason
+    best, status, detail, history = paper_search(feasible, 0.0, 1.0, 0.01, progress=progress, cancel=cancel)
+    assert status is Status.CANCELLED and len(history) == 2 and len(tried) == 2
+    assert [e.record for e in seen] == history
+    assert best == 1.0 and "at 1.000 kg" in detail
+    assert message(status, detail).startswith("stopped by the user: at 1.000 kg")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -89,14 +98,15 @@ def direct_bound(preset):
     """Direct transcription (Hermite–Simpson, 100 intervals): the feasibility bound of case 4-2.
     The weights do not enter it, so one NLP serves both weightings."""
     r = max_payload(preset(CASE_A), method="direct", intervals=100)
-    assert r.success, r.reason
+    assert r.success, r.message
     return r.payload
 
 
 @pytest.fixture(scope="module")
 def robust(memoised):
-    """``robust(name, **kw)``: memoised robust_max_payload of a preset (shared by the tests below)."""
-    return memoised(robust_max_payload)
+    """``robust(name, fields=(), **kw)``: memoised robust_max_payload of a preset varied by
+    ``Scenario.replace(**dict(fields))`` (shared by the tests below)."""
+    return memoised(lambda sc, fields=(), **kw: robust_max_payload(sc.replace(**dict(fields)), **kw))
 
 
 @pytest.mark.parametrize("name", [CASE_A, CASE_B])
@@ -104,11 +114,11 @@ def test_robust_maximum_agrees_with_the_direct_bound(robust, direct_bound, name)
     """Within 0.3 % of the direct method (measured 0.005 % for (a), 0.028 % for (b)), with a
     certified bracket [lower, upper] that is ≤ 0.1 % wide and a trajectory within the bounds."""
     r = robust(name)
-    assert r.success and r.method == "robust" and not r.cancelled, r.reason
+    assert r.success and r.method == "robust" and r.status is Status.CONVERGED, r.message
     assert abs(r.payload - direct_bound) <= 3e-3 * direct_bound
     lo, hi = r.details["lower_bound"], r.details["upper_bound"]
     assert lo == r.payload <= hi <= lo * (1 + 1e-3)
-    assert r.reason.startswith("converged")
+    assert r.message.startswith("converged: the maximum lies in")
     assert r.solution is not None and r.solution.bound_margin >= -1e-6
     assert all(h.converged for h in r.history[-1:])
     # the paper's figure is a property of its solver, below the limit
@@ -129,7 +139,7 @@ def test_with_gravity_robust_agrees_with_the_direct_bound(preset):
     assert sc.g > 0
     r = robust_max_payload(sc)
     d = max_payload(sc, method="direct", intervals=100)
-    assert r.success and d.success, (r.reason, d.reason)
+    assert r.success and d.success, (r.message, d.message)
     assert abs(r.payload - d.payload) <= 3e-3 * d.payload
     assert r.payload <= d.payload * (1 + 1e-4)  # robust: a lower bound (up to the NLP's tolerance)
 
@@ -138,8 +148,9 @@ def test_stiff_joint_maximum_is_within_half_a_percent_of_the_rigid_arm(robust):
     """k = 1e5 N·m/rad: flexible maximum within 0.5 % of the rigid arm's (measured 12.1380 vs
     12.1422 kg, −0.035 %)."""
     rigid = robust(CASE_A, model="rigid")
-    flex = robust(CASE_A, stiffness=(1e5, 1e5))
-    assert rigid.success and flex.success, (rigid.reason, flex.reason)
+    flex = robust(CASE_A, fields=(("k", (1e5, 1e5)),))
+    assert rigid.success and flex.success, (rigid.message, flex.message)
+    assert flex.details["stiffness"] == (1e5, 1e5) and flex.solution.stiffness == (1e5, 1e5)
     assert abs(flex.payload - rigid.payload) <= 5e-3 * rigid.payload
 
 
@@ -148,42 +159,50 @@ def test_stiff_joint_maximum_is_within_half_a_percent_of_the_rigid_arm(robust):
 def test_infeasible_at_zero_payload(preset, bounds, method):
     """tf = 0.3 s: no admissible motion even without payload, with constant bounds and with the
     speed–torque line (the speed case used to answer "could not start" in robust mode). Every
-    method says so plainly: success False, payload 0, reason starting "infeasible at 0 kg" and
-    naming the bound kind and tf. 5–15 s each."""
+    method says so plainly: status INFEASIBLE, payload 0, a message starting "infeasible: even with
+    no payload (0 kg)" and naming the bound kind and tf. 5–15 s each."""
     sc = preset(CASE_A, tf=0.3, bounds=bounds)
     r = max_payload(sc, method=method, time_budget=120)
-    assert not r.success and r.payload == 0.0 and not r.cancelled
-    assert r.reason.startswith("infeasible at 0 kg"), r.reason
-    assert "tf = 0.3 s" in r.reason
-    assert ("speed–torque line" if bounds == "speed" else "constant ±τs") in r.reason
+    assert not r.success and r.payload == 0.0 and r.status is Status.INFEASIBLE, r.message
+    assert r.message.startswith("infeasible: even with no payload (0 kg) the torque bounds"), r.message
+    assert "tf = 0.3 s" in r.message
+    assert ("speed–torque line" if bounds == "speed" else "constant ±τs") in r.message
 
 
 def test_robust_speed_bounds_with_torque_limits_too_low_is_infeasible_at_zero(preset):
     """The other way to be infeasible: τs = 10 N·m with the speed–torque line at tf = 1 s."""
     r = max_payload(preset(CASE_A, tau_s=(10.0, 10.0), bounds="speed"), method="robust", time_budget=120)
-    assert not r.success and r.payload == 0.0
-    assert r.reason.startswith("infeasible at 0 kg"), r.reason
+    assert not r.success and r.payload == 0.0 and r.status is Status.INFEASIBLE, r.message
+    assert r.message.startswith("infeasible: even with no payload (0 kg) the torque bounds"), r.message
 
 
 class _FakeSolution:
     def __init__(self, payload, ok):
         self.success, self.payload = ok, payload
-        self.status = 0 if ok else 2
-        self.message = "ok" if ok else "singular Jacobian (stand-in)"
+        self.status, self.code = (Status.CONVERGED, 0) if ok else (Status.STALLED, 2)
+        self.message = message(self.status, "ok" if ok else "singular Jacobian (stand-in)")
         self.bc_residual, self.nodes = 0.0, 5
+
+
+_VERDICTS = {"infeasible": Status.INFEASIBLE, "undecided": Status.STALLED, "feasible": Status.CONVERGED}
 
 
 @pytest.fixture
 def fake_physics(monkeypatch):
     """``fake_physics(limit, verdict)``: the paper method's solve converges iff mp ≤ limit; the
-    direct feasibility check at 0 kg answers ``verdict``; returns the list of verdict calls."""
+    direct feasibility check at 0 kg answers ``verdict``; returns the list of verdict calls.
+
+    The guard against a search.step that needs too many trials (``_check_paper_steps``, tested in
+    ``test_faults.py``) estimates the maximum with the robust search, which cannot run on the
+    stand-in solutions: it is switched off here, so only the paper method's own logic is tested."""
     import flexjoint.studies.payload as payload
 
     def setup(limit, verdict):
         calls = []
-        monkeypatch.setattr(payload, "solve", lambda sc, payload=0.0, **kw: _FakeSolution(payload, payload <= limit))
+        monkeypatch.setattr(payload, "_check_paper_steps", lambda *a, **k: None)
+        monkeypatch.setattr(payload, "solve", lambda sc, **kw: _FakeSolution(sc.payload, sc.payload <= limit))
         monkeypatch.setattr(payload, "_zero_payload_verdict",
-                            lambda *a, **k: calls.append(a) or (verdict, f"stand-in check: {verdict}"))
+                            lambda *a, **k: calls.append(a) or (_VERDICTS[verdict], f"stand-in check: {verdict}"))
         return calls
 
     return setup
@@ -194,39 +213,46 @@ def test_paper_method_restarts_from_zero_when_the_start_payload_fails(preset, fa
     and the history numbers its steps on."""
     fake_physics(limit=2.5, verdict="feasible")
     r = max_payload(preset(CASE_A, search_start=5.0, search_step=1.0, search_accuracy=0.1), method="paper")
-    assert r.success and 2.4 < r.payload <= 2.5
-    assert r.reason.startswith("the solver did not converge at the start payload 5 kg, so the search restarted")
+    assert r.success and r.status is Status.CONVERGED and 2.4 < r.payload <= 2.5
+    assert r.message.startswith("converged: the solver did not converge at the start payload 5 kg, so the search "
+                                "restarted from 0 kg"), r.message
     assert [h.index for h in r.history] == list(range(len(r.history)))
     assert r.history[0].payload == 5.0 and r.history[1].payload == 0.0
 
 
 @pytest.mark.parametrize("verdict", ["infeasible", "undecided", "feasible"])
 def test_paper_method_at_zero_asks_the_independent_check(preset, fake_physics, verdict):
-    """Not even 0 kg converges: "infeasible at 0 kg" unless the direct check finds a motion, when
-    the reason says the paper's method cannot answer and names the methods that can."""
+    """Not even 0 kg converges: INFEASIBLE ("infeasible: even with no payload (0 kg) …") unless the
+    direct check finds a motion, when the search did not converge (STALLED) and the message says the
+    paper's method cannot answer and names the methods that can."""
     calls = fake_physics(limit=-1.0, verdict=verdict)
     r = max_payload(preset(CASE_A, search_start=3.0), method="paper")
     assert not r.success and r.payload == 0.0 and len(calls) == 1
     if verdict == "feasible":
-        assert "cannot answer" in r.reason and "robust or direct" in r.reason
+        assert r.status is Status.STALLED and r.message.startswith("did not converge: "), r.message
+        assert "cannot answer" in r.message and "robust or direct" in r.message
     else:
-        assert r.reason.startswith("infeasible at 0 kg") and "stand-in check" in r.reason
+        assert r.status is Status.INFEASIBLE, r.message
+        assert r.message.startswith("infeasible: even with no payload (0 kg)") and "stand-in check" in r.message
 
 
 @pytest.mark.parametrize("verdict, infeasible", [("infeasible", True), ("undecided", True), ("feasible", False)])
 def test_robust_without_a_start_asks_the_independent_check(preset, monkeypatch, verdict, infeasible):
     """No least-effort start even with relaxed bounds: the direct check decides between
-    "infeasible at 0 kg" and "could not start" (never a silent NaN without a reason)."""
+    INFEASIBLE (at 0 kg) and STALLED "could not start" (never a silent NaN without a reason)."""
     import flexjoint.studies.payload as payload
 
     monkeypatch.setattr(payload, "_start_guess", lambda *a, **k: None)
-    monkeypatch.setattr(payload, "_zero_payload_verdict", lambda *a, **k: (verdict, "stand-in check"))
+    monkeypatch.setattr(payload, "_zero_payload_verdict", lambda *a, **k: (_VERDICTS[verdict], "stand-in check"))
     r = robust_max_payload(preset(CASE_A))
     assert not r.success
     if infeasible:
-        assert r.payload == 0.0 and r.reason.startswith("infeasible at 0 kg"), r.reason
+        assert r.status is Status.INFEASIBLE and r.payload == 0.0, r.message
+        assert r.message.startswith("infeasible: even with no payload (0 kg)"), r.message
     else:
-        assert r.reason.startswith("could not start") and "direct method" in r.reason
+        assert r.status is Status.STALLED, r.message
+        assert r.message.startswith("did not converge: the robust search could not start"), r.message
+        assert "direct method" in r.message
 
 
 # ----------------------------------------------------------------------------------------------
@@ -240,9 +266,10 @@ def test_paper_method_reports_its_honest_stopping_reason(preset, robust):
     r = max_payload(sc, method="paper", max_nodes=3000)
     assert r.success and r.method == "paper"
     assert 11.0 <= r.payload <= robust(CASE_A).details["upper_bound"]
-    assert "e = 0.5 kg" in r.reason and "mesh cap" in r.reason
+    assert r.status is Status.CONVERGED and r.message.startswith("converged: ")
+    assert "e = 0.5 kg" in r.message and "mesh cap" in r.message
     failed = [h for h in r.history if not h.converged]
-    assert failed and all(h.status == 1 for h in failed)
+    assert failed and all(h.code == 1 and h.status is Status.STALLED for h in failed)
     assert r.solution is not None and r.solution.success and r.solution.payload == r.payload
     assert r.details["max_nodes"] == 3000
 
@@ -251,8 +278,9 @@ def test_paper_method_reports_its_honest_stopping_reason(preset, robust):
 def test_cancel_after_two_steps_returns_partial_results(preset, method):
     seen = []
     r = max_payload(preset(CASE_A), method=method, progress=seen.append, cancel=lambda: len(seen) >= 2)
-    assert r.cancelled and len(r.history) == 2 and seen == r.history
-    assert "stopped by the user" in r.reason
+    assert r.status is Status.CANCELLED and not r.success and len(r.history) == 2
+    assert [e.record for e in seen] == r.history and [e.done for e in seen] == [1, 2]
+    assert r.message.startswith("stopped by the user"), r.message
     assert np.isfinite(r.payload)
     if method == "paper":
         assert r.payload == 1.0   # start 0 kg, step 1 kg: two converged trials

@@ -98,7 +98,11 @@ def test_list_presets(user_dir):
     user_dir.joinpath("Bad Name.toml").write_text("")
     user_dir.joinpath("table1_base.toml").write_text("")  # shadowing a shipped name
     rows = list_presets()
-    assert rows[-2:] == [("broken", "broken (unreadable file)", False), ("mine", "Mine", False)]
+    # an unreadable user file is left out of the listing and named by preset_problems()
+    assert rows[-1:] == [("mine", "Mine", False)] and len(rows) == len(SHIPPED) + 1
+    assert "broken" not in [r[0] for r in rows]
+    problems = dict(presets.preset_problems())
+    assert set(problems) == {"broken"} and problems["broken"].startswith("unreadable: ")
     assert [r[0] for r in rows].count("table1_base") == 1
     assert load_preset("table1_base") == load_preset(DEFAULT_PRESET)
 
@@ -210,7 +214,7 @@ def _save_many(folder, payloads, barrier):
     barrier.wait()
     base = Scenario()
     for mass in payloads:
-        save_preset(base.with_values({"payload.mass": mass, "meta.title": "x" * 150}), "race")
+        save_preset(base.with_values({"payload.mass": mass, "meta.title": "x" * 150}), "race", overwrite=True)
 
 
 def test_concurrent_saves_from_two_processes_leave_a_valid_file(user_dir):
@@ -241,7 +245,7 @@ def test_failed_save_leaves_old_file_intact(user_dir, monkeypatch):
 
     monkeypatch.setattr(presets, "_write_text", half_then_fail)
     with pytest.raises(OSError, match="simulated"):
-        save_preset(Scenario().replace(payload=9.0), "keep")
+        save_preset(Scenario().replace(payload=9.0), "keep", overwrite=True)
     assert old.read_bytes() == before
     assert load_preset("keep").payload == 1.0
     assert sorted(p.name for p in user_dir.iterdir()) == [".lock", "keep.toml"]

@@ -1,6 +1,7 @@
 """Scenario validation, dotted keys, ``--set`` parsing (flexjoint.model.scenario)."""
 
 import math
+import tomllib
 
 import numpy as np
 import pytest
@@ -372,15 +373,84 @@ _VALUES = st.recursive(
     max_leaves=10)
 
 
+#: A field whose allowed range depends on another: setting it may be refused by naming the other.
+_CONSTRAINS = {"arm.L": ("arm.Lc",), "motion.tf": ("motion.ramp",), "solver.max_nodes": ("solver.nodes",),
+               "study.k_max": ("study.k_min",)}
+
+
+def _names(field, key) -> bool:
+    """``field`` is ``key`` itself, one of its elements or sub-keys (``arm.k[1]``, ``motion.end.kind``),
+    the whole of which ``key`` is a part (``arm.k`` for ``arm.k[1]``), or a field ``key`` constrains."""
+    key = str(key)
+    if field == key or field.startswith((f"{key}.", f"{key}[")) or key.startswith((f"{field}.", f"{field}[")):
+        return True
+    base = key.split("[")[0]
+    return any(field == c or field.startswith(f"{c}[") for c in _CONSTRAINS.get(base, ()))
+
+
+def _as_toml(value):
+    return [_as_toml(v) for v in value] if isinstance(value, (list, tuple)) else value
+
+
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.dictionaries(_KEYS, _VALUES, max_size=4))
 def test_with_values_gives_scenario_or_scenario_error(values):
+    """A refusal names one of the keys given (or the field it constrains) and says what is allowed;
+    an accepted set of values is kept as given, round-trips through TOML and is idempotent."""
     try:
         s = BASE.with_values(values)
     except ScenarioError as e:
-        assert isinstance(e.field, str) and str(e)
+        assert isinstance(e.field, str) and any(_names(e.field, k) for k in values), (e.field, list(values))
+        assert str(e).startswith(e.field) and e.allowed
     else:
-        assert isinstance(s, Scenario)
+        assert Scenario.from_toml_dict(s.to_toml_dict()) == s
+        assert s.with_values(values) == s
+        d = s.to_toml_dict()
+        for key, value in values.items():
+            whole = key in FIELD_KEYS.values() and not any(
+                other != key and isinstance(other, str) and _names(other, key) for other in values)
+            if whole and not isinstance(d[key.split(".")[0]][key.split(".")[1]], dict):
+                assert d[key.split(".")[0]][key.split(".")[1]] == _as_toml(value), key
+
+
+def _element(spec):
+    """Numbers in and around a field's range, its limits and non-finite values."""
+    span = max(spec.hi - spec.lo, 1.0)
+    x = (st.floats(spec.lo - 0.1 * span, spec.hi + 0.1 * span, allow_nan=False)
+         | st.sampled_from([spec.lo, spec.hi, math.nan, math.inf, -math.inf]))
+    return x | st.integers(int(spec.lo) - 2, int(min(spec.hi, 1e6)) + 2) if spec.integer else x
+
+
+def _field_value(key):
+    spec = FIELD_SPECS[key]
+    return st.lists(_element(spec), min_size=spec.size, max_size=spec.size) if spec.size else _element(spec)
+
+
+def _allowed(spec, x) -> bool:
+    return math.isfinite(x) and spec.contains(x) and (not spec.integer or float(x).is_integer())
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(sorted(FIELD_SPECS)).flatmap(lambda k: st.tuples(st.just(k), _field_value(k))))
+def test_one_numeric_field_is_kept_or_refused_by_name(key_value):
+    """One numeric field set to numbers in and around its range: a value outside the range is refused
+    with a ScenarioError whose ``field`` is that key (or the element, ``arm.k[1]``); a value inside is
+    kept exactly and round-trips, unless it breaks a rule across fields (``Lc ≤ L``, ``ramp < tf/2``,
+    ``nodes ≤ max_nodes``, ``k_min < k_max``), when the error names this field or the one it constrains."""
+    key, value = key_value
+    spec = FIELD_SPECS[key]
+    inside = all(_allowed(spec, x) for x in (value if spec.size else [value]))
+    try:
+        s = BASE.with_values({key: value})
+    except ScenarioError as e:
+        assert _names(e.field, key), (key, value, e.field)
+        if not inside:
+            assert e.field == key or e.field.startswith(f"{key}["), (key, value, e.field)
+        assert str(e).startswith(e.field) and e.allowed
+    else:
+        assert inside, (key, value)
+        table, leaf = key.split(".")
+        assert s.to_toml_dict()[table][leaf] == _as_toml(value)
         assert Scenario.from_toml_dict(s.to_toml_dict()) == s
 
 
@@ -388,20 +458,36 @@ def test_with_values_gives_scenario_or_scenario_error(values):
 @given(st.dictionaries(st.sampled_from(["meta", "arm", "motion", "weights", "x"])
                        | st.text(max_size=5), _VALUES, max_size=3))
 def test_from_toml_dict_gives_scenario_or_scenario_error(d):
+    """A refusal names a key of the tables given; an accepted file round-trips and every table it
+    leaves out takes the defaults."""
     try:
         s = Scenario.from_toml_dict(d)
-    except ScenarioError:
-        pass
+    except ScenarioError as e:
+        assert any(e.field == str(k) or e.field.startswith((f"{k}.", f"{k}[")) for k in d), (e.field, list(d))
+        assert str(e).startswith(e.field)
     else:
-        assert isinstance(s, Scenario)
+        full = s.to_toml_dict()
+        assert Scenario.from_toml_dict(full) == s
+        defaults = BASE.to_toml_dict()
+        for table in defaults:
+            if table not in d:
+                assert full[table] == defaults[table], table
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.text(max_size=30))
+@given(st.text(max_size=30) | st.builds(
+    lambda k, v: f"{k}={v}",
+    st.sampled_from(["payload.mass", " arm.k ", "arm.k[1]", "meta.title", "motion.end.point"]) | st.text(max_size=12),
+    st.text(max_size=12)))
 def test_parse_set_option_gives_pair_or_scenario_error(text):
+    """A refusal names ``--set`` (or the key when the value is missing); an accepted option's key is
+    the text before the first "=", stripped, and a text value is the raw text or the TOML string it spells."""
     try:
-        key, _ = parse_set_option(text)
-    except ScenarioError:
-        pass
+        key, value = parse_set_option(text)
+    except ScenarioError as e:
+        assert e.field == "--set" or ("=" in text and e.field == text.split("=", 1)[0].strip()), (text, e.field)
     else:
-        assert isinstance(key, str) and key
+        left, raw = (part.strip() for part in text.split("=", 1))
+        assert key == left and key and raw
+        if isinstance(value, str) and value != raw:
+            assert tomllib.loads(f"v = {raw}")["v"] == value

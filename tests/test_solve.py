@@ -12,10 +12,27 @@ from scipy.integrate import solve_ivp
 
 from flexjoint.model.derivation import PARAM_NAMES
 from flexjoint.model.kernels import param_vector, saturate
-from flexjoint.solvers.solve import STATUS_MESSAGES, ControlLaw, _Problem, boundary_states, solve, static_torque
+from flexjoint.solvers.solve import (CODE_MESSAGES, CODE_STATUS, ControlLaw, _Problem, boundary_states, code_message,
+                                     solve, static_torque)
+from flexjoint.status import Status
 
 CASE_A, CASE_B = "case41a_least_effort", "case41b_least_vibration"
 RAMP = 0.05
+
+
+@pytest.fixture(scope="session")
+def solved_with(solved, memoised):
+    """``solved_with(name, fields, **solve_kwargs)`` — :func:`solve` of a preset varied by
+    ``Scenario.replace(**fields)`` (the one way to vary a scenario), memoised for the session;
+    without ``fields`` it is the shared ``solved`` fixture of ``conftest.py``."""
+    varied = memoised(lambda sc, fields, **kw: solve(sc.replace(**dict(fields)), **kw))
+
+    def get(name, fields=None, **kw):
+        if not fields:
+            return solved(name, **kw)
+        return varied(name, fields=tuple(sorted(fields.items())), **kw)
+
+    return get
 
 
 # ----------------------------------------------------------------------------------------------
@@ -23,8 +40,9 @@ RAMP = 0.05
 # ----------------------------------------------------------------------------------------------
 def _scenario_params(preset, bounds, payload=1.5):
     """Gravity on and every weight non-zero, so no term of the right-hand side is switched off."""
-    sc = preset("vertical_plane_demo", bounds=bounds, W1=(1.0, 2.0, 3.0, 4.0), W2=(0.5, 1.5, 100.0, 80.0))
-    return sc, param_vector(sc, payload=payload)
+    sc = preset("vertical_plane_demo", bounds=bounds, W1=(1.0, 2.0, 3.0, 4.0), W2=(0.5, 1.5, 100.0, 80.0),
+                payload=payload)
+    return sc, param_vector(sc)
 
 
 def _random_nodes(n, m, seed, costate_scale):
@@ -190,20 +208,21 @@ def test_costate_rhs_is_minus_gradient_of_minimised_hamiltonian(compiled, preset
 # ----------------------------------------------------------------------------------------------
 # optimality on converged solutions
 # ----------------------------------------------------------------------------------------------
-OPTIMALITY_CASES = [
-    (CASE_A, {"modified_law": False}),                         # no bound active
-    ("case42a_max_payload_least_effort", {"payload": 10.0}),   # constant bounds active
-    ("table1_base", {"payload": 5.0}),                         # speed–torque bounds active
+OPTIMALITY_CASES = [   # (preset, Scenario.replace fields, solve keyword arguments)
+    (CASE_A, {}, {"modified_law": False}),                         # no bound active
+    ("case42a_max_payload_least_effort", {"payload": 10.0}, {}),   # constant bounds active
+    ("table1_base", {"payload": 5.0}, {}),                         # speed–torque bounds active
 ]
 
 
-@pytest.mark.parametrize("name,kw", OPTIMALITY_CASES, ids=["case41a", "case42a-10kg", "table1-5kg"])
-def test_dH_du_vanishes_where_bounds_inactive(solved, name, kw):
+@pytest.mark.parametrize("name,fields,kw", OPTIMALITY_CASES, ids=["case41a", "case42a-10kg", "table1-5kg"])
+def test_dH_du_vanishes_where_bounds_inactive(solved_with, name, fields, kw):
     """On a converged solution: where U− < u* < U+, u = u* and ∂H/∂u = 0 (central differences of H,
     to 1e-7 of r|u| + |ψ|/J); where a bound is active, u equals it and ∂H/∂u has the sign that makes
     the bound the minimiser of H (≤ 0 on U+, ≥ 0 on U−)."""
-    s = solved(name, **kw)
+    s = solved_with(name, fields, **kw)
     assert s.success, s.message
+    assert s.payload == fields.get("payload", s.payload)  # the payload solved is the scenario's
     prob = s.sol.prob
     Y = np.vstack([s.x, s.costate])
     inside = (s.t >= prob.interval[0]) & (s.t <= prob.interval[1])
@@ -235,11 +254,12 @@ def _rest_state(joints_deg):
 
 @pytest.mark.parametrize("name", [CASE_A, CASE_B])
 def test_converged_solve_meets_the_16_boundary_conditions(solved, preset, name):
-    """Case 4-1 presets (eq. 24 law on): status 0, all 16 BCs (8 at each end, eq. 37) to ≤ 1e-6,
+    """Case 4-1 presets (eq. 24 law on): converged (code 0), all 16 BCs (8 at each end, eq. 37) to ≤ 1e-6,
     recomputed from the joint angles of the preset in degrees."""
     s = solved(name)
     sc = preset(name)
-    assert s.success and s.status == 0, s.message
+    assert s.success and s.status is Status.CONVERGED and s.code == 0, s.message
+    assert s.message == code_message(0) and s.message.startswith("converged: ")
     assert s.bc_residual <= 1e-6
     assert np.max(np.abs(s.x[:, 0] - _rest_state(sc.start.joints_deg))) <= 1e-6
     assert np.max(np.abs(s.x[:, -1] - _rest_state(sc.end.joints_deg))) <= 1e-6
@@ -300,13 +320,14 @@ def test_solved_torques_drive_the_arm_to_the_end_state(solved, preset, name):
 # ----------------------------------------------------------------------------------------------
 # the rigid limit
 # ----------------------------------------------------------------------------------------------
-def test_stiff_joints_approach_the_rigid_arm(solved, solved_rigid):
+def test_stiff_joints_approach_the_rigid_arm(solved_with, solved_rigid):
     """k = 1e6 N·m/rad (table 1, no ramps) against solve_rigid: link angles within 1e-3 rad
     (measured 2.1e-4), torques within 1 % of their peak (measured 0.41 %), effort within 0.1 %
     (measured 0.004 %). The flexible solve takes ~5 s here (4781 mesh nodes)."""
-    flex = solved("table1_base", stiffness=(1e6, 1e6))
+    flex = solved_with("table1_base", {"k": (1e6, 1e6)})
     rigid = solved_rigid("table1_base")
     assert flex.success and rigid.success
+    assert flex.stiffness == (1e6, 1e6) and flex.scenario.k == (1e6, 1e6)
     np.testing.assert_array_equal(flex.t, rigid.t)
     assert np.max(np.abs(flex.link_angles - rigid.link_angles)) <= 1e-3
     peak = np.max(np.abs(rigid.u), axis=1)
@@ -411,20 +432,31 @@ def test_eq24_with_gravity_starts_at_the_static_torque(solved, preset):
 # ----------------------------------------------------------------------------------------------
 def test_warm_start_from_a_previous_solution(solved, preset):
     prev = solved("table1_base")
-    s = solve(preset("table1_base"), payload=2.5, guess=prev)
-    assert s.success and s.payload == 2.5 and s.bc_residual <= 1e-6
+    s = solve(preset("table1_base").replace(payload=2.5), guess=prev)
+    assert s.success and s.payload == 2.5 and s.scenario.payload == 2.5 and s.bc_residual <= 1e-6
 
 
-def test_mesh_cap_too_small_is_status_1_not_an_exception(compiled, preset):
+def test_mesh_cap_too_small_is_code_1_not_an_exception(compiled, preset):
     s = solve(preset("table1_base"), max_nodes=10)
-    assert not s.success and s.status == 1 and s.message == STATUS_MESSAGES[1]
+    assert not s.success and s.code == 1 and s.status is Status.STALLED
+    assert s.message == code_message(1) == f"did not converge: {CODE_MESSAGES[1]}"
     assert "mesh cap" in s.message
 
 
 @pytest.mark.parametrize("kw", [{}, {"modified_law": True, "ramp": RAMP}])
-def test_time_budget_exhausted_is_status_5(compiled, preset, kw):
+def test_time_budget_exhausted_is_code_5(compiled, preset, kw):
     s = solve(preset("table1_base"), time_budget=1e-4, **kw)
-    assert not s.success and s.status == 5 and s.message == STATUS_MESSAGES[5]
+    assert not s.success and s.code == 5 and s.status is Status.BUDGET and s.message == code_message(5)
+    assert s.message.startswith("stopped: the time budget ran out")
+
+
+def test_code_vocabulary_is_complete():
+    """Every collocation code has words and a status; only code 0 is CONVERGED, 5 is BUDGET."""
+    assert set(CODE_MESSAGES) == set(CODE_STATUS) == set(range(7))
+    assert [c for c, st in CODE_STATUS.items() if st is Status.CONVERGED] == [0]
+    assert CODE_STATUS[5] is Status.BUDGET
+    for code, st in CODE_STATUS.items():
+        assert code_message(code).startswith(st.lead + ": ") and CODE_MESSAGES[code] in code_message(code)
 
 
 def test_failed_solution_summary_does_not_raise(compiled, preset):
@@ -442,24 +474,39 @@ def test_bad_ramp_is_a_value_error_naming_the_field(preset, ramp):
         solve(preset("table1_base"), modified_law=True, ramp=ramp)
 
 
-@pytest.mark.parametrize("kw, field", [
-    (dict(payload=float("nan")), "payload.mass"),
-    (dict(payload=-1.0), "payload.mass"),
-    (dict(payload="heavy"), "payload.mass"),
-    (dict(stiffness=(-5.0, 1e4)), "arm.k[0]"),
-    (dict(stiffness=(1e4, float("inf"))), "arm.k[1]"),
-    (dict(stiffness=5000.0), "arm.k"),
-    (dict(stiffness="stiff"), "arm.k"),
+@pytest.mark.parametrize("kw, key, field", [
+    (dict(payload=float("nan")), "payload.mass", "payload.mass"),
+    (dict(payload=-1.0), "payload.mass", "payload.mass"),
+    (dict(payload="heavy"), "payload.mass", "payload.mass"),
+    (dict(k=(-5.0, 1e4)), "arm.k", "arm.k[0]"),
+    (dict(k=(1e4, float("inf"))), "arm.k", "arm.k[1]"),
+    (dict(k=5000.0), "arm.k", "arm.k"),
+    (dict(k="stiff"), "arm.k", "arm.k"),
 ])
-def test_invalid_overrides_name_the_field(kw, field):
+def test_invalid_payload_or_stiffness_names_the_field(kw, key, field):
+    """An invalid payload or stiffness never reaches a solver: varying the scenario (``replace`` or
+    ``with_values`` by its dotted key) raises ScenarioError naming the field."""
     from flexjoint.files.presets import load_preset
     from flexjoint.model.scenario import ScenarioError
-    from flexjoint.solvers.solve import solve_rigid
 
     sc = load_preset("table1_base")
     with pytest.raises(ScenarioError) as err:
-        solve(sc, **kw)
+        sc.replace(**kw)
     assert err.value.field == field
-    if "payload" in kw:
-        with pytest.raises(ScenarioError):
-            solve_rigid(sc, payload=kw["payload"])
+    assert str(err.value).startswith(f"{field} = ")
+    (value,) = kw.values()
+    with pytest.raises(ScenarioError) as err:
+        sc.with_values({key: list(value) if isinstance(value, tuple) else value})
+    assert err.value.field == field
+
+
+def test_solvers_take_no_override_arguments(preset):
+    """One way to vary a scenario: the old payload/stiffness keywords are gone from every solver."""
+    from flexjoint.solvers.solve import solve_rigid
+
+    sc = preset("table1_base")
+    for call in (lambda: solve(sc, payload=3.0), lambda: solve(sc, stiffness=(5e3, 5e3)),
+                 lambda: solve_rigid(sc, payload=3.0), lambda: boundary_states(sc, payload=3.0),
+                 lambda: param_vector(sc, payload=3.0), lambda: static_torque(sc, (0.0, 0.0), payload=3.0)):
+        with pytest.raises(TypeError):
+            call()

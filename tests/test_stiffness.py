@@ -9,6 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
+from flexjoint.status import ProgressEvent, Status
 from flexjoint.studies.stiffness import StiffnessStudy, stiffness_study, stiffness_values
 
 K_VALUES = (5000.0, 500.0)  # given unsorted on purpose
@@ -19,21 +20,25 @@ def study(preset):
     calls = []
     with ThreadPoolExecutor(max_workers=2) as ex:
         s = stiffness_study(preset("stiffness_study"), K_VALUES, executor=ex,
-                            progress=lambda done, total, point: calls.append((done, total, point)))
+                            progress=calls.append)
     return s, calls
 
 
 def test_study_with_an_executor_passed_in(study):
     s, calls = study
-    assert isinstance(s, StiffnessStudy) and not s.cancelled
+    assert isinstance(s, StiffnessStudy) and s.status is Status.CONVERGED and s.success, s.message
+    assert s.message.startswith("converged: 2 stiffness values, 2 with a converged maximum payload")
     assert [p.stiffness for p in s.points] == sorted(K_VALUES)
     np.testing.assert_array_equal(s.stiffness, sorted(K_VALUES))
-    assert all(p.success and p.solve_success for p in s.points), [p.message for p in s.points]
+    assert all(p.success and p.status is Status.CONVERGED and p.solve_status is Status.CONVERGED
+               for p in s.points), [p.message for p in s.points]
     assert np.isfinite(s.rigid_max_payload) and s.rigid_max_payload > 0
     assert s.payload == 2.0
-    # one progress call per point plus the rigid arm (k = inf), counting up to the total
-    assert [c[0] for c in calls] == [1, 2, 3] and {c[1] for c in calls} == {3}
-    assert sorted(c[2].stiffness for c in calls) == sorted(K_VALUES) + [float("inf")]
+    # one progress event per point plus the rigid arm (k = inf), counting up to the total
+    assert all(isinstance(e, ProgressEvent) for e in calls)
+    assert [e.done for e in calls] == [1, 2, 3] and {e.total for e in calls} == {3}
+    assert calls[-1].fraction == 1.0
+    assert sorted(e.record.stiffness for e in calls) == sorted(K_VALUES) + [float("inf")]
 
 
 def test_study_physics_is_sensible(study):
@@ -75,13 +80,13 @@ def test_study_table_has_one_row_per_point(study):
 
 def test_cancel_mid_study_returns_partial_results(preset):
     """One worker, four stiffness values; cancel once two results are in: the study returns those
-    (fewer points than asked for) with cancelled=True, and never runs all of them."""
+    (fewer points than asked for) with status CANCELLED, and never runs all of them."""
     stop = threading.Event()
     done = []
 
-    def progress(n, total, point):
-        done.append(point)
-        if n >= 2:
+    def progress(event):
+        done.append(event.record)
+        if event.done >= 2:
             stop.set()
 
     ks = (500.0, 1000.0, 2000.0, 5000.0)
@@ -90,10 +95,29 @@ def test_cancel_mid_study_returns_partial_results(preset):
         s = stiffness_study(preset("stiffness_study"), ks, executor=ex, progress=progress, cancel=stop)
     finally:
         ex.shutdown(wait=True, cancel_futures=True)
-    assert s.cancelled
+    assert s.status is Status.CANCELLED and not s.success
+    assert s.message.startswith("stopped by the user: "), s.message
+    assert f"{len(s.points)} stiffness values" in s.message
     assert len(done) == 2
     assert len(s.points) < len(ks)
     assert [p.stiffness for p in s.points] == sorted(p.stiffness for p in s.points)
+
+
+def test_time_budget_is_for_the_whole_study(preset):
+    """``time_budget`` is wall-clock seconds for the whole study (not per solve): with one worker
+    and four stiffness values the study returns the finished points with status BUDGET soon after
+    the budget, instead of running every point."""
+    ks = (500.0, 1000.0, 2000.0, 5000.0)
+    ex = ThreadPoolExecutor(max_workers=1)
+    try:
+        s = stiffness_study(preset("stiffness_study"), ks, executor=ex, time_budget=1.0)
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+    assert s.status is Status.BUDGET and not s.success, s.message
+    assert s.message.startswith("stopped: the time budget ran out: "), s.message
+    assert f"{len(s.points)} stiffness values" in s.message
+    assert len(s.points) < len(ks)
+    assert s.wall_time < 5.0
 
 
 @pytest.mark.parametrize("bad", [[], [0.0], [-5.0], [float("nan")]])
