@@ -141,7 +141,7 @@ if job is not None:
     history = figures.chart_specs(f"history|{job.key}", lambda: {"history": charts.search_history(
         result, {f"{k} (paper)": v for k, v in PAPER.items()})})
     figures.show_chart(history["history"], "payload_search", "fig.search")
-    figures.download("CSV: search steps", lambda: export.records_csv(result.history),
+    figures.download("CSV: search steps", lambda: export.table_csv(result.table()),
                 f"payload_search_{result.method}.csv", "text/csv", key="csv.search")
 
     st.header("Trajectories at the maximum (Figs. 9–11)")

@@ -2,12 +2,15 @@
 paper's 11.3 / 11.1 kg, trajectories at the maximum for both weightings, and Stop."""
 from __future__ import annotations
 
+import pytest
+
 from flexjoint.files.presets import load_preset
 from app_helpers import TIMEOUT, button, charts, has_metric, open_page, run_until, texts
 
 CASE = "case42a_max_payload_least_effort"
 
 
+@pytest.mark.slow
 def test_robust_search_and_both_weightings_at_the_maximum():
     at = open_page("max_payload", load_preset(CASE))
     at.radio(key="fj.payload.method").set_value("robust").run()

@@ -88,6 +88,7 @@ def artifact(name: str) -> Path:
     return folder / name
 
 
+@pytest.mark.slow
 def test_every_page_opens_under_the_router(server, page):
     for path, title in PAGES:
         page.goto(f"{server}/{path}")
@@ -99,6 +100,7 @@ def test_every_page_opens_under_the_router(server, page):
         page.screenshot(path=str(artifact(f"browser_{path or 'home'}.png")))
 
 
+@pytest.mark.slow
 def test_single_solve_draws_charts_and_downloads_csv(server, page):
     page.goto(f"{server}/single_solve")
     page.wait_for_selector("h1:has-text('Single solve')", timeout=60_000)

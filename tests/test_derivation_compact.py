@@ -103,6 +103,7 @@ def test_compact_costates_are_short_and_show_what_eq33_leaves_out(derivation):
     assert cf.omitted[0].has(p["g"]) and cf.omitted[4].has(p["g"])  # with gravity: ∂G/∂x
 
 
+@pytest.mark.slow
 def test_rows_show_the_compact_form_and_keep_the_expanded_one(derivation):
     from flexjoint.model.derivation import tex_rows
 

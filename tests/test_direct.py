@@ -176,6 +176,7 @@ def test_weights_do_not_change_the_maximum_payload():
     assert b.payload == pytest.approx(a.payload, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_infeasible_even_with_no_payload():
     r = solved(CASE42A, fields={"tf": 0.2})
     assert not r.success

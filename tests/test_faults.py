@@ -166,7 +166,7 @@ def test_a_kill_mid_save_leaves_the_old_file_and_no_listed_temp(user_dir, preset
 # runaway command-line jobs
 # ----------------------------------------------------------------------------------------------
 def test_cli_time_budget_stops_with_status_budget(capsys):
-    code = cli.main(["solve", "--time-budget", "0.05"])
+    code = cli.main(["solve", "--time-budget", "0.002"])
     out, err = capsys.readouterr()
     assert code == 1
     assert "time budget ran out after" in out and "status: budget" in out

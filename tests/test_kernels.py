@@ -126,6 +126,7 @@ def test_gravity_and_payload_derivative_kernels(compiled, derivation, label):
     _close(K.dfdp(Y, u, p)[0], _ref(list(dfdp), psub, syms, vals))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("label", ["flex", "rigid"])
 @pytest.mark.parametrize("kind", ["constant", "speed"])
 def test_maxload_kernels_equal_sympy(compiled, derivation, label, kind):

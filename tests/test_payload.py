@@ -154,6 +154,7 @@ def test_stiff_joint_maximum_is_within_half_a_percent_of_the_rigid_arm(robust):
     assert abs(flex.payload - rigid.payload) <= 5e-3 * rigid.payload
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["paper", "robust", "direct"])
 @pytest.mark.parametrize("bounds", ["constant", "speed"])
 def test_infeasible_at_zero_payload(preset, bounds, method):
@@ -169,6 +170,7 @@ def test_infeasible_at_zero_payload(preset, bounds, method):
     assert ("speed–torque line" if bounds == "speed" else "constant ±τs") in r.message
 
 
+@pytest.mark.slow
 def test_robust_speed_bounds_with_torque_limits_too_low_is_infeasible_at_zero(preset):
     """The other way to be infeasible: τs = 10 N·m with the speed–torque line at tf = 1 s."""
     r = max_payload(preset(CASE_A, tau_s=(10.0, 10.0), bounds="speed"), method="robust", time_budget=120)
@@ -214,8 +216,8 @@ def test_paper_method_restarts_from_zero_when_the_start_payload_fails(preset, fa
     fake_physics(limit=2.5, verdict="feasible")
     r = max_payload(preset(CASE_A, search_start=5.0, search_step=1.0, search_accuracy=0.1), method="paper")
     assert r.success and r.status is Status.CONVERGED and 2.4 < r.payload <= 2.5
-    assert r.message.startswith("converged: the solver did not converge at the start payload 5 kg, so the search "
-                                "restarted from 0 kg"), r.message
+    assert r.message.startswith("converged: after a restart from 0 kg (the solver did not converge at the start "
+                                "payload 5 kg), the step fell below e"), r.message
     assert [h.index for h in r.history] == list(range(len(r.history)))
     assert r.history[0].payload == 5.0 and r.history[1].payload == 0.0
 

@@ -666,16 +666,17 @@ def paper_trials(start: float, step: float, accuracy: float, limit: float) -> in
     return climb + max(math.ceil(math.log2(max(step / accuracy, 1.0))), 0) + 1
 
 
-def _check_paper_steps(scenario, time_budget) -> None:
+def _check_paper_steps(scenario, time_budget, cancel) -> None:
     """Refuse a ``search.step`` so small that the search would need more than PAPER_MAX_TRIALS trials.
 
     The climb's length needs the maximum: when even the scenario's largest payload is in reach of the
-    cap nothing is computed; otherwise the robust search (under a second) estimates it.
+    cap nothing is computed; otherwise the robust search (0.3–0.6 s on case 4-2, at most 10 s, and
+    stopped by the same ``cancel``) estimates it.
     """
     start, step, acc = float(scenario.search_start), float(scenario.search_step), float(scenario.search_accuracy)
     if paper_trials(start, step, acc, 1000.0) <= PAPER_MAX_TRIALS:
         return
-    r = robust_max_payload(scenario, time_budget=None if time_budget is None else min(30.0, time_budget))
+    r = robust_max_payload(scenario, cancel=cancel, time_budget=10.0 if time_budget is None else min(10.0, time_budget))
     if not r.success:
         return  # no estimate: the search runs, within its time budget and trial cap
     limit = float(r.details["upper_bound"])
@@ -694,7 +695,7 @@ def _check_paper_steps(scenario, time_budget) -> None:
 
 def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_nodes=None):
     check_mesh_memory(scenario, max_nodes)
-    _check_paper_steps(scenario, time_budget)
+    _check_paper_steps(scenario, time_budget, cancel)
     t_start = time.perf_counter()
     deadline = None if time_budget is None else t_start + float(time_budget)
     state = {"guess": None, "best": None}
@@ -734,8 +735,8 @@ def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_no
         # Fig. 3 starts where the user said; a failure there says nothing about lighter payloads
         best, status, detail, more = search(0.0, offset=len(history))
         history += more
-        detail = (f"the solver did not converge at the start payload {start:g} kg, so the search restarted "
-                  f"from 0 kg; {detail}")
+        detail = (f"after a restart from 0 kg (the solver did not converge at the start payload {start:g} kg), "
+                  f"{detail}")
     if out_of_time() and not _cancelled(cancel):
         status = Status.BUDGET
         detail = f"{time.perf_counter() - t_start:.1f} s spent; {detail}"
