@@ -170,7 +170,7 @@ def rerun_times(repeat: int) -> dict[str, list[float]]:
     for path in PAGES:
         at = AppTest.from_file(str(ROOT / "app.py"), default_timeout=180)
         if path:
-            at.switch_page(f"pages/{path}.py")
+            at.switch_page(f"app_pages/{path}.py")
         at.run()
         if path == "single_solve":
             [b for b in at.button if b.label == "Solve"][0].click()

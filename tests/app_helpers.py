@@ -12,7 +12,7 @@ TIMEOUT = 180
 
 
 def open_page(page: str | None = None, scenario=None) -> AppTest:
-    """The app run once, on ``pages/<page>.py`` (or Home), with an optional session scenario."""
+    """The app run once, on ``app_pages/<page>.py`` (or Home), with an optional session scenario."""
     at = AppTest.from_file(APP, default_timeout=TIMEOUT)
     if scenario is not None:
         at.session_state["fj.scenario"] = scenario
@@ -22,7 +22,7 @@ def open_page(page: str | None = None, scenario=None) -> AppTest:
         at.session_state["fj.flash"] = []
         at.session_state["fj.preset_picker"] = scenario.name
     if page is not None:
-        at.switch_page(f"pages/{page}.py")
+        at.switch_page(f"app_pages/{page}.py")
     at.run()
     assert not at.exception, [e.value for e in at.exception]
     return at

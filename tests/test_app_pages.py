@@ -37,7 +37,7 @@ def test_picking_a_preset_changes_the_scenario_on_every_page():
     at = open_page("single_solve")
     at.sidebar.selectbox[0].select("case42a_max_payload_least_effort").run()
     assert "5000, 5000 N·m/rad" in texts(at.sidebar.markdown)
-    at.switch_page("pages/max_payload.py").run()
+    at.switch_page("app_pages/max_payload.py").run()
     assert "stiffness 5000, 5000 N·m/rad" in texts(at.markdown)
     assert at.sidebar.selectbox[0].value == "case42a_max_payload_least_effort"
 

@@ -136,7 +136,7 @@ def test_progress_events_travel_as_plain_data_and_come_back_equal():
 
 
 def test_spawn_guard_keeps_workers_from_running_the_app(monkeypatch):
-    """The folders given as ``guard_dirs`` (the app passes its own and ``pages/``) are never a
+    """The folders given as ``guard_dirs`` (the app passes its own and ``app_pages/``) are never a
     worker's ``__main__``, even as ``sys.argv[0]``; other scripts only if they are argv[0]."""
     from multiprocessing import spawn
 
@@ -185,7 +185,7 @@ def test_the_runner_knows_no_app_paths_but_those_it_is_given(monkeypatch):
 
 
 def test_the_app_guards_its_router_and_pages():
-    """The app's runner (``job_widgets.runner``) guards the folder of app.py and pages/."""
+    """The app's runner (``job_widgets.runner``) guards the folder of app.py and app_pages/."""
     from flexjoint.app import APP_ROOT, PAGES_DIR, job_widgets
 
     assert (APP_ROOT / "app.py").is_file() and (PAGES_DIR / "home.py").is_file()

@@ -1,6 +1,6 @@
 """The layers of the package, read from the syntax tree of every source file.
 
-* only the app imports Streamlit: ``flexjoint/app/``, ``pages/`` and ``app.py``;
+* only the app imports Streamlit: ``flexjoint/app/``, ``app_pages/`` and ``app.py``;
 * dependencies point one way (STYLE.md, "Nothing below imports from above")::
 
       model → solvers → studies → files → app, cli
@@ -9,7 +9,7 @@
   from studies, files, app or cli, and so on;
 * ``flexjoint/status.py`` (the status vocabulary every layer shares) imports only the standard
   library;
-* nothing outside ``flexjoint/app`` and ``pages/`` (and ``app.py``) imports ``flexjoint.app``.
+* nothing outside ``flexjoint/app`` and ``app_pages/`` (and ``app.py``) imports ``flexjoint.app``.
 
 Every import counts, also one inside a function (a lazy import is still a dependency).  The
 checks are tested on made-up sources first, so that a check that cannot fail is caught.
@@ -24,12 +24,12 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCES = sorted([*(ROOT / "flexjoint").rglob("*.py"), ROOT / "app.py",
-                  *(ROOT / "pages").glob("*.py")])
+                  *(ROOT / "app_pages").glob("*.py")])
 
 #: Package layers from the bottom up; a layer may import only from the layers before it.
 LAYERS = ("model", "solvers", "studies", "files", "app", "cli")
 #: Where Streamlit may be imported (paths relative to the repository, as posix prefixes).
-STREAMLIT_ALLOWED = ("flexjoint/app/", "pages/", "app.py")
+STREAMLIT_ALLOWED = ("flexjoint/app/", "app_pages/", "app.py")
 
 
 def rel(path: Path) -> str:
@@ -99,7 +99,7 @@ def upward_imports(path: str, source: str) -> list[tuple[str, str]]:
     """(message, imported layer) of every import of a layer above the file's own layer, and of
     ``flexjoint.app`` outside the app."""
     own = layer_of_file(path)
-    in_app = path.startswith(("flexjoint/app/", "pages/")) or path == "app.py"
+    in_app = path.startswith(("flexjoint/app/", "app_pages/")) or path == "app.py"
     bad = []
     for line, name in imported_modules(source, module_name(path)):
         layer = layer_of_module(name)
@@ -133,7 +133,7 @@ def test_streamlit_check_catches_an_import(path, source):
 
 @pytest.mark.parametrize("path, source", [
     ("flexjoint/app/state.py", "import streamlit as st"),
-    ("pages/home.py", "import streamlit as st"),
+    ("app_pages/home.py", "import streamlit as st"),
     ("app.py", "from streamlit import navigation"),
     ("flexjoint/model/scenario.py", "import streamlit_like_name\nx = 'import streamlit'"),
 ])
@@ -166,7 +166,7 @@ def test_layer_check_catches_an_upward_import(path, source, layer):
     ("flexjoint/files/charts.py", "from flexjoint.studies.stiffness import StiffnessStudy"),
     ("flexjoint/cli.py", "from flexjoint.files.presets import load_preset\nfrom flexjoint.studies import payload"),
     ("flexjoint/app/editors.py", "from flexjoint.app import state\nfrom flexjoint.files import export"),
-    ("pages/home.py", "from flexjoint.app import router"),
+    ("app_pages/home.py", "from flexjoint.app import router"),
     ("app.py", "from flexjoint.app import router"),
 ])
 def test_layer_check_allows_downward_imports(path, source):
@@ -185,7 +185,7 @@ def test_sources_are_found():
     names = {rel(p) for p in SOURCES}
     assert {"app.py", "flexjoint/status.py", "flexjoint/cli.py", "flexjoint/model/scenario.py",
             "flexjoint/solvers/solve.py", "flexjoint/studies/payload.py",
-            "flexjoint/files/presets.py", "flexjoint/app/router.py", "pages/home.py"} <= names
+            "flexjoint/files/presets.py", "flexjoint/app/router.py", "app_pages/home.py"} <= names
 
 
 def test_only_the_app_imports_streamlit():

@@ -21,9 +21,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SOURCES = sorted([*(ROOT / "flexjoint").rglob("*.py"), ROOT / "app.py", *(ROOT / "pages").glob("*.py")])
+SOURCES = sorted([*(ROOT / "flexjoint").rglob("*.py"), ROOT / "app.py", *(ROOT / "app_pages").glob("*.py")])
 #: What the app shows: the router and the pages, the app package, and the charts and files.
-APP_SOURCES = [p for p in SOURCES if p.name == "app.py" or p.parent.name in ("pages", "app")
+APP_SOURCES = [p for p in SOURCES if p.name == "app.py" or p.parent.name in ("app_pages", "app")
                or p.relative_to(ROOT).as_posix() in ("flexjoint/files/charts.py",
                                                     "flexjoint/files/export.py")]
 KERNELS = ROOT / "flexjoint" / "model" / "kernels.py"
@@ -153,9 +153,9 @@ def test_sources_are_found():
     names = {rel(p) for p in SOURCES}
     assert {"app.py", "flexjoint/app/editors.py", "flexjoint/app/router.py",
             "flexjoint/files/presets.py", "flexjoint/model/kernels.py",
-            "pages/single_solve.py"} <= names
+            "app_pages/single_solve.py"} <= names
     assert {"flexjoint/app/editors.py", "flexjoint/app/figures.py", "flexjoint/app/text.py",
-            "flexjoint/files/charts.py", "pages/single_solve.py"} <= {rel(p) for p in APP_SOURCES}
+            "flexjoint/files/charts.py", "app_pages/single_solve.py"} <= {rel(p) for p in APP_SOURCES}
 
 
 @pytest.mark.parametrize("snippet", [

@@ -13,17 +13,19 @@ from typing import Any
 import streamlit as st
 
 from flexjoint.app import state
+from flexjoint.app.guard import guarded
 from flexjoint.app.figures import download
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import flash, scenario, set_scenario, show_flash
 from flexjoint.app.text import md, show_error
 from flexjoint.files import export
-from flexjoint.files.presets import PresetExistsError, save_preset, scenario_from_toml_bytes
+from flexjoint.files.presets import (MAX_PRESET_BYTES, PresetExistsError, save_preset,
+                                     scenario_from_toml_bytes)
 from flexjoint.model.scenario import (FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError,
                                       weighting_of, with_weighting)
 
 __all__ = ["field_inputs", "endpoint_inputs", "quick_editor", "weighting_buttons",
-           "apply_upload", "scenario_panel", "PANEL_TOOLS"]
+           "apply_upload", "upload_too_large", "scenario_panel", "PANEL_TOOLS"]
 
 #: Scenario attribute of each dotted key (``"arm.k"`` -> ``"k"``).
 _ATTR_OF_KEY = {key: attr for attr, key in FIELD_KEYS.items()}
@@ -290,8 +292,25 @@ def _on_reset() -> None:
         flash("info", f"Back to the saved values of preset **{md(name)}**.")
 
 
+def upload_too_large(size: int) -> str | None:
+    """The app's message for an upload of ``size`` bytes over the preset limit, else None.
+
+    The limit is the parser's (:data:`~flexjoint.files.presets.MAX_PRESET_BYTES`, 1 MiB =
+    1,048,576 bytes); Streamlit's own upload limit is set above it (``server.maxUploadSize``,
+    in units of 10^6 bytes), so that this check, with its words, decides.
+    """
+    if size <= MAX_PRESET_BYTES:
+        return None
+    return (f"Upload refused (nothing changed): the file is {size:,} bytes; a preset file may be "
+            f"at most {MAX_PRESET_BYTES:,} bytes (1 MiB).")
+
+
 def apply_upload(data: bytes) -> bool:
     """Replace the scenario by an uploaded preset file; show why it is refused otherwise."""
+    too_large = upload_too_large(len(data))
+    if too_large:
+        flash("error", md(too_large))
+        return False
     try:
         sc = scenario_from_toml_bytes(data)
     except ScenarioError as exc:
@@ -305,11 +324,13 @@ def apply_upload(data: bytes) -> bool:
 PANEL_TOOLS = ("Edit every field", "Save, reset, download", "Upload a preset file")
 
 
+@guarded("scenario panel")
 def scenario_panel(expanded: bool = False) -> None:
     """Expander on every page: edit any field, save / reset / download, upload a preset.
 
     Only the chosen tool is drawn (none until one is picked), so the panel costs a page
-    almost nothing until it is used.
+    almost nothing until it is used.  Guarded: an unexpected error shows a message in the
+    panel's place and the page goes on.
     """
     sc = scenario()
     with st.expander("Scenario and presets: edit every field, save, download, upload",

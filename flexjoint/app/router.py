@@ -1,24 +1,37 @@
 """The app's router: the page list, ``st.navigation`` and what every page view does first.
 
 ``app.py`` calls :func:`run_router`; every page starts with :func:`require_router`.
+
+The page scripts live in ``app_pages/``, not ``pages/``: Streamlit treats a ``pages/`` folder
+next to the main script as an old-style multipage app (``PagesManager`` decides this once per
+process, from that folder's existence, until ``st.navigation`` first runs).  On a fresh server
+the first sessions raced that switch, and those that lost got Streamlit's own page list, the
+page alone, without the router's sidebar or the wide layout.  With no ``pages/`` folder every
+run, from the first request on, goes through ``app.py`` and ``st.navigation`` below.
 """
 from __future__ import annotations
 
+import threading
+
 import streamlit as st
 
-from flexjoint.app import APP_ROOT, derivation_cache, job_widgets, state
+from flexjoint.app import APP_ROOT, derivation_cache, guard, job_widgets, link, state
 from flexjoint.app.sidebar import sidebar
 
 __all__ = ["PAGES", "run_router", "require_router", "warm_up"]
 
 #: The pages: script (relative to :data:`~flexjoint.app.APP_ROOT`), title, URL path (None: home).
+#: The scripts are in ``app_pages/``; a ``pages/`` folder must not exist (see the module's text).
 PAGES = (
-    ("pages/home.py", "Home", None),
-    ("pages/derivation.py", "Model derivation", "derivation"),
-    ("pages/single_solve.py", "Single solve", "single_solve"),
-    ("pages/max_payload.py", "Maximum payload", "max_payload"),
-    ("pages/stiffness.py", "Stiffness study", "stiffness"),
+    ("app_pages/home.py", "Home", None),
+    ("app_pages/derivation.py", "Model derivation", "derivation"),
+    ("app_pages/single_solve.py", "Single solve", "single_solve"),
+    ("app_pages/max_payload.py", "Maximum payload", "max_payload"),
+    ("app_pages/stiffness.py", "Stiffness study", "stiffness"),
 )
+
+#: Set while :func:`run_router` runs a page in this thread (Streamlit runs a script in one thread).
+_routing = threading.local()
 
 
 def warm_up() -> None:
@@ -29,31 +42,40 @@ def warm_up() -> None:
 
 
 def run_router() -> None:
-    """The app: page config, ``st.navigation`` over :data:`PAGES`, shared sidebar, the page."""
+    """The app: page config, ``st.navigation`` over :data:`PAGES`, shared sidebar, the page.
+
+    The sidebar is guarded (:mod:`~flexjoint.app.guard`): an unexpected error there shows a
+    message in its place and the page still runs.  The session's scenario is restored from the
+    page's link when the session is new, and written back to it on every run
+    (:mod:`~flexjoint.app.link`), also when the page stops early.
+    """
     st.set_page_config(page_title="Flexjoint — flexible-joint arm", page_icon="🦾", layout="wide",
                        initial_sidebar_state="expanded")
     pages = [st.Page(str(APP_ROOT / path), title=title, default=url is None,
                      **({"url_path": url} if url else {})) for path, title, url in PAGES]
     page = st.navigation(pages, position="sidebar")
     state.init()
+    guard.guarded_call("link of this page", link.restore)
     warm_up()
-    sidebar()
+    with st.sidebar:
+        guard.guarded_call("sidebar", sidebar)
     state.show_flash()
-    page.run()
+    _routing.active = True
+    try:
+        page.run()
+    finally:
+        _routing.active = False
+        guard.guarded_call("link of this page", link.sync)
 
 
 def require_router() -> None:
-    """Make sure a page runs under ``app.py``'s router (first line of every page).
+    """First line of every page: the page runs under ``app.py``'s router, or says how to start it.
 
-    Streamlit treats an app with a ``pages/`` folder as an old-style multipage app until
-    ``st.navigation`` has run once in the process: a fresh server's first visitor of a page
-    URL would get that page alone, without the router's sidebar and shared scenario.  In
-    that case this runs ``app.py`` in its place (which switches the process to
-    ``st.navigation`` and runs the page under it) and stops the bare run.
+    Under ``streamlit run app.py`` every page runs inside :func:`run_router`.  A page script
+    started on its own (``streamlit run app_pages/home.py``) would miss the shared sidebar and
+    scenario: it shows how to start the app and stops.
     """
-    from streamlit.runtime.pages_manager import PagesManager
-    if not PagesManager.uses_pages_directory:
+    if getattr(_routing, "active", False):
         return
-    PagesManager.uses_pages_directory = False
-    run_router()
+    st.error("This page is part of the Flexjoint app: start it with `streamlit run app.py`.")
     st.stop()

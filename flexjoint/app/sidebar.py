@@ -1,4 +1,8 @@
-"""The sidebar of every page: the preset picker and the current scenario's key values."""
+"""The sidebar of every page: the preset picker, the preset files that cannot be read, and the
+current scenario's key values.
+
+The router draws it inside ``st.sidebar`` under a guard (:mod:`flexjoint.app.guard`).
+"""
 from __future__ import annotations
 
 import math
@@ -10,10 +14,10 @@ import streamlit as st
 from flexjoint.app import state
 from flexjoint.app.state import KEY
 from flexjoint.app.text import md
-from flexjoint.files.presets import list_presets
+from flexjoint.files.presets import list_presets, preset_problems
 from flexjoint.model.scenario import Scenario, weighting_of
 
-__all__ = ["sidebar", "key_values"]
+__all__ = ["sidebar", "key_values", "unreadable_presets"]
 
 
 def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
@@ -62,8 +66,29 @@ def key_values(sc: Scenario) -> list[tuple[str, str]]:
     ]
 
 
+def _on_pick_guarded() -> None:
+    try:
+        _on_pick()
+    except Exception as exc:  # noqa: BLE001 - a callback error would take the whole page down
+        state.flash("error", f"The preset could not be loaded ({md(type(exc).__name__)}).")
+
+
+def unreadable_presets() -> None:
+    """The user preset files that cannot be read, one plain-text line each (never selectable)."""
+    try:
+        problems = preset_problems()
+    except Exception:  # noqa: BLE001 - the listing never raises; this is belt and braces
+        problems = []
+    if not problems:
+        return
+    lines = "  \n".join(f"{md(name)} — {md(reason)}" for name, reason in problems[:50])
+    more = f"  \n… and {len(problems) - 50} more" if len(problems) > 50 else ""
+    st.caption(f"Preset files in your folder that cannot be used:  \n{lines}{more}")
+
+
 def sidebar() -> None:
-    """Preset picker and the current scenario's key values (every page)."""
+    """Preset picker and the current scenario's key values (every page), drawn in the current
+    container (the router puts it in ``st.sidebar``)."""
     state.init()
     ss = st.session_state
     rows = list_presets()
@@ -75,16 +100,16 @@ def sidebar() -> None:
         titles[current] = f"{current} (not on disk)"
     if ss.get(KEY + "preset_picker") not in names:
         ss[KEY + "preset_picker"] = current if current in names else names[0]
-    with st.sidebar:
-        st.selectbox("Preset", names, key=KEY + "preset_picker",
-                     format_func=lambda n: titles.get(n, n),
-                     on_change=_on_pick,
-                     help="Shipped presets are the paper's cases; yours are saved in your presets "
-                          "folder. Edit and save in the 'Scenario and presets' panel of any page.")
-        sc = state.scenario()
-        status = "edited, not saved" if ss.get(KEY + "edited") else "as saved"
-        st.markdown(f"**Current scenario** ({status})  \n{md(sc.title)}")
-        lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
-        st.markdown(lines)
-        st.caption("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
-                   "Angles in degrees on screen, radians in CSV files.")
+    st.selectbox("Preset", names, key=KEY + "preset_picker",
+                 format_func=lambda n: titles.get(n, n),
+                 on_change=_on_pick_guarded,
+                 help="Shipped presets are the paper's cases; yours are saved in your presets "
+                      "folder. Edit and save in the 'Scenario and presets' panel of any page.")
+    unreadable_presets()
+    sc = state.scenario()
+    status = "edited, not saved" if ss.get(KEY + "edited") else "as saved"
+    st.markdown(f"**Current scenario** ({status})  \n{md(sc.title)}")
+    lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
+    st.markdown(lines)
+    st.caption("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
+               "Angles in degrees on screen, radians in CSV files.")
