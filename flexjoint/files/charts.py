@@ -547,3 +547,135 @@ def vibration_vs_stiffness(study: Any) -> alt.Chart:
     return _study_log_line(data, data, "vibration_rms", "RMS vibration", None, alt.Title(
         title, subtitle=[f"{at}RMS over time of x5, x7 (rad)",
                          "and of their rates x6, x8 (rad/s) together"]))
+
+
+# ------------------------------------------------------------------ sweeps and the workspace map
+# (flexjoint.studies.sweep, flexjoint.studies.workspace)
+_SWEEP_LABELS = {
+    "max_payload": "maximum payload mp (kg)",
+    "direct_max_payload": "maximum payload, direct method (kg)",
+    "cost": "total cost J",
+    "peak_deflection": "peak deflection max(|x5|, |x7|) (rad)",
+    "vibration_rms": "RMS vibration of x5..x8",
+    "peak_torque": "peak motor torque max |u| (N·m)",
+}
+
+
+def _sweep_frame(result: Any, column: str) -> pd.DataFrame:
+    rows = []
+    for p in result.points:
+        row = {key: float(v) for key, v in zip(result.keys, p.values)}
+        row.update(value=float(getattr(p, column)), status=p.state, message=p.message)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _axis_scale(values: Any) -> alt.Scale:
+    """Log scale for a grid that is log-spaced (positive, constant ratio), else linear."""
+    v = np.sort(np.asarray(values, float))
+    if v.size >= 3 and v[0] > 0 and np.allclose(np.diff(np.log(v)), np.log(v[1] / v[0]), rtol=1e-6) \
+            and not np.allclose(np.diff(v), v[1] - v[0], rtol=1e-6):
+        return alt.Scale(type="log")
+    return alt.Scale(zero=False)
+
+
+def sweep_line(result: Any, column: str | None = None) -> alt.Chart:
+    """A 1-D sweep: ``column`` (default the sweep's metric) against the swept key; points that did not
+    converge are left out (they are in the table)."""
+    column = column or result.column
+    key = result.keys[0]
+    title = f"{_SWEEP_LABELS.get(column, column)} against {key}"
+    data = _sweep_frame(result, column)
+    data = data[np.isfinite(data["value"])] if not data.empty else data
+    if data.empty:
+        return _empty(title)
+    field = key.replace(".", "_").replace("[", "_").replace("]", "")
+    data = data.rename(columns={key: field})
+    chart = (alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=80, filled=True, color=CASE_COLORS[0]),
+                                       strokeWidth=2.5, color=CASE_COLORS[0])
+             .encode(x=alt.X(f"{field}:Q", title=key, scale=_axis_scale(result.axes[0])),
+                     y=alt.Y("value:Q", title=_SWEEP_LABELS.get(column, column), scale=alt.Scale(zero=False)),
+                     tooltip=[alt.Tooltip(f"{field}:Q", title=key, format=".4g"),
+                              alt.Tooltip("value:Q", title=column, format=".4f"), "status:N", "message:N"])
+             .properties(title=alt.Title(title, subtitle="points: converged grid points"),
+                         width="container", height=_HEIGHT))
+    return style(chart)
+
+
+def sweep_heatmap(result: Any, column: str | None = None) -> alt.Chart:
+    """A 2-D sweep: ``column`` over the grid of the two keys, one cell per point (grey: no answer)."""
+    column = column or result.column
+    k1, k2 = result.keys
+    title = f"{_SWEEP_LABELS.get(column, column)} over {k1} × {k2}"
+    data = _sweep_frame(result, column)
+    if data.empty:
+        return _empty(title)
+    f1, f2 = (k.replace(".", "_").replace("[", "_").replace("]", "") for k in (k1, k2))
+    data = data.rename(columns={k1: f1, k2: f2})
+    data[f1 + "_label"] = [f"{v:.4g}" for v in data[f1]]
+    data[f2 + "_label"] = [f"{v:.4g}" for v in data[f2]]
+    order1 = [f"{v:.4g}" for v in result.axes[0]]
+    order2 = [f"{v:.4g}" for v in result.axes[1]][::-1]
+    base = alt.Chart(data).encode(x=alt.X(f"{f1}_label:O", title=k1, sort=order1),
+                                  y=alt.Y(f"{f2}_label:O", title=k2, sort=order2))
+    ok = data[np.isfinite(data["value"])]
+    bad = data[~np.isfinite(data["value"])]
+    layers = [base.mark_rect().encode(
+        color=alt.Color("value:Q", title=_SWEEP_LABELS.get(column, column), scale=alt.Scale(scheme="viridis")),
+        tooltip=[alt.Tooltip(f"{f1}:Q", title=k1, format=".4g"), alt.Tooltip(f"{f2}:Q", title=k2, format=".4g"),
+                 alt.Tooltip("value:Q", title=column, format=".4f"), "status:N"]).transform_filter(
+        "isFinite(datum.value)")]
+    if not bad.empty:
+        layers.append(base.mark_rect(color="#cccccc").encode(tooltip=["status:N", "message:N"])
+                      .transform_filter("!isFinite(datum.value)"))
+    del ok
+    chart = alt.layer(*layers, title=alt.Title(title, subtitle="grey: no converged answer")).properties(
+        width="container", height=_HEIGHT + 40)
+    return style(chart)
+
+
+def workspace_map(result: Any, size: int = 460) -> alt.Chart:
+    """The load-capacity map: the maximum payload from the start pose to each end point (colour), drawn
+    over the workspace at equal x/y scale with the arm in its start pose; unreachable points as grey
+    crosses, points without a converged answer as open squares."""
+    title = "Maximum payload from the start pose to each end point"
+    sc = result.scenario
+    L = tuple(sc.L[:2])
+    reach = float(L[0] + L[1])
+    data = _sweep_frame(result, "max_payload")
+    if data.empty:
+        return _empty(title)
+    x, y = _workspace_axes(reach)
+    grid = int(result.details.get("grid", len(result.axes[0])))
+    cell = max(20.0, (size / (grid + 1)) ** 2 * 0.8)
+    ok = data[np.isfinite(data["value"]) & (data["status"] == "converged")]
+    not_ok = data[(data["status"] != "converged") & (data["status"] != "unreachable")]
+    unreachable = data[data["status"] == "unreachable"]
+    layers = [_reach_circle(reach)]
+    if not unreachable.empty:
+        layers.append(alt.Chart(unreachable).mark_point(shape="cross", color="#c8c8c8", size=cell * 0.25,
+                                                        filled=True)
+                      .encode(x=x, y=y, tooltip=["status:N", alt.Tooltip("x:Q", format=".3f"),
+                                                 alt.Tooltip("y:Q", format=".3f")]))
+    if not ok.empty:
+        layers.append(alt.Chart(ok).mark_square(size=cell, opacity=0.95).encode(
+            x=x, y=y, color=alt.Color("value:Q", title="max payload (kg)", scale=alt.Scale(scheme="viridis")),
+            tooltip=[alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f"),
+                     alt.Tooltip("value:Q", title="max payload (kg)", format=".3f")]))
+    if not not_ok.empty:
+        layers.append(alt.Chart(not_ok).mark_square(size=cell, filled=False, color="#c0392b", strokeWidth=1.5)
+                      .encode(x=x, y=y, tooltip=["status:N", "message:N"]))
+    th1, th3 = sc.start_joints()
+    from flexjoint.model.kinematics import forward_kinematics
+    elbow, tip = forward_kinematics(th1, th3, L)
+    arm = pd.DataFrame({"x": [0.0, float(elbow[0]), float(tip[0])], "y": [0.0, float(elbow[1]), float(tip[1])],
+                        "order": [0, 1, 2]})
+    layers.append(alt.Chart(arm).mark_line(color="#222222", strokeWidth=5,
+                                           point=alt.OverlayMarkDef(color="#222222", size=90, filled=True))
+                  .encode(x=x, y=y, order="order:Q"))
+    subtitle = [f"the arm in its start pose (black); end poses by inverse kinematics, elbow "
+                f"{result.details.get('elbow', '')}; tf = {sc.tf:g} s",
+                "grey crosses: unreachable; red squares: no converged answer"]
+    chart = (alt.layer(*layers, title=alt.Title(title, subtitle=subtitle))
+             .properties(width=size, height=size))
+    return style(chart)

@@ -10,7 +10,8 @@ arm. Two curves over a log-spaced range of joint stiffness ``k`` (both joints al
   (:func:`flexjoint.solvers.solve.solve`, the scenario's weights).
 
 Independent stiffness values run in parallel through a :class:`concurrent.futures.Executor` passed in
-(a process pool by default); any executor with ``submit`` returning futures — e.g. Dask's
+(a process pool by default), driven by the sweep machinery (:func:`flexjoint.studies.sweep.run_tasks`:
+a point whose worker died is submitted again); any executor with ``submit`` returning futures — e.g. Dask's
 ``distributed.Client.get_executor()`` — plugs in unchanged. Progress is reported after every point
 (``progress(ProgressEvent)``, :mod:`flexjoint.status`) and the study can be cancelled between points;
 ``time_budget`` is for the whole study. A stopped study returns the points finished so far.
@@ -18,14 +19,15 @@ Independent stiffness values run in parallel through a :class:`concurrent.future
 from __future__ import annotations
 
 import time
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from flexjoint.solvers.solve import solve
 from flexjoint.status import ProgressEvent, Status, message
-from flexjoint.studies.payload import _cancelled, robust_max_payload
+from flexjoint.studies.payload import robust_max_payload
+from flexjoint.studies.sweep import run_tasks
 
 __all__ = ["StiffnessPoint", "StiffnessStudy", "stiffness_study", "stiffness_values", "study_point"]
 
@@ -166,49 +168,39 @@ def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None
     t0 = time.perf_counter()
     deadline = None if time_budget is None else t0 + float(time_budget)
     k = stiffness_values(scenario, k_values)
+    points: list[StiffnessPoint] = []
+    found = {"rigid": None, "done": 0}
+    total = len(k) + 1
+    # the sweep machinery's driver: a dead worker's point is submitted again, the rest as before
+    tasks = {None: (_rigid_point, (scenario, time_budget))}
+    tasks.update({float(kv): (study_point, (scenario, float(kv), time_budget)) for kv in k})
+
+    def on_result(kv, res, error):
+        if error is not None:  # a worker crash becomes a failed point, never a traceback
+            res = None
+            msg = message(Status.FAILED, f"the worker stopped: {type(error).__name__}: {error}")
+        if kv is None:
+            found["rigid"] = res
+            point = StiffnessPoint(stiffness=float("inf"), max_payload=float(res.payload) if res else np.nan,
+                                   status=res.status if res else Status.FAILED,
+                                   message=res.message if res else msg)
+        else:
+            point = res if res is not None else StiffnessPoint(stiffness=kv, max_payload=np.nan,
+                                                                status=Status.FAILED, message=msg)
+            points.append(point)
+        found["done"] += 1
+        if progress is not None:
+            progress(ProgressEvent(record=point, done=found["done"], total=total))
+
     own = executor is None
     ex = ProcessPoolExecutor(max_workers=2) if own else executor
-    points: list[StiffnessPoint] = []
-    rigid = None
     stop = None
     try:
-        futures = {ex.submit(_rigid_point, scenario, time_budget): None}
-        futures.update({ex.submit(study_point, scenario, float(kv), time_budget): float(kv) for kv in k})
-        total = len(futures)
-        left = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
-        try:
-            for done, fut in enumerate(as_completed(futures, timeout=left), start=1):
-                kv = futures[fut]
-                try:
-                    res = fut.result()
-                except Exception as exc:  # a worker crash becomes a failed point, never a traceback
-                    res = None
-                    msg = message(Status.FAILED, f"the worker stopped: {type(exc).__name__}: {exc}")
-                if kv is None:
-                    rigid = res
-                    point = StiffnessPoint(stiffness=float("inf"), max_payload=float(res.payload) if res else np.nan,
-                                           status=res.status if res else Status.FAILED,
-                                           message=res.message if res else msg)
-                else:
-                    point = res if res is not None else StiffnessPoint(stiffness=kv, max_payload=np.nan,
-                                                                        status=Status.FAILED, message=msg)
-                    points.append(point)
-                if progress is not None:
-                    progress(ProgressEvent(record=point, done=done, total=total))
-                if _cancelled(cancel):
-                    stop = Status.CANCELLED
-                    break
-                if deadline is not None and time.perf_counter() > deadline and done < total:
-                    stop = Status.BUDGET
-                    break
-        except TimeoutError:
-            stop = Status.BUDGET
-        if stop is not None:
-            for f in futures:
-                f.cancel()
+        stop = run_tasks(ex, tasks, on_result, cancel=cancel, deadline=deadline)
     finally:
         if own:
             ex.shutdown(wait=stop is None, cancel_futures=True)
+    rigid = found["rigid"]
     points.sort(key=lambda p: p.stiffness)
     status, detail = _study_status(points, rigid, stop)
     return StiffnessStudy(stiffness=np.array([p.stiffness for p in points]), points=points,
