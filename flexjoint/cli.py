@@ -13,6 +13,11 @@ Subcommands
 ``stiffness --preset NAME [--k K …] [--csv out.csv]``
     The stiffness study (:func:`flexjoint.studies.stiffness.stiffness_study`); the CSV holds one row per
     stiffness.
+``sweep --preset NAME --key K --values V [--key2 K2 --values2 V2] [--metric M] [--log] [--scheduler ADDRESS]``
+    A sweep of one or two keys (:func:`flexjoint.studies.sweep.sweep`); values ``0.8,1.0,1.2`` or
+    ``START:STOP:N``; the CSV holds one row per point.
+``map --preset NAME --grid N [--elbow down|up] [--scheduler ADDRESS]``
+    The workspace load-capacity map (:func:`flexjoint.studies.workspace.workspace_map`).
 
 Every subcommand that takes a preset also takes ``--set KEY=VALUE`` (dotted preset keys, parsed by
 :func:`flexjoint.model.scenario.parse_set_options`, never evaluated), ``--check`` (validate the inputs
@@ -54,7 +59,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see: {self.prog} --help)")
 
 
-_COMMANDS = ("presets", "solve", "max-payload", "stiffness")
+_COMMANDS = ("presets", "solve", "max-payload", "stiffness", "sweep", "map")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -95,6 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--k", nargs="+", type=float, metavar="K",
                    help="stiffness values, N·m/rad (default: the preset's study.k_min … k_max, study.n values)")
     p.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes (default 2)")
+    _sweep_parsers(sub, scenario_options)
     return parser
 
 
@@ -412,5 +418,103 @@ def _cmd_stiffness(args) -> int:
     return EXIT_OK
 
 
+# ----------------------------------------------------------------------------------------------
+# sweep and map (flexjoint.studies.sweep, flexjoint.studies.workspace)
+# ----------------------------------------------------------------------------------------------
+def _sweep_parsers(sub, scenario_options):
+    def engine_options(p):
+        p.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the points on the Dask cluster whose scheduler is at ADDRESS (tcp://host:8786; "
+                            "needs the 'cluster' extra); default: a local pool of --workers processes")
+        p.add_argument("--workers", type=int, default=2, metavar="N", help="local worker processes (default 2)")
+        p.add_argument("--no-cache", action="store_true",
+                       help="compute every point again (default: finished points are kept in "
+                            "~/.cache/flexjoint, or $FLEXJOINT_CACHE_DIR, and reused)")
+
+    p = sub.add_parser("sweep", help="a sweep of one or two scenario keys over a grid")
+    scenario_options(p)
+    p.add_argument("--key", required=True, metavar="KEY", help="dotted key to sweep, e.g. motion.tf, arm.k")
+    p.add_argument("--values", required=True, metavar="V",
+                   help="comma-separated values (0.8,1.0,1.2) or START:STOP:N")
+    p.add_argument("--key2", metavar="KEY", help="a second key (a 2-D grid)")
+    p.add_argument("--values2", metavar="V", help="values of --key2, as --values")
+    p.add_argument("--log", action="store_true", help="log spacing for START:STOP:N")
+    p.add_argument("--metric", default="max-payload",
+                   choices=("max-payload", "cost", "peak-deflection", "rms-vibration", "peak-torque"),
+                   help="what to compute per point (default max-payload, robust mode)")
+    p.add_argument("--check-direct", action="store_true", help="with max-payload: also the direct method")
+    engine_options(p)
+
+    p = sub.add_parser("map", help="workspace load-capacity map: max payload from the start pose to a grid of ends")
+    scenario_options(p)
+    p.add_argument("--grid", type=int, default=15, metavar="N", help="points per side (default 15)")
+    p.add_argument("--elbow", choices=("down", "up"), help="IK branch of the end poses (default the preset's)")
+    engine_options(p)
+
+
+def _run_grid(args, plan_lines, run):
+    from flexjoint.files.export import table_csv
+    from flexjoint.studies.sweep import ClusterError, PointCache, default_cache_dir, executor
+
+    path = _csv_path(args)
+    budget = _budget(args)
+    if not 1 <= args.workers <= 64:
+        raise UsageError(f"--workers {args.workers} is not allowed: must be an integer from 1 to 64")
+    if args.check:
+        return _check_only(args, _scenario(args), plan_lines)
+    for line in plan_lines:
+        print(line)
+    cache = PointCache(None if args.no_cache else default_cache_dir())
+
+    def progress(event):
+        p = event.record
+        value = f"{p.max_payload:.4f} kg" if math.isfinite(p.max_payload) else p.state
+        print(f"  {event.done}/{event.total} {p.values}: {value}{' (cached)' if p.cached else ''}", flush=True)
+
+    t0 = time.perf_counter()
+    try:
+        with executor(args.scheduler, args.workers) as ex:
+            res = run(executor=ex, cache=cache, progress=progress, time_budget=budget)
+    except ClusterError as exc:
+        raise UsageError(f"--scheduler: {exc}") from None
+    if _budget_line(res.status, t0):
+        print(_budget_line(res.status, t0))
+    print(f"time: {res.wall_time:.2f} s")
+    line = _write_csv(path, table_csv(res.table()))
+    if line:
+        print(line)
+    print(f"status: {res.status} — {_one_line(res.message)}")
+    return EXIT_OK if res.status in (res.status.CONVERGED, res.status.STALLED) and res.points else EXIT_FAILED
+
+
+def _cmd_sweep(args) -> int:
+    from flexjoint.studies.sweep import plan_sweep, sweep
+
+    sc = _scenario(args)
+    try:
+        keys, axes, _ = plan_sweep(sc, args.key, args.values, args.key2, args.values2, log=args.log)
+    except ValueError as exc:
+        raise UsageError(str(exc) if str(exc).startswith("--") else f"--values: {exc}") from None
+    lines = _scenario_lines(sc) + [f"sweep: {k} = {', '.join(f'{v:g}' for v in a)}" for k, a in zip(keys, axes)]
+    lines.append(f"metric: {args.metric}; {int(np.prod([len(a) for a in axes]))} points")
+    return _run_grid(args, lines, lambda **kw: sweep(sc, args.key, args.values, args.key2, args.values2,
+                                                       metric=args.metric, log=args.log,
+                                                       check_direct=args.check_direct, **kw))
+
+
+def _cmd_map(args) -> int:
+    from flexjoint.studies.workspace import map_grid, workspace_map
+
+    sc = _scenario(args)
+    try:
+        xs, _ = map_grid(sc, args.grid)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    elbow = args.elbow or sc.end.elbow
+    lines = _scenario_lines(sc) + [f"map: {args.grid} × {args.grid} end points, x, y from {xs[0]:g} to {xs[-1]:g} m, "
+                                   f"elbow {elbow}; start {_pose(sc.start)}"]
+    return _run_grid(args, lines, lambda **kw: workspace_map(sc, args.grid, elbow=elbow, **kw))
+
+
 _COMMAND_FUNCTIONS = {"presets": _cmd_presets, "solve": _cmd_solve, "max-payload": _cmd_max_payload,
-                      "stiffness": _cmd_stiffness}
+                      "stiffness": _cmd_stiffness, "sweep": _cmd_sweep, "map": _cmd_map}

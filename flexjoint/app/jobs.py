@@ -17,6 +17,9 @@ kind              runs in the worker                              default time b
 ``"max_payload"`` :func:`flexjoint.studies.payload.max_payload` (method)  300 s
 ``"stiffness"``   :func:`flexjoint.studies.stiffness.stiffness_study`,    300 s (whole study)
                   its points one after another in the worker
+``"sweep"``       :func:`flexjoint.studies.sweep.sweep` or                900 s (whole sweep)
+                  :func:`flexjoint.studies.workspace.workspace_map`
+                  (``mode="map"``), in the worker or on a Dask cluster
 ================  ==============================================  ======================
 
 Identical submissions (same kind, same scenario up to its ``[meta]`` texts, same options) share
@@ -64,9 +67,10 @@ from flexjoint.status import Status  # the standard library only
 __all__ = ["JobRunner", "Job", "JobResult", "Progress", "KINDS", "DEFAULT_BUDGETS", "portable"]
 
 #: Job kinds and the package function each runs.
-KINDS = ("solve", "max_payload", "stiffness", "direct_check")
+KINDS = ("solve", "max_payload", "stiffness", "direct_check", "sweep")
 #: Seconds a job of each kind may take unless ``time_budget`` says otherwise.
-DEFAULT_BUDGETS = {"solve": 60.0, "max_payload": 300.0, "stiffness": 300.0, "direct_check": 120.0}
+DEFAULT_BUDGETS = {"solve": 60.0, "max_payload": 300.0, "stiffness": 300.0, "direct_check": 120.0,
+                   "sweep": 900.0}
 
 
 _MESSAGE_MAX = 300
@@ -210,8 +214,9 @@ def _from_record(record: tuple[str, dict]) -> Any:
     """The record of :func:`_event_record` as its object again (server side)."""
     from flexjoint.studies.payload import SearchStep
     from flexjoint.studies.stiffness import StiffnessPoint
+    from flexjoint.studies.sweep import SweepPoint
     name, values = record
-    cls = {"SearchStep": SearchStep, "StiffnessPoint": StiffnessPoint}[name]
+    cls = {"SearchStep": SearchStep, "StiffnessPoint": StiffnessPoint, "SweepPoint": SweepPoint}[name]
     return cls(**values)
 
 
@@ -277,11 +282,35 @@ def _run_direct_check(sc: Any, options: dict, budget: float, events: Any, stop: 
     return optimal_direct(sc.replace(ramp=0.0), **options)
 
 
+# -- sweeps and maps (flexjoint.studies.sweep / .workspace; pages/sweeps.py) ------------------------
+def _run_sweep(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
+    """A sweep (``mode="sweep"``: key, values, key2, values2, metric, log, check_direct) or a workspace
+    map (``mode="map"``: grid, elbow).  Its points run one after another in this worker, or on the Dask
+    cluster at ``scheduler`` when one is given."""
+    from contextlib import nullcontext
+
+    from flexjoint.studies.sweep import cluster_executor, sweep
+    from flexjoint.studies.workspace import workspace_map
+    options = dict(options)
+    mode, scheduler = options.pop("mode", "sweep"), options.pop("scheduler", None)
+    engine = cluster_executor(scheduler) if scheduler else nullcontext(
+        ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-sweep"))
+    with engine as ex:
+        run = workspace_map if mode == "map" else sweep
+        try:
+            return run(sc, executor=ex, cancel=stop, time_budget=budget,
+                       progress=lambda event: _send(events, ("point", event.done, event.total, event.record)),
+                       **options)
+        finally:
+            if not scheduler:
+                ex.shutdown(wait=False, cancel_futures=True)
+
+
 #: kinds that report no progress and share the solve lane (seconds, not minutes)
 _QUICK = ("solve", "direct_check")
 
 _RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _run_stiffness,
-            "direct_check": _run_direct_check}
+            "direct_check": _run_direct_check, "sweep": _run_sweep}
 
 
 def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: Any, cancel: Any) -> JobResult:

@@ -28,6 +28,7 @@ PAGES = (
     ("app_pages/single_solve.py", "Single solve", "single_solve"),
     ("app_pages/max_payload.py", "Maximum payload", "max_payload"),
     ("app_pages/stiffness.py", "Stiffness study", "stiffness"),
+    ("app_pages/sweeps.py", "Sweeps and maps", "sweeps"),
 )
 
 #: Set while :func:`run_router` runs a page in this thread (Streamlit runs a script in one thread).

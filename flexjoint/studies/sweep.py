@@ -65,7 +65,7 @@ from flexjoint.model.scenario import FIELD_SPECS
 from flexjoint.status import ProgressEvent, Status, message
 
 __all__ = ["METRICS", "MAX_POINTS", "RETRIES", "SweepPoint", "SweepResult", "PointCache", "ClusterError",
-           "grid_values", "check_key", "sweep_scenarios", "sweep", "run_tasks", "run_chains",
+           "grid_values", "check_key", "sweep_scenarios", "sweep", "plan_sweep", "sweep_keys", "run_tasks", "run_chains",
            "local_executor", "cluster_executor", "executor", "default_cache_dir", "evaluate_chain"]
 
 #: What a sweep computes per point -> the column of :meth:`SweepResult.table` a chart shows.
@@ -837,6 +837,15 @@ def sweep(scenario, key: str, values, key2: str | None = None, values2=None, *, 
     """
     if metric not in METRICS:
         raise ValueError(f"--metric {metric!r} is not allowed: choose one of {', '.join(METRICS)}")
+    keys, axes, items = plan_sweep(scenario, key, values, key2, values2, log=log)
+    return run_chains("sweep", scenario, tuple(keys), tuple(axes), items, metric, check_direct=check_direct,
+                      executor=executor, cache=cache, progress=progress, cancel=cancel, time_budget=time_budget,
+                      warm=warm, chain=chain, point_budget=point_budget)
+
+
+def plan_sweep(scenario, key: str, values, key2: str | None = None, values2=None, *, log: bool = False):
+    """The keys, grid axes and validated points ``(index, values, scenario)`` of a sweep; raises
+    ``ValueError`` (a :class:`ScenarioError` for a key or value) for bad input, computing nothing."""
     keys = [check_key(scenario, key)]
     axes = [grid_values(values, log, name="--values")]
     if key2 is not None:
@@ -849,10 +858,20 @@ def sweep(scenario, key: str, values, key2: str | None = None, values2=None, *, 
         axes.append(grid_values(values2, log, name="--values2"))
     elif values2 is not None:
         raise ValueError("--values2 needs --key2")
-    items = sweep_scenarios(scenario, keys, axes)
-    return run_chains("sweep", scenario, tuple(keys), tuple(axes), items, metric, check_direct=check_direct,
-                      executor=executor, cache=cache, progress=progress, cancel=cancel, time_budget=time_budget,
-                      warm=warm, chain=chain, point_budget=point_budget)
+    return keys, axes, sweep_scenarios(scenario, keys, axes)
+
+
+def sweep_keys() -> list[str]:
+    """The keys a sweep offers first (the app's choice): every numeric key of the arm, payload, gravity,
+    bounds, weights Wp / Wv and motion; per-joint lists are swept alike on every joint."""
+    out = []
+    for key, spec in FIELD_SPECS.items():
+        if key.split(".")[0] in ("solver", "search", "study"):
+            continue
+        if spec.size and "joint" not in spec.labels:
+            continue
+        out.append(key)
+    return out
 
 
 def point_from_record(record: dict) -> SweepPoint:
