@@ -490,7 +490,15 @@ def _run_grid(args, plan_lines, run):
 def _cmd_sweep(args) -> int:
     from flexjoint.studies.sweep import plan_sweep, sweep
 
+    from flexjoint.studies.sweep import check_key
+
     sc = _scenario(args)
+    for flag, key in (("--key", args.key), ("--key2", args.key2)):
+        try:
+            if key is not None:
+                check_key(sc, key)
+        except ValueError as exc:
+            raise UsageError(f"{flag}: {exc}") from None
     try:
         keys, axes, _ = plan_sweep(sc, args.key, args.values, args.key2, args.values2, log=args.log)
     except ValueError as exc:
