@@ -38,8 +38,15 @@ steps, and a job that has not started at once.
 Results cross the process boundary as plain picklable objects: the package's result dataclasses
 with their scipy objects dropped (``Solution.sol = None``; see :func:`portable`).  Progress goes
 through a multiprocessing manager's queue, whose process unpickles what it holds, so progress
-records travel as builtin data only (:func:`_event_record`) and the manager never imports the
-package.
+records travel as builtin data only (:func:`_event_record`) and the manager imports no more of the
+package than this module (standard library only), for its initializer.
+
+**Lifetime and faults.** Workers and the manager exit within :data:`PARENT_POLL` seconds of their
+server's death by any signal (:func:`_watch_parent`); the resource tracker follows once they are
+gone.  A worker that dies breaks its pool: the job it ran ends FAILED ("the worker process stopped
+unexpectedly"), and the next job starts a fresh pool.  A manager that dies is noticed by the next
+job that needs progress (:meth:`JobRunner._channels`), which starts a fresh one; a job running at
+that moment stops at its next step and ends FAILED with :data:`CHANNEL_LOST`.
 """
 from __future__ import annotations
 
@@ -136,13 +143,44 @@ class Progress:
 
 
 # ----------------------------------------------------------------------------- worker side
-def _start_worker(nice: int = 0) -> None:
-    """Process initializer: a lower scheduling priority (``nice``), one numeric thread per
-    worker, then the kernels compiled once.
+#: Seconds between two checks of a worker or manager process that its server is alive.
+PARENT_POLL = 0.5
+
+
+def _watch_parent(parent_pid: int, poll: float = PARENT_POLL) -> None:
+    """Exit this process (at once, ``os._exit``) when the process ``parent_pid`` is gone.
+
+    Runs as a daemon thread in every worker and in the manager (their initializers): when the
+    server dies by any signal, even ``kill -9``, its children are re-parented and this notices
+    within ``poll`` seconds, so no worker, manager — and, once they are gone, no resource
+    tracker, which exits when the last holder of its pipe does — outlives its server.
+    """
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent_pid:
+                os._exit(3)
+            time.sleep(poll)
+
+    if os.getppid() != parent_pid:  # the server died while this process started
+        os._exit(3)
+    threading.Thread(target=watch, name="flexjoint-parent-watch", daemon=True).start()
+
+
+def _start_manager_process(parent_pid: int) -> None:
+    """Initializer of the manager process: exit with the server (:func:`_watch_parent`)."""
+    _watch_parent(parent_pid)
+
+
+def _start_worker(nice: int = 0, parent_pid: int | None = None) -> None:
+    """Process initializer: exit with the server (``parent_pid``, see :func:`_watch_parent`),
+    a lower scheduling priority (``nice``), one numeric thread per worker, then the kernels
+    compiled once.
 
     The lower priority lets the server process — which answers every page of every session —
     go first when the cores are busy with solves.
     """
+    if parent_pid is not None:
+        _watch_parent(parent_pid)
     if nice > 0:
         try:
             os.nice(nice)
@@ -220,22 +258,41 @@ def _from_record(record: tuple[str, dict]) -> Any:
     return cls(**values)
 
 
-def _send(events: Any, item: tuple) -> None:
-    """Put a progress event (plain data only); a lost connection to the manager only loses progress."""
-    if events is None:
+#: The message of a job whose progress channel (the manager process) stopped while it ran.
+CHANNEL_LOST = ("the worker's progress channel stopped (the job runner's manager process died), "
+                "so this job could neither report progress nor be stopped; run it again")
+
+
+class _Channel:
+    """Whether this job's connection to the manager still works (one per job, in the worker)."""
+
+    def __init__(self) -> None:
+        self.lost = False
+
+
+def _send(events: Any, item: tuple, channel: _Channel | None = None) -> None:
+    """Put a progress event (plain data only); a lost connection to the manager marks ``channel``."""
+    if events is None or (channel is not None and channel.lost):
         return
     try:
         events.put(tuple(_event_record(v) if is_dataclass(v) else v for v in item))
-    except Exception:  # noqa: BLE001 - progress is best effort
-        pass
+    except Exception:  # noqa: BLE001 - the manager is gone: the job stops (see _work)
+        if channel is not None:
+            channel.lost = True
 
 
-def _flag(cancel: Any) -> bool:
+def _flag(cancel: Any, channel: _Channel | None = None) -> bool:
+    """The user's stop flag; a manager that is gone stops the job too (nobody could stop it)."""
     if cancel is None:
         return False
+    if channel is not None and channel.lost:
+        return True
     try:
         return bool(cancel.is_set())
     except Exception:  # noqa: BLE001 - manager gone: nobody is left to ask for a stop
+        if channel is not None:
+            channel.lost = True
+            return True
         return False
 
 
@@ -254,6 +311,13 @@ def _plain(exc: BaseException) -> str:
     return f"the computation stopped on an internal error ({what}{': ' + text if text else ''})"
 
 
+class _Events:
+    """A job's progress queue with its :class:`_Channel`, as the runners below use it."""
+
+    def __init__(self, queue: Any, channel: _Channel):
+        self.queue, self.channel = queue, channel
+
+
 def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     from flexjoint.solvers.solve import solve
     return solve(sc, time_budget=budget, **options)
@@ -262,7 +326,8 @@ def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callabl
 def _run_max_payload(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     from flexjoint.studies.payload import max_payload
     # the search keeps its own time budget (and says so in its message); ``stop`` is the user's
-    return max_payload(sc, progress=lambda event: _send(events, ("step", event.record)), cancel=stop,
+    return max_payload(sc, progress=lambda event: _send(events.queue, ("step", event.record), events.channel),
+                       cancel=stop,
                        time_budget=budget, **options)
 
 
@@ -271,8 +336,8 @@ def _run_stiffness(sc: Any, options: dict, budget: float, events: Any, stop: Cal
     # The points run one after another here: the pool's other workers serve other sessions.
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-study") as one:
         return stiffness_study(sc, executor=one, cancel=stop, time_budget=budget,
-                               progress=lambda event: _send(events, ("point", event.done, event.total,
-                                                                     event.record)),
+                               progress=lambda event: _send(events.queue, ("point", event.done, event.total,
+                                                                           event.record), events.channel),
                                **options)
 
 
@@ -316,18 +381,21 @@ _RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _
 def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: Any, cancel: Any) -> JobResult:
     """Run one job in a worker; every failure becomes a :class:`JobResult` (never raises)."""
     t0 = time.perf_counter()
+    channel = _Channel()
 
     def user_stop() -> bool:
-        return _flag(cancel)
+        return _flag(cancel, channel)
 
-    _send(events, ("started", os.getpid()))
+    _send(events, ("started", os.getpid()), channel)
     try:
         from flexjoint.files.presets import scenario_from_toml_bytes
     except Exception as exc:  # noqa: BLE001 - a broken installation is a result too
         return JobResult(kind, Status.FAILED, _plain(exc), None, time.perf_counter() - t0)
     try:
         sc = scenario_from_toml_bytes(scenario_toml)
-        value = _RUNNERS[kind](sc, dict(options), budget, events, user_stop)
+        value = _RUNNERS[kind](sc, dict(options), budget, _Events(events, channel), user_stop)
+        if channel.lost:
+            return JobResult(kind, Status.FAILED, CHANNEL_LOST, None, time.perf_counter() - t0)
         status, message = Status(value.status), value.message
         value = portable(value)
         pickle.dumps(value)  # fail here, as a result, rather than in the pool's result queue
@@ -601,24 +669,65 @@ class JobRunner:
             size = self.workers if lane == "solve" else self.search_workers
             pool = self._pools[lane] = ProcessPoolExecutor(max_workers=size, mp_context=self._ctx,
                                                            initializer=_start_worker,
-                                                           initargs=(self.worker_nice,),
+                                                           initargs=(self.worker_nice, os.getpid()),
                                                            max_tasks_per_child=self._max_tasks)
         return pool
 
     def _start_manager(self) -> Any:
-        """The manager process that holds the progress queues and cancel flags (started once)."""
+        """The manager process that holds the progress queues and cancel flags (started once,
+        and again after it died: see :meth:`_channels`).  It exits with the server
+        (:func:`_watch_parent`)."""
         with self._lock:
             if self._manager is None and not self._closed:
+                from multiprocessing.managers import SyncManager
                 _install_spawn_guard(self.guard_dirs)
-                self._manager = self._ctx.Manager()
+                manager = SyncManager(ctx=self._ctx)
+                manager.start(_start_manager_process, (os.getpid(),))
+                self._manager = manager
             return self._manager
 
+    @property
+    def manager_pid(self) -> int | None:
+        """The process id of the manager process, or None before it starts."""
+        process = getattr(self._manager, "_process", None)
+        return getattr(process, "pid", None)
+
+    def _drop_manager(self, manager: Any) -> None:
+        """Forget a manager that stopped answering (and make sure its process is gone)."""
+        with self._lock:
+            if self._manager is manager:
+                self._manager = None
+        process = getattr(manager, "_process", None)
+        try:
+            if process is not None and process.is_alive():
+                process.kill()
+            if process is not None:
+                process.join(1.0)
+        except Exception:  # noqa: BLE001 - it is gone either way
+            pass
+
     def _channels(self) -> tuple[Any, Any]:
-        """A progress queue and a cancel flag that the workers can reach (manager proxies)."""
-        manager = self._start_manager()
-        if manager is None:
-            raise RuntimeError("the job runner has been shut down")
-        return manager.Queue(), manager.Event()
+        """A progress queue and a cancel flag that the workers can reach (manager proxies).
+
+        A manager that died (killed, out of memory) is noticed here, by its process or by a
+        refused connection, at the next job: a fresh one is started and the job gets channels
+        on it, so progress and Stop work again.
+        """
+        for attempt in (1, 2):
+            manager = self._start_manager()
+            if manager is None:
+                raise RuntimeError("the job runner has been shut down")
+            process = getattr(manager, "_process", None)
+            if process is not None and not process.is_alive():
+                self._drop_manager(manager)
+                continue
+            try:
+                return manager.Queue(), manager.Event()
+            except Exception:  # noqa: BLE001 - EOFError, ConnectionRefusedError, BrokenPipeError…
+                self._drop_manager(manager)
+                if attempt == 2:
+                    raise
+        raise RuntimeError("the job runner's manager process could not be started")
 
     def _start_manager_quietly(self) -> None:
         try:
@@ -700,8 +809,11 @@ class JobRunner:
         try:
             future = self._executor(self._lane(kind)).submit(*args)
         except (BrokenProcessPool, RuntimeError):
-            # a worker died (e.g. out of memory) and broke the pool: start a fresh one
-            self._pools.pop(self._lane(kind), None)
+            # a worker died (killed, out of memory) and broke the pool — the pool notices at
+            # once, by the dead process's sentinel: start a fresh one
+            broken = self._pools.pop(self._lane(kind), None)
+            if broken is not None:
+                broken.shutdown(wait=False, cancel_futures=True)
             future = self._executor(self._lane(kind)).submit(*args)
         job.future = future
         future.add_done_callback(job._finished)
