@@ -47,8 +47,8 @@ def run_router() -> None:
 
     The sidebar is guarded (:mod:`~flexjoint.app.guard`): an unexpected error there shows a
     message in its place and the page still runs.  The session's scenario is restored from the
-    page's link when the session is new, and written back to it on every run
-    (:mod:`~flexjoint.app.link`), also when the page stops early.
+    page's link when the session is new, and written to it on every run and on every change
+    (:mod:`~flexjoint.app.link`, :func:`~flexjoint.app.state.set_scenario`).
     """
     st.set_page_config(page_title="Flexjoint — flexible-joint arm", page_icon="🦾", layout="wide",
                        initial_sidebar_state="expanded")
@@ -61,12 +61,12 @@ def run_router() -> None:
     with st.sidebar:
         guard.guarded_call("sidebar", sidebar)
     state.show_flash()
+    guard.guarded_call("link of this page", link.sync)
     _routing.active = True
     try:
         page.run()
     finally:
         _routing.active = False
-        guard.guarded_call("link of this page", link.sync)
 
 
 def require_router() -> None:

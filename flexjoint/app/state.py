@@ -57,6 +57,18 @@ def set_scenario(sc: Scenario, *, preset: str | None = None, edited: bool = True
         ss[KEY + "preset"] = preset
     ss[KEY + "edited"] = edited
     ss[KEY + "version"] = ss.get(KEY + "version", 0) + 1
+    _sync_link()
+
+
+def _sync_link() -> None:
+    """Write the new scenario into the page's link at once (see :mod:`flexjoint.app.link`): a
+    change made in a page's body may be followed by ``st.stop()``, after which nothing more can
+    be sent to the browser in that run."""
+    from flexjoint.app import link  # link reads this module: imported when first needed
+    try:
+        link.sync()
+    except Exception:  # noqa: BLE001 - the link is a convenience; the change itself stands
+        pass
 
 
 def version() -> int:
