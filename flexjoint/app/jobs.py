@@ -270,8 +270,19 @@ class _Channel:
         self.lost = False
 
 
+class _Events:
+    """A job's progress queue with its :class:`_Channel`: what the runners below get as
+    ``events`` and pass to :func:`_send`."""
+
+    def __init__(self, queue: Any, channel: _Channel):
+        self.queue, self.channel = queue, channel
+
+
 def _send(events: Any, item: tuple, channel: _Channel | None = None) -> None:
-    """Put a progress event (plain data only); a lost connection to the manager marks ``channel``."""
+    """Put a progress event (plain data only) on ``events`` (an :class:`_Events`, or a bare
+    queue); a lost connection to the manager marks the channel."""
+    if isinstance(events, _Events):
+        events, channel = events.queue, events.channel
     if events is None or (channel is not None and channel.lost):
         return
     try:
@@ -311,13 +322,6 @@ def _plain(exc: BaseException) -> str:
     return f"the computation stopped on an internal error ({what}{': ' + text if text else ''})"
 
 
-class _Events:
-    """A job's progress queue with its :class:`_Channel`, as the runners below use it."""
-
-    def __init__(self, queue: Any, channel: _Channel):
-        self.queue, self.channel = queue, channel
-
-
 def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     from flexjoint.solvers.solve import solve
     return solve(sc, time_budget=budget, **options)
@@ -326,7 +330,7 @@ def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callabl
 def _run_max_payload(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     from flexjoint.studies.payload import max_payload
     # the search keeps its own time budget (and says so in its message); ``stop`` is the user's
-    return max_payload(sc, progress=lambda event: _send(events.queue, ("step", event.record), events.channel),
+    return max_payload(sc, progress=lambda event: _send(events, ("step", event.record)),
                        cancel=stop,
                        time_budget=budget, **options)
 
@@ -336,8 +340,8 @@ def _run_stiffness(sc: Any, options: dict, budget: float, events: Any, stop: Cal
     # The points run one after another here: the pool's other workers serve other sessions.
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-study") as one:
         return stiffness_study(sc, executor=one, cancel=stop, time_budget=budget,
-                               progress=lambda event: _send(events.queue, ("point", event.done, event.total,
-                                                                           event.record), events.channel),
+                               progress=lambda event: _send(events, ("point", event.done, event.total,
+                                                                     event.record)),
                                **options)
 
 
