@@ -188,8 +188,8 @@ def test_cached_source_is_read_only_from_a_file_nobody_else_can_change(tmp_path,
     folder = tmp_path / "cache"
     folder.mkdir(mode=0o700)
     monkeypatch.setenv("FLEXJOINT_CACHE", str(folder))
-    monkeypatch.setattr(K, "_model_sources", lambda: {"k": "derived"})
-    path = K._cache_dir() / f"kernels-{K._source_key()}.json"
+    monkeypatch.setattr(K, "_model_sources", lambda n=2, form=None: {"k": "derived"})
+    path = K._cache_dir() / f"kernels-n2-{K._source_key()}.json"
     path.write_text(json.dumps({"k": "cached"}), encoding="utf-8")
     os.chmod(path, 0o600)
     assert K._load_sources() == {"k": "cached"}

@@ -30,24 +30,36 @@ from functools import lru_cache
 import sympy as sp
 
 from flexjoint.model.bounds import BOUND_KINDS, band_centre, torque_bounds
+from flexjoint.model.layout import layout
+
+#: Up to this many joints the inverse of the inertia matrix is also written out (expanded forms).
+EXPANDED_MAX_JOINTS = 2
 
 __all__ = ["PARAM_NAMES", "Derivation", "Named", "CompactForm", "RigidCompactForm", "derive",
            "hand_model", "compact_form", "rigid_compact_form", "costate_differences", "printed_eq33",
            "derivation_steps", "tex_rows"]
 
-#: Order of the flat parameter vector every generated kernel takes (see :func:`kernels.param_vector`).
-PARAM_NAMES = (
-    "L1", "L2", "m1", "m2", "I1", "I2", "Lc1", "Lc2", "J1", "J2", "k1", "k2",
-    "mp", "g", "r1", "r2", "w1", "w2", "w3", "w4", "w5", "w6", "w7", "w8",
-    "tau1", "tau2", "om1", "om2",
-)
+def param_names(n: int = 2) -> tuple[str, ...]:
+    """Order of the flat parameter vector every generated kernel of an ``n``-joint arm takes (see
+    :func:`flexjoint.model.kernels.param_vector`): per-joint groups L, m, I, Lc, J, k, then mp, g,
+    r1..rn, w1..w4n, tau1..taun, om1..omn."""
+    per = lambda base: tuple(f"{base}{i}" for i in range(1, n + 1))  # noqa: E731
+    return (*per("L"), *per("m"), *per("I"), *per("Lc"), *per("J"), *per("k"), "mp", "g", *per("r"),
+            *(f"w{i}" for i in range(1, 4 * n + 1)), *per("tau"), *per("om"))
 
 
-def _symbols():
-    p = {name: sp.Symbol(name, real=True) for name in PARAM_NAMES}
-    for name in ("L1", "L2", "m1", "m2", "J1", "J2", "k1", "k2", "r1", "r2", "tau1", "tau2", "om1", "om2"):
-        p[name] = sp.Symbol(name, positive=True)
-    for name in ("I1", "I2", "Lc1", "Lc2", "mp", "g") + tuple(f"w{i}" for i in range(1, 9)):
+#: The parameter order of the paper's two-link arm.
+PARAM_NAMES = param_names(2)
+
+
+def _symbols(n: int = 2):
+    names = param_names(n)
+    p = {name: sp.Symbol(name, real=True) for name in names}
+    for base in ("L", "m", "J", "k", "r", "tau", "om"):
+        for i in range(1, n + 1):
+            p[f"{base}{i}"] = sp.Symbol(f"{base}{i}", positive=True)
+    for name in (*(f"{b}{i}" for b in ("I", "Lc") for i in range(1, n + 1)), "mp", "g",
+                 *(f"w{i}" for i in range(1, 4 * n + 1))):
         p[name] = sp.Symbol(name, nonnegative=True)
     return p
 
@@ -70,7 +82,12 @@ class Derivation:
     u_upper, u_lower : dict bound kind ("constant", "speed") → Matrix (2,1) (eqs. 22, 36).
     rigid : dict of the rigid arm's ``x``, ``psi``, ``D``, ``f``, ``L``, ``H``, ``costate_rhs``, ``u_star``
         and ``compact`` (:class:`RigidCompactForm`).
-    compact : :class:`CompactForm` of ``f``, ``costate_rhs`` and ``printed_eq33``.
+    compact : :class:`CompactForm` of ``f``, ``costate_rhs`` and ``printed_eq33`` (n = 2 only).
+    n : number of joints; every per-joint list above has n entries, the state lists 4n
+        (:mod:`flexjoint.model.layout`).  For n > 2 the expanded forms ``f``, ``H``, ``costate_rhs``
+        are None (the inverse of D is not written out) and ``u_star`` is the named one.
+    named : the named form of :func:`_named_model` (``M⁻¹`` kept as named quantities), any n.
+    named_maxload : :func:`named_maximum_payload_problem` of the flexible and the rigid arm.
     """
 
     params: dict
@@ -96,6 +113,9 @@ class Derivation:
     rigid: dict = field(default_factory=dict)
     maxload: dict = field(default_factory=dict)
     compact: CompactForm | None = None
+    n: int = 2
+    named: dict = field(default_factory=dict)
+    named_maxload: dict = field(default_factory=dict)
 
     def equations(self, gravity: bool = True, bounds: str = "speed") -> list[tuple[str, str, str]]:
         """The derivation as ``(equation number, title, LaTeX)`` rows for display.
@@ -111,12 +131,12 @@ def _lagrange(Lag, coords, t):
     return [sp.diff(sp.diff(Lag, sp.diff(q, t)), t) - sp.diff(Lag, q) for q in coords]
 
 
-def _torque_bounds(p, speed1, speed2):
+def _torque_bounds(p, *speeds):
     """Lower and upper torque bounds by kind: ±τs (eq. 22) or the speed–torque line (eqs. 23, 36)
-    on the motor speeds ``speed1``, ``speed2``. Returns ``(lower, upper)`` dicts of Matrix (2,1)."""
+    on the motor speeds ``speeds`` (one per joint). Returns ``(lower, upper)`` dicts of Matrix (n,1)."""
     lower, upper = {}, {}
     for kind in BOUND_KINDS:
-        pairs = [torque_bounds(kind, p[f"tau{i}"], p[f"om{i}"], w) for i, w in ((1, speed1), (2, speed2))]
+        pairs = [torque_bounds(kind, p[f"tau{i}"], p[f"om{i}"], w) for i, w in enumerate(speeds, start=1)]
         lower[kind] = sp.Matrix([lo for lo, _ in pairs])
         upper[kind] = sp.Matrix([hi for _, hi in pairs])
     return lower, upper
@@ -151,85 +171,118 @@ def hand_model(p):
                         x[1] + x[5], x[3] + x[7])
 
 
-def _flexible(p):
+def _flexible(p, n=2):
+    lay = layout(n)
+    MA, MS, DE, DR = lay.motor_angle, lay.motor_speed, lay.deflection, lay.deflection_rate
     t = sp.Symbol("t", real=True)
-    th1, th2, th3, th4 = (sp.Function(f"theta{i}", real=True)(t) for i in range(1, 5))
+    # the paper's numbering: link i is θ_{2i-1}, motor i is θ_{2i} (θ1, θ3 links; θ2, θ4 motors)
+    links = [sp.Function(f"theta{2 * i + 1}", real=True)(t) for i in range(n)]
+    motors = [sp.Function(f"theta{2 * i + 2}", real=True)(t) for i in range(n)]
     d = lambda q: sp.diff(q, t)  # noqa: E731 - short local alias for time derivative
+    P = lambda base, i: p[f"{base}{i + 1}"]  # noqa: E731
 
-    # Positions: link 1 centre, link 2 centre, tip (payload). θ3 is link 2 relative to link 1.
-    c1 = sp.Matrix([p["Lc1"] * sp.cos(th1), p["Lc1"] * sp.sin(th1)])
-    e1 = sp.Matrix([p["L1"] * sp.cos(th1), p["L1"] * sp.sin(th1)])
-    c2 = e1 + sp.Matrix([p["Lc2"] * sp.cos(th1 + th3), p["Lc2"] * sp.sin(th1 + th3)])
-    tip = e1 + sp.Matrix([p["L2"] * sp.cos(th1 + th3), p["L2"] * sp.sin(th1 + th3)])
+    # Positions: centre of link i, joint i+1 (the end of link i), tip (payload = end of link n).
+    # Each joint angle is relative to the link before, as the paper's θ3.
     # squared speed of a point, simplified while it is small (sin² + cos² = 1), so that
-    # Lagrange's equations below come out in cos θ3, sin θ3 without a costly trigsimp
-    v2 = lambda r: sp.trigsimp(sp.expand((d(r).T * d(r))[0]))  # noqa: E731
-
-    T_links = (sp.Rational(1, 2) * p["m1"] * v2(c1) + sp.Rational(1, 2) * p["I1"] * d(th1) ** 2
-               + sp.Rational(1, 2) * p["m2"] * v2(c2) + sp.Rational(1, 2) * p["I2"] * (d(th1) + d(th3)) ** 2
-               + sp.Rational(1, 2) * p["mp"] * v2(tip))
-    T_motors = sp.Rational(1, 2) * (p["J1"] * d(th2) ** 2 + p["J2"] * d(th4) ** 2)
-    V_gravity = p["g"] * (p["m1"] * c1[1] + p["m2"] * c2[1] + p["mp"] * tip[1])
-    V_spring = sp.Rational(1, 2) * (p["k1"] * (th1 - th2) ** 2 + p["k2"] * (th3 - th4) ** 2)
+    # Lagrange's equations below come out in cos θ, sin θ without a costly trigsimp
+    end = sp.zeros(2, 1)
+    phi, phis = 0, []
+    centres = []
+    for i in range(n):
+        phi = phi + links[i]
+        phis.append(phi)
+        centres.append(end + sp.Matrix([P("Lc", i) * sp.cos(phi), P("Lc", i) * sp.sin(phi)]))
+        end = end + sp.Matrix([P("L", i) * sp.cos(phi), P("L", i) * sp.sin(phi)])
+    tip = end
+    if n <= EXPANDED_MAX_JOINTS:
+        v2 = lambda r, _last: sp.trigsimp(sp.expand((d(r).T * d(r))[0]))  # noqa: E731
+    else:
+        # beyond two links trigsimp takes minutes: write |v|² of the point at length ℓ on link i
+        # directly, Σ_jk ℓ_j ℓ_k φ_j' φ_k' cos(φ_j − φ_k) over the links j, k ≤ i
+        def v2(_r, last):
+            i, ell = last
+            lengths = [P("L", j) for j in range(i)] + [ell]
+            rates = [d(phis[j]) for j in range(i + 1)]
+            return sum(lengths[j] * lengths[k] * rates[j] * rates[k] * (1 if j == k else sp.cos(phis[j] - phis[k]))
+                       for j in range(i + 1) for k in range(i + 1))
+    T_links = 0
+    for i in range(n):
+        T_links += (sp.Rational(1, 2) * P("m", i) * v2(centres[i], (i, P("Lc", i)))
+                    + sp.Rational(1, 2) * P("I", i) * sum(d(q) for q in links[: i + 1]) ** 2)
+    T_links += sp.Rational(1, 2) * p["mp"] * v2(tip, (n - 1, P("L", n - 1)))
+    T_motors = sp.Rational(1, 2) * sum(P("J", i) * d(motors[i]) ** 2 for i in range(n))
+    V_gravity = p["g"] * (sum(P("m", i) * centres[i][1] for i in range(n)) + p["mp"] * tip[1])
+    V_spring = sp.Rational(1, 2) * sum(P("k", i) * (links[i] - motors[i]) ** 2 for i in range(n))
     Lag = T_links + T_motors - V_gravity - V_spring
 
     # Lagrange's equations: links carry no external torque, motors carry U (eq. 1).
-    link_eqs = sp.Matrix(_lagrange(Lag, [th1, th3], t))
-    motor_eqs = sp.Matrix(_lagrange(Lag, [th2, th4], t))
+    link_eqs = sp.Matrix(_lagrange(Lag, links, t))
+    motor_eqs = sp.Matrix(_lagrange(Lag, motors, t))
 
-    # Paper's state variables (eq. 26): substitute link = motor + deflection.
-    x = sp.Matrix(sp.symbols("x1:9", real=True))
-    psi = sp.Matrix(sp.symbols("x9:17", real=True))
-    u = sp.Matrix(sp.symbols("u1 u2", real=True))
-    q1dd = sp.Matrix(sp.symbols("qdd1 qdd3", real=True))  # link accelerations, placeholders
-    to_x = {
-        sp.diff(th1, t, 2): q1dd[0], sp.diff(th3, t, 2): q1dd[1],
-        d(th1): x[1] + x[5], d(th3): x[3] + x[7], d(th2): x[1], d(th4): x[3],
-    }
-    to_x2 = {th1: x[0] + x[4], th3: x[2] + x[6], th2: x[0], th4: x[2]}
+    # Paper's state variables (eq. 26), generalised (flexjoint.model.layout): link = motor + deflection.
+    x = sp.Matrix(sp.symbols(f"x1:{4 * n + 1}", real=True))
+    psi = sp.Matrix(sp.symbols(f"x{4 * n + 1}:{8 * n + 1}", real=True))
+    u = sp.Matrix(sp.symbols(f"u1:{n + 1}", real=True))
+    q1dd = sp.Matrix(sp.symbols(" ".join(f"qdd{2 * i + 1}" for i in range(n)) + ("," if n == 1 else ""),
+                                real=True))  # link accelerations, placeholders
+    to_x, to_x2 = {}, {}
+    for i in range(n):
+        to_x[sp.diff(links[i], t, 2)] = q1dd[i]
+        to_x[d(links[i])] = x[MS[i]] + x[DR[i]]
+        to_x[d(motors[i])] = x[MS[i]]
+        to_x2[links[i]] = x[MA[i]] + x[DE[i]]
+        to_x2[motors[i]] = x[MA[i]]
     link_x = link_eqs.subs(to_x).subs(to_x2)
-    D = link_x.jacobian(q1dd).applyfunc(lambda e: sp.collect(sp.expand(e), [p["mp"], p["m2"]]))
-    rest = link_x.subs({q1dd[0]: 0, q1dd[1]: 0}).applyfunc(sp.expand)
-    K = sp.diag(p["k1"], p["k2"])
-    spring = K * sp.Matrix([x[4], x[6]])
-    G = (rest.subs({x[1]: 0, x[3]: 0, x[5]: 0, x[7]: 0}) - spring).applyfunc(
+    D = link_x.jacobian(q1dd).applyfunc(
+        lambda e: sp.collect(sp.expand(e), [p["mp"]] + [P("m", i) for i in range(1, n)]))
+    rest = link_x.subs({q: 0 for q in q1dd}).applyfunc(sp.expand)
+    K = sp.diag(*[P("k", i) for i in range(n)])
+    spring = K * sp.Matrix([x[j] for j in DE])
+    G = (rest.subs({x[j]: 0 for j in MS + DR}) - spring).applyfunc(
         lambda e: sp.collect(sp.expand(e), p["g"]))
-    C = (rest - G - spring).applyfunc(lambda e: sp.factor(sp.expand(e)))
-    Jm = sp.diag(p["J1"], p["J2"])
+    C = (rest - G - spring).applyfunc(
+        (lambda e: sp.factor(sp.expand(e))) if n <= EXPANDED_MAX_JOINTS else sp.expand)
+    Jm = sp.diag(*[P("J", i) for i in range(n)])
+    motor_acc = Jm.inv() * (u + spring)
+    w = [p[f"w{i}"] for i in range(1, 4 * n + 1)]
+    Lcost = sp.Rational(1, 2) * (sum(P("r", i) * u[i] ** 2 for i in range(n))
+                                 + sum(wi * xi ** 2 for wi, xi in zip(w, x)))
+    # Saturation (eqs. 22, 23, 36): the speed–torque line acts on the MOTOR speeds x2, x4, …
+    # (eq. 36 prints the deflection rates x6, x8 — a misprint).
+    u_lower, u_upper = _torque_bounds(p, *[x[j] for j in MS])
+    energies = {"T_links": T_links, "T_motors": T_motors, "V_gravity": V_gravity, "V_spring": V_spring,
+                "Lagrangian": Lag, "coordinates": tuple(q for pair in zip(links, motors) for q in pair), "t": t}
+    out = dict(n=n, params=p, x=x, psi=psi, u=u, energies=energies, link_equations=link_eqs,
+               motor_equations=motor_eqs, D=D, C=C, G=G, K=K, J=Jm, L=Lcost, u_upper=u_upper, u_lower=u_lower,
+               named=_named_flexible(p, lay, x, psi, u, D, C + G + spring, motor_acc, Lcost))
+    if n > EXPANDED_MAX_JOINTS:
+        # beyond two joints the inverse of D is kept as named quantities (see _named_flexible)
+        return {**out, "f": None, "H": None, "costate_rhs": None, "printed_eq33": None,
+                "u_star": out["named"]["u_star"]}
 
     # State space (eq. 29): motor accelerations from the motor equations, link accelerations
-    # q1'' = −D⁻¹ (C + G + K [x5, x7]); deflection accelerations are their difference.
-    motor_acc = Jm.inv() * (u + spring)
+    # q1'' = −D⁻¹ (C + G + K δ); deflection accelerations are their difference.
     detD = sp.factor(sp.simplify(D.det()))
-    Dinv = sp.Matrix([[D[1, 1], -D[0, 1]], [-D[1, 0], D[0, 0]]]) / detD
+    Dinv = D.adjugate() / detD
     link_acc = -Dinv * (C + G + spring)
-    f = sp.Matrix([x[1], motor_acc[0], x[3], motor_acc[1],
-                   x[5], link_acc[0] - motor_acc[0], x[7], link_acc[1] - motor_acc[1]])
-
-    w = [p[f"w{i}"] for i in range(1, 9)]
-    Lcost = sp.Rational(1, 2) * (p["r1"] * u[0] ** 2 + p["r2"] * u[1] ** 2
-                                 + sum(wi * xi ** 2 for wi, xi in zip(w, x)))
+    rows = [None] * (4 * n)
+    for i in range(n):
+        rows[MA[i]], rows[MS[i]] = x[MS[i]], motor_acc[i]
+        rows[DE[i]], rows[DR[i]] = x[DR[i]], link_acc[i] - motor_acc[i]
+    f = sp.Matrix(rows)
     H = Lcost + (psi.T * f)[0]
     costate_rhs = sp.Matrix([-sp.diff(H, xi) for xi in x])
     dHdu = sp.Matrix([sp.diff(H, ui) for ui in u])
     sol = sp.solve(list(dHdu), list(u), dict=True)[0]
-    u_star = sp.Matrix([sp.simplify(sol[u[0]]), sp.simplify(sol[u[1]])])
-
-    # Saturation (eqs. 22, 23, 36): the speed–torque line acts on the MOTOR speed x2, x4
-    # (eq. 36 prints the deflection rates x6, x8 — a misprint).
-    u_lower, u_upper = _torque_bounds(p, x[1], x[3])
-
-    # The costate equations as printed (eq. 33), with P = 1/det D and d_ij in x.
-    P = 1 / detD
-    d11, d12, d22 = D[0, 0], D[0, 1], D[1, 1]
-    X = list(x) + list(psi)  # X[i] is the paper's x_{i+1}
-    printed = printed_eq33(p, X, P * (X[13] * d22 - X[15] * d12), P * (X[15] * d11 - X[13] * d12))
-    energies = {"T_links": T_links, "T_motors": T_motors, "V_gravity": V_gravity, "V_spring": V_spring,
-                "Lagrangian": Lag, "coordinates": (th1, th2, th3, th4), "t": t}
-    return dict(params=p, x=x, psi=psi, u=u, energies=energies, link_equations=link_eqs,
-                motor_equations=motor_eqs, D=D, C=C, G=G, K=K, J=Jm, f=f, L=Lcost, H=H,
-                costate_rhs=costate_rhs, printed_eq33=printed, u_star=u_star,
-                u_upper=u_upper, u_lower=u_lower)
+    u_star = sp.Matrix([sp.simplify(sol[ui]) for ui in u])
+    printed = None
+    if n == 2:
+        # The costate equations as printed (eq. 33), with P = 1/det D and d_ij in x.
+        Pdet = 1 / detD
+        d11, d12, d22 = D[0, 0], D[0, 1], D[1, 1]
+        X = list(x) + list(psi)  # X[i] is the paper's x_{i+1}
+        printed = printed_eq33(p, X, Pdet * (X[13] * d22 - X[15] * d12), Pdet * (X[15] * d11 - X[13] * d12))
+    return {**out, "f": f, "H": H, "costate_rhs": costate_rhs, "printed_eq33": printed, "u_star": u_star}
 
 
 def printed_eq33(p, X, mu1, mu2):
@@ -254,44 +307,183 @@ def printed_eq33(p, X, mu1, mu2):
     ])
 
 
-def _rigid(p, D, C, G):
+def _rigid(p, n, D, C, G):
     """Rigid arm: q1 = q2, motor inertia added to the links: (D + J) q'' + C + G = U."""
-    y = sp.Matrix(sp.symbols("y1:5", real=True))          # θ1, θ1', θ3, θ3'
-    lam = sp.Matrix(sp.symbols("y5:9", real=True))        # costates
-    u = sp.Matrix(sp.symbols("u1 u2", real=True))
-    x = sp.symbols("x1:9", real=True)
-    to_rigid = {x[0]: y[0], x[1]: y[1], x[2]: y[2], x[3]: y[3], x[4]: 0, x[5]: 0, x[6]: 0, x[7]: 0}
-    M = (D + sp.diag(p["J1"], p["J2"])).subs(to_rigid)
+    lay = layout(n)
+    y = sp.Matrix(sp.symbols(f"y1:{2 * n + 1}", real=True))            # θ1, θ1', θ3, θ3', …
+    lam = sp.Matrix(sp.symbols(f"y{2 * n + 1}:{4 * n + 1}", real=True))  # costates
+    u = sp.Matrix(sp.symbols(f"u1:{n + 1}", real=True))
+    x = sp.symbols(f"x1:{4 * n + 1}", real=True)
+    to_rigid = {}
+    for i in range(n):
+        to_rigid[x[lay.motor_angle[i]]] = y[2 * i]
+        to_rigid[x[lay.motor_speed[i]]] = y[2 * i + 1]
+        to_rigid[x[lay.deflection[i]]] = 0
+        to_rigid[x[lay.deflection_rate[i]]] = 0
+    M = (D + sp.diag(*[p[f"J{i}"] for i in range(1, n + 1)])).subs(to_rigid)
     Cr, Gr = C.subs(to_rigid), G.subs(to_rigid)
-    detM = sp.factor(sp.simplify(M.det()))
-    Minv = sp.Matrix([[M[1, 1], -M[0, 1]], [-M[1, 0], M[0, 0]]]) / detM
-    acc = Minv * (u - Cr - Gr)
-    f = sp.Matrix([y[1], acc[0], y[3], acc[1]])
-    w = [p[f"w{i}"] for i in (1, 2, 3, 4)]
-    Lcost = sp.Rational(1, 2) * (p["r1"] * u[0] ** 2 + p["r2"] * u[1] ** 2
+    w = [p[f"w{i}"] for i in range(1, 2 * n + 1)]
+    Lcost = sp.Rational(1, 2) * (sum(p[f"r{i + 1}"] * u[i] ** 2 for i in range(n))
                                  + sum(wi * yi ** 2 for wi, yi in zip(w, y)))
+    speeds = [y[2 * i + 1] for i in range(n)]
+    u_lower, u_upper = _torque_bounds(p, *speeds)
+    out = dict(x=y, psi=lam, u=u, D=M, C=Cr, G=Gr, L=Lcost, u_upper=u_upper, u_lower=u_lower,
+               named=_named_rigid(p, n, y, lam, u, M, Cr + Gr, Lcost))
+    if n > EXPANDED_MAX_JOINTS:
+        return {**out, "f": None, "H": None, "costate_rhs": None, "u_star": out["named"]["u_star"]}
+    detM = sp.factor(sp.simplify(M.det()))
+    Minv = M.adjugate() / detM
+    acc = Minv * (u - Cr - Gr)
+    f = sp.Matrix([v for i in range(n) for v in (y[2 * i + 1], acc[i])])
     H = Lcost + (lam.T * f)[0]
     costate_rhs = sp.Matrix([-sp.diff(H, yi) for yi in y])
-    # ∂H/∂u = R u + M⁻ᵀ [λ2, λ4] = 0  (M symmetric)
-    u_star = -sp.diag(1 / p["r1"], 1 / p["r2"]) * Minv * sp.Matrix([lam[1], lam[3]])
-    u_lower, u_upper = _torque_bounds(p, y[1], y[3])
-    return dict(x=y, psi=lam, u=u, D=M, C=Cr, G=Gr, f=f, L=Lcost, H=H, costate_rhs=costate_rhs,
-                u_star=u_star, u_upper=u_upper, u_lower=u_lower)
+    # ∂H/∂u = R u + M⁻ᵀ [λ2, λ4, …] = 0  (M symmetric)
+    u_star = -sp.diag(*[1 / p[f"r{i + 1}"] for i in range(n)]) * Minv * sp.Matrix([lam[2 * i + 1] for i in range(n)])
+    return {**out, "f": f, "H": H, "costate_rhs": costate_rhs, "u_star": u_star}
 
 
-@lru_cache(maxsize=1)
-def derive() -> Derivation:
-    """Derive the model once per process (cached); see the module docstring for the steps."""
-    p = _symbols()
-    flex = _flexible(p)
+# ------------------------------------------------------------------ named form (any n)
+def _implicit_acceleration(tag, M, psi_acc):
+    """Named quantities of ``a = −M⁻¹ h``: the entries ``m_ij`` of the symmetric matrix ``M``, its
+    determinant, the entries of ``M⁻¹`` by the adjugate, and ``ν = M⁻¹ ψ_acc``.
+
+    Returns ``(defs, E, nu)``: ``defs`` ordered ``(symbol, expression)`` pairs (``M`` entries, Δ,
+    ``M⁻¹`` entries, ν), ``E`` the symbolic inverse (a Matrix of the entry symbols) and ``nu``.
+    """
+    n = M.shape[0]
+    msym = {(i, j): sp.Symbol(f"{tag}_{i + 1}{j + 1}", real=True) for i in range(n) for j in range(i, n)}
+    Ms = sp.Matrix(n, n, lambda i, j: msym[(min(i, j), max(i, j))])
+    det = sp.Symbol(f"Delta_{tag}", real=True)
+    adj = Ms.adjugate(method="berkowitz")
+    esym = {(i, j): sp.Symbol(f"inv{tag}_{i + 1}{j + 1}", real=True) for i in range(n) for j in range(i, n)}
+    E = sp.Matrix(n, n, lambda i, j: esym[(min(i, j), max(i, j))])
+    nu = sp.Matrix(sp.symbols(" ".join(f"nu{tag}_{i + 1}" for i in range(n)) + ("," if n == 1 else ""), real=True))
+    defs = [(msym[k], M[k]) for k in msym]
+    defs.append((det, sp.expand(Ms.det(method="berkowitz"))))
+    defs += [(esym[k], sp.expand(adj[k]) / det) for k in esym]
+    defs += [(nu[i], sum(E[i, j] * psi_acc[j] for j in range(n))) for i in range(n)]
+    return defs, E, nu
+
+
+def _named_model(tag, x, psi, u, f_of, acc_rows, M, h, running_cost):
+    """The necessary conditions with ``M⁻¹`` kept as named quantities (any number of joints).
+
+    ``f_of(a)`` builds the state equations from the accelerations ``a = −M⁻¹ h``, which enter the rows
+    ``acc_rows`` with coefficient 1.  By the implicit-function theorem and ``M = Mᵀ`` the exact costate
+    equations ``ψ' = −dH/dx`` are ``−∂H/∂x|_a + νᵀ (∂h/∂x + (∂M/∂x) a)`` with ``ν = M⁻¹ ψ_acc``, and
+    ``∂H/∂u = ∂H/∂u|_a − νᵀ ∂h/∂u``.  Returns a dict with ``defs`` (ordered symbol/expression pairs,
+    see :func:`_implicit_acceleration`, then ``a``), the symbols ``a``, ``nu``, ``E``, and ``f``,
+    ``costate_rhs``, ``dHdu``, ``u_star``, ``H`` in those symbols.
+    """
+    n = M.shape[0]
+    psi_acc = [psi[r] for r in acc_rows]
+    defs, E, nu = _implicit_acceleration(tag, M, psi_acc)
+    a = sp.Matrix(sp.symbols(" ".join(f"acc{tag}_{i + 1}" for i in range(n)) + ("," if n == 1 else ""), real=True))
+    defs += [(a[i], -sum(E[i, j] * h[j] for j in range(n))) for i in range(n)]
+    f = f_of(a)
+    H = running_cost + (psi.T * f)[0]
+    link = lambda v: sp.Matrix([sp.diff(h[i], v) + sum(sp.diff(M[i, l], v) * a[l] for l in range(n))  # noqa: E731
+                                for i in range(n)])
+    costate = sp.Matrix([-sp.diff(H, xj) + (nu.T * link(xj))[0] for xj in x])
+    dHdu = sp.Matrix([sp.diff(H, ui) - sum(nu[i] * sp.diff(h[i], ui) for i in range(n)) for ui in u])
+    sol = sp.solve(list(dHdu), list(u), dict=True)[0]
+    u_star = sp.Matrix([sol[ui] for ui in u])
+    return dict(defs=defs, a=a, nu=nu, E=E, M=M, h=h, f=f, H=H, costate_rhs=costate, dHdu=dHdu,
+                u_star=u_star, acc_rows=tuple(acc_rows))
+
+
+def _named_flexible(p, lay, x, psi, u, D, h, motor_acc, running_cost):
+    def f_of(a):
+        rows = [None] * lay.n_states
+        for i in range(lay.n):
+            rows[lay.motor_angle[i]], rows[lay.motor_speed[i]] = x[lay.motor_speed[i]], motor_acc[i]
+            rows[lay.deflection[i]] = x[lay.deflection_rate[i]]
+            rows[lay.deflection_rate[i]] = a[i] - motor_acc[i]
+        return sp.Matrix(rows)
+    return _named_model("d", x, psi, u, f_of, lay.deflection_rate, D, h, running_cost)
+
+
+def _named_rigid(p, n, y, lam, u, M, CG, running_cost):
+    def f_of(a):
+        return sp.Matrix([v for i in range(n) for v in (y[2 * i + 1], a[i])])
+    return _named_model("m", y, lam, u, f_of, tuple(2 * i + 1 for i in range(n)), M, CG - u, running_cost)
+
+
+def named_maximum_payload_problem(p, model, x, psi, u, speed_rows):
+    """The regularised maximum-payload problem (see :func:`maximum_payload_problem`) in named form.
+
+    The torque ``u = c(x) + τ s`` with ``s = −tanh(σ / (ε r τ))`` and the switching functions
+    ``σ = ψᵀ ∂f/∂u = ψᵀ ∂f/∂u|_a − νᵀ ∂h/∂u`` become named quantities after ν; the accelerations follow
+    them (for the rigid arm they depend on the torque).  Costates at fixed ``s`` (``∂H/∂s = 0``):
+    ``−∂H_s/∂x|_{a,s} + νᵀ (∂h/∂x|_s + (∂M/∂x) a)``; the payload's condition ``z' = ψᵀ ∂f/∂mp =
+    −νᵀ (∂h/∂mp + (∂M/∂mp) a)``.  Returns per bound kind ``{"defs", "Y", "F", "u"}``, plus ``eps``.
+    """
+    n = len(u)
+    eps = sp.Symbol("eps", positive=True)
+    z = sp.Symbol("z", real=True)
+    M, h, nu, E, a = model["M"], model["h"], model["nu"], model["E"], model["a"]
+    base = [d for d in model["defs"] if d[0] not in set(a)]  # M entries, Δ, M⁻¹, ν (no torque in them)
+    tau = [p[f"tau{i + 1}"] for i in range(n)]
+    r = [p[f"r{i + 1}"] for i in range(n)]
+    w = [p[f"w{i}"] for i in range(1, len(x) + 1)]
+    f_u = model["f"]  # in x, u, a
+    sigma = [sum(psi[k] * sp.diff(f_u[k], u[i]) for k in range(len(x)))
+             - sum(nu[l] * sp.diff(h[l], u[i]) for l in range(n)) for i in range(n)]
+    s = sp.Matrix(sp.symbols(" ".join(f"sreg_{i + 1}" for i in range(n)) + ("," if n == 1 else ""), real=True))
+    ut = sp.Matrix(sp.symbols(" ".join(f"ureg_{i + 1}" for i in range(n)) + ("," if n == 1 else ""), real=True))
+    out = {"eps": eps, "mp": p["mp"], "z": z}
+    for kind in BOUND_KINDS:
+        c = [band_centre(kind, tau[i], p[f"om{i + 1}"], x[speed_rows[i]]) for i in range(n)]
+        u_of = {u[i]: c[i] + tau[i] * s[i] for i in range(n)}
+        h_s = h.subs(u_of)  # at fixed s, through c(x)
+        defs = list(base)
+        defs += [(s[i], -sp.tanh(sigma[i] / (eps * r[i] * tau[i]))) for i in range(n)]
+        defs += [(ut[i], c[i] + tau[i] * s[i]) for i in range(n)]
+        defs += [(a[i], -sum(E[i, j] * h.subs({u[k]: ut[k] for k in range(n)})[j] for j in range(n)))
+                 for i in range(n)]
+        f_fixed_s = f_u.subs(u_of)          # for ∂/∂x at fixed s
+        Hs = eps * sp.Rational(1, 2) * sum(wi * xi ** 2 for wi, xi in zip(w, x)) + (psi.T * f_fixed_s)[0]
+        link = lambda v: sp.Matrix([sp.diff(h_s[i], v) + sum(sp.diff(M[i, l], v) * a[l] for l in range(n))  # noqa: E731
+                                    for i in range(n)])
+        costate = [-sp.diff(Hs, xj) + (nu.T * link(xj))[0] for xj in x]
+        zdot = -(nu.T * link(p["mp"]))[0]
+        F = sp.Matrix(list(f_u.subs({u[k]: ut[k] for k in range(n)})) + costate + [zdot])
+        out[kind] = {"defs": defs, "Y": list(x) + list(psi) + [z], "F": F, "u": ut}
+    return out
+
+
+def derive(n: int = 2) -> Derivation:
+    """Derive the model of an ``n``-joint arm once per process (cached); see the module docstring.
+
+    For ``n ≤ 2`` the inverse of the inertia matrix is written out (the expanded forms the paper's
+    equations are compared with); every ``n`` also gets the named form (``Derivation.named``), which
+    keeps ``M⁻¹`` as named quantities and is what the kernels use beyond two joints.
+    """
+    return _derive(layout(n).n)  # one cache entry per n, however it is asked for
+
+
+@lru_cache(maxsize=None)
+def _derive(n: int) -> Derivation:
+    p = _symbols(n)
+    flex = _flexible(p, n)
     der = Derivation(**flex)
-    der.rigid = _rigid(p, der.D, der.C, der.G)
-    der.maxload = {
-        "flexible": maximum_payload_problem(p, der.x, der.psi, der.u, der.f, (1, 3)),
-        "rigid": maximum_payload_problem(p, der.rigid["x"], der.rigid["psi"], der.rigid["u"], der.rigid["f"], (1, 3)),
+    der.rigid = _rigid(p, n, der.D, der.C, der.G)
+    speeds = tuple(layout(n).motor_speed)
+    rigid_speeds = tuple(2 * i + 1 for i in range(n))
+    der.named_maxload = {
+        "flexible": named_maximum_payload_problem(p, der.named, der.x, der.psi, der.u, speeds),
+        "rigid": named_maximum_payload_problem(p, der.rigid["named"], der.rigid["x"], der.rigid["psi"],
+                                               der.rigid["u"], rigid_speeds),
     }
-    der.compact = compact_form(der)
-    der.rigid["compact"] = rigid_compact_form(der)
+    if n <= EXPANDED_MAX_JOINTS:
+        der.maxload = {
+            "flexible": maximum_payload_problem(p, der.x, der.psi, der.u, der.f, speeds),
+            "rigid": maximum_payload_problem(p, der.rigid["x"], der.rigid["psi"], der.rigid["u"], der.rigid["f"],
+                                             rigid_speeds),
+        }
+    if n == 2:
+        der.compact = compact_form(der)
+        der.rigid["compact"] = rigid_compact_form(der)
     return der
 
 
@@ -319,24 +511,25 @@ def maximum_payload_problem(p, x, psi, u, f, speed_rows):
     ``eps`` (the ε symbol) and ``mp``.
     """
     n = len(x)
+    nj = len(u)
     eps = sp.Symbol("eps", positive=True)
     z = sp.Symbol("z", real=True)
-    s = sp.Matrix(sp.symbols("s1 s2", real=True))
-    tau = sp.Matrix([p["tau1"], p["tau2"]])
-    r = [p["r1"], p["r2"]]
+    s = sp.Matrix(sp.symbols(" ".join(f"s{i + 1}" for i in range(nj)) + ("," if nj == 1 else ""), real=True))
+    tau = sp.Matrix([p[f"tau{i + 1}"] for i in range(nj)])
+    r = [p[f"r{i + 1}"] for i in range(nj)]
     w = [p[f"w{i}"] for i in range(1, n + 1)]
     sigma = (psi.T * f.jacobian(u)).T  # switching functions ψᵀ ∂f/∂u (f is affine in u)
-    s_law = sp.Matrix([-sp.tanh(sigma[i] / (eps * r[i] * tau[i])) for i in range(2)])
+    s_law = sp.Matrix([-sp.tanh(sigma[i] / (eps * r[i] * tau[i])) for i in range(nj)])
     out = {"eps": eps, "mp": p["mp"], "z": z}
     for kind in ("constant", "speed"):
-        c = sp.Matrix([band_centre(kind, tau[i], p[f"om{i + 1}"], x[speed_rows[i]]) for i in range(2)])
-        u_of = c + sp.Matrix([tau[0] * s[0], tau[1] * s[1]])
-        fs = f.subs({u[0]: u_of[0], u[1]: u_of[1]})
+        c = sp.Matrix([band_centre(kind, tau[i], p[f"om{i + 1}"], x[speed_rows[i]]) for i in range(nj)])
+        u_of = c + sp.Matrix([tau[i] * s[i] for i in range(nj)])
+        fs = f.subs({u[i]: u_of[i] for i in range(nj)})
         # H without the barrier: the barrier depends on s only, so it drops out of ∂H/∂x
         Hs = eps * sp.Rational(1, 2) * sum(wi * xi ** 2 for wi, xi in zip(w, x)) + (psi.T * fs)[0]
         costate = sp.Matrix([-sp.diff(Hs, xi) for xi in x])
         zdot = (psi.T * fs.diff(p["mp"]))[0]
-        law = {s[0]: s_law[0], s[1]: s_law[1]}
+        law = {s[i]: s_law[i] for i in range(nj)}
         F = sp.Matrix(list(fs) + list(costate) + [zdot]).subs(law)
         out[kind] = {"Y": list(x) + list(psi) + [z], "F": F, "dF_dp": F.diff(p["mp"]),
                      "s": s_law, "u": u_of.subs(law), "sigma": sigma, "c": c}

@@ -44,7 +44,8 @@ import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
-from flexjoint.model.derivation import PARAM_NAMES, derive
+from flexjoint.model import codegen
+from flexjoint.model.derivation import EXPANDED_MAX_JOINTS, PARAM_NAMES, derive, param_names
 
 __all__ = ["Kernels", "kernels", "param_vector", "total_jacobian", "generate_source", "generate_scalar_source",
            "saturate"]
@@ -136,10 +137,19 @@ def _flat(M: sp.Matrix) -> list:
     return list(M) if isinstance(M, sp.MatrixBase) else [M]
 
 
-def _model_sources() -> dict[str, str]:
-    """Generate every kernel's source text from the derivation."""
-    der = derive()
-    params = [der.params[n] for n in PARAM_NAMES]
+def _model_sources(n: int = 2, form: str | None = None) -> dict[str, str]:
+    """Generate every kernel's source text from the derivation of an ``n``-joint arm.
+
+    ``form``: "expanded" (the inverse of the inertia matrix written out; the default up to two joints)
+    or "named" (kept as named quantities and differentiated along the program, :mod:`codegen`; the
+    default beyond).  Both give the same functions, to rounding.
+    """
+    form = form or ("expanded" if n <= EXPANDED_MAX_JOINTS else "named")
+    if form == "named":
+        return _named_sources(n)
+    der = derive(n)
+    params = [der.params[name] for name in param_names(n)]
+    nj = n
     src = {}
     for label, m in (("flex", None), ("rigid", der.rigid)):
         if m is None:
@@ -157,14 +167,14 @@ def _model_sources() -> dict[str, str]:
                                                             _flat(F), params)
         src[f"{label}_jac"] = generate_source(
             f"{label}_jac", [("Y", list(Y)), ("u", list(u))],
-            [((n, n), _flat(F.jacobian(Y))), ((n, 2), _flat(F.jacobian(u)))], params)
+            [((n, n), _flat(F.jacobian(Y))), ((n, nj), _flat(F.jacobian(u)))], params)
         for kind in ("constant", "speed"):
-            outs = [((2,), _flat(u_star)), ((2, n), _flat(u_star.jacobian(Y))),
-                    ((2,), _flat(u_lo[kind])), ((2,), _flat(u_up[kind])),
-                    ((2, n), _flat(u_lo[kind].jacobian(Y))), ((2, n), _flat(u_up[kind].jacobian(Y)))]
+            outs = [((nj,), _flat(u_star)), ((nj, n), _flat(u_star.jacobian(Y))),
+                    ((nj,), _flat(u_lo[kind])), ((nj,), _flat(u_up[kind])),
+                    ((nj, n), _flat(u_lo[kind].jacobian(Y))), ((nj, n), _flat(u_up[kind].jacobian(Y)))]
             src[f"{label}_control_{kind}"] = generate_source(f"{label}_control_{kind}", [("Y", list(Y))], outs, params)
         G = der.G if m is None else m["G"]
-        src[f"{label}_gravity"] = generate_source(f"{label}_gravity", [("Y", list(Y))], [((2,), _flat(G))], params)
+        src[f"{label}_gravity"] = generate_source(f"{label}_gravity", [("Y", list(Y))], [((nj,), _flat(G))], params)
         src[f"{label}_dfdp"] = generate_source(f"{label}_dfdp", [("Y", list(Y)), ("u", list(u))],
                                                [((n // 2,), _flat(f.diff(der.params["mp"])))], params)
         # ∂H/∂u and its partial derivatives: the costate correction on a state-dependent bound
@@ -172,7 +182,7 @@ def _model_sources() -> dict[str, str]:
         dHdu = sp.Matrix([sp.diff(Hm, ui) for ui in u])
         src[f"{label}_dHdu"] = generate_source(
             f"{label}_dHdu", [("Y", list(Y)), ("u", list(u))],
-            [((2,), _flat(dHdu)), ((2, n), _flat(dHdu.jacobian(Y))), ((2, 2), _flat(dHdu.jacobian(u)))], params)
+            [((nj,), _flat(dHdu)), ((nj, n), _flat(dHdu.jacobian(Y))), ((nj, nj), _flat(dHdu.jacobian(u)))], params)
         ml = der.maxload["flexible" if m is None else "rigid"]
         for kind in ("constant", "speed"):
             prob = ml[kind]
@@ -184,8 +194,81 @@ def _model_sources() -> dict[str, str]:
             src[name + "_jac"] = generate_source(
                 name + "_jac", [("Y", list(Yml))],
                 [((nml, nml), _flat(prob["F"].jacobian(Yml))), ((nml, 1), _flat(prob["dF_dp"]))], params + [ml["eps"]])
-            src[name + "_torque"] = generate_source(name + "_torque", [("Y", list(Yml))], [((2,), _flat(prob["u"]))],
+            src[name + "_torque"] = generate_source(name + "_torque", [("Y", list(Yml))], [((nj,), _flat(prob["u"]))],
                                                     params + [ml["eps"]])
+    return src
+
+
+def _named_sources(n: int) -> dict[str, str]:
+    """Every kernel's source for the named form (see :func:`_model_sources`): the same functions and
+    signatures, printed from programs of named quantities with forward-mode derivatives."""
+    der = derive(n)
+    params = [der.params[name] for name in param_names(n)]
+    vec, sca = _Printer({"fully_qualified_modules": True, "allow_unknown_functions": False}), \
+        PythonCodePrinter({"fully_qualified_modules": True, "allow_unknown_functions": False})
+    mp = der.params["mp"]
+    src = {}
+    for label, m in (("flex", None), ("rigid", der.rigid)):
+        if m is None:
+            model, x, psi, u, G = der.named, der.x, der.psi, der.u, der.G
+            u_up, u_lo = der.u_upper, der.u_lower
+        else:
+            model, x, psi, u, G = m["named"], m["x"], m["psi"], m["u"], m["G"]
+            u_up, u_lo = m["u_upper"], m["u_lower"]
+        defs = model["defs"]
+        Y = list(x) + list(psi)
+        N = len(Y)
+        F = list(model["f"]) + list(model["costate_rhs"])
+        args = [("Y", Y), ("u", list(u))]
+
+        def prog(name, args_, outputs, variables=(), extra=(), scalar=False, defs_=defs, params_=params):
+            src[name] = codegen.program_source(name, args_, params_, list(defs_) + list(extra), outputs,
+                                               printer=sca if scalar else vec, scalar=scalar)
+
+        prog(f"{label}_rhs", args, [((N,), F)])
+        prog(f"{label}_rhs_scalar", args, [((N,), F)], scalar=True)
+        program, dmap = codegen.forward_derivatives(codegen.prune(defs, F), Y + list(u))
+        defined = {s_ for s_, _ in program}
+        d = lambda e, v, dm=dmap, df=defined: codegen.total_derivative(sp.sympify(e), v, df, dm)  # noqa: E731
+        prog(f"{label}_jac", args, [((N, N), [d(Fi, v) for Fi in F for v in Y]),
+                                     ((N, n), [d(Fi, v) for Fi in F for v in u])], defs_=program)
+        u_star = list(model["u_star"])
+        cprog, cmap = codegen.forward_derivatives(codegen.prune(defs, u_star), Y)
+        cdef = {s_ for s_, _ in cprog}
+        for kind in ("constant", "speed"):
+            lo, hi = list(u_lo[kind]), list(u_up[kind])
+            outs = [((n,), u_star),
+                    ((n, N), [codegen.total_derivative(e, v, cdef, cmap) for e in u_star for v in Y]),
+                    ((n,), lo), ((n,), hi),
+                    ((n, N), [sp.diff(e, v) for e in lo for v in Y]), ((n, N), [sp.diff(e, v) for e in hi for v in Y])]
+            prog(f"{label}_control_{kind}", [("Y", Y)], outs, defs_=cprog)
+        prog(f"{label}_gravity", [("Y", Y)], [((n,), list(G))], defs_=())
+        f = list(model["f"])
+        pprog, pmap = codegen.forward_derivatives(codegen.prune(defs, f), [mp])
+        pdef = {s_ for s_, _ in pprog}
+        prog(f"{label}_dfdp", args, [((N // 2,), [codegen.total_derivative(sp.sympify(e), mp, pdef, pmap) for e in f])],
+             defs_=pprog)
+        dHdu = list(model["dHdu"])
+        hprog, hmap = codegen.forward_derivatives(codegen.prune(defs, dHdu), Y + list(u))
+        hdef = {s_ for s_, _ in hprog}
+        prog(f"{label}_dHdu", args, [((n,), dHdu),
+                                      ((n, N), [codegen.total_derivative(e, v, hdef, hmap) for e in dHdu for v in Y]),
+                                      ((n, n), [codegen.total_derivative(e, v, hdef, hmap) for e in dHdu for v in u])],
+             defs_=hprog)
+        ml = der.named_maxload["flexible" if m is None else "rigid"]
+        for kind in ("constant", "speed"):
+            prob = ml[kind]
+            Yml, Fml = list(prob["Y"]), list(prob["F"])
+            mprog, mmap = codegen.forward_derivatives(codegen.prune(prob["defs"], Fml), Yml + [mp])
+            mdef = {s_ for s_, _ in mprog}
+            name = f"{label}_maxload_{kind}"
+            pe = params + [ml["eps"]]
+            prog(name + "_rhs", [("Y", Yml)], [((len(Yml),), Fml)], defs_=prob["defs"], params_=pe)
+            prog(name + "_jac", [("Y", Yml)],
+                 [((len(Yml), len(Yml)), [codegen.total_derivative(e, v, mdef, mmap) for e in Fml for v in Yml]),
+                  ((len(Yml), 1), [codegen.total_derivative(e, mp, mdef, mmap) for e in Fml])],
+                 defs_=mprog, params_=pe)
+            prog(name + "_torque", [("Y", Yml)], [((n,), list(prob["u"]))], defs_=prob["defs"], params_=pe)
     return src
 
 
@@ -195,10 +278,11 @@ def _cache_dir() -> Path:
     return Path(os.environ.get("FLEXJOINT_CACHE", base))
 
 
-def _source_key() -> str:
-    """Hash of the code that determines the generated source (derivation + this module + sympy)."""
-    h = hashlib.sha256(sp.__version__.encode())
-    for mod in ("derivation.py", "kernels.py"):
+def _source_key(n: int = 2, form: str | None = None) -> str:
+    """Hash of what determines the generated source (n, the form, derivation, codegen, this module, sympy)."""
+    form = form or ("expanded" if n <= EXPANDED_MAX_JOINTS else "named")
+    h = hashlib.sha256(f"{sp.__version__}|{n}|{form}".encode())
+    for mod in ("derivation.py", "codegen.py", "kernels.py", "layout.py", "bounds.py"):
         h.update((Path(__file__).parent / mod).read_bytes())
     return h.hexdigest()[:16]
 
@@ -212,12 +296,13 @@ def _trusted(path: Path) -> bool:
     return True
 
 
-def _load_sources() -> dict[str, str]:
+def _load_sources(n: int = 2, form: str | None = None) -> dict[str, str]:
     """Generated sources, from the on-disk cache when its key matches (derivation takes seconds)."""
     # The cached text is compiled and run (``_compile``), so it is read only from a file that this
     # user wrote and nobody else can change; anything else is derived afresh (and not trusted).
     # JSON, not pickle: reading the file itself never runs code.
-    path = _cache_dir() / f"kernels-{_source_key()}.json"
+    form = form or ("expanded" if n <= EXPANDED_MAX_JOINTS else "named")
+    path = _cache_dir() / f"kernels-n{n}-{_source_key(n, form)}.json"
     try:
         if _trusted(path):
             with open(path, encoding="utf-8") as fh:
@@ -226,7 +311,7 @@ def _load_sources() -> dict[str, str]:
                 return data
     except (OSError, ValueError):
         pass
-    src = _model_sources()
+    src = _model_sources(n, form)
     try:
         path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile("w", encoding="utf-8", dir=path.parent, delete=False) as fh:
@@ -252,14 +337,19 @@ class Kernels:
     maxload: dict  # bound kind -> {"rhs", "jac", "torque"} of the regularised maximum-payload problem
 
 
-@lru_cache(maxsize=1)
-def kernels() -> dict[str, Kernels]:
-    """``{"flex": Kernels, "rigid": Kernels}``, compiled once per process."""
-    src = _load_sources()
+def kernels(n: int = 2, form: str | None = None) -> dict[str, Kernels]:
+    """``{"flex": Kernels, "rigid": Kernels}`` of an ``n``-joint arm, compiled once per process
+    (the source from the on-disk cache, per n; see :func:`_model_sources` for ``form``)."""
+    return _kernels(int(n), form or ("expanded" if n <= EXPANDED_MAX_JOINTS else "named"))
+
+
+@lru_cache(maxsize=None)
+def _kernels(n: int, form: str) -> dict[str, Kernels]:
+    src = _load_sources(n, form)
     out = {}
-    for label, n in (("flex", 16), ("rigid", 8)):
+    for label, size in (("flex", 8 * n), ("rigid", 4 * n)):
         out[label] = Kernels(
-            n=n,
+            n=size,
             rhs=_compile(src[f"{label}_rhs"], f"{label}_rhs"),
             rhs_scalar=_compile(src[f"{label}_rhs_scalar"], f"{label}_rhs_scalar"),
             jac=_compile(src[f"{label}_jac"], f"{label}_jac"),
