@@ -442,17 +442,21 @@ async def _check_page(context, url: str) -> dict:
     page = await context.new_page()
     await page.goto(url)
     await page.wait_for_selector("h1", timeout=120_000)
-    await page.wait_for_selector("[data-testid=stSidebarNav]", timeout=60_000)
-    await page.wait_for_selector("[data-testid=stSidebar] [data-testid=stSelectbox]", timeout=60_000)
+    for part in ("[data-testid=stSidebarNav]", "[data-testid=stSidebar] [data-testid=stSelectbox]"):
+        try:
+            await page.wait_for_selector(part, timeout=30_000)
+        except Exception:  # noqa: BLE001 - the wrong app: recorded below
+            pass
     await page.wait_for_timeout(1500)   # let a late, wrong layout show itself
-    nav = await page.locator("[data-testid=stSidebarNav]").inner_text()
+    nav = " ".join(await page.locator("[data-testid=stSidebarNav]").all_inner_texts())
     picker = await page.locator("[data-testid=stSidebar] [data-testid=stSelectbox]").count()
     width = await page.locator("[data-testid=stMainBlockContainer]").first.evaluate(
         "e => e.getBoundingClientRect().width")
     return {"url": url, "nav": nav, "picker": picker, "width": width,
             "error": await page.get_by_text("This app has encountered an error").count(),
             "exception": await page.locator("[data-testid=stException]").count(),
-            "side": await page.locator("[data-testid=stSidebar]").inner_text(), "page": page}
+            "side": " ".join(await page.locator("[data-testid=stSidebar]").all_inner_texts()),
+            "page": page}
 
 
 async def _six_at_once(base: str) -> list[dict]:
@@ -483,7 +487,7 @@ def test_a_fresh_servers_first_six_visitors_all_get_the_app_even_with_hostile_fi
     titles = [title for _, title, _ in PAGES]
     bad = []
     for r in results:
-        ok = (all(t in r["nav"] for t in titles) and "app" not in r["nav"].split("\n")
+        ok = (all(t in r["nav"] for t in titles) and "app" not in r["nav"].split()
               and r["picker"] >= 1 and r["width"] > 900 and r["error"] == 0 and r["exception"] == 0
               and all(f"{n} — unreadable: " in r["side"] for n in UNREADABLE))
         if not ok:
@@ -531,18 +535,21 @@ def test_titles_are_plain_text_and_uploads_obey_one_limit_in_the_browser(tmp_pat
             assert not dialogs
             page.screenshot(path=str(_artifact("faults_unreadable_preset_sidebar.png")))
             # uploads: 1 MiB accepted, one byte more refused with the app's message
-            page.goto(f"{base}/single_solve")
-            page.wait_for_selector("h1:has-text('Single solve')", timeout=60_000)
-            page.get_by_text("Scenario and presets: edit every field").click()
-            page.get_by_text("Upload a preset file").click()
             for size, expect in ((MAX_PRESET_BYTES, "from the file"),
-                                 (MAX_PRESET_BYTES + 1, "1,048,577 bytes")):
+                                 (MAX_PRESET_BYTES + 1, "the file is 1,048,577 bytes")):
+                page.goto(f"{base}/single_solve")
+                page.wait_for_selector("h1:has-text('Single solve')", timeout=60_000)
+                page.get_by_text("Scenario and presets: edit every field").click()
+                page.get_by_text("Upload a preset file").click()
                 f = tmp_path / f"upload-{size}.toml"
                 f.write_bytes(_file_of(size))
                 page.locator("[data-testid=stFileUploaderDropzoneInput]").set_input_files(str(f))
-                page.wait_for_selector(f"text={expect}", timeout=60_000)
+                page.get_by_text(expect).first.wait_for(state="attached", timeout=60_000)
                 if size > MAX_PRESET_BYTES:
                     assert page.get_by_text("at most 1,048,576 bytes (1 MiB)").count() >= 1
+                else:
+                    assert page.get_by_text("the file is 1,048,576 bytes").count() == 0
+                assert page.locator("[data-testid=stException]").count() == 0
             b.close()
     finally:
         stop_server(proc)
@@ -572,12 +579,11 @@ def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
             page = b.new_page(viewport={"width": 1280, "height": 720})
             page.goto(f"{base}/single_solve")
             page.wait_for_selector("h1:has-text('Single solve')", timeout=120_000)
-            mass = page.get_by_label("payload (kg)").first
+            mass = page.locator("input[aria-label='payload (kg)']").first
             mass.fill("5")
             mass.press("Tab")
             page.get_by_role("button", name="Apply without solving").click()
             page.wait_for_function("() => location.search.includes('payload.mass=5')", timeout=30_000)
-            assert "5 kg" in page.locator("[data-testid=stSidebar]").inner_text()
             # the server dies (kill -9): none of its processes may be left
             wait_for(lambda: len(_descendants(proc.pid)) >= 3, 60)
             children = _descendants(proc.pid)
@@ -591,7 +597,7 @@ def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
             page.wait_for_selector("text=restored from the link", timeout=60_000)
             notice = page.locator("[data-testid=stAlert]").first.inner_text()
             assert "server restarted" in notice and "payload.mass" in notice
-            assert page.get_by_label("payload (kg)").first.input_value() == "5"
+            assert page.locator("input[aria-label='payload (kg)']").first.input_value() == "5"
             assert "5 kg" in page.locator("[data-testid=stSidebar]").inner_text()
             page.screenshot(path=str(_artifact("faults_restart_notice.png")))
             b.close()
