@@ -176,6 +176,25 @@ def test_racing_saves_in_two_sessions_one_wins_the_other_is_told_and_keeps_its_e
 
 
 # ---------------------------------------------------------------------------------------------
+# 17.1: no auto-discovered pages folder; a page run on its own says how to start the app
+# ---------------------------------------------------------------------------------------------
+def test_no_pages_folder_next_to_app_py():
+    """Streamlit treats a ``pages/`` folder beside the main script as an old-style multipage app
+    until ``st.navigation`` first runs in the process: a fresh server's first visitors raced that
+    switch and got Streamlit's own page list (issue 17.1).  The pages live in ``app_pages/``."""
+    assert not (ROOT / "pages").exists(), "move the page scripts to app_pages/ (see router.py)"
+    assert all((ROOT / path).is_file() and path.startswith("app_pages/") for path, _, _ in PAGES)
+
+
+def test_a_page_run_on_its_own_says_how_to_start_the_app():
+    at = AppTest.from_file(str(ROOT / "app_pages" / "home.py"), default_timeout=60)
+    at.run()
+    assert not at.exception
+    assert "streamlit run app.py" in texts(at.error)
+    assert not at.title
+
+
+# ---------------------------------------------------------------------------------------------
 # 17.4: one upload limit
 # ---------------------------------------------------------------------------------------------
 def _file_of(size: int) -> bytes:
