@@ -619,10 +619,23 @@ def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
             assert page.locator("input[aria-label='payload (kg)']").first.input_value() == "5"
             assert "5 kg" in page.locator("[data-testid=stSidebar]").inner_text()
             page.screenshot(path=str(_artifact("faults_restart_notice.png")))
+            # a restart with the tab left open: its first click (Solve) counts, with the notice
+            children += _descendants(proc.pid)
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(30)
+            proc = start_server(port, presets, log)
+            page.wait_for_timeout(3000)
+            page.get_by_role("button", name="Solve", exact=True).click()
+            page.wait_for_selector("text=restored from the link", timeout=60_000)
+            page.wait_for_selector("h2:has-text('Result')", timeout=180_000)
+            assert page.get_by_text("converged: the collocation residual").count() >= 1
+            assert "5 kg" in page.locator("[data-testid=stSidebar]").inner_text()
+            wait_for(lambda: not any(alive(c) for c in children), 10)
+            orphans = [c for c in children if alive(c)]
             b.close()
     finally:
         stop_server(proc)
         for c in orphans:
             c.kill()
-    print(f"\nserver kill -9 and restart: kills survived 1, orphans left {len(orphans)}")
+    print(f"\nserver kill -9 and restart: kills survived 2, orphans left {len(orphans)}")
     assert not orphans, [" ".join(c.cmdline()) for c in orphans]

@@ -177,7 +177,12 @@ def quick_editor(submit_label: str = "Solve") -> tuple[bool, Scenario | None]:
         apply_only = b2.form_submit_button("Apply without solving")
     if not (solve_now or apply_only):
         return False, None
+    before = state.version()
     new = _apply(values)
+    if apply_only and state.version() != before:
+        # redraw at once, so that the sidebar, the editors' keys and the page's link agree
+        # (after a server restart, the open tab's first click then finds its widgets)
+        st.rerun()
     return bool(solve_now and new is not None), new
 
 
