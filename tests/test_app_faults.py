@@ -639,3 +639,11 @@ def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
             c.kill()
     print(f"\nserver kill -9 and restart: kills survived 2, orphans left {len(orphans)}")
     assert not orphans, [" ".join(c.cmdline()) for c in orphans]
+
+
+def test_a_hand_written_link_is_read_and_rewritten_in_the_apps_own_form():
+    at = _restored({"preset": "table1_base", "arm.k[1]": "3000", "utm_source": "lecture"})
+    assert at.session_state["fj.scenario"].k == (10000.0, 3000.0)
+    params = {k: (v[0] if isinstance(v, list) else v) for k, v in at.query_params.items()}
+    assert params["arm.k"] == "10000.0,3000.0" and "arm.k[1]" not in params
+    assert params["utm_source"] == "lecture"                # someone else's parameter is kept

@@ -109,8 +109,9 @@ def sync() -> None:
     """Write :func:`link_params` into the page's query parameters if they changed."""
     wanted = link_params()
     current = st.query_params.to_dict()
-    mine = {k: v for k, v in current.items() if k in wanted or k == _PRESET or k == _VERSION
-            or k in LINK_KEYS.values()}
+    # ours: preset, v and every dotted key (a hand-written ``arm.k[1]`` too: it was read at the
+    # session's start and is now part of the scenario); other parameters are left as they are
+    mine = {k: v for k, v in current.items() if k in (_PRESET, _VERSION) or "." in k}
     if mine != wanted:
         others = {k: v for k, v in current.items() if k not in mine}
         st.query_params.from_dict({**others, **wanted})
