@@ -207,7 +207,8 @@ def _scenario_lines(sc) -> list[str]:
     ramp = f"{sc.ramp:g} s" if sc.ramp > 0 else "off"
     return [
         f"preset: {sc.name} — {plain_text(sc.title)}",
-        f"arm: k = {_pair(sc.k)} N·m/rad, J = {_pair(sc.J)} kg·m², payload {sc.payload:g} kg, g = {sc.g:g} m/s²",
+        f"arm: {sc.n} joint{'s' if sc.n > 1 else ''}, k = {_pair(sc.k)} N·m/rad, J = {_pair(sc.J)} kg·m², "
+        f"payload {sc.payload:g} kg, g = {sc.g:g} m/s²",
         f"bounds: {sc.bounds} (τs = {_pair(sc.tau_s)} N·m"
         + (f", ωs = {_pair(sc.omega_s)} rad/s)" if sc.bounds == "speed" else ")"),
         f"weights: W1 = {_list(sc.W1)}, W2 = {_list(sc.W2)}, R = {_list(sc.R)}",
@@ -221,11 +222,12 @@ def _pose(ep) -> str:
     """An endpoint as it was given: joint angles, or a tip point with its IK branch."""
     if ep.kind == "point":
         return f"tip point (x, y) = {_pair(ep.point)} m (elbow {ep.elbow})"
-    return f"joints (θ1, θ3) = {_pair(ep.joints_deg)}°"
+    names = ", ".join(f"θ{2 * i + 1}" for i in range(len(ep.joints_deg)))
+    return f"joints ({names}) = {_pair(ep.joints_deg)}°"
 
 
 def _pair(v):
-    return f"({v[0]:g}, {v[1]:g})"
+    return "(" + ", ".join(f"{x:g}" for x in v) + ")"
 
 
 def _list(v):
@@ -258,6 +260,7 @@ def _cmd_presets(args) -> int:
 
 def _cmd_solve(args) -> int:
     from flexjoint.files.export import table_csv
+    from flexjoint.model.layout import layout
     from flexjoint.solvers.solve import solve
 
     sc = _scenario(args)
@@ -284,12 +287,16 @@ def _cmd_solve(args) -> int:
         deg = 180.0 / math.pi
         d, r, u = s.peak_deflection, s.peak_deflection_rate, s.peak_torque
         print(f"cost: effort {s.cost['effort']:.6g}, state {s.cost['state']:.6g}, total {s.cost['total']:.6g}")
-        print(f"peak deflection: |x5| {d[0] * deg:.4g} deg, |x7| {d[1] * deg:.4g} deg")
-        print(f"peak deflection rate: |x6| {r[0] * deg:.4g} deg/s, |x8| {r[1] * deg:.4g} deg/s "
-              f"({r[0]:.4g}, {r[1]:.4g} rad/s)")
-        print(f"peak torque: |u1| {u[0]:.4g} N·m, |u2| {u[1]:.4g} N·m (closest approach to a bound "
+        lay = layout(sc.n)
+        dn = [f"x{i + 1}" for i in lay.deflection]
+        rn = [f"x{i + 1}" for i in lay.deflection_rate]
+        print("peak deflection: " + ", ".join(f"|{a}| {v * deg:.4g} deg" for a, v in zip(dn, d)))
+        print("peak deflection rate: " + ", ".join(f"|{a}| {v * deg:.4g} deg/s" for a, v in zip(rn, r))
+              + " (" + ", ".join(f"{v:.4g}" for v in r) + " rad/s)")
+        print("peak torque: " + ", ".join(f"|u{i + 1}| {v:.4g} N·m" for i, v in enumerate(u)) + " (closest approach to a bound "
               f"{s.bound_margin:.3g} N·m)")
-        print(f"vibration RMS of x5..x8: {s.vibration_rms:.4g}")
+        print(f"vibration RMS of {'x5..x8' if sc.n == 2 else 'the deflections and their rates'}: "
+              f"{s.vibration_rms:.4g}")
         print(f"boundary-condition residual: {s.bc_residual:.2e} (tolerance {sc.bc_tol:g})")
         print(f"collocation residual: {s.collocation_residual:.2e} (tolerance {sc.tol:g})")
     print(f"nodes: {s.nodes}")

@@ -204,8 +204,8 @@ def test_kernel_compiler_runs_only_generated_source():
     mod = tree(KERNELS)
     owner = enclosing_functions(mod)
     callers = {owner.get(n) for n in ast.walk(mod) if isinstance(n, ast.Call) and call_name(n) == "_compile"}
-    assert callers == {"kernels"}
-    body = next(n for n in mod.body if isinstance(n, ast.FunctionDef) and n.name == "kernels")
+    assert callers == {"_kernels"}
+    body = next(n for n in mod.body if isinstance(n, ast.FunctionDef) and n.name == "_kernels")
     assert "_load_sources" in {call_name(n) for n in ast.walk(body) if isinstance(n, ast.Call)}
 
 

@@ -87,7 +87,16 @@ def test_shipped_values_match_the_paper():
     assert v.g == 9.81 and v.payload == 1.0 and v.bounds == "constant"
     for name in SHIPPED:
         s = load_preset(name)
-        assert (s.start.joints_deg, s.end.joints_deg, s.tf) == ((60, -120), (120, -60), 1)
+        if s.n == 2:  # the paper's motion (eq. 37)
+            assert (s.start.joints_deg, s.end.joints_deg, s.tf) == ((60, -120), (120, -60), 1)
+    # the arms of one and three joints (not in the paper): Table 1 links and motors, k = 5000
+    one, three = load_preset("one_link_flexible"), load_preset("three_link_flexible")
+    assert one.n == 1 and (one.L, one.m, one.I, one.Lc, one.J, one.k) == ((1.0,), (2.0,), (0.166,), (0.5,), (2.0,),
+                                                                         (5000.0,))
+    assert (one.start.joints_deg, one.end.joints_deg, one.bounds, one.tau_s) == ((0.0,), (90.0,), "constant", (104.0,))
+    assert three.n == 3 and three.k == (5000.0,) * 3 and three.J == (2.0,) * 3 and three.bounds == "constant"
+    assert (three.start.joints_deg, three.end.joints_deg) == ((60.0, -60.0, -60.0), (120.0, -30.0, -30.0))
+    assert one.W1 == one.W2 == (0.0,) * 2 and three.W1 == three.W2 == (0.0,) * 6 and three.tf == one.tf == 1.0
 
 
 def test_list_presets(user_dir):

@@ -196,7 +196,7 @@ REJECTIONS = [
     ({"motion.ramp": -0.01}, "motion.ramp", "≥ 0"),
     ({"motion.tf": 0.08, "motion.ramp": 0.05}, "motion.ramp", "tf/2"),
     ({"motion.start.kind": "angles"}, "motion.start.kind", '"joints" or "point"'),
-    ({"motion.start.joints_deg": [60]}, "motion.start.joints_deg", "2 numbers"),
+    ({"motion.start.joints_deg": [60]}, "motion.start.joints_deg", "2 joint angles"),
     ({"motion.start.joints_deg": [400, 0]}, "motion.start.joints_deg[0]", "360"),
     ({"motion.end.kind": "point"}, "motion.end.point", "missing"),
     ({"motion.end": {"kind": "point", "point": [3, 0]}}, "motion.end.point", "≤ r ≤"),
@@ -375,7 +375,10 @@ _VALUES = st.recursive(
 
 #: A field whose allowed range depends on another: setting it may be refused by naming the other.
 _CONSTRAINS = {"arm.L": ("arm.Lc",), "motion.tf": ("motion.ramp",), "solver.max_nodes": ("solver.nodes",),
-               "study.k_max": ("study.k_min",)}
+               "study.k_max": ("study.k_min",),
+               # the number of joints sets the length of every per-joint list and of the poses
+               "arm.n": tuple(k for k, spec in FIELD_SPECS.items() if spec.per) + ("motion.start.joints_deg",
+                                                                                     "motion.end.joints_deg")}
 
 
 def _names(field, key) -> bool:

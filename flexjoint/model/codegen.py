@@ -22,14 +22,19 @@ from collections.abc import Sequence
 import numpy as np
 import sympy as sp
 
-__all__ = ["forward_derivatives", "total_derivative", "prune", "program_source"]
+__all__ = ["forward_derivatives", "total_derivative", "prune", "program_source", "as_expr"]
+
+
+def as_expr(e):
+    """A sympy expression of ``e`` (our own expressions, or the plain zero of a structurally zero entry)."""
+    return e if isinstance(e, sp.Basic) else sp.Integer(e)
 
 
 def prune(defs: Sequence[tuple], outputs: Sequence) -> list[tuple]:
     """The definitions that the outputs need, directly or through other definitions, in order."""
     index = {s: k for k, (s, _) in enumerate(defs)}
     need: set = set()
-    stack = [s for e in outputs for s in sp.sympify(e).free_symbols if s in index]
+    stack = [s for e in outputs for s in as_expr(e).free_symbols if s in index]
     while stack:
         s = stack.pop()
         if s in need:
@@ -103,7 +108,7 @@ def program_source(name: str, args: list[tuple[str, list]], params: list, defs: 
     axis, zero entries skipped) unless ``scalar``: then the function works on Python floats and
     returns the flat tuple of every output entry.
     """
-    flat = [sp.sympify(e) for _, exprs in outputs for e in exprs]
+    flat = [as_expr(e) for _, exprs in outputs for e in exprs]
     nz = [i for i, e in enumerate(flat) if e != 0] if not scalar else list(range(len(flat)))
     used = prune(defs, [flat[i] for i in nz])
     reps, reduced = sp.cse([e for _, e in used] + [flat[i] for i in nz], symbols=sp.numbered_symbols("_c"))

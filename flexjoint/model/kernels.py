@@ -45,6 +45,7 @@ from sympy.printing.numpy import NumPyPrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 from flexjoint.model import codegen
+
 from flexjoint.model.derivation import EXPANDED_MAX_JOINTS, PARAM_NAMES, derive, param_names
 
 __all__ = ["Kernels", "kernels", "param_vector", "total_jacobian", "generate_source", "generate_scalar_source",
@@ -229,7 +230,7 @@ def _named_sources(n: int) -> dict[str, str]:
         prog(f"{label}_rhs_scalar", args, [((N,), F)], scalar=True)
         program, dmap = codegen.forward_derivatives(codegen.prune(defs, F), Y + list(u))
         defined = {s_ for s_, _ in program}
-        d = lambda e, v, dm=dmap, df=defined: codegen.total_derivative(sp.sympify(e), v, df, dm)  # noqa: E731
+        d = lambda e, v, dm=dmap, df=defined: codegen.total_derivative(codegen.as_expr(e), v, df, dm)  # noqa: E731
         prog(f"{label}_jac", args, [((N, N), [d(Fi, v) for Fi in F for v in Y]),
                                      ((N, n), [d(Fi, v) for Fi in F for v in u])], defs_=program)
         u_star = list(model["u_star"])
@@ -246,7 +247,7 @@ def _named_sources(n: int) -> dict[str, str]:
         f = list(model["f"])
         pprog, pmap = codegen.forward_derivatives(codegen.prune(defs, f), [mp])
         pdef = {s_ for s_, _ in pprog}
-        prog(f"{label}_dfdp", args, [((N // 2,), [codegen.total_derivative(sp.sympify(e), mp, pdef, pmap) for e in f])],
+        prog(f"{label}_dfdp", args, [((N // 2,), [codegen.total_derivative(codegen.as_expr(e), mp, pdef, pmap) for e in f])],
              defs_=pprog)
         dHdu = list(model["dHdu"])
         hprog, hmap = codegen.forward_derivatives(codegen.prune(defs, dHdu), Y + list(u))
@@ -365,20 +366,17 @@ def _kernels(n: int, form: str) -> dict[str, Kernels]:
 
 @lru_cache(maxsize=256)
 def param_vector(scenario) -> tuple[float, ...]:
-    """Flatten a scenario into the kernels' parameter tuple (:data:`PARAM_NAMES` order).
+    """Flatten a scenario into the kernels' parameter tuple (:func:`param_names` of its ``n``).
 
     The scenario alone decides it (vary it with ``scenario.replace``); a scenario is frozen and
     hashable, so the tuple is built once per scenario and then read from this cache.
     """
     s = scenario
-    w = s.state_weights
-    vals = dict(
-        L1=s.L[0], L2=s.L[1], m1=s.m[0], m2=s.m[1], I1=s.I[0], I2=s.I[1], Lc1=s.Lc[0], Lc2=s.Lc[1],
-        J1=s.J[0], J2=s.J[1], k1=s.k[0], k2=s.k[1], mp=s.payload, g=s.g,
-        r1=s.R[0], r2=s.R[1], tau1=s.tau_s[0], tau2=s.tau_s[1], om1=s.omega_s[0], om2=s.omega_s[1],
-        **{f"w{i + 1}": w[i] for i in range(8)},
-    )
-    return tuple(float(vals[n]) for n in PARAM_NAMES)
+    vals = {"mp": s.payload, "g": s.g}
+    for base, values in (("L", s.L), ("m", s.m), ("I", s.I), ("Lc", s.Lc), ("J", s.J), ("k", s.k), ("r", s.R),
+                         ("tau", s.tau_s), ("om", s.omega_s), ("w", s.state_weights)):
+        vals.update({f"{base}{i + 1}": v for i, v in enumerate(values)})
+    return tuple(float(vals[name]) for name in param_names(s.n))
 
 
 def saturate(u_star, lower, upper):

@@ -21,6 +21,7 @@ __all__ = [
     "elbow_position",
     "tip_position",
     "forward_kinematics",
+    "joint_positions",
     "inverse_kinematics",
     "reach_limits",
     "is_reachable",
@@ -68,6 +69,28 @@ def tip_position(theta1: Any, theta3: Any, L: tuple[float, float]) -> np.ndarray
     absolute2 = theta1 + theta3
     return elbow_position(theta1, L) + L[1] * np.stack([np.cos(absolute2),
                                                         np.sin(absolute2)])
+
+
+def joint_positions(angles: Any, L: Any) -> np.ndarray:
+    """Ends of the links of an arm of any number of joints (the last one is the tip).
+
+    Parameters
+    ----------
+    angles : array_like, shape (n, ...)
+        Joint angles, each relative to the link before (θ1 absolute), rad.
+    L : sequence of n floats
+        Link lengths, m.
+
+    Returns
+    -------
+    ndarray, shape (n, 2, ...)
+        (x, y) of the end of link 1, 2, …, n, m.
+    """
+    angles = np.asarray(angles, dtype=float)
+    phi = np.cumsum(angles, axis=0)
+    steps = np.asarray(L, dtype=float).reshape((-1,) + (1,) * (angles.ndim - 1))[:, None] * \
+        np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    return np.cumsum(steps, axis=0)
 
 
 def forward_kinematics(theta1: Any, theta3: Any, L: tuple[float, float]

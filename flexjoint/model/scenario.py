@@ -42,6 +42,7 @@ import tomli_w
 
 from flexjoint.model.errors import ScenarioError, _num, _show
 from flexjoint.model.kinematics import inverse_kinematics
+from flexjoint.model.layout import MAX_JOINTS
 
 __all__ = [
     "ScenarioError",
@@ -79,7 +80,10 @@ class FieldSpec:
     lo, hi : float
         Range limits; ``lo_open`` / ``hi_open`` make them strict.
     size : int
-        0 for a scalar, otherwise the required list length.
+        0 for a scalar, otherwise the required list length for the paper's two joints.
+    per : str
+        ``"joint"``: one value per joint (``size`` is n); ``"joint2"``: two per joint (the state
+        weights, ``size`` is 2n); ``""``: a fixed size.
     integer : bool
         Whole numbers only.
     labels : str
@@ -95,6 +99,20 @@ class FieldSpec:
     size: int = 0
     integer: bool = False
     labels: str = ""
+    per: str = ""
+
+    def sized(self, n: int) -> FieldSpec:
+        """This spec for an arm of ``n`` joints (the list length and its labels)."""
+        if not self.per or n == 2:
+            return self
+        if self.per == "joint":
+            size, labels = n, _joint_labels(n)
+        else:
+            first = self.labels[1:].split(",")[0].strip()  # e.g. "w1" of "(w1, w3, w5, w7)"
+            odd = first[1:].isdigit() and int(first[1:]) % 2 == 1
+            size = 2 * n
+            labels = "(" + ", ".join(f"w{2 * i + (1 if odd else 2)}" for i in range(size)) + ")"
+        return dataclasses.replace(self, size=size, labels=labels)
 
     def range_text(self, hi: float | None = None, hi_name: str = "") -> str:
         """Range in words, e.g. ``"> 0 and ≤ 1e+09 N·m/rad"``."""
@@ -112,30 +130,32 @@ class FieldSpec:
         return above and below
 
 
-_PAIR = "(joint 1, joint 2)"
-#: Dotted TOML key and allowed range of every numeric Scenario field.
+def _joint_labels(n: int) -> str:
+    return "(" + ", ".join(f"joint {i}" for i in range(1, n + 1)) + ")"
+
+
+_PAIR = _joint_labels(2)
+_J = dict(size=2, labels=_PAIR, per="joint")
+#: Dotted TOML key and allowed range of every numeric Scenario field (list sizes for n = 2;
+#: :meth:`FieldSpec.sized` gives them for n joints).
 FIELD_SPECS: dict[str, FieldSpec] = {
-    "arm.L": FieldSpec("link length", "m", 0, 10, lo_open=True, size=2, labels=_PAIR),
-    "arm.m": FieldSpec("link mass", "kg", 0, 1000, lo_open=True, size=2, labels=_PAIR),
-    "arm.I": FieldSpec("link inertia about the centre of mass", "kg·m²", 0, 1000,
-                       size=2, labels=_PAIR),
-    "arm.Lc": FieldSpec("centre-of-mass distance from the joint", "m", 0, 10, size=2,
-                        labels=_PAIR),
-    "arm.J": FieldSpec("motor inertia", "kg·m²", 0, 1000, lo_open=True, size=2,
-                       labels=_PAIR),
-    "arm.k": FieldSpec("stiffness", "N·m/rad", 0, 1e9, lo_open=True, size=2, labels=_PAIR),
+    "arm.n": FieldSpec("number of joints", "", 1, MAX_JOINTS, integer=True),
+    "arm.L": FieldSpec("link length", "m", 0, 10, lo_open=True, **_J),
+    "arm.m": FieldSpec("link mass", "kg", 0, 1000, lo_open=True, **_J),
+    "arm.I": FieldSpec("link inertia about the centre of mass", "kg·m²", 0, 1000, **_J),
+    "arm.Lc": FieldSpec("centre-of-mass distance from the joint", "m", 0, 10, **_J),
+    "arm.J": FieldSpec("motor inertia", "kg·m²", 0, 1000, lo_open=True, **_J),
+    "arm.k": FieldSpec("stiffness", "N·m/rad", 0, 1e9, lo_open=True, **_J),
     "payload.mass": FieldSpec("payload", "kg", 0, 1000),
     "environment.g": FieldSpec("gravity", "m/s²", 0, 20),
-    "bounds.tau_s": FieldSpec("stall torque", "N·m", 0, 1e6, lo_open=True, size=2,
-                              labels=_PAIR),
-    "bounds.omega_s": FieldSpec("no-load motor speed", "rad/s", 0, 1e4, lo_open=True,
-                                size=2, labels=_PAIR),
-    "weights.W1": FieldSpec("state weights W1 on (x1, x3, x5, x7)", "", 0, 1e8, size=4,
-                            labels="(w1, w3, w5, w7)"),
-    "weights.W2": FieldSpec("state weights W2 on (x2, x4, x6, x8)", "", 0, 1e8, size=4,
-                            labels="(w2, w4, w6, w8)"),
+    "bounds.tau_s": FieldSpec("stall torque", "N·m", 0, 1e6, lo_open=True, **_J),
+    "bounds.omega_s": FieldSpec("no-load motor speed", "rad/s", 0, 1e4, lo_open=True, **_J),
+    "weights.W1": FieldSpec("state weights W1 on the odd states (x1, x3, x5, x7 for two joints)", "", 0, 1e8,
+                            size=4, labels="(w1, w3, w5, w7)", per="joint2"),
+    "weights.W2": FieldSpec("state weights W2 on the even states (x2, x4, x6, x8 for two joints)", "", 0, 1e8,
+                            size=4, labels="(w2, w4, w6, w8)", per="joint2"),
     "weights.R": FieldSpec("control weights R", "", 0, 1e8, lo_open=True, size=2,
-                           labels="(r1, r2)"),
+                           labels="(r1, r2)", per="joint"),
     "weights.Wp": FieldSpec("end-position error weight Wp", "", 0, 1e8),
     "weights.Wv": FieldSpec("end-velocity error weight Wv", "", 0, 1e8),
     "motion.tf": FieldSpec("final time", "s", 0, 100, lo_open=True),
@@ -156,14 +176,14 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "study.payload": FieldSpec("payload of the stiffness study", "kg", 0, 1000),
 }
 _ANGLE_SPEC = FieldSpec("joint angle", "degrees", -_ANGLE_LIMIT_DEG, _ANGLE_LIMIT_DEG,
-                        size=2, labels="(θ1, θ3)")
+                        size=2, labels="(θ1, θ3)", per="joint")
 _POINT_SPEC = FieldSpec("tip point", "m", -_POINT_LIMIT, _POINT_LIMIT, size=2,
                         labels="(x, y)")
 
 #: Dotted TOML key of every Scenario field (dataclass attribute -> key).
 FIELD_KEYS: dict[str, str] = {
     "name": "meta.name", "title": "meta.title", "description": "meta.description",
-    "L": "arm.L", "m": "arm.m", "I": "arm.I", "Lc": "arm.Lc", "J": "arm.J", "k": "arm.k",
+    "n": "arm.n", "L": "arm.L", "m": "arm.m", "I": "arm.I", "Lc": "arm.Lc", "J": "arm.J", "k": "arm.k",
     "payload": "payload.mass", "g": "environment.g",
     "bounds": "bounds.kind", "tau_s": "bounds.tau_s", "omega_s": "bounds.omega_s",
     "W1": "weights.W1", "W2": "weights.W2", "R": "weights.R",
@@ -227,8 +247,8 @@ def _vector(key: str, value: Any, spec: FieldSpec) -> tuple[float, ...]:
     return tuple(float(_number(f"{key}[{i}]", v, spec)) for i, v in enumerate(value))
 
 
-def _checked(key: str, value: Any) -> Any:
-    spec = FIELD_SPECS[key]
+def _checked(key: str, value: Any, n: int = 2) -> Any:
+    spec = FIELD_SPECS[key].sized(n)
     return _vector(key, value, spec) if spec.size else _number(key, value, spec)
 
 
@@ -273,7 +293,9 @@ def _endpoint_values(prefix: str, kind: Any, joints_deg: Any, point: Any,
                                 'is missing: needed when kind = "joints"',
                                 message=f'{prefix}.joints_deg is missing: needed when '
                                         f'kind = "joints" (θ1, θ3 in degrees)')
-        return kind, _vector(f"{prefix}.joints_deg", joints_deg, _ANGLE_SPEC), None, elbow
+        size = len(joints_deg) if isinstance(joints_deg, (list, tuple)) and \
+            1 <= len(joints_deg) <= MAX_JOINTS else 2
+        return kind, _vector(f"{prefix}.joints_deg", joints_deg, _ANGLE_SPEC.sized(size)), None, elbow
     if point is None:
         raise ScenarioError(f"{prefix}.point", None, 'is missing: needed when kind = "point"',
                             message=f'{prefix}.point is missing: needed when '
@@ -326,7 +348,7 @@ class Endpoint:
             Key named in the error if the point is unreachable.
         """
         if self.kind == "joints":
-            return (math.radians(self.joints_deg[0]), math.radians(self.joints_deg[1]))
+            return tuple(math.radians(a) for a in self.joints_deg)
         theta1, theta3 = inverse_kinematics(self.point, L, self.elbow, field=field)
         return float(theta1), float(theta3)
 
@@ -498,6 +520,7 @@ class Scenario:
     name: str = "custom"
     title: str = "Custom scenario"
     description: str = ""
+    n: int = 2
     L: tuple[float, float] = (1.0, 1.0)
     m: tuple[float, float] = (2.0, 2.0)
     I: tuple[float, float] = (0.166, 0.166)
@@ -538,9 +561,12 @@ class Scenario:
     def _normalised(self) -> dict[str, Any]:
         """Check every field in TOML order; return the normalised values."""
         out: dict[str, Any] = {}
+        n = _number("arm.n", self.n, FIELD_SPECS["arm.n"])  # the list sizes below follow it
         for attr, key in FIELD_KEYS.items():
             value = getattr(self, attr)
-            if attr == "name":
+            if attr == "n":
+                out[attr] = n
+            elif attr == "name":
                 out[attr] = validate_name(value)
             elif attr == "title":
                 out[attr] = _text(key, value, _TITLE_MAX, multiline=False)
@@ -555,10 +581,12 @@ class Scenario:
             elif key in _CHOICES:
                 out[attr] = _choice(key, value, _CHOICES[key])
             else:
-                out[attr] = _checked(key, value)
-        for i in range(2):
+                out[attr] = _checked(key, value, n)
+        for i in range(n):
             _number(f"arm.Lc[{i}]", out["Lc"][i], FIELD_SPECS["arm.Lc"],
                     hi=out["L"][i], hi_name=f"L{i + 1}")
+        for which in ("start", "end"):
+            _check_pose(f"motion.{which}", out[which], n)
         _number("motion.ramp", out["ramp"], FIELD_SPECS["motion.ramp"],
                 hi=out["tf"] / 2, hi_name="tf/2")
         _number("solver.nodes", out["nodes"], FIELD_SPECS["solver.nodes"],
@@ -570,11 +598,10 @@ class Scenario:
         start = out["start"].joints(out["L"], "motion.start.point")
         end = out["end"].joints(out["L"], "motion.end.point")
         if max(abs(a - b) for a, b in zip(start, end)) < _SAME_POSE_RAD:
-            deg = [_num(round(math.degrees(a), 6)) for a in end]
+            deg = ", ".join(f"{_num(round(math.degrees(a), 6))}°" for a in end)
             raise ScenarioError(
                 "motion.end", out["end"].to_toml_dict(),
-                f"the end pose must differ from the start pose (both have joint "
-                f"angles θ1, θ3 = {deg[0]}°, {deg[1]}°)")
+                f"the end pose must differ from the start pose (both have joint angles {deg})")
         return out
 
     def validate(self) -> Scenario:
@@ -585,15 +612,16 @@ class Scenario:
     # -- derived quantities
     @property
     def state_weights(self) -> tuple[float, ...]:
-        """(w1, …, w8) in state order x1..x8, interleaving W1 and W2 (eq. 9 / 31)."""
+        """(w1, …, w4n) in state order x1..x4n, interleaving W1 and W2 (eq. 9 / 31)."""
         return tuple(w for pair in zip(self.W1, self.W2) for w in pair)
 
-    def start_joints(self) -> tuple[float, float]:
-        """Start link angles (θ1, θ3) in radians (eq. 37; IK for a point)."""
+    def start_joints(self) -> tuple[float, ...]:
+        """Start joint angles (θ1, θ3, … — each relative to the link before) in radians (eq. 37; IK
+        for a point of a two-joint arm)."""
         return self.start.joints(self.L, "motion.start.point")
 
-    def end_joints(self) -> tuple[float, float]:
-        """End link angles (θ1, θ3) in radians (eq. 37; IK for a point)."""
+    def end_joints(self) -> tuple[float, ...]:
+        """End joint angles in radians (eq. 37; IK for a point of a two-joint arm)."""
         return self.end.joints(self.L, "motion.end.point")
 
     # -- copies
@@ -676,10 +704,40 @@ class Scenario:
                 if attr in ("start", "end"):
                     value = Endpoint.from_toml_dict(value, f"{table_name}.{leaf}")
                 kwargs[attr] = value
+        n = kwargs.get("n", 2)
+        if isinstance(n, int) and not isinstance(n, bool) and n != 2 and 1 <= n <= MAX_JOINTS:
+            # per-joint lists a file leaves out take Table 1's value on every joint, the state weights 0
+            for attr, key in FIELD_KEYS.items():
+                spec = FIELD_SPECS.get(key)
+                if attr not in kwargs and spec is not None and spec.per:
+                    default = _DEFAULTS[attr]
+                    kwargs[attr] = (default[0],) * spec.sized(n).size
+            for which in ("start", "end"):
+                if which not in kwargs:
+                    raise ScenarioError(f"motion.{which}", None, "is missing",
+                                        message=f"motion.{which} is missing: an arm of arm.n = {n} joints needs "
+                                                f"[motion.{which}] with joints_deg = a list of {n} angles in degrees")
         return cls(**kwargs)
 
 
 _ATTR_OF_KEY = {key: attr for attr, key in FIELD_KEYS.items()}
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scenario)}
+
+
+def _check_pose(prefix: str, endpoint: Endpoint, n: int) -> None:
+    """An endpoint fits an arm of ``n`` joints: n joint angles, or a tip point for two joints only."""
+    if endpoint.kind == "point":
+        if n != 2:
+            raise ScenarioError(
+                f"{prefix}.point", list(endpoint.point), "needs two joints",
+                message=f"{prefix}.point = {_show(list(endpoint.point))} is not allowed for arm.n = {n}: a tip point "
+                        f"is solved by inverse kinematics for two joints only (arm.n = 2); give {prefix}.joints_deg "
+                        f"= a list of {n} joint angles in degrees instead")
+    elif len(endpoint.joints_deg) != n:
+        raise ScenarioError(
+            f"{prefix}.joints_deg", list(endpoint.joints_deg), f"needs {n} joint angles",
+            message=f"{prefix}.joints_deg = {_show(list(endpoint.joints_deg))} is not allowed: an arm of arm.n = {n} "
+                    f"joints needs a list of {n} joint angles in degrees (each relative to the link before)")
 _TABLES: tuple[str, ...] = tuple(dict.fromkeys(k.split(".")[0] for k in FIELD_KEYS.values()))
 _TABLE_KEYS: dict[str, tuple[str, ...]] = {
     t: tuple(k.split(".")[1] for k in FIELD_KEYS.values() if k.split(".")[0] == t)
@@ -794,25 +852,37 @@ def _toml_value(raw: str) -> Any:
 #: The paper's two weightings of the cost (case 4-1, eq. 9 / 31), as dotted keys for
 #: :meth:`Scenario.with_values`: least effort (W1 = W2 = 0) and least vibration
 #: (W1 = diag(1), W2 = diag(1, 1, 100, 100)), both with R = diag(0.00961).
-WEIGHTINGS: dict[str, dict[str, list[float]]] = {
-    "least effort": {"weights.W1": [0.0, 0.0, 0.0, 0.0], "weights.W2": [0.0, 0.0, 0.0, 0.0],
-                     "weights.R": [0.00961, 0.00961]},
-    "least vibration": {"weights.W1": [1.0, 1.0, 1.0, 1.0], "weights.W2": [1.0, 1.0, 100.0, 100.0],
-                        "weights.R": [0.00961, 0.00961]},
-}
+def weightings(n: int = 2) -> dict[str, dict[str, list[float]]]:
+    """The paper's two weightings (case 4-1) for an arm of ``n`` joints, as dotted keys and values.
+
+    Least effort: W1 = W2 = 0.  Least vibration: W1 = 1 on every angle and deflection, W2 = 1 on the
+    motor speeds and 100 on the deflection rates — for n = 2 the paper's W1 = diag(1),
+    W2 = diag(1, 1, 100, 100).  R = 0.00961 on every torque.
+    """
+    r = [0.00961] * n
+    return {
+        "least effort": {"weights.W1": [0.0] * (2 * n), "weights.W2": [0.0] * (2 * n), "weights.R": r},
+        "least vibration": {"weights.W1": [1.0] * (2 * n), "weights.W2": [1.0] * n + [100.0] * n,
+                            "weights.R": r},
+    }
+
+
+#: The paper's weightings of the two-joint arm (see :func:`weightings`).
+WEIGHTINGS: dict[str, dict[str, list[float]]] = weightings(2)
 
 
 def weighting_of(scenario: Scenario) -> str:
-    """The name in :data:`WEIGHTINGS` whose W1, W2 and R ``scenario`` has, or ``"custom"``."""
+    """The name in :func:`weightings` whose W1, W2 and R ``scenario`` has, or ``"custom"``."""
     current = {"weights.W1": scenario.W1, "weights.W2": scenario.W2, "weights.R": scenario.R}
-    for name, values in WEIGHTINGS.items():
+    for name, values in weightings(scenario.n).items():
         if all(tuple(current[key]) == tuple(value) for key, value in values.items()):
             return name
     return "custom"
 
 
 def with_weighting(scenario: Scenario, name: str) -> Scenario:
-    """``scenario`` with the W1, W2 and R of the weighting ``name`` (a key of :data:`WEIGHTINGS`)."""
-    if name not in WEIGHTINGS:
-        raise ScenarioError("weighting", name, f"must be one of {', '.join(WEIGHTINGS)}")
-    return scenario.with_values(WEIGHTINGS[name])
+    """``scenario`` with the W1, W2 and R of the weighting ``name`` (see :func:`weightings`)."""
+    table = weightings(scenario.n)
+    if name not in table:
+        raise ScenarioError("weighting", name, f"must be one of {', '.join(table)}")
+    return scenario.with_values(table[name])

@@ -7,8 +7,9 @@ used by the paper) with the analytic Jacobian of :mod:`flexjoint.model.kernels`,
 :func:`flexjoint.solvers.collocation.solve_banded_bvp` — that algorithm step for step, with a banded LAPACK
 factorisation in place of SuperLU (same iterates, same meshes, about twice as fast here).
 
-Unknown vector at a mesh node (shape (16,) — columns of ``Y`` shape (16, m)):
-``Y = [x1 … x8, x9 … x16]``, states in :mod:`flexjoint.model.layout` order, then their costates.
+Unknown vector at a mesh node (shape (8n,) — columns of ``Y`` shape (8n, m), n joints; 16 for the
+paper's arm): ``Y = [x1 … x4n, x4n+1 … x8n]``, states in :mod:`flexjoint.model.layout` order, then
+their costates.
 
 A solve never raises on non-convergence: :class:`Solution` carries a :class:`~flexjoint.status.Status`
 (``status``), the collocation solver's detailed ``code`` (0–6, :data:`CODE_MESSAGES`) and a message
@@ -28,7 +29,7 @@ from scipy.integrate import solve_ivp
 from flexjoint.model import kinematics
 from flexjoint.model.errors import ScenarioError
 from flexjoint.model.kernels import kernels, param_vector, saturate, total_jacobian
-from flexjoint.model.layout import DEFLECTION, DEFLECTION_RATE, RIGID_STATE_NAMES, STATE_NAMES
+from flexjoint.model.layout import layout
 from flexjoint.solvers.collocation import solve_banded_bvp
 from flexjoint.status import Status, message
 
@@ -124,13 +125,13 @@ class ControlLaw:
         return self.u12 - slope * t2, slope
 
     def ramp_torque(self, t, tf, side=None):
-        """Prescribed ramp torques (2, len(t)) of eq. 24; NaN where the optimal law applies.
+        """Prescribed ramp torques (n, len(t)) of eq. 24; NaN where the optimal law applies.
 
         ``side="start"``/``"end"`` evaluates that ramp's line at every ``t`` (used by the ramp
         integrations, which start exactly at ``t1``/``t2``).
         """
         t = np.atleast_1d(np.asarray(t, float))
-        out = np.full((2, t.size), np.nan)
+        out = np.full((np.size(self.u0) if self.u0 is not None else 2, t.size), np.nan)
         if self.ramp <= 0:
             return out
         t1, t2 = self.ramp, tf - self.ramp
@@ -150,7 +151,7 @@ class Solution:
     solver's detail (:data:`CODE_MESSAGES`), ``message`` both in words; ``scenario`` is exactly the
     scenario solved (its payload and stiffness are :attr:`payload`, :attr:`stiffness`).
     Arrays are sampled on a uniform output grid ``t`` (shape (m,)); the collocation mesh itself is
-    ``mesh`` (``nodes`` points). ``x`` has shape (8, m) (flexible: :mod:`flexjoint.model.layout`) or (4, m)
+    ``mesh`` (``nodes`` points).  For an arm of n joints (``scenario.n``; the paper's n = 2 below): ``x`` has shape (8, m) (flexible: :mod:`flexjoint.model.layout`) or (4, m)
     (rigid: θ1, θ1', θ3, θ3'); ``costate`` the same; ``u``, ``u_lower``, ``u_upper`` (2, m);
     ``link_angles`` (2, m) = [θ1, θ3]; ``tip`` (2, m) end-effector x, y; ``elbow`` (2, m).
     """
@@ -180,6 +181,7 @@ class Solution:
     law: ControlLaw | None = None
     first_pass: "Solution | None" = field(default=None, repr=False)
     ramp_jump: float = float("nan")  # eq. 24: largest torque jump at t1, t2 (N·m); NaN without ramps
+    joints: np.ndarray | None = field(default=None, repr=False)  # (n, 2, m) ends of the links; [-1] is the tip
 
     @property
     def success(self) -> bool:
@@ -200,23 +202,24 @@ class Solution:
     def _empty(self) -> bool:
         return self.t.size == 0
 
-    def _peaks(self, rows) -> tuple[float, float]:
-        """max |x_i| over time for two state rows; NaN for a failed solve, zero for the rigid arm."""
+    def _peaks(self, rows) -> tuple[float, ...]:
+        """max |x_i| over time for each of the state rows (one per joint); NaN for a failed solve,
+        zero for the rigid arm."""
         if self._empty:
-            return (float("nan"), float("nan"))
+            return tuple(float("nan") for _ in rows)
         if self.model == "rigid":
-            return (0.0, 0.0)
-        return float(np.max(np.abs(self.x[rows[0]]))), float(np.max(np.abs(self.x[rows[1]])))
+            return tuple(0.0 for _ in rows)
+        return tuple(float(np.max(np.abs(self.x[r]))) for r in rows)
 
     @property
     def peak_deflection(self) -> tuple[float, float]:
         """max |x5|, max |x7| (rad); zero for the rigid arm; NaN for a failed solve."""
-        return self._peaks(DEFLECTION)
+        return self._peaks(layout(self.scenario.n).deflection)
 
     @property
     def peak_deflection_rate(self) -> tuple[float, float]:
         """max |x6|, max |x8| (rad/s)."""
-        return self._peaks(DEFLECTION_RATE)
+        return self._peaks(layout(self.scenario.n).deflection_rate)
 
     @property
     def vibration_rms(self) -> float:
@@ -225,14 +228,15 @@ class Solution:
             return float("nan")
         if self.model == "rigid":
             return 0.0
-        return float(np.sqrt(np.trapezoid(np.sum(self.x[4:8] ** 2, axis=0), self.t) / (self.t[-1] - self.t[0])))
+        n = self.scenario.n
+        return float(np.sqrt(np.trapezoid(np.sum(self.x[2 * n:4 * n] ** 2, axis=0), self.t) / (self.t[-1] - self.t[0])))
 
     @property
-    def peak_torque(self) -> tuple[float, float]:
-        """max |u1|, max |u2| (N·m)."""
+    def peak_torque(self) -> tuple[float, ...]:
+        """max |u_i| per joint (N·m)."""
         if self._empty:
-            return (float("nan"), float("nan"))
-        return float(np.max(np.abs(self.u[0]))), float(np.max(np.abs(self.u[1])))
+            return tuple(float("nan") for _ in range(self.scenario.n))
+        return tuple(float(np.max(np.abs(row))) for row in self.u)
 
     @property
     def bound_margin(self) -> float:
@@ -242,50 +246,58 @@ class Solution:
         return float(np.min(np.minimum(self.u_upper - self.u, self.u - self.u_lower)))
 
     def table(self) -> dict[str, np.ndarray]:
-        """Every time series as named columns (for CSV export)."""
-        names = STATE_NAMES if self.model == "flexible" else RIGID_STATE_NAMES
+        """Every time series as named columns (for CSV export; names per joint from the layout)."""
+        lay = layout(self.scenario.n)
+        names = lay.state_names if self.model == "flexible" else lay.rigid_state_names
         cols = {"t": self.t}
         for i, n in enumerate(names):
             cols[n] = self.x[i]
         for i in range(self.costate.shape[0]):
             cols[f"costate_{names[i]}"] = self.costate[i]
-        for j in range(2):
+        for j in range(lay.n):
             cols[f"u{j + 1}"] = self.u[j]
             cols[f"u{j + 1}_lower"] = self.u_lower[j]
             cols[f"u{j + 1}_upper"] = self.u_upper[j]
-        cols["theta1"], cols["theta3"] = self.link_angles
+        for name, row in zip(lay.link_angle_names, self.link_angles):
+            cols[name] = row
         cols["tip_x"], cols["tip_y"] = self.tip
-        cols["elbow_x"], cols["elbow_y"] = self.elbow
+        if lay.n == 2:
+            cols["elbow_x"], cols["elbow_y"] = self.elbow
+        else:
+            for j, pos in enumerate(self.joints[:-1] if self.joints is not None else ()):
+                cols[f"joint{j + 2}_x"], cols[f"joint{j + 2}_y"] = pos
         return cols
 
 
-def _gravity_torque(p, theta1, theta3):
-    """G(q) of eq. 27 at link angles (θ1, θ3), shape (2, m), from the generated kernel."""
-    theta1 = np.atleast_1d(np.asarray(theta1, float))
-    theta3 = np.atleast_1d(np.asarray(theta3, float))
-    Y = np.zeros((16, theta1.size))
-    Y[0], Y[2] = theta1, theta3  # zero deflection: motor angle = link angle
-    return kernels()["flex"].gravity(Y, p)[0]
+def _gravity_torque(n, p, angles):
+    """G(q) of eq. 27 at the joint angles ``angles`` (n, m) of an n-joint arm, shape (n, m)."""
+    angles = np.atleast_2d(np.asarray(angles, float))
+    Y = np.zeros((8 * n, angles.shape[1]))
+    Y[list(layout(n).motor_angle)] = angles  # zero deflection: motor angle = link angle
+    return kernels(n)["flex"].gravity(Y, p)[0]
 
 
 def static_torque(scenario, theta):
-    """Static-equilibrium torques U = G(q) at link angles ``theta = (θ1, θ3)`` (zero when g = 0)."""
-    return _gravity_torque(param_vector(scenario), theta[0], theta[1])[:, 0]
+    """Static-equilibrium torques U = G(q) at the joint angles ``theta`` (zero when g = 0)."""
+    return _gravity_torque(scenario.n, param_vector(scenario), np.asarray(theta, float)[:, None])[:, 0]
 
 
 def boundary_states(scenario, model="flexible"):
     """Start and end states (eq. 37) as arrays; with gravity the rest states carry the static
-    spring deflection ``x5 = −G1/k1``, ``x7 = −G2/k2`` (motor angle = link angle − deflection)."""
-    k = scenario.k
+    spring deflection ``δ_i = −G_i/k_i`` (motor angle = link angle − deflection)."""
+    n, k = scenario.n, np.asarray(scenario.k, float)
+    lay = layout(n)
     p = param_vector(scenario)
     out = []
     for q in (scenario.start_joints(), scenario.end_joints()):
+        q = np.asarray(q, float)
         if model == "rigid":
-            out.append(np.array([q[0], 0.0, q[1], 0.0]))
+            out.append(np.ravel(np.column_stack([q, np.zeros(n)])))
             continue
-        G = _gravity_torque(p, q[0], q[1])[:, 0]
-        d5, d7 = -G[0] / k[0], -G[1] / k[1]
-        out.append(np.array([q[0] - d5, 0.0, q[1] - d7, 0.0, d5, 0.0, d7, 0.0]))
+        defl = -_gravity_torque(n, p, q[:, None])[:, 0] / k
+        x = np.zeros(4 * n)
+        x[list(lay.motor_angle)], x[list(lay.deflection)] = q - defl, defl
+        out.append(x)
     return out[0], out[1]
 
 
@@ -294,7 +306,7 @@ def _quintic(s):
     return s ** 3 * (10 - 15 * s + 6 * s * s), 30 * s * s * (1 - s) ** 2
 
 
-def _initial_guess(x0, xf, t, n):
+def _initial_guess(x0, xf, t, n, joints):
     """States: quintic rest-to-rest blend of the boundary states; costates: zero."""
     tf = t[-1]
     s = t / tf
@@ -302,8 +314,8 @@ def _initial_guess(x0, xf, t, n):
     Y = np.zeros((n, t.size))
     half = n // 2
     Y[:half] = x0[:, None] + (xf - x0)[:, None] * b
-    # velocities consistent with the blended angles
-    for ang, vel in ((0, 1), (2, 3)):
+    # velocities consistent with the blended angles (motor or link angle and speed: rows 2i, 2i + 1)
+    for ang, vel in ((2 * i, 2 * i + 1) for i in range(joints)):
         Y[vel] = (xf[ang] - x0[ang]) * db / tf
     return Y
 
@@ -325,23 +337,25 @@ def _rigid_guess(scenario, x0, xf, nodes, time_budget):
     prob = _Problem("rigid", scenario.bounds, param_vector(scenario), None, None,
                     ControlLaw(), float(scenario.tf), None)
     u = prob.torques(t, Yr)[0]
-    acc = prob.K.rhs(Yr, u, prob.p)[0][[1, 3]]
+    nj = scenario.n
+    lay = layout(nj)
+    ma, ms, de, dr = (list(r) for r in (lay.motor_angle, lay.motor_speed, lay.deflection, lay.deflection_rate))
+    angle, speed = list(range(0, 2 * nj, 2)), list(range(1, 2 * nj, 2))  # rows of the rigid arm
+    acc = prob.K.rhs(Yr, u, prob.p)[0][speed]
     J = np.asarray(scenario.J, float)[:, None]
     k = np.asarray(scenario.k, float)[:, None]
     r = np.asarray(scenario.R, float)[:, None]
     delta = (J * acc - u) / k
     ddelta = np.gradient(delta, t, axis=1)
-    Y = np.zeros((16, t.size))
-    Y[0], Y[1] = Yr[0] - delta[0], Yr[1] - ddelta[0]
-    Y[2], Y[3] = Yr[2] - delta[1], Yr[3] - ddelta[1]
-    Y[4], Y[5], Y[6], Y[7] = delta[0], ddelta[0], delta[1], ddelta[1]
-    lam = Yr[4:]
-    Y[8], Y[9], Y[10], Y[11] = lam
-    Y[13] = lam[1] + (r * J * u)[0]
-    Y[15] = lam[3] + (r * J * u)[1]
-    Y[12] = -np.gradient(Y[13], t)
-    Y[14] = -np.gradient(Y[15], t)
-    Y[:8, 0], Y[:8, -1] = x0, xf
+    h = 4 * nj
+    Y = np.zeros((8 * nj, t.size))
+    Y[ma], Y[ms] = Yr[angle] - delta, Yr[speed] - ddelta
+    Y[de], Y[dr] = delta, ddelta
+    lam = Yr[2 * nj:]
+    Y[[h + i for i in ma]], Y[[h + i for i in ms]] = lam[angle], lam[speed]
+    Y[[h + i for i in dr]] = lam[speed] + r * J * u
+    Y[[h + i for i in de]] = -np.gradient(Y[[h + i for i in dr]], t, axis=1)
+    Y[:h, 0], Y[:h, -1] = x0, xf
     return t, Y
 
 
@@ -355,7 +369,8 @@ class _Problem:
     """
 
     def __init__(self, model, kind, p, x0, xf, law: ControlLaw, tf, deadline, interval=None):
-        self.K = kernels()["flex" if model == "flexible" else "rigid"]
+        self.joints = _joints_of(p)
+        self.K = kernels(self.joints)["flex" if model == "flexible" else "rigid"]
         self.control = self.K.control[kind]
         self.p, self.x0, self.xf, self.law, self.tf = p, x0, xf, law, tf
         self.n = self.K.n
@@ -367,7 +382,7 @@ class _Problem:
     def torques(self, t, Y, with_jacobian=False, phase="auto"):
         """Torques at times ``t`` (m,) for unknowns ``Y`` (n, m).
 
-        Returns ``(u, u_star, lower, upper, du_dY)``; ``du_dY`` (2, n, m) only with ``with_jacobian``.
+        Returns ``(u, u_star, lower, upper, du_dY)``; ``du_dY`` (joints, n, m) only with ``with_jacobian``.
         ``phase="auto"`` applies eq. 24's prescribed ramps at ``t < t1`` and ``t > t2`` when the
         law has ramps; ``"optimal"`` never does.
         """
@@ -421,7 +436,7 @@ class _Problem:
         if not np.any(active):
             return dF, jac
         Hu, Hu_Y, Hu_u = self.K.dHdu(Y, u, self.p)
-        for a in range(2):
+        for a in range(self.joints):
             act = active[a]
             if not np.any(act):
                 continue
@@ -456,15 +471,16 @@ class _Problem:
 
 
 def _ramp_ivp(prob: _Problem, Y_start, t_span):
-    """Integrate all 16 unknowns over a ramp with the prescribed torque (eq. 24), dense output."""
+    """Integrate all unknowns over a ramp with the prescribed torque (eq. 24), dense output."""
     side = "start" if min(t_span) <= 0.0 else "end"
     p, rhs = prob.p, prob.K.rhs_scalar
     # the ramp's straight line u(t) = a + b t, as Python floats (this runs thousands of times)
     a, b = prob.law.ramp_line(side, prob.tf)
-    a0, a1, b0, b1 = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+    a, b = [float(v) for v in a], [float(v) for v in b]
+    pairs = list(zip(a, b))
 
     def f(t, y):
-        return rhs(y.tolist(), (a0 + b0 * t, a1 + b1 * t), p)
+        return rhs(y.tolist(), [ai + bi * t for ai, bi in pairs], p)
     return solve_ivp(f, t_span, Y_start, method="DOP853", rtol=1e-10, atol=1e-12, dense_output=True)
 
 
@@ -541,11 +557,13 @@ def build_solution(model, scenario, t, Y, torques, *, code, bc_residual, colloca
     h = Y.shape[0] // 2
     x, lam = Y[:h], Y[h:2 * h]
     u, u_star, lo, hi = torques
+    lay = layout(scenario.n)
     if model == "flexible":
-        links = np.vstack([x[0] + x[4], x[2] + x[6]])
+        links = x[list(lay.motor_angle)] + x[list(lay.deflection)]
     else:
-        links = np.vstack([x[0], x[2]])
-    elbow, tip = kinematics.forward_kinematics(links[0], links[1], scenario.L)
+        links = x[0::2]
+    joints = kinematics.joint_positions(links, scenario.L)
+    tip, elbow = joints[-1], joints[0]
     r = np.asarray(scenario.R, float)
     w = np.asarray(scenario.state_weights[:h], float)
     effort = 0.5 * float(np.trapezoid(r @ (u * u), t))
@@ -554,7 +572,7 @@ def build_solution(model, scenario, t, Y, torques, *, code, bc_residual, colloca
     return Solution(status=status, code=int(code),
                     message=code_message(code) if detail is None else message(status, detail),
                     model=model, t=t, x=x, costate=lam, u=u, u_star=u_star, u_lower=lo, u_upper=hi,
-                    link_angles=links, tip=np.asarray(tip), elbow=np.asarray(elbow),
+                    link_angles=links, tip=np.asarray(tip), elbow=np.asarray(elbow), joints=joints,
                     cost={"effort": effort, "state": state, "total": effort + state},
                     bc_residual=float(bc_residual), collocation_residual=float(collocation_residual),
                     nodes=int(nodes), mesh=mesh, wall_time=float(wall_time), scenario=scenario, sol=sol, law=law)
@@ -583,7 +601,7 @@ def _run(model, scenario, *, guess, law, time_budget, samples, tol=None, max_nod
             g = _rigid_guess(scenario, x0, xf, scenario.nodes, time_budget)
         if g is None:
             m0 = np.linspace(0.0, tf, int(scenario.nodes))
-            g = (m0, _initial_guess(x0, xf, m0, n))
+            g = (m0, _initial_guess(x0, xf, m0, n, scenario.n))
         mesh = np.unique(np.concatenate([[ta, tb], g[0][(g[0] > ta) & (g[0] < tb)]]))
         Y0 = _interp_columns(g[0], g[1], mesh)
     Y0[: n // 2, 0], Y0[: n // 2, -1] = prob.x0, prob.xf
@@ -621,14 +639,19 @@ def _run(model, scenario, *, guess, law, time_budget, samples, tol=None, max_nod
                           mesh=traj.x, nodes=sol.x.size, wall_time=time.perf_counter() - start, sol=traj, law=law)
 
 
+def _joints_of(p) -> int:
+    """The number of joints of a kernel parameter tuple (param_names(n) has 13n + 2 entries)."""
+    return (len(p) - 2) // 13
+
+
 def _interp_columns(tg, Yg, t):
     """Linear interpolation of every row of ``Yg`` (n, len(tg)) at times ``t``."""
     return np.vstack([np.interp(t, tg, row) for row in Yg])
 
 
 def _failed(model, code, wall, scenario, law):
-    e = np.zeros((2, 0))
-    n = 8 if model == "flexible" else 4
+    e = np.zeros((scenario.n, 0))
+    n = 4 * scenario.n if model == "flexible" else 2 * scenario.n
     return Solution(status=CODE_STATUS[code], code=int(code), message=code_message(code), model=model,
                     t=np.zeros(0), x=np.zeros((n, 0)), costate=np.zeros((n, 0)), u=e, u_star=e, u_lower=e,
                     u_upper=e, link_angles=e, tip=e, elbow=e, cost={"effort": np.nan, "state": np.nan,

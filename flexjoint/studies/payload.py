@@ -40,8 +40,9 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
 from flexjoint.model.bounds import band_centre
-from flexjoint.model.derivation import PARAM_NAMES
+from flexjoint.model.derivation import param_names
 from flexjoint.model.kernels import kernels, param_vector
+from flexjoint.model.layout import layout
 from flexjoint.solvers.collocation import solve_banded_bvp
 from flexjoint.model.errors import ScenarioError
 from flexjoint.solvers.solve import (CODE_MESSAGES, CODE_STATUS, ControlLaw, Solution, _Abort, _Problem, boundary_states,
@@ -58,8 +59,10 @@ METHODS = ("paper", "robust", "direct")
 #: solve of about 2 s near the limit: 21 trials took 30–45 s on case 4-2).
 PAPER_MAX_TRIALS = 500
 _SECONDS_PER_TRIAL = 2.0
-_MP = PARAM_NAMES.index("mp")
-_OM = (PARAM_NAMES.index("om1"), PARAM_NAMES.index("om2"))
+def _rows(n):
+    """Where the payload and the no-load speeds sit in the parameter tuple of an n-joint arm."""
+    names = param_names(n)
+    return names.index("mp"), tuple(names.index(f"om{i}") for i in range(1, n + 1))
 
 
 @dataclass
@@ -228,7 +231,11 @@ class _MaxLoad:
     """
 
     def __init__(self, scenario, model, eps, deadline):
-        self.K = kernels()["flex" if model == "flexible" else "rigid"]
+        self.K = kernels(scenario.n)["flex" if model == "flexible" else "rigid"]
+        self._mp, self._om = _rows(scenario.n)
+        # motor speeds: the rows the speed–torque line reads (flexible x2, x4, …; rigid θ1', θ3', …)
+        self.speed_rows = (list(layout(scenario.n).motor_speed) if model == "flexible"
+                           else list(range(1, 2 * scenario.n, 2)))
         self.ml = self.K.maxload[scenario.bounds]
         self.model, self.scenario = model, scenario
         self.h = self.K.n // 2
@@ -262,9 +269,9 @@ class _MaxLoad:
 
     def params(self, mp):
         q = list(self.base)
-        q[_MP] = float(mp)
+        q[self._mp] = float(mp)
         if self.speed_scale != 1.0:
-            for i in _OM:
+            for i in self._om:
                 q[i] *= self.speed_scale
         return tuple(q) + (self.eps,)
 
@@ -322,7 +329,7 @@ def _gap(ml, sol):
     Y = sol.y
     u = ml.ml["torque"](Y, ml.params(sol.p[0]))[0]
     tau = np.asarray(ml.scenario.tau_s, float)[:, None]
-    c = band_centre(ml.scenario.bounds, tau, np.asarray(ml.scenario.omega_s, float)[:, None], Y[[1, 3]])
+    c = band_centre(ml.scenario.bounds, tau, np.asarray(ml.scenario.omega_s, float)[:, None], Y[ml.speed_rows])
     s = np.clip((u - c) / tau, -1 + 1e-15, 1 - 1e-15)
     phi = 0.5 * ((1 + s) * np.log1p(s) + (1 - s) * np.log1p(-s))
     r = np.asarray(ml.scenario.R, float)[:, None]
@@ -360,7 +367,7 @@ def _start_guess(scenario, model, time_budget, tol, remesh) -> _Start | None:
         relaxed = True
         if not base.success:
             return None
-    K = kernels()["flex" if model == "flexible" else "rigid"]
+    K = kernels(scenario.n)["flex" if model == "flexible" else "rigid"]
     native = base.sol.x
     t = native if remesh is None else np.linspace(0.0, float(scenario.tf), int(remesh))
     Yb = base.sol.sol(t)
@@ -578,7 +585,8 @@ def robust_max_payload(scenario, *, model="flexible", rel_gap=1e-3, shrink=0.7, 
     problem = scenario
     if model == "flexible" and rate_weight_floor > 0:
         w2 = list(scenario.W2)
-        w2[2], w2[3] = max(w2[2], float(rate_weight_floor)), max(w2[3], float(rate_weight_floor))
+        n = scenario.n
+        w2[n:] = [max(w, float(rate_weight_floor)) for w in w2[n:]]  # the deflection rates x6, x8, …
         problem = scenario.replace(W2=tuple(w2))
     ml = _MaxLoad(problem, model, start.eps, deadline)
     mesh, Y, p = start.mesh, start.Y, np.array([start.payload])

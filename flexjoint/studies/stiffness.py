@@ -119,7 +119,7 @@ def study_point(scenario, k: float, time_budget: float | None = None) -> Stiffne
     ``time_budget``: seconds for this point (search and solve together).
     """
     t0 = time.perf_counter()
-    at = scenario.replace(k=(float(k), float(k)))
+    at = scenario.replace(k=(float(k),) * scenario.n)
     mp = robust_max_payload(at, time_budget=time_budget)
     left = None if time_budget is None else max(time_budget - (time.perf_counter() - t0), 1e-3)
     s = solve(at.replace(payload=float(scenario.study_payload)), modified_law=False, time_budget=left,

@@ -502,7 +502,7 @@ def _warm_robust(sc, warm, budget: float | None):
                        (mesh / tf)[None, :]])
         problem = sc
         w2 = list(sc.W2)
-        w2[2], w2[3] = max(w2[2], 10.0), max(w2[3], 10.0)  # robust mode's rate-weight floor
+        w2[sc.n:] = [max(w, 10.0) for w in w2[sc.n:]]  # robust mode's rate-weight floor (deflection rates)
         problem = sc.replace(W2=tuple(w2))
         ml = P._MaxLoad(problem, "flexible", eps, deadline)
         p = np.array([float(warm.payload)])
