@@ -140,8 +140,8 @@ def _apply(values: Mapping[str, Any], where: Any = None) -> Scenario | None:
     except ScenarioError as exc:
         show_error(exc, where, prefix="Not applied (nothing was solved or saved). ")
         return None
-    if sc != scenario():
-        set_scenario(sc, edited=True)
+    if sc != scenario() and not set_scenario(sc, edited=True):
+        return None
     return sc
 
 
@@ -321,7 +321,8 @@ def apply_upload(data: bytes) -> bool:
     except ScenarioError as exc:
         flash("error", f"Upload refused (nothing changed). **{md(exc.field)}**: {md(exc)}")
         return False
-    set_scenario(sc, edited=True)
+    if not set_scenario(sc, edited=True):
+        return False
     flash("success", f"Loaded **{md(sc.title)}** from the file (not saved yet: use 'Save as').")
     return True
 

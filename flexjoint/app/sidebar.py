@@ -25,7 +25,9 @@ def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
 
 
 def _on_pick() -> None:
-    state.load(st.session_state.get(KEY + "preset_picker"))
+    if not state.load(st.session_state.get(KEY + "preset_picker")):
+        # refused (unreadable, or an arm the app cannot draw): the picker shows the scenario kept
+        st.session_state[KEY + "preset_picker"] = st.session_state.get(KEY + "preset")
 
 
 def _fmt(x: float) -> str:
