@@ -1,0 +1,66 @@
+"""Benchmark: arms of n joints — derivation and code generation from a cold cache, the single
+solve and the robust maximum payload (medians), on the shipped presets of one, two and three joints.
+
+    python benchmarks/nlink_speed.py [--repeats 5] [--n 1 2 3] [--skip-cold]
+
+The cold figure runs ``kernels(n)`` in a fresh process with an empty kernel cache (the time a first
+user of that n waits once; afterwards the source is read from the cache).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+from flexjoint.files.presets import load_preset
+from flexjoint.model.kernels import kernels
+from flexjoint.solvers.solve import solve
+from flexjoint.studies.payload import robust_max_payload
+
+PRESETS = {1: "one_link_flexible", 2: "case42a_max_payload_least_effort", 3: "three_link_flexible"}
+
+
+def cold(n: int) -> float:
+    with tempfile.TemporaryDirectory() as folder:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-c", f"from flexjoint.model.kernels import kernels; kernels({n})"],
+                       check=True, env={**os.environ, "FLEXJOINT_CACHE": folder})
+        return time.perf_counter() - t
+
+
+def timed(fn):
+    t = time.perf_counter()
+    r = fn()
+    return time.perf_counter() - t, r
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--n", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--skip-cold", action="store_true")
+    args = ap.parse_args(argv)
+    for n in args.n:
+        sc = load_preset(PRESETS[n])
+        if not args.skip_cold:
+            print(f"n = {n}: derivation + code generation, cold cache: {cold(n):.1f} s")
+        kernels(n)
+        solve(sc), robust_max_payload(sc)  # warm-up
+        ts, tr = [], []
+        for _ in range(args.repeats):
+            a, s = timed(lambda: solve(sc))
+            b, r = timed(lambda: robust_max_payload(sc))
+            ts.append(a)
+            tr.append(b)
+        print(f"n = {n} ({PRESETS[n]}): solve median {statistics.median(ts):.3f} s (min {min(ts):.3f}, "
+              f"max {max(ts):.3f}; {s.status}, {s.nodes} nodes); robust maximum payload {r.payload:.4f} kg "
+              f"[{r.details.get('lower_bound', float('nan')):.4f}, {r.details.get('upper_bound', float('nan')):.4f}] "
+              f"median {statistics.median(tr):.3f} s (min {min(tr):.3f}, max {max(tr):.3f}; {r.status})")
+
+
+if __name__ == "__main__":
+    main()
