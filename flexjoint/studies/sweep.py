@@ -63,6 +63,7 @@ import numpy as np
 from flexjoint.model.errors import ScenarioError
 from flexjoint.model.scenario import FIELD_SPECS
 from flexjoint.status import ProgressEvent, Status, message
+from flexjoint.studies.payload import _cancelled
 
 __all__ = ["METRICS", "MAX_POINTS", "RETRIES", "SweepPoint", "SweepResult", "PointCache", "ClusterError",
            "grid_values", "check_key", "sweep_scenarios", "sweep", "plan_sweep", "sweep_keys", "run_tasks", "run_chains",
@@ -636,14 +637,6 @@ def _worker_lost(exc: BaseException) -> bool:
     if isinstance(exc, BrokenProcessPool):
         return True
     return type(exc).__name__ in ("KilledWorker", "CommClosedError", "FutureCancelledError")
-
-
-def _cancelled(cancel) -> bool:
-    if cancel is None:
-        return False
-    if hasattr(cancel, "is_set"):
-        return bool(cancel.is_set())
-    return bool(cancel())
 
 
 def run_tasks(ex: Executor | None, tasks: dict, on_result: Callable[[Any, Any, BaseException | None], None], *,
