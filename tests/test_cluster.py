@@ -61,6 +61,7 @@ def test_killed_worker_loses_no_point(cluster, preset):
     assert np.all(np.diff(r.grid("cost")) > 0)  # a heavier payload costs more effort
 
 
+@pytest.mark.slow
 def test_scheduler_that_does_not_answer_is_a_clear_error_within_10_s():
     t0 = time.perf_counter()
     with pytest.raises(ClusterError, match="did not answer within"):
@@ -69,6 +70,7 @@ def test_scheduler_that_does_not_answer_is_a_clear_error_within_10_s():
     assert time.perf_counter() - t0 < 10.0
 
 
+@pytest.mark.slow
 def test_cli_scheduler_that_does_not_answer(capsys):
     from flexjoint.cli import main
     t0 = time.perf_counter()

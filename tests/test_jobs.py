@@ -320,6 +320,7 @@ def test_a_long_search_does_not_hold_up_solves(runner):
     assert search.result(120).status is Status.CANCELLED
 
 
+@pytest.mark.slow
 def test_stiffness_study_runs_its_points_in_the_worker(runner):
     job = runner.submit("stiffness", TOML, k_values=[3000.0, 30000.0])
     res = job.result(240)
@@ -342,6 +343,7 @@ def test_map_of_jobs_is_bounded():
         r.shutdown(wait=True)
 
 
+@pytest.mark.slow
 def test_a_worker_that_dies_is_a_failed_result_and_the_runner_recovers():
     import psutil
 
