@@ -64,3 +64,10 @@ def test_lists_must_fit_the_number_of_joints():
     with pytest.raises(ScenarioError, match="a list of 3 joint angles") as e:
         sc.with_values({"motion.end.joints_deg": [100.0, -20.0]})
     assert e.value.field == "motion.end.joints_deg"
+
+
+def test_the_direct_method_says_it_is_written_for_two_joints():
+    from flexjoint.solvers import direct
+    with pytest.raises(ScenarioError, match="written for the paper's two joints") as e:
+        direct.max_payload_direct(load_preset("three_link_flexible"))
+    assert e.value.field == "arm.n"

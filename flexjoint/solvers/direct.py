@@ -70,6 +70,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from flexjoint.model import bounds
+from flexjoint.model.errors import ScenarioError
 from flexjoint.status import Status, message
 
 __all__ = [
@@ -565,6 +566,11 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     """One NLP solve. mode "max": maximise mp; "feasible": mp fixed, min effort ∫(u/τs)²;
     "paper": mp fixed, min the paper's cost ½∫(uᵀRu + xᵀWx) dt."""
     _check_options(scheme, intervals)
+    if scenario.n != 2:
+        # the transcription's dynamics are the two-link arm's (arm_terms); more joints are not written yet
+        raise ScenarioError("arm.n", scenario.n, "the direct method is written for two joints",
+                            message=f"arm.n = {scenario.n} is not allowed for the direct method: its transcription "
+                                    "is written for the paper's two joints; use the robust or the paper's method")
     if scenario.bounds not in ("constant", "speed"):
         raise ValueError(f"scenario.bounds = {scenario.bounds!r} is not allowed: "
                          "'constant' or 'speed'")
