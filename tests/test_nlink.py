@@ -218,3 +218,33 @@ def test_control_law_and_payload_derivative(arm):
         minus = tuple(v - h if j == i else v for j, v in enumerate(p))
         fd = (k.rhs(Y, u_star, plus)[0] - k.rhs(Y, u_star, minus)[0])[: k.n // 2] / (2 * h)
         np.testing.assert_allclose(k.dfdp(Y, u_star, p)[0], fd, atol=1e-6 * max(1.0, np.max(np.abs(fd))))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [3, 4])
+def test_generated_kernels_equal_sympy_substitution_of_the_named_form(n):
+    """The printed code of the named form against sympy: every definition evaluated in order by
+    substitution, then the right-hand side, the control law and the maximum-payload right-hand side."""
+    der, ker = derive(n), K.kernels(n)
+    rng = np.random.default_rng(50 + n)
+    v, p = params(n, rng)
+    Y = rng.normal(scale=0.5, size=8 * n)
+    u = rng.normal(size=n)
+    values = {der.params[name]: sp.Float(v[name]) for name in param_names(n)}
+    values.update({s: sp.Float(y) for s, y in zip(list(der.x) + list(der.psi), Y)})
+    values.update({s: sp.Float(w) for s, w in zip(der.u, u)})
+    for s, e in der.named["defs"]:
+        values[s] = sp.Float(e.xreplace(values).evalf(30))
+    F = [float(e.xreplace(values)) for e in list(der.named["f"]) + list(der.named["costate_rhs"])]
+    np.testing.assert_allclose(ker["flex"].rhs(Y[:, None], u[:, None], p)[0][:, 0], F, rtol=1e-10, atol=1e-9)
+    u_star = [float(e.xreplace(values)) for e in der.named["u_star"]]
+    np.testing.assert_allclose(ker["flex"].control["constant"](Y[:, None], p)[0][:, 0], u_star, rtol=1e-10, atol=1e-12)
+    prob = der.named_maxload["flexible"]["speed"]
+    z, eps = 0.3, 0.05
+    ml_values = {k: val for k, val in values.items() if k not in set(der.u)}
+    ml_values[prob["Y"][-1]], ml_values[der.named_maxload["flexible"]["eps"]] = sp.Float(z), sp.Float(eps)
+    for s, e in prob["defs"]:
+        ml_values[s] = sp.Float(e.xreplace(ml_values).evalf(30))
+    Fml = [float(e.xreplace(ml_values)) for e in prob["F"]]
+    got = ker["flex"].maxload["speed"]["rhs"](np.append(Y, z)[:, None], p + (eps,))[0][:, 0]
+    np.testing.assert_allclose(got, Fml, rtol=1e-9, atol=1e-8 * max(1.0, np.max(np.abs(Fml))))
