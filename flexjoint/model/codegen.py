@@ -22,7 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 import sympy as sp
 
-__all__ = ["forward_derivatives", "total_derivative", "prune", "program_source", "as_expr"]
+__all__ = ["forward_derivatives", "total_derivative", "prune", "program_source", "output_lines", "as_expr"]
 
 
 def as_expr(e):
@@ -125,8 +125,13 @@ def program_source(name: str, args: list[tuple[str, list]], params: list, defs: 
     if scalar:
         lines.append(f"    return ({', '.join(printer.doprint(e) for e in out_exprs)},)")
         return "\n".join(lines) + "\n"
-    where = dict(zip(nz, out_exprs))
-    offset, outs = 0, []
+    return "\n".join(lines + output_lines(outputs, dict(zip(nz, out_exprs)), printer)) + "\n"
+
+
+def output_lines(outputs: list[tuple[tuple, list]], where: dict, printer) -> list[str]:
+    """The source lines that fill and return the vectorised outputs: each output an array of its shape
+    plus a node axis, its nonzero entries (``where``: flat index -> printed-ready expression) assigned."""
+    lines, offset, outs = [], 0, []
     for k, (shape, exprs) in enumerate(outputs):
         lines.append(f"    _o{k} = numpy.zeros({tuple(shape) + ('_m',)})".replace("'_m'", "_m"))
         for j in range(len(exprs)):
@@ -136,4 +141,4 @@ def program_source(name: str, args: list[tuple[str, list]], params: list, defs: 
         offset += len(exprs)
         outs.append(f"_o{k}")
     lines.append(f"    return {', '.join(outs)}" + ("," if len(outs) == 1 else ""))
-    return "\n".join(lines) + "\n"
+    return lines

@@ -99,19 +99,7 @@ def generate_source(name: str, args: list[tuple[str, list]], outputs: list[tuple
     reps, reduced = sp.cse([flat[i] for i in nz], symbols=sp.numbered_symbols("_c"))
     lines = _preamble(pr, name, args, params, reps)
     lines.insert(len(args) + 2, f"    _m = {args[0][0]}.shape[-1]")
-    offset = 0
-    where = {i: r for i, r in zip(nz, reduced)}
-    outs = []
-    for k, (shape, exprs) in enumerate(outputs):
-        lines.append(f"    _o{k} = numpy.zeros({tuple(shape) + ('_m',)})".replace("'_m'", "_m"))
-        for j in range(len(exprs)):
-            if offset + j in where:
-                idx = np.unravel_index(j, shape)
-                lines.append(f"    _o{k}[{', '.join(str(int(i)) for i in idx)}] = {pr.doprint(where[offset + j])}")
-        offset += len(exprs)
-        outs.append(f"_o{k}")
-    lines.append(f"    return {', '.join(outs)}" + ("," if len(outs) == 1 else ""))
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + codegen.output_lines(outputs, dict(zip(nz, reduced)), pr)) + "\n"
 
 
 def generate_scalar_source(name: str, args: list[tuple[str, list]], exprs: list, params: list) -> str:
