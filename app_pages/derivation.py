@@ -2,13 +2,15 @@
 import streamlit as st
 
 from flexjoint.app import derivation_cache, editors, figures, router
+from flexjoint.app.i18n import N_, _, ltr
+from flexjoint.app.vocabulary import derivation_title
 from flexjoint.files import export
 
 router.require_router()
 
-st.title("Model derivation")
+st.title(_("Model derivation"))
 editors.scenario_panel()
-st.markdown(
+st.markdown(_(
     "Every equation below is derived by **sympy** from the energies of the arm — none is "
     "copied from the paper. The numbers are the paper's (Salehi & Nikoobin). The numerical "
     "solver runs on code generated from exactly these expressions. Symbols: link angles "
@@ -16,51 +18,51 @@ st.markdown(
     "$\\theta_2, \\theta_4$; states $x_1 \\dots x_8$ (eq. 26), costates "
     "$x_9 \\dots x_{16}$. The state space and the costate equations are written, as a paper "
     "would, in a few named quantities (d11, d12, d22, Δ, …); their fully expanded forms are "
-    "one click away in each step and in the .tex file.")
+    "one click away in each step and in the .tex file."))
 
 _LONG = 1200  # characters of LaTeX above which an expression is drawn only on request
 _WIDTH = 300  # characters of LaTeX per displayed line (KaTeX scrolls sideways beyond)
 
 c1, c2 = st.columns(2)
-gravity = c1.radio("Plane of motion", [False, True], horizontal=True, key="fj.derivation.gravity",
-                   format_func=lambda g: "vertical (with gravity)" if g else "horizontal (g = 0)",
-                   help="The paper's cases are all in the horizontal plane (g = 0); with "
-                        "gravity the G terms and the static torques appear.")
-bounds = c2.radio("Torque bounds", ["speed", "constant"], horizontal=True,
-                  format_func=lambda k: "speed–torque line (eq. 36)" if k == "speed"
-                  else "constant ±τs (eq. 22)")
+gravity = c1.radio(_("Plane of motion"), [False, True], horizontal=True, key="fj.derivation.gravity",
+                   format_func=lambda g: _("vertical (with gravity)") if g else _("horizontal (g = 0)"),
+                   help=_("The paper's cases are all in the horizontal plane (g = 0); with "
+                          "gravity the G terms and the static torques appear."))
+bounds = c2.radio(_("Torque bounds"), ["speed", "constant"], horizontal=True,
+                  format_func=lambda k: _("speed–torque line (eq. 36)") if k == "speed"
+                  else _("constant ±τs (eq. 22)"))
 
 rows = derivation_cache.derivation_rows(gravity, bounds)
 differs = derivation_cache.costate_differences(gravity)
 
-figures.download("Download the whole derivation (.tex)",
+figures.download(_("Download the whole derivation (.tex)"),
             lambda: derivation_cache.derivation_tex(rows, gravity=gravity, bounds=bounds, differs=differs),
             f"flexjoint_derivation_{'gravity' if gravity else 'horizontal'}_{bounds}.tex",
             "application/x-tex", key="derivation.tex")
-st.caption("A complete LaTeX document (amsmath) with the compact and the expanded forms; "
-           "compile it with pdflatex.")
+st.caption(_("A complete LaTeX document (amsmath) with the compact and the expanded forms; "
+             "compile it with pdflatex."))
 
 SECTIONS = [
-    ("energies", "1. Energies", "Kinetic energy of the links, the payload and the motor "
-     "rotors; potential energy of gravity and of the joint springs."),
-    ("2", "2. Equations of motion (eq. 2)", "Lagrange's equations for the link angles "
-     "(no external torque) and the motor angles (torque U)."),
-    ("26", "3. State variables (eq. 26)", "The paper's choice: motor angles and the joint "
-     "deflections (link − motor) with their rates — penalising x5 … x8 reduces vibration."),
-    ("31", "5. Running cost (eq. 31)", "Effort r1 u1² + r2 u2² plus the state weights."),
-    ("32", "6. Hamiltonian (eq. 32)", "H = L + ψᵀ f, with ψ = (x9 … x16)."),
+    ("energies", N_("1. Energies"), N_("Kinetic energy of the links, the payload and the motor "
+     "rotors; potential energy of gravity and of the joint springs.")),
+    ("2", N_("2. Equations of motion (eq. 2)"), N_("Lagrange's equations for the link angles "
+     "(no external torque) and the motor angles (torque U).")),
+    ("26", N_("3. State variables (eq. 26)"), N_("The paper's choice: motor angles and the joint "
+     "deflections (link − motor) with their rates — penalising x5 … x8 reduces vibration.")),
+    ("31", N_("5. Running cost (eq. 31)"), N_("Effort r1 u1² + r2 u2² plus the state weights.")),
+    ("32", N_("6. Hamiltonian (eq. 32)"), N_("H = L + ψᵀ f, with ψ = (x9 … x16).")),
 ]
 
 NOTES = {
-    9: "complete in the horizontal plane; with gravity G depends on x1 and the printed line "
-       "misses ∂G/∂x1",
-    10: "misses the terms from C depending on the speeds x2 + x6, x4 + x8",
-    11: "prints −w3 x3 only: misses that D and C depend on the elbow angle x3 + x7",
-    12: "misses the terms from C depending on the speeds",
-    13: "complete in the horizontal plane; with gravity it misses ∂G/∂x5",
-    14: "misses the terms from C depending on the speeds",
-    15: "misses that D and C depend on x3 + x7, and has J_r1 where J_r2 belongs",
-    16: "misses the terms from C depending on the speeds",
+    9: N_("complete in the horizontal plane; with gravity G depends on x1 and the printed line "
+          "misses ∂G/∂x1"),
+    10: N_("misses the terms from C depending on the speeds x2 + x6, x4 + x8"),
+    11: N_("prints −w3 x3 only: misses that D and C depend on the elbow angle x3 + x7"),
+    12: N_("misses the terms from C depending on the speeds"),
+    13: N_("complete in the horizontal plane; with gravity it misses ∂G/∂x5"),
+    14: N_("misses the terms from C depending on the speeds"),
+    15: N_("misses that D and C depend on x3 + x7, and has J_r1 where J_r2 belongs"),
+    16: N_("misses the terms from C depending on the speeds"),
 }
 
 by_eq = {}
@@ -77,16 +79,19 @@ def lazy_expander(label: str, key: str):
 def show_title(title: str) -> None:
     head, sep, formula = title.partition(": ")
     if sep and ("\\" in formula or "_" in formula):
-        st.markdown(f"**{head}:** ${formula}$")
+        st.markdown(f"**{derivation_title(head)}:** ${formula}$")
+    elif sep:
+        st.markdown(f"**{derivation_title(head)}: {ltr(formula)}**")
     else:
-        st.markdown(f"**{title}**")
+        st.markdown(f"**{derivation_title(title)}**")
 
 
 def show_row(title: str, latex: str, draw_long: bool = False) -> None:
     show_title(title)
     if len(latex) > _LONG and not draw_long:
-        st.caption(f"A long expression ({len(latex):,} characters of LaTeX): open "
-                   f"'Long expressions of this step' below, or copy it from the LaTeX source.")
+        st.caption(_("A long expression ({n} characters of LaTeX): open "
+                     "'Long expressions of this step' below, or copy it from the LaTeX source.").format(
+            n=ltr(f"{len(latex):,}")))
     else:
         st.latex(export.aligned(latex, _WIDTH))
 
@@ -95,142 +100,144 @@ def named_block(named_rows) -> None:
     """The named quantities: what each is (one line each), then their definitions in one block."""
     if not named_rows:
         return
-    st.markdown("**Named quantities**  \n" + "  \n".join(
-        f"${formula}$: {head[0].lower() + head[1:]}" for head, _, formula in
-        (title.partition(": ") for _, title, _ in named_rows)))
-    st.latex(export.aligned_lines((latex for _, _, latex in named_rows), _WIDTH))
+    heads = (derivation_title(head) for head in (title.partition(": ")[0] for _n, title, _l in named_rows))
+    st.markdown(_("**Named quantities**") + "  \n" + "  \n".join(
+        f"${title.partition(': ')[2]}$: {head[0].lower() + head[1:]}"
+        for head, (_n, title, _l) in zip(heads, named_rows)))
+    st.latex(export.aligned_lines((latex for _eq, _title, latex in named_rows), _WIDTH))
 
 
-def long_block(step_rows, key: str, label: str = "Long expressions of this step") -> None:
+def long_block(step_rows, key: str, label: str = N_("Long expressions of this step")) -> None:
     long_rows = [r for r in step_rows if len(r[2]) > _LONG]
     if not long_rows:
         return
-    box, is_open = lazy_expander(f"{label} ({len(long_rows)}; drawing takes the browser a few "
-                                 "seconds)", f"long.{key}")
+    box, is_open = lazy_expander(_("{label} ({n}; drawing takes the browser a few seconds)").format(
+        label=_(label), n=len(long_rows)), f"long.{key}")
     with box:
         if is_open:
-            for _, title, latex in long_rows:
+            for _eq, title, latex in long_rows:
                 show_row(title, latex, draw_long=True)
 
 
 def source_block(step_rows, key: str) -> None:
-    box, is_open = lazy_expander("LaTeX source of this step (copy)", f"src.{key}")
+    box, is_open = lazy_expander(_("LaTeX source of this step (copy)"), f"src.{key}")
     with box:
         if is_open:
-            st.code("\n\n".join(latex for _, _, latex in step_rows), language=None)
+            st.code("\n\n".join(latex for _eq, _title, latex in step_rows), language=None)
 
 
 def expanded_block(step_rows, key: str, what: str) -> None:
-    box, is_open = lazy_expander(f"Fully expanded {what}: every named quantity substituted, as "
-                                 "sympy derives it and the solver's code is generated from it "
-                                 f"(longest {max(len(r[2]) for r in step_rows):,} characters of "
-                                 "LaTeX; drawing takes the browser a few seconds)",
+    box, is_open = lazy_expander(_("Fully expanded {what}: every named quantity substituted, as "
+                                   "sympy derives it and the solver's code is generated from it "
+                                   "(longest {n} characters of LaTeX; drawing takes the browser a few "
+                                   "seconds)").format(what=_(what), n=ltr(f"{max(len(r[2]) for r in step_rows):,}")),
                                  f"expanded.{key}")
     with box:
         if is_open:
-            for _, title, latex in step_rows:
+            for _eq, title, latex in step_rows:
                 show_row(title, latex, draw_long=True)
 
 
 def plain_step(eq: str, heading: str, intro: str) -> None:
-    st.header(heading)
-    st.markdown(intro)
+    st.header(_(heading))
+    st.markdown(_(intro))
     step_rows = by_eq.get(eq, [])
-    for _, title, latex in step_rows:
+    for _eq, title, latex in step_rows:
         show_row(title, latex)
     long_block(step_rows, eq)
     source_block(step_rows, eq)
 
 
 def state_step() -> None:
-    st.header("4. State space (eq. 29)")
-    st.markdown("x2', x4' from the motor equations; x6', x8' are link minus motor "
-                "accelerations, with q1'' = −D⁻¹(C + G + K[x5, x7]).")
+    st.header(_("4. State space (eq. 29)"))
+    st.markdown(_("x2', x4' from the motor equations; x6', x8' are link minus motor "
+                  "accelerations, with q1'' = −D⁻¹(C + G + K[x5, x7])."))
     named, compact, expanded = (by_eq.get(k, []) for k in ("29-named", "29", "29-expanded"))
     named_block(named)
-    st.markdown("**State equations**")
-    st.latex(export.aligned_lines((latex for _, _, latex in compact), _WIDTH))
-    expanded_block(expanded, "29", "state equations")
+    st.markdown(_("**State equations**"))
+    st.latex(export.aligned_lines((latex for _eq, _title, latex in compact), _WIDTH))
+    expanded_block(expanded, "29", N_("state equations"))
     source_block(named + compact + expanded, "29")
 
 
 def costate_step() -> None:
-    st.header("7. Costate equations: exact (ψ' = −∂H/∂x, eq. 14) and as printed (eq. 33)")
+    st.header(_("7. Costate equations: exact (ψ' = −∂H/∂x, eq. 14) and as printed (eq. 33)"))
     n_diff = sum(differs.values())
-    st.markdown(
+    st.markdown(_(
         "For each costate: eq. 33 as printed, the exact equation (−∂H/∂x of the full "
         "Hamiltonian, the one the solver uses) and their difference, the terms the printed line "
-        f"leaves out. **{n_diff} of 8 lines differ** "
-        f"{'with gravity' if gravity else 'in the horizontal plane'} (a line differs when "
+        "leaves out. **{n} of 8 lines differ** {where} (a line differs when "
         "sympy finds exact − printed ≠ 0). Written with r = D q1'' + C + G at fixed link "
         "accelerations, each exact line is −w x − (kinematic costate) − (motor spring) "
-        "+ μᵀ ∂r/∂x (+ k μ for the deflections), because ∂q1''/∂x = −D⁻¹ ∂r/∂x.")
+        "+ μᵀ ∂r/∂x (+ k μ for the deflections), because ∂q1''/∂x = −D⁻¹ ∂r/∂x.").format(
+        n=n_diff, where=_("with gravity") if gravity else _("in the horizontal plane")))
     named_block(by_eq.get("33-named", []))
     kinds = ("33-printed", "33-exact", "33-omitted")
-    labels = (r"\text{eq. 33 as printed:}", r"\text{exact:}", r"\text{difference:}")
+    labels = (r"\text{eq. 33 as printed:}", r"\text{exact:}", r"\text{difference:}")  # LaTeX stays English
     for i, lines in enumerate(zip(*(by_eq.get(k, []) for k in kinds))):
         index = 9 + i
-        st.subheader(f"x{index}' (costate of x{index - 8})")
+        st.subheader(_("{costate} (costate of {state})").format(costate=ltr(f"x{index}'"),
+                                                               state=ltr(f"x{index - 8}")))
         if differs.get(index):
-            st.warning(f"**differs** — the printed line {NOTES[index]}.")
+            st.warning(_("**differs** — the printed line {note}.").format(note=_(NOTES[index])))
         else:
-            st.success("**same** — the printed line agrees with the exact one.")
-        st.latex(export.aligned_lines((f"{label}\\quad {latex}" for label, (_, _, latex)
+            st.success(_("**same** — the printed line agrees with the exact one."))
+        st.latex(export.aligned_lines((f"{label}\\quad {latex}" for label, (_eq, _title, latex)
                                        in zip(labels, lines)), _WIDTH))
     expanded = by_eq.get("33-expanded", [])
-    expanded_block(expanded, "33", "exact costate equations")
+    expanded_block(expanded, "33", N_("exact costate equations"))
     source_block(by_eq.get("33-named", []) + [r for k in kinds for r in by_eq.get(k, [])]
                  + expanded, "33")
 
 
 def control_step() -> None:
-    st.header("8. Optimal control and torque bounds (eqs. 34–36)")
-    st.markdown(
+    st.header(_("8. Optimal control and torque bounds (eqs. 34–36)"))
+    st.markdown(_(
         "∂H/∂u = 0 gives the unconstrained torque (eq. 34; the printed eq. 35 has "
         "−x14/(r1 J1), a misprint). It is then clipped to the bounds. The speed–torque line of "
         "a DC motor acts on the **motor** speed x2, x4 (eq. 36 prints the deflection rates "
-        "x6, x8, a misprint).")
+        "x6, x8, a misprint)."))
     tail = [r for eq in ("34", "36", "22", "35") for r in by_eq.get(eq, [])]
-    for _, title, latex in tail:
+    for _eq, title, latex in tail:
         show_row(title, latex)
     source_block(tail, "tail")
 
 
 STEPS = {heading: (lambda eq=eq, heading=heading, intro=intro: plain_step(eq, heading, intro))
          for eq, heading, intro in SECTIONS[:3]}
-STEPS["4. State space (eq. 29)"] = state_step
+STEPS[N_("4. State space (eq. 29)")] = state_step
 STEPS.update({heading: (lambda eq=eq, heading=heading, intro=intro: plain_step(eq, heading, intro))
               for eq, heading, intro in SECTIONS[3:]})
-STEPS["7. Costates (eq. 33)"] = costate_step
-STEPS["8. Control (eqs. 34–36)"] = control_step
+STEPS[N_("7. Costates (eq. 33)")] = costate_step
+STEPS[N_("8. Control (eqs. 34–36)")] = control_step
 
 
 def rigid_step() -> None:
-    st.header("9. The rigid arm (stiffness → ∞)")
-    st.markdown("Motor and link turn together (q1 = q2) and the motor inertia adds to the links: "
-                "(D + J) q'' + C + G = U, 4 states y1 … y4 = θ1, θ1', θ3, θ3' and their "
-                "costates y5 … y8. It is the reference of the stiffness study.")
+    st.header(_("9. The rigid arm (stiffness → ∞)"))
+    st.markdown(_("Motor and link turn together (q1 = q2) and the motor inertia adds to the links: "
+                  "(D + J) q'' + C + G = U, 4 states y1 … y4 = θ1, θ1', θ3, θ3' and their "
+                  "costates y5 … y8. It is the reference of the stiffness study."))
     rigid = by_eq.get("rigid", [])
     model, *rest = rigid  # M = D + J first, then the state equations and the control
     show_row(*model[1:])
     named_block(by_eq.get("rigid-named", []))
     states = [r for r in rest if r[1].startswith("Rigid state equation")]
-    st.markdown("**State equations**")
-    st.latex(export.aligned_lines((latex for _, _, latex in states), _WIDTH))
-    for _, title, latex in (r for r in rest if r not in states):
+    st.markdown(_("**State equations**"))
+    st.latex(export.aligned_lines((latex for _eq, _title, latex in states), _WIDTH))
+    for _eq, title, latex in (r for r in rest if r not in states):
         show_row(title, latex)
     expanded = by_eq.get("rigid-expanded", [])
-    expanded_block(expanded, "rigid", "rigid arm")
+    expanded_block(expanded, "rigid", N_("rigid arm"))
     source_block(rigid + by_eq.get("rigid-named", []) + expanded, "rigid")
 
 
-STEPS["9. Rigid arm"] = rigid_step
-ALL = "All steps"
+STEPS[N_("9. Rigid arm")] = rigid_step
+ALL = N_("All steps")
 
-step = st.radio("Step", [*STEPS, ALL], horizontal=True, key="fj.derivation.step",
-                format_func=lambda k: k.split(" (")[0] if k != ALL else k,
-                help="One step of the derivation at a time, in the paper's order; 'All steps' "
-                     "shows the whole derivation on one page.")
+step = st.radio(_("Step"), [*STEPS, ALL], horizontal=True, key="fj.derivation.step",
+                format_func=lambda k: _(k).split(" (")[0] if k != ALL else _(k),
+                help=_("One step of the derivation at a time, in the paper's order; 'All steps' "
+                       "shows the whole derivation on one page."))
 for name, draw in STEPS.items():
     if step in (name, ALL):
         draw()
@@ -241,5 +248,5 @@ if step != ALL and names.index(step) + 1 < len(names):
     def go_next(following=following):
         st.session_state["fj.derivation.step"] = following
 
-    st.button(f"Next step: {following.split(' (')[0]}", on_click=go_next,
+    st.button(_("Next step: {step}").format(step=_(following).split(" (")[0]), on_click=go_next,
               key="fj.derivation.next")

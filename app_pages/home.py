@@ -2,13 +2,14 @@
 import streamlit as st
 
 from flexjoint.app import editors, router, text
+from flexjoint.app.i18n import _
 
 router.require_router()
 
-st.title("Flexjoint: optimal motion of a two-link arm with flexible joints")
+st.title(_("Flexjoint: optimal motion of a two-link arm with flexible joints"))
 editors.scenario_panel()
 
-st.markdown(
+st.markdown(_(
     """
 This app reproduces **M. Salehi, A. Nikoobin, "Optimal trajectory planning of flexible joint
 manipulator: maximum load carrying capacity – minimum vibration"**.
@@ -29,10 +30,10 @@ torques at the start and the end (eq. 24) so that they do not jump. Finally it s
 **maximum payload** the arm can carry in that time (Fig. 3): 11.3 kg with least-effort weights
 and 11.1 kg with least-vibration weights.
 """
-)
+))
 
-st.subheader("The pages")
-st.markdown(
+st.subheader(_("The pages"))
+st.markdown(_(
     """
 | page | what you see |
 |---|---|
@@ -46,10 +47,10 @@ presets folder) and shows its key values. Every page has a *Scenario and presets
 any field, save it as a new preset, reset it, download it as TOML or upload a TOML file. Every
 chart downloads as PNG and SVG, every table as CSV.
 """
-)
+))
 
-st.subheader("What the printed equations get wrong")
-st.markdown(
+st.subheader(_("What the printed equations get wrong"))
+st.markdown(_(
     """
 The app derives every equation itself instead of copying the paper, because some printed ones
 are incomplete. In plain words:
@@ -72,10 +73,10 @@ And one point about the result: whether the arm *can* carry a payload does not d
 weights of the cost, so the true maximum payload is one number for both weightings. The paper's
 two figures (11.3 and 11.1 kg) come from where its search stopped converging.
 """
-)
+))
 
-st.subheader("How to cite")
-st.markdown("The method and the cases:")
+st.subheader(_("How to cite"))
+st.markdown(_("The method and the cases:"))
 CITATION = (
     'M. Salehi, A. Nikoobin, "Optimal trajectory planning of flexible joint manipulator:\n'
     'maximum load carrying capacity – minimum vibration".\n'
@@ -84,10 +85,10 @@ CITATION = (
 )
 st.markdown("> " + "  \n> ".join(text.md(line) for line in CITATION.splitlines()))
 # the copyable block is drawn only when opened: a code block costs a first paint ~0.3 s
-citation = st.expander("Citation as plain text (copy)", key="fj.home.citation", on_change="rerun")
+citation = st.expander(_("Citation as plain text (copy)"), key="fj.home.citation", on_change="rerun")
 with citation:
     if citation.open:
         st.code(CITATION, language=None)
-st.markdown("This software: *Flexjoint — optimal trajectories of a two-link flexible-joint "
-            "arm (a reproduction of Salehi & Nikoobin)*, with the version you used and the "
-            "scenario file (download it from the *Scenario and presets* panel).")
+st.markdown(_("This software: *Flexjoint — optimal trajectories of a two-link flexible-joint "
+              "arm (a reproduction of Salehi & Nikoobin)*, with the version you used and the "
+              "scenario file (download it from the *Scenario and presets* panel)."))

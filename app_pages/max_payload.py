@@ -5,7 +5,8 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import editors, figures, job_widgets, router, state, text
+from flexjoint.app import editors, figures, i18n, job_widgets, router, state, text
+from flexjoint.app.i18n import N_, _, chart_text, ltr
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.status import Status
@@ -14,42 +15,45 @@ from flexjoint.studies.payload import PAPER_RESULTS as PAPER
 router.require_router()
 
 METHODS = {
-    "paper": "Paper's algorithm (Fig. 3): raise the payload while the BVP converges",
-    "robust": "Robust: the feasibility limit (payload as an unknown, certified bracket)",
-    "direct": "Check with a second method: direct transcription solved by IPOPT",
+    "paper": N_("Paper's algorithm (Fig. 3): raise the payload while the BVP converges"),
+    "robust": N_("Robust: the feasibility limit (payload as an unknown, certified bracket)"),
+    "direct": N_("Check with a second method: direct transcription solved by IPOPT"),
 }
 
-st.title("Maximum payload")
-st.markdown(
+st.title(_("Maximum payload"))
+st.markdown(_(
     "The **maximum payload** is the largest tip mass the arm can carry from the start to the "
     "end pose in the final time tf without any motor torque leaving its bounds (section 2-5 of "
     "the paper). The paper finds it with the algorithm of Fig. 3: start from a small payload, "
     "raise it by a step while the boundary value problem still converges, halve the step when "
     "it does not, and stop when the step is below the accuracy e. Case 4-2 of the paper "
     "(k = 5000 N·m/rad, constant bounds ±104 N·m) reports **11.3 kg** with least-effort "
-    "weights and **11.1 kg** with least-vibration weights.")
+    "weights and **11.1 kg** with least-vibration weights."))
 
 editors.scenario_panel()
 sc = state.scenario()
 
-bounds = (f"constant bounds ±{sc.tau_s[0]:g} N·m" if sc.bounds == "constant"
-          else "speed–torque bounds (eq. 36)")
-st.markdown(
-    f"**This search:** {text.md(sc.title)} — stiffness {sc.k[0]:g}, {sc.k[1]:g} N·m/rad; "
-    f"{bounds}; "
-    f"tf = {sc.tf:g} s; weights: {weighting_of(sc)}. Paper's algorithm: start "
-    f"{sc.search_start:g} kg, step {sc.search_step:g} kg, accuracy e = {sc.search_accuracy:g} kg, "
-    f"BVP tolerance ε = {sc.tol:g} (change them in the Scenario panel).")
+bounds = (_("constant bounds {tau}").format(tau=ltr(f"±{sc.tau_s[0]:g} N·m")) if sc.bounds == "constant"
+          else _("speed–torque bounds (eq. 36)"))
+st.markdown(_(
+    "**This search:** {title} — stiffness {k}; {bounds}; {tf}; weights: {weighting}. Paper's "
+    "algorithm: start {start}, step {step}, accuracy {accuracy}, BVP tolerance {tol} (change them "
+    "in the Scenario panel).").format(
+    title=text.md(sc.title), k=ltr(f"{sc.k[0]:g}, {sc.k[1]:g} N·m/rad"), bounds=bounds,
+    tf=ltr(f"tf = {sc.tf:g} s"), weighting=_(weighting_of(sc)), start=ltr(f"{sc.search_start:g} kg"),
+    step=ltr(f"{sc.search_step:g} kg"), accuracy=ltr(f"e = {sc.search_accuracy:g} kg"),
+    tol=ltr(f"ε = {sc.tol:g}")))
 
-method = st.radio("Method", list(METHODS), format_func=METHODS.get, key="fj.payload.method")
+method = st.radio(_("Method"), list(METHODS), format_func=lambda m: _(METHODS[m]),
+                  key="fj.payload.method")
 
 def start():
     st.session_state.pop("fj.payload.both_result", None)
     job_widgets.start_payload_job(sc, method)
 
 
-job_widgets.job_buttons("payload", "Find the maximum payload",
-               "Stops after the step that is running; the best payload so far is kept.", start)
+job_widgets.job_buttons("payload", _("Find the maximum payload"),
+               _("Stops after the step that is running; the best payload so far is kept."), start)
 job, job_sc = job_widgets.session_job("payload")
 
 
@@ -58,11 +62,11 @@ def step_rows(steps):
     for s in steps:
         step = getattr(s, "step", math.nan)
         upper = getattr(s, "upper_bound", math.nan)
-        rows.append({"step": s.index, "payload (kg)": s.payload,
-                     "step size (kg)": step if math.isfinite(step) else None,
-                     "upper bound (kg)": upper if math.isfinite(upper) else None,
-                     "converged": "yes" if s.converged else "no", "mesh nodes": s.nodes,
-                     "time (s)": s.wall_time, "message": s.message})
+        rows.append({_("step"): s.index, _("payload (kg)"): s.payload,
+                     _("step size (kg)"): step if math.isfinite(step) else None,
+                     _("upper bound (kg)"): upper if math.isfinite(upper) else None,
+                     _("converged"): _("yes") if s.converged else _("no"), _("mesh nodes"): s.nodes,
+                     _("time (s)"): s.wall_time, _("message"): text.message_text(s.message, markdown=False)})
     return pd.DataFrame(rows).dropna(axis="columns", how="all")
 
 
@@ -71,15 +75,16 @@ def progress_of(job, p):
     steps, elapsed = p.steps, p.elapsed
     method = job.options.get("method", "robust")
     if not steps:
-        return 0.02, f"starting … {elapsed:.0f} s"
+        return 0.02, _("starting … {seconds}").format(seconds=ltr(f"{elapsed:.0f} s"))
     last = steps[-1]
     if method == "paper":
         s0, e = job_sc.search_step, job_sc.search_accuracy
         step = last.step if math.isfinite(last.step) and last.step > 0 else s0
         frac = math.log(s0 / step) / math.log(s0 / e) if s0 > e else 1.0
-        text = (f"step {last.index}: {last.payload:.3f} kg "
-                f"{'converged' if last.converged else 'did not converge'}; step size "
-                f"{step:.3g} kg (stops below {e:g}) — {elapsed:.0f} s")
+        text = _("step {index}: {payload} {outcome}; step size {step} (stops below {e}) — {seconds}").format(
+            index=last.index, payload=ltr(f"{last.payload:.3f} kg"),
+            outcome=_("converged") if last.converged else _("did not converge"),
+            step=ltr(f"{step:.3g} kg"), e=ltr(f"{e:g}"), seconds=ltr(f"{elapsed:.0f} s"))
     elif method == "robust":
         ub = getattr(last, "upper_bound", float("nan"))
         if math.isfinite(ub) and last.payload > 0:
@@ -87,82 +92,87 @@ def progress_of(job, p):
                        / max(steps[0].payload, 1e-9), 2e-3)
             gap = max((ub - last.payload) / last.payload, 1e-6)
             frac = math.log(gap0 / gap) / math.log(gap0 / 1e-3)
-            text = (f"continuation step {last.index}: between {last.payload:.3f} and "
-                    f"{ub:.3f} kg — {elapsed:.0f} s")
+            text = _("continuation step {index}: between {low} and {high} — {seconds}").format(
+                index=last.index, low=ltr(f"{last.payload:.3f}"), high=ltr(f"{ub:.3f} kg"),
+                seconds=ltr(f"{elapsed:.0f} s"))
         else:
             frac = 0.1
-            text = f"step {last.index}: {last.payload:.3f} kg — {elapsed:.0f} s"
+            text = _("step {index}: {payload} — {seconds}").format(
+                index=last.index, payload=ltr(f"{last.payload:.3f} kg"), seconds=ltr(f"{elapsed:.0f} s"))
     else:
         frac = min(0.9, elapsed / 60)
-        text = f"solving the nonlinear program … {elapsed:.0f} s"
+        text = _("solving the nonlinear program … {seconds}").format(seconds=ltr(f"{elapsed:.0f} s"))
     return frac, text
 
 
 if job is not None:
-    st.header("Search")
-    st.caption(f"Method: {METHODS.get(job.options.get('method'), '')}")
-    outcome = job_widgets.follow_job(job, progress_of, step_rows, "search")
+    st.header(_("Search"))
+    st.caption(_("Method: {method}").format(method=_(METHODS.get(job.options.get("method"), ""))))
+    outcome = job_widgets.follow_job(job, progress_of, step_rows, N_("search"))
     result = outcome.value
     found = result.payload
     if outcome.status is Status.CANCELLED:
-        st.warning(f"Stopped. Best payload so far: **{found:.3f} kg**.")
+        st.warning(_("Stopped. Best payload so far: **{payload}**.").format(payload=ltr(f"{found:.3f} kg")))
     elif outcome.status is Status.BUDGET:
-        st.warning(f"The time budget ran out. Best payload so far: **{found:.3f} kg**.")
-    st.header("Result")
+        st.warning(_("The time budget ran out. Best payload so far: **{payload}**.").format(
+            payload=ltr(f"{found:.3f} kg")))
+    st.header(_("Result"))
     m1, m2, m3, m4 = st.columns(4)
-    m1.metric("maximum payload found", f"{found:.2f} kg" if result.success else "none",
-              help=f"method: {result.method}; {result.wall_time:.1f} s")
-    m2.metric("paper, least effort", f"{PAPER['least effort']} kg",
+    m1.metric(_("maximum payload found"), f"{found:.2f} kg" if result.success else _("none"),
+              help=_("method: {method}; {seconds}").format(method=_(result.method),
+                                                         seconds=ltr(f"{result.wall_time:.1f} s")))
+    m2.metric(_("paper, least effort"), f"{PAPER['least effort']} kg",
               delta=f"{found - PAPER['least effort']:+.2f} kg" if result.success else None,
               delta_color="off")
-    m3.metric("paper, least vibration", f"{PAPER['least vibration']} kg",
+    m3.metric(_("paper, least vibration"), f"{PAPER['least vibration']} kg",
               delta=f"{found - PAPER['least vibration']:+.2f} kg" if result.success else None,
               delta_color="off")
-    m4.metric("search time", f"{result.wall_time:.1f} s",
-              help=f"{len(result.history)} steps")
-    st.markdown(f"**Why it stopped:** {text.md(result.message)}")
+    m4.metric(_("search time"), f"{result.wall_time:.1f} s",
+              help=_("{n} steps").format(n=len(result.history)))
+    st.markdown(_("**Why it stopped:** {message}").format(message=text.message_text(result.message)))
     numbers = {k: v for k, v in (result.details or {}).items()
                if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numbers:
-        st.caption("Details: " + text.md(", ".join(f"{k} = {v:.6g}" for k, v in numbers.items())))
+        st.caption(_("Details: ") + i18n.ltr(text.md(", ".join(f"{k} = {v:.6g}" for k, v in numbers.items()))))
     if job_sc.k != (5000.0, 5000.0) or job_sc.bounds != "constant":
-        st.caption("Your scenario is not the paper's case 4-2 (k = 5000 N·m/rad, constant "
-                   "bounds), so its numbers are not directly comparable.")
-    st.info(
+        st.caption(_("Your scenario is not the paper's case 4-2 (k = 5000 N·m/rad, constant "
+                     "bounds), so its numbers are not directly comparable."))
+    st.info(_(
         "**One number for both weightings.** Whether a torque history inside the bounds "
         "exists that carries the payload does not depend on the weights of the cost: the "
         "weights only choose *which* admissible motion is the optimum. So the true maximum is "
         "the same for least effort and least vibration. The paper's two values (11.3 and "
         "11.1 kg) come from where its indirect search stopped converging: near the limit the "
         "boundary value problem gets hard, and harder with the vibration weights. Compare the "
-        "paper's algorithm with the robust search and the direct method here.")
+        "paper's algorithm with the robust search and the direct method here."))
 
-    st.subheader("Search history")
+    st.subheader(_("Search history"))
     history = figures.chart_specs(f"history|{job.key}", lambda: {"history": charts.search_history(
-        result, {f"{k} (paper)": v for k, v in PAPER.items()})})
+        result, {chart_text(_("{weighting} (paper)").format(weighting=_(k))): v for k, v in PAPER.items()},
+        tr=chart_text)})
     figures.show_chart(history["history"], "payload_search", "fig.search")
-    figures.download("CSV: search steps", lambda: export.table_csv(result.table()),
+    figures.download(_("CSV: search steps"), lambda: export.table_csv(result.table()),
                 f"payload_search_{result.method}.csv", "text/csv", key="csv.search")
 
-    st.header("Trajectories at the maximum (Figs. 9–11)")
+    st.header(_("Trajectories at the maximum (Figs. 9–11)"))
     if result.solution is not None and result.solution.t.size:
-        st.caption(f"The trajectory the {result.method} search ended on "
-                   f"({result.solution.payload:.3f} kg).")
+        st.caption(_("The trajectory the {method} search ended on ({payload}).").format(
+            method=_(result.method), payload=ltr(f"{result.solution.payload:.3f} kg")))
     default = math.floor(max(found, 0.0) * 100) / 100 if result.success else job_sc.payload
     c1, c2 = st.columns([1, 2])
-    payload = c1.number_input("payload for both weightings (kg)", value=float(default),
+    payload = c1.number_input(_("payload for both weightings (kg)"), value=float(default),
                               step=0.05, format="%g", key=f"fj.payload.at.{job.key[-12:]}",
-                              help="Solves least effort and least vibration at this payload. "
-                                   "Right at the limit a solve may not converge: try a little "
-                                   "less.")
-    if c2.button("Solve both weightings at this payload", key="fj.payload.both"):
+                              help=_("Solves least effort and least vibration at this payload. "
+                                     "Right at the limit a solve may not converge: try a little "
+                                     "less."))
+    if c2.button(_("Solve both weightings at this payload"), key="fj.payload.both"):
         try:
             base = job_sc.replace(payload=payload)
         except Exception as exc:  # a ScenarioError naming payload.mass
             text.show_error(exc)
         else:
             scen = {name: with_weighting(base, name) for name in WEIGHTINGS}
-            with st.spinner("Solving both weightings …"):
+            with st.spinner(_("Solving both weightings …")):
                 sols = job_widgets.solve_many(scen)
             token = hashlib.sha256("".join(s.canonical_toml for s in scen.values())
                                    .encode()).hexdigest()
@@ -172,31 +182,35 @@ if job is not None:
     cases = {}
     if both is not None:
         for label, solved in both["cases"].items():
-            job_widgets.show_status(f"{label} at {both['payload']:g} kg", solved)
-        cases = {f"{k}, {both['payload']:g} kg": v for k, v in job_widgets.shown(both["cases"]).items()}
+            job_widgets.show_status(_("{label} at {payload}").format(
+                label=_(label), payload=ltr(f"{both['payload']:g} kg")), solved)
+        cases = {i18n.rtl(_("{label}, {payload}").format(label=_(k), payload=ltr(f"{both['payload']:g} kg"))): v
+                 for k, v in job_widgets.shown(both["cases"]).items()}
         token = both["token"]
     elif result.solution is not None and result.solution.t.size:
-        cases = {f"{result.method} search, {result.solution.payload:.2f} kg": result.solution}
+        cases = {i18n.rtl(_("{method} search, {payload}").format(
+            method=_(result.method), payload=ltr(f"{result.solution.payload:.2f} kg"))): result.solution}
         token = f"search|{job.key}"
     if cases:
         def build():
             out = {}
             for j in (1, 2):
-                out[f"deflection_{j}"] = charts.time_series(cases, "deflection", j, figure="")
-                out[f"torque_{j}"] = charts.torque(cases, j, figure="")
-                out[f"motor_speed_{j}"] = charts.time_series(cases, "motor_speed", j, figure="")
+                out[f"deflection_{j}"] = charts.time_series(cases, "deflection", j, figure="", tr=chart_text)
+                out[f"torque_{j}"] = charts.torque(cases, j, figure="", tr=chart_text)
+                out[f"motor_speed_{j}"] = charts.time_series(cases, "motor_speed", j, figure="",
+                                                             tr=chart_text)
             return out
 
         specs = figures.chart_specs(token, build)
-        for name, title in (("torque", "Torques and bounds"), ("deflection", "Joint deflections"),
-                            ("motor_speed", "Motor speeds")):
-            figures.chart_pair(specs, name, "max_payload_", title)
+        for name, title in (("torque", N_("Torques and bounds")), ("deflection", N_("Joint deflections")),
+                            ("motor_speed", N_("Motor speeds"))):
+            figures.chart_pair(specs, name, "max_payload_", _(title))
         cols = st.columns(len(cases))
         for i, (label, sol) in enumerate(cases.items()):
             with cols[i]:
-                figures.download(f"CSV: {label}", lambda sol=sol: export.solution_csv(sol),
+                figures.download(_("CSV: {label}").format(label=label), lambda sol=sol: export.solution_csv(sol),
                             f"max_payload_{i + 1}.csv", "text/csv", key=f"csv.mp.{i}")
 else:
-    st.info("Choose a method and press **Find the maximum payload**. The paper's algorithm "
-            "and the robust search take from a few seconds to a few minutes; you can stop "
-            "them at any time. For the paper's numbers pick the preset 'Case 4-2'.")
+    st.info(_("Choose a method and press **Find the maximum payload**. The paper's algorithm "
+              "and the robust search take from a few seconds to a few minutes; you can stop "
+              "them at any time. For the paper's numbers pick the preset 'Case 4-2'."))

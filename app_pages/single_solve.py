@@ -5,27 +5,28 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import editors, figures, job_widgets, router, state
+from flexjoint.app import editors, figures, i18n, job_widgets, router, state, text
+from flexjoint.app.i18n import _, chart_text, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers import direct
 
 router.require_router()
 
-st.title("Single solve")
-st.markdown(
+st.title(_("Single solve"))
+st.markdown(_(
     "One optimal point-to-point motion: Pontryagin's conditions (8 states, 8 costates, "
     "eqs. 29–36) solved as a boundary value problem by collocation. Change the values, then "
     "press **Solve** — nothing is computed while you type. Identical scenarios are solved "
-    "once and shared by everyone using the app.")
+    "once and shared by everyone using the app."))
 
 editors.scenario_panel()
 editors.weighting_buttons()
 overlay = st.checkbox(
-    "Overlay least effort and least vibration (solves the same scenario with both weightings)",
+    _("Overlay least effort and least vibration (solves the same scenario with both weightings)"),
     key="fj.overlay",
-    help="least effort: W1 = W2 = 0; least vibration: W1 = diag(1), W2 = diag(1, 1, 100, 100) "
-         "(case 4-1 of the paper). Takes effect on the next Solve.")
+    help=_("least effort: W1 = W2 = 0; least vibration: W1 = diag(1), W2 = diag(1, 1, 100, 100) "
+           "(case 4-1 of the paper). Takes effect on the next Solve."))
 submitted, sc = editors.quick_editor("Solve")
 
 def cases_for(sc, overlay):
@@ -42,8 +43,10 @@ def cases_for(sc, overlay):
 
 if submitted and sc is not None:
     scenarios = cases_for(sc, overlay)
-    with st.spinner(f"Solving {len(scenarios)} problem(s) … a first solve takes from under a "
-                    "second to about half a minute"):
+    with st.spinner(ngettext("Solving {n} problem … a first solve takes from under a "
+                             "second to about half a minute",
+                             "Solving {n} problems … a first solve takes from under a "
+                             "second to about half a minute", len(scenarios)).format(n=len(scenarios))):
         solutions = job_widgets.solve_many(scenarios)
     token = hashlib.sha256("\n".join(label + "\n" + s.canonical_toml
                                      for label, s in scenarios.items()).encode()).hexdigest()
@@ -52,15 +55,15 @@ if submitted and sc is not None:
 
 result = st.session_state.get("fj.solve.result")
 if result is None:
-    st.info("Press **Solve** to compute the optimal motion of the current scenario.")
+    st.info(_("Press **Solve** to compute the optimal motion of the current scenario."))
     st.stop()
 
 if result["scenario"] != state.scenario():
-    st.caption("The results below are of the scenario as it was when you last pressed Solve.")
+    st.caption(_("The results below are of the scenario as it was when you last pressed Solve."))
 
-st.header("Result")
+st.header(_("Result"))
 for label, solved in result["cases"].items():
-    job_widgets.show_status(label, solved)
+    job_widgets.show_status(_(label), solved)
 solutions = {label: s.solution for label, s in result["cases"].items() if s.solution is not None}
 if not solutions:
     st.stop()
@@ -74,20 +77,20 @@ def metrics_table(solutions):
     rows = {}
     for label, sol in solutions.items():
         d5, d7 = sol.peak_deflection if sol.t.size else (math.nan, math.nan)
-        rows[label] = {
-            "converged": "yes" if sol.success else f"no ({sol.status})",
-            "cost: total": sol.cost["total"],
-            "cost: effort ½∫(r1 u1² + r2 u2²) dt": sol.cost["effort"],
-            "cost: states ½∫Σ wi xi² dt": sol.cost["state"],
-            "peak deflection |x5| (deg)": deg(d5),
-            "peak deflection |x7| (deg)": deg(d7),
-            "RMS vibration (x5 … x8)": sol.vibration_rms if sol.t.size else math.nan,
-            "peak torque |u1|, |u2| (N·m)": ", ".join(f"{v:.1f}" for v in sol.peak_torque)
+        rows[_(label)] = {
+            _("converged"): _("yes") if sol.success else _("no ({status})").format(status=_(str(sol.status))),
+            _("cost: total"): sol.cost["total"],
+            _("cost: effort ½∫(r1 u1² + r2 u2²) dt"): sol.cost["effort"],
+            _("cost: states ½∫Σ wi xi² dt"): sol.cost["state"],
+            _("peak deflection |x5| (deg)"): deg(d5),
+            _("peak deflection |x7| (deg)"): deg(d7),
+            _("RMS vibration (x5 … x8)"): sol.vibration_rms if sol.t.size else math.nan,
+            _("peak torque |u1|, |u2| (N·m)"): ", ".join(f"{v:.1f}" for v in sol.peak_torque)
             if sol.t.size else "",
-            "boundary-condition residual": sol.bc_residual,
-            "collocation residual (max RMS)": sol.collocation_residual,
-            "mesh nodes": sol.nodes,
-            "solve time (s, when first computed)": sol.wall_time,
+            _("boundary-condition residual"): sol.bc_residual,
+            _("collocation residual (max RMS)"): sol.collocation_residual,
+            _("mesh nodes"): sol.nodes,
+            _("solve time (s, when first computed)"): sol.wall_time,
         }
     frame = pd.DataFrame(rows)
     return frame.map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
@@ -95,27 +98,30 @@ def metrics_table(solutions):
 
 first_label, first = next(iter(solutions.items()))
 cols = st.columns(6)
-cols[0].metric("converged", "yes" if first.success else "no", help=first.message)
+cols[0].metric(_("converged"), _("yes") if first.success else _("no"),
+               help=text.message_text(first.message))
 if first.t.size:
     d5, d7 = first.peak_deflection
-    cols[1].metric("peak deflection |x5|", f"{deg(d5):.3f}°", help="joint 1")
-    cols[2].metric("peak deflection |x7|", f"{deg(d7):.3f}°", help="joint 2")
-    cols[3].metric("RMS vibration", f"{first.vibration_rms:.3g}",
-                   help="RMS over time of x5 … x8 together (rad and rad/s, as in the cost)")
-    cols[4].metric("cost (total)", f"{first.cost['total']:.4g}",
-                   help=f"effort {first.cost['effort']:.4g} + states {first.cost['state']:.4g}")
-cols[5].metric("solve time", f"{first.wall_time:.2f} s", help=f"{first.nodes} mesh nodes")
-st.caption(f"Metrics above: **{first_label}**. All cases:")
+    cols[1].metric(_("peak deflection |x5|"), f"{deg(d5):.3f}°", help=_("joint 1"))
+    cols[2].metric(_("peak deflection |x7|"), f"{deg(d7):.3f}°", help=_("joint 2"))
+    cols[3].metric(_("RMS vibration"), f"{first.vibration_rms:.3g}",
+                   help=_("RMS over time of x5 … x8 together (rad and rad/s, as in the cost)"))
+    cols[4].metric(_("cost (total)"), f"{first.cost['total']:.4g}",
+                   help=_("effort {effort} + states {states}").format(
+                       effort=f"{first.cost['effort']:.4g}", states=f"{first.cost['state']:.4g}"))
+cols[5].metric(_("solve time"), f"{first.wall_time:.2f} s",
+               help=_("{n} mesh nodes").format(n=first.nodes))
+st.caption(_("Metrics above: **{label}**. All cases:").format(label=_(first_label)))
 st.table(metrics_table(solutions))
 
-st.markdown(
+st.markdown(_(
     "**Second method.** The same problem — the paper's cost, the dynamics, the rest states at "
     "both ends and the torque bounds — transcribed directly (200 Hermite–Simpson intervals) and "
     "solved by IPOPT, without costates. Where the two agree, the figures below are the optimum, "
     "not an artefact of one method. (The transcription has no eq. 24 ramps: with ramps it is "
-    "compared with the first pass, the optimum without them.)")
-if st.button("Check with a second method (direct transcription, IPOPT)", key="fj.solve.check"):
-    with st.spinner("Solving the same problem by direct transcription …"):
+    "compared with the first pass, the optimum without them.)"))
+if st.button(_("Check with a second method (direct transcription, IPOPT)"), key="fj.solve.check"):
+    with st.spinner(_("Solving the same problem by direct transcription …")):
         checks = {label: job_widgets.direct_check(result.get("scenarios", {}).get(label, result["scenario"]))
                   for label in solutions}
     st.session_state["fj.solve.check_result"] = {"token": result["token"], "checks": checks}
@@ -126,16 +132,18 @@ if check is not None and check["token"] == result["token"]:
         sol = solutions[label]
         ref = sol.first_pass if sol.first_pass is not None and sol.first_pass.t.size else sol
         if checked.solution is None or not checked.solution.success:
-            rows[label] = {"direct method": checked.message}
+            rows[_(label)] = {_("direct method"): text.message_text(checked.message)}
             continue
         d = direct.trajectory_difference(ref, checked.solution)
-        rows[label] = {
-            "compared with": "the first pass (no ramps)" if ref is not sol else "this solution",
-            "cost, this method": f"{d['cost_indirect']:.6g}",
-            "cost, direct method": f"{d['cost_direct']:.6g} ({d['cost_rel']:+.3%})",
-            "largest torque difference": f"{d['torque_max']:.3g} N·m ({d['torque_rel']:.2%} of the peak)",
-            "largest state difference": f"{d['state_rel']:.2%} of the peak of {d['state_worst']}",
-            "direct method": checked.message,
+        rows[_(label)] = {
+            _("compared with"): _("the first pass (no ramps)") if ref is not sol else _("this solution"),
+            _("cost, this method"): f"{d['cost_indirect']:.6g}",
+            _("cost, direct method"): ltr(f"{d['cost_direct']:.6g} ({d['cost_rel']:+.3%})"),
+            _("largest torque difference"): _("{torque} ({share} of the peak)").format(
+                torque=ltr(f"{d['torque_max']:.3g} N·m"), share=ltr(f"{d['torque_rel']:.2%}")),
+            _("largest state difference"): _("{share} of the peak of {state}").format(
+                share=ltr(f"{d['state_rel']:.2%}"), state=ltr(d["state_worst"])),
+            _("direct method"): text.message_text(checked.message),
         }
     st.table(pd.DataFrame(rows))
 
@@ -145,13 +153,14 @@ if not shown:
 with_first_pass = False
 if any(s.first_pass is not None and s.first_pass.t.size for s in shown.values()):
     with_first_pass = st.checkbox(
-        "Also show the first pass without the ramps of eq. 24 (its torques jump at t = 0 and tf)",
+        _("Also show the first pass without the ramps of eq. 24 (its torques jump at t = 0 and tf)"),
         key="fj.first_pass")
-plot_cases = dict(shown)
+plot_cases = {chart_text(label): sol for label, sol in shown.items()}
 if with_first_pass:
     for label, sol in shown.items():
         if sol.first_pass is not None and sol.first_pass.t.size:
-            plot_cases[f"{label}, no ramps"] = sol.first_pass
+            plot_cases[i18n.rtl(_("{label}, no ramps").format(label=_(label)))] = sol.first_pass
+shown_cases = {chart_text(label): sol for label, sol in shown.items()}
 
 token = result["token"] + ("|first" if with_first_pass else "")
 
@@ -160,12 +169,12 @@ def build():
     out = {}
     for q in ("deflection", "deflection_rate", "motor_speed", "link_angle"):
         for j in (1, 2):
-            out[f"{q}_{j}"] = charts.time_series(plot_cases, q, j)
+            out[f"{q}_{j}"] = charts.time_series(plot_cases, q, j, tr=chart_text)
     for j in (1, 2):
-        out[f"torque_{j}"] = charts.torque(plot_cases, j)
-    out["workspace"] = charts.workspace(shown)
-    out["arm"] = charts.arm_scrubber(shown)
-    out["costates"] = charts.costates(next(iter(shown.values())))
+        out[f"torque_{j}"] = charts.torque(plot_cases, j, tr=chart_text)
+    out["workspace"] = charts.workspace(shown_cases, tr=chart_text)
+    out["arm"] = charts.arm_scrubber(shown_cases, tr=chart_text)
+    out["costates"] = charts.costates(next(iter(shown.values())), tr=chart_text)
     return out
 
 
@@ -176,34 +185,35 @@ def pair(name, title, caption=""):
     figures.chart_pair(specs, name, "", title, caption)
 
 
-pair("deflection", "Joint deflections x5, x7 (Fig. 5)",
-     "The spring twist between motor and link: what least-vibration weights reduce.")
-pair("deflection_rate", "Deflection rates x6, x8 (Fig. 6)")
-pair("motor_speed", "Motor speeds x2, x4 (Fig. 7)",
-     "With speed-dependent bounds the torque limit falls as the motor speeds up (eq. 36).")
-pair("torque", "Motor torques with their bounds (Fig. 8)")
-pair("link_angle", "Link angles θ1 = x1 + x5, θ3 = x3 + x7")
+pair("deflection", _("Joint deflections x5, x7 (Fig. 5)"),
+     _("The spring twist between motor and link: what least-vibration weights reduce."))
+pair("deflection_rate", _("Deflection rates x6, x8 (Fig. 6)"))
+pair("motor_speed", _("Motor speeds x2, x4 (Fig. 7)"),
+     _("With speed-dependent bounds the torque limit falls as the motor speeds up (eq. 36)."))
+pair("torque", _("Motor torques with their bounds (Fig. 8)"))
+pair("link_angle", _("Link angles θ1 = x1 + x5, θ3 = x3 + x7"))
 
-st.subheader("The arm and its tip path")
+st.subheader(_("The arm and its tip path"))
 left, right = st.columns(2)
 with left:
     figures.show_chart(specs["arm"], "arm_pose", "fig.arm")
 with right:
     figures.show_chart(specs["workspace"], "tip_path", "fig.workspace")
 
-st.subheader("Costates x9 … x16")
-st.caption(f"Of **{next(iter(shown))}**. The costate of a state is the sensitivity of the "
-           "optimal cost to it; the torques follow from x10, x12, x14, x16 (eq. 34).")
+st.subheader(_("Costates x9 … x16"))
+st.caption(_("Of **{label}**. The costate of a state is the sensitivity of the "
+             "optimal cost to it; the torques follow from x10, x12, x14, x16 (eq. 34).").format(
+    label=_(next(iter(shown)))))
 figures.show_chart(specs["costates"], "costates", "fig.costates")
 
-st.subheader("Downloads")
+st.subheader(_("Downloads"))
 cols = st.columns(len(shown) + 1)
 for i, (label, sol) in enumerate(shown.items()):
     with cols[i]:
-        figures.download(f"CSV: {label} (all time series)", lambda sol=sol: export.solution_csv(sol),
+        figures.download(_("CSV: {label} (all time series)").format(label=_(label)), lambda sol=sol: export.solution_csv(sol),
                     f"solve_{label.replace(' ', '_')}.csv", "text/csv", key=f"csv.{i}")
 with cols[-1]:
-    figures.download("Scenario (TOML)", lambda: export.scenario_toml(result["scenario"]),
+    figures.download(_("Scenario (TOML)"), lambda: export.scenario_toml(result["scenario"]),
                 f"{result['scenario'].name}.toml", "application/toml", key="toml.solved")
-st.caption("CSV columns: t (s); x1 … x8 and their costates; u1, u2 with their bounds (N·m); "
-           "link angles theta1, theta3; tip and elbow positions (m). Angles in radians.")
+st.caption(_("CSV columns: t (s); x1 … x8 and their costates; u1, u2 with their bounds (N·m); "
+             "link angles theta1, theta3; tip and elbow positions (m). Angles in radians."))

@@ -5,6 +5,7 @@ import pandas as pd
 import streamlit as st
 
 from flexjoint.app import editors, figures, job_widgets, router, state, text
+from flexjoint.app.i18n import N_, _, chart_text, ltr
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import FIELD_SPECS
 from flexjoint.status import Status
@@ -14,28 +15,28 @@ from flexjoint.studies.workspace import MAX_GRID, map_grid
 router.require_router()
 K = state.KEY + "sweeps."
 
-st.title("Sweeps and maps")
-st.markdown(
+st.title(_("Sweeps and maps"))
+st.markdown(_(
     "The paper asks one question at one point. Here the same question is asked over a grid: "
     "**a sweep** varies one or two scenario keys (a per-joint key such as the stiffness `arm.k` alike on "
     "both joints) and computes at every point the **maximum payload** (robust search, optionally checked by "
     "the direct method) or, at the scenario's payload, the **cost**, **peak deflection**, **RMS vibration** "
     "or **peak torque**; **the workspace map** finds the maximum payload in tf from the start pose to every "
     "end point of a grid over the reachable workspace. Finished points are kept, so running a sweep again, "
-    "or with more points, computes only the new ones.")
+    "or with more points, computes only the new ones."))
 
 editors.scenario_panel()
 sc = state.scenario()
 
-mode = st.radio("What", ("Sweep of one or two keys", "Workspace load-capacity map"), horizontal=True,
-                key=K + "mode")
+mode = st.radio(_("What"), (N_("Sweep of one or two keys"), N_("Workspace load-capacity map")),
+                horizontal=True, key=K + "mode", format_func=_)
 keys = sweep_keys()
 
 
 def _spec_help(key):
     spec = FIELD_SPECS[key]
-    joint = " (both joints alike)" if spec.size else ""
-    return f"{spec.what}{joint}: {spec.range_text()}"
+    what = _("{what} (both joints alike)").format(what=_(spec.what)) if spec.size else _(spec.what)
+    return f"{what}: {ltr(spec.range_text())}"
 
 
 def _current(key):
@@ -46,14 +47,15 @@ def _current(key):
 
 
 def axis_inputs(which, default_key):
-    key = st.selectbox(f"{which} key", keys, index=keys.index(default_key), key=K + which + ".key",
-                       help="a dotted scenario key, as in the Scenario panel and --set")
+    key = st.selectbox(_("first key") if which == "first" else _("second key"), keys,
+                       index=keys.index(default_key), key=K + which + ".key",
+                       help=_("a dotted scenario key, as in the Scenario panel and --set"))
     st.caption(_spec_help(key))
     now = _current(key)
     c1, c2, c3 = st.columns(3)
-    lo = c1.number_input("from", value=round(0.8 * now, 6), key=K + which + f".lo.{key}", format="%g")
-    hi = c2.number_input("to", value=round(1.2 * now, 6), key=K + which + f".hi.{key}", format="%g")
-    n = c3.number_input("points", min_value=1, max_value=30, value=5, step=1, key=K + which + f".n.{key}")
+    lo = c1.number_input(_("from"), value=round(0.8 * now, 6), key=K + which + f".lo.{key}", format="%g")
+    hi = c2.number_input(_("to"), value=round(1.2 * now, 6), key=K + which + f".hi.{key}", format="%g")
+    n = c3.number_input(_("points"), min_value=1, max_value=30, value=5, step=1, key=K + which + f".n.{key}")
     return key, f"{lo}:{hi}:{int(n)}"
 
 
@@ -63,43 +65,46 @@ if mode.startswith("Sweep"):
     with left:
         key, values = axis_inputs("first", "motion.tf")
     with right:
-        two = st.checkbox("a second key (a 2-D grid, drawn as a heatmap)", key=K + "two")
+        two = st.checkbox(_("a second key (a 2-D grid, drawn as a heatmap)"), key=K + "two")
         key2 = values2 = None
         if two:
             key2, values2 = axis_inputs("second", "arm.k")
     c1, c2, c3 = st.columns(3)
-    metric = c1.selectbox("per point", list(METRICS), key=K + "metric",
-                          format_func=lambda m: METRIC_LABELS[METRICS[m]])
-    log = c2.checkbox("log spacing", key=K + "log", help="values spaced evenly in log(value); from and to > 0")
-    direct = c3.checkbox("check by the direct method", key=K + "direct", disabled=metric != "max-payload",
-                         help="also the direct transcription's maximum (IPOPT) at every point")
+    metric = c1.selectbox(_("per point"), list(METRICS), key=K + "metric",
+                          format_func=lambda m: _(METRIC_LABELS[METRICS[m]]))
+    log = c2.checkbox(_("log spacing"), key=K + "log",
+                      help=_("values spaced evenly in log(value); from and to > 0"))
+    direct = c3.checkbox(_("check by the direct method"), key=K + "direct", disabled=metric != "max-payload",
+                         help=_("also the direct transcription's maximum (IPOPT) at every point"))
     try:
-        _, axes, _ = plan_sweep(sc, key, values, key2, values2, log=log)
+        _plan, axes, _shape = plan_sweep(sc, key, values, key2, values2, log=log)
         problem = None
     except ValueError as exc:
-        problem = str(exc)
+        problem = text.error_message(exc) if hasattr(exc, "field") else text.md(exc)
     if problem:
-        st.error(text.md(problem))
+        st.error(problem)
     else:
         n_points = math.prod(len(a) for a in axes)
-        st.caption(f"{n_points} points: " + "; ".join(
-            f"{k} = {', '.join(f'{v:.4g}' for v in a)}" for k, a in zip([key, key2], axes)))
+        st.caption(_("{n} points:").format(n=n_points) + " " + "; ".join(
+            ltr(f"{k} = {', '.join(f'{v:.4g}' for v in a)}") for k, a in zip([key, key2], axes)))
         options = dict(mode="sweep", key=key, values=values, key2=key2, values2=values2, metric=metric,
                        log=log, check_direct=bool(direct and metric == "max-payload"))
 else:
     c1, c2 = st.columns(2)
-    grid = c1.slider("grid points per side", 3, min(MAX_GRID, 41), 15, key=K + "grid")
-    elbow = c2.radio("elbow branch of the end poses", ("down", "up"), horizontal=True, key=K + "elbow",
-                     index=0 if sc.end.elbow == "down" else 1)
-    xs, _ = map_grid(sc, grid)
-    st.caption(f"{grid} × {grid} end points from x, y = {xs[0]:g} to {xs[-1]:g} m; start pose and tf = "
-               f"{sc.tf:g} s from the scenario; points outside the reach are marked unreachable.")
+    grid = c1.slider(_("grid points per side"), 3, min(MAX_GRID, 41), 15, key=K + "grid")
+    elbow = c2.radio(_("elbow branch of the end poses"), ("down", "up"), horizontal=True, key=K + "elbow",
+                     index=0 if sc.end.elbow == "down" else 1, format_func=_)
+    xs, _ys = map_grid(sc, grid)
+    st.caption(_("{grid} end points from {low} to {high}; start pose and {tf} from the scenario; points "
+                 "outside the reach are marked unreachable.").format(
+        grid=ltr(f"{grid} × {grid}"), low=ltr(f"x, y = {xs[0]:g}"), high=ltr(f"{xs[-1]:g} m"),
+        tf=ltr(f"tf = {sc.tf:g} s")))
     options = dict(mode="map", grid=int(grid), elbow=elbow)
 
-with st.expander("Run on a Dask cluster (optional)"):
-    scheduler = st.text_input("scheduler address", key=K + "scheduler", placeholder="tcp://host:8786",
-                              help="empty: the points run on this server's worker. The workers of the "
-                                   "cluster need flexjoint installed (pip install 'flexjoint[cluster]').")
+with st.expander(_("Run on a Dask cluster (optional)")):
+    scheduler = st.text_input(_("scheduler address"), key=K + "scheduler", placeholder="tcp://host:8786",
+                              help=_("empty: the points run on this server's worker. The workers of the "
+                                     "cluster need flexjoint installed (pip install 'flexjoint[cluster]')."))
 
 if options is not None and scheduler.strip():
     options["scheduler"] = scheduler.strip()
@@ -113,55 +118,59 @@ def start():
 
 
 if options is not None:
-    job_widgets.job_buttons("sweep", "Run", "Stops after the points that are running; finished points are kept.",
-                            start)
+    job_widgets.job_buttons("sweep", _("Run"),
+                            _("Stops after the points that are running; finished points are kept."), start)
 job, job_sc = job_widgets.session_job("sweep")
 
 
 def point_rows(points):
     rows = []
     for p in sorted(points, key=lambda p: p.index):
-        row = {f"value {n + 1}": v for n, v in enumerate(p.values)}
-        row.update({"max payload (kg)": p.max_payload, "cost": p.cost, "peak deflection (rad)": p.peak_deflection,
-                    "RMS vibration": p.vibration_rms, "peak torque (N·m)": p.peak_torque, "status": p.state,
-                    "cached": p.cached, "time (s)": p.wall_time, "message": p.message})
+        row = {_("value {n}").format(n=n + 1): v for n, v in enumerate(p.values)}
+        row.update({_("max payload (kg)"): p.max_payload, _("cost"): p.cost,
+                    _("peak deflection (rad)"): p.peak_deflection, _("RMS vibration"): p.vibration_rms,
+                    _("peak torque (N·m)"): p.peak_torque, _("status"): _(str(p.state)),
+                    _("cached"): p.cached, _("time (s)"): p.wall_time,
+                    _("message"): text.message_text(p.message, markdown=False)})
         rows.append(row)
     return pd.DataFrame(rows).style.format(na_rep="—", precision=4)
 
 
 if job is None:
-    st.info("Press **Run**. Each point is a maximum-payload search (about 0.3 s) or one solve; the points "
-            "run one after another on one of the server's workers, or on the cluster given above.")
+    st.info(_("Press **Run**. Each point is a maximum-payload search (about 0.3 s) or one solve; the points "
+              "run one after another on one of the server's workers, or on the cluster given above."))
     st.stop()
 
-st.header("Progress")
+st.header(_("Progress"))
 
 
 def progress_of(job, p):
     total = p.total or 1
-    return p.done / total, f"{p.done} of {total} points — {p.elapsed:.0f} s"
+    return p.done / total, _("{done} of {total} points — {seconds}").format(
+        done=p.done, total=total, seconds=ltr(f"{p.elapsed:.0f} s"))
 
 
-outcome = job_widgets.follow_job(job, progress_of, point_rows, "sweep")
+outcome = job_widgets.follow_job(job, progress_of, point_rows, N_("sweep"))
 result = outcome.value
 if outcome.status.stopped:
-    st.warning(f"{'Stopped' if outcome.status is Status.CANCELLED else 'The time budget ran out'}: "
-               f"{len(result.points)} of {result.details.get('total', '?')} points finished.")
-st.caption(text.md(result.message))
+    st.warning(_("{why}: {done} of {total} points finished.").format(
+        why=_("Stopped") if outcome.status is Status.CANCELLED else _("The time budget ran out"),
+        done=len(result.points), total=result.details.get("total", "?")))
+st.caption(text.message_text(result.message))
 
-st.header("Results")
+st.header(_("Results"))
 token = f"sweep|{job.key}|{len(result.points)}|{outcome.status}"
 if result.kind == "map":
-    specs = figures.chart_specs(token, lambda: {"map": charts.workspace_map(result)})
+    specs = figures.chart_specs(token, lambda: {"map": charts.workspace_map(result, tr=chart_text)})
     figures.show_chart(specs["map"], "workspace_load_capacity_map", "fig.sweeps.map")
 elif len(result.keys) == 1:
-    specs = figures.chart_specs(token, lambda: {"line": charts.sweep_line(result)})
+    specs = figures.chart_specs(token, lambda: {"line": charts.sweep_line(result, tr=chart_text)})
     figures.show_chart(specs["line"], "sweep", "fig.sweeps.line")
 else:
-    specs = figures.chart_specs(token, lambda: {"heat": charts.sweep_heatmap(result)})
+    specs = figures.chart_specs(token, lambda: {"heat": charts.sweep_heatmap(result, tr=chart_text)})
     figures.show_chart(specs["heat"], "sweep_heatmap", "fig.sweeps.heat")
 st.dataframe(point_rows(result.points), width="stretch", hide_index=True)
-figures.download("CSV: one row per point", lambda: export.table_csv(result.table()),
+figures.download(_("CSV: one row per point"), lambda: export.table_csv(result.table()),
                  "workspace_map.csv" if result.kind == "map" else "sweep.csv", "text/csv", key="csv.sweeps")
-st.caption("CSV: the key values (a map: the end point x, y in m), payloads in kg, deflection in rad, torque "
-           "in N·m; status 'unreachable' for end points the arm cannot reach.")
+st.caption(_("CSV: the key values (a map: the end point x, y in m), payloads in kg, deflection in rad, torque "
+             "in N·m; status 'unreachable' for end points the arm cannot reach."))

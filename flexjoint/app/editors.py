@@ -14,10 +14,11 @@ import streamlit as st
 
 from flexjoint.app import state
 from flexjoint.app.guard import guarded
+from flexjoint.app.i18n import N_, _, ltr
 from flexjoint.app.figures import download
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import flash, scenario, set_scenario, show_flash
-from flexjoint.app.text import md, show_error
+from flexjoint.app.text import error_text, md, show_error
 from flexjoint.files import export
 from flexjoint.files.presets import (MAX_PRESET_BYTES, PresetExistsError, save_preset,
                                      scenario_from_toml_bytes)
@@ -79,18 +80,20 @@ def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str 
     spec = FIELD_SPECS[key]
     value = getattr(sc, _ATTR_OF_KEY[key])
     unit = f" ({spec.unit})" if spec.unit else ""
-    help_text = f"{spec.what}: allowed {spec.range_text()}. Preset key: {key}"
+    what = _(spec.what)
+    help_text = _("{what}: allowed {range}. Preset key: {key}").format(
+        what=what, range=ltr(spec.range_text()), key=ltr(key))
     base = f"{_K}w{state.version()}.{scope}.{key}"
     if not spec.size:
-        return _number_widget(f"{spec.what}{unit}", value, key, spec, help_text, base)
+        return _number_widget(f"{what}{ltr(unit)}", value, key, spec, help_text, base)
     labels = _element_labels(key)
     cols = st.columns(columns or spec.size)
     out = []
     for i, (label, v) in enumerate(zip(labels, value)):
         with cols[i % len(cols)]:
-            text = (f"{key.split('.')[1]}: {label}" if key in _WEIGHT_LABELS
-                    else f"{spec.what}, {label}{unit}")
-            out.append(_number_widget(text, v, key, spec, f"{help_text}[{i}]", f"{base}[{i}]"))
+            text = (ltr(f"{key.split('.')[1]}: {label}") if key in _WEIGHT_LABELS
+                    else _("{what}, {label}").format(what=what, label=_(label)) + ltr(unit))
+            out.append(_number_widget(text, v, key, spec, f"{help_text}{ltr(f'[{i}]')}", f"{base}[{i}]"))
     return out
 
 
@@ -99,12 +102,13 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
     ep = getattr(sc, which)
     joints = getattr(sc, f"{which}_joints")()
     prefix = f"{_K}w{state.version()}.{scope}.motion.{which}"
-    st.markdown(f"**{'Start' if which == 'start' else 'End'} pose** (at rest, eq. 37)")
-    kind = st.radio("given as", ["joints", "point"], index=0 if ep.kind == "joints" else 1,
+    st.markdown(_("**Start pose** (at rest, eq. 37)") if which == "start"
+                else _("**End pose** (at rest, eq. 37)"))
+    kind = st.radio(_("given as"), ["joints", "point"], index=0 if ep.kind == "joints" else 1,
                     key=prefix + ".kind", horizontal=True,
-                    format_func=lambda k: "joint angles" if k == "joints" else "tip point",
-                    help="Joint angles θ1 (link 1 from the x axis) and θ3 (link 2 relative to "
-                         "link 1), or a tip position solved by inverse kinematics.")
+                    format_func=lambda k: _("joint angles") if k == "joints" else _("tip point"),
+                    help=_("Joint angles θ1 (link 1 from the x axis) and θ3 (link 2 relative to "
+                           "link 1), or a tip position solved by inverse kinematics."))
     c1, c2 = st.columns(2)
     deg = ep.joints_deg if ep.joints_deg is not None else tuple(math.degrees(a) for a in joints)
     if ep.point is not None:
@@ -113,21 +117,22 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
         from flexjoint.model.kinematics import tip_position
         tip = tip_position(joints[0], joints[1], sc.L)
         point = (round(float(tip[0]), 4), round(float(tip[1]), 4))
-    help_j = "joint angle in degrees, allowed −360 … 360. Used when 'given as' is joint angles."
-    help_p = "tip position in m, must be reachable. Used when 'given as' is tip point."
+    help_j = _("joint angle in degrees, allowed −360 … 360. Used when 'given as' is joint angles.")
+    help_p = _("tip position in m, must be reachable. Used when 'given as' is tip point.")
     with c1:
-        th1 = st.number_input("θ1 (deg)", value=float(deg[0]), step=5.0, format="%g",
+        th1 = st.number_input(_("θ1 (deg)"), value=float(deg[0]), step=5.0, format="%g",
                               key=prefix + ".th1", help=help_j)
-        px = st.number_input("tip x (m)", value=float(point[0]), step=0.05, format="%g",
+        px = st.number_input(_("tip x (m)"), value=float(point[0]), step=0.05, format="%g",
                              key=prefix + ".px", help=help_p)
     with c2:
-        th3 = st.number_input("θ3 (deg)", value=float(deg[1]), step=5.0, format="%g",
+        th3 = st.number_input(_("θ3 (deg)"), value=float(deg[1]), step=5.0, format="%g",
                               key=prefix + ".th3", help=help_j)
-        py = st.number_input("tip y (m)", value=float(point[1]), step=0.05, format="%g",
+        py = st.number_input(_("tip y (m)"), value=float(point[1]), step=0.05, format="%g",
                              key=prefix + ".py", help=help_p)
-    elbow = st.radio("elbow branch (for a tip point)", ["down", "up"],
+    elbow = st.radio(_("elbow branch (for a tip point)"), ["down", "up"],
                      index=0 if ep.elbow == "down" else 1, key=prefix + ".elbow", horizontal=True,
-                     help="down: θ3 ≤ 0 as in the paper's case; up: θ3 ≥ 0")
+                     format_func=_,
+                     help=_("down: θ3 ≤ 0 as in the paper's case; up: θ3 ≥ 0"))
     if kind == "joints":
         return {"kind": "joints", "joints_deg": [th1, th3], "elbow": elbow}
     return {"kind": "point", "point": [px, py], "elbow": elbow}
@@ -138,14 +143,14 @@ def _apply(values: Mapping[str, Any], where: Any = None) -> Scenario | None:
     try:
         sc = scenario().with_values(values)
     except ScenarioError as exc:
-        show_error(exc, where, prefix="Not applied (nothing was solved or saved). ")
+        show_error(exc, where, prefix=_("Not applied (nothing was solved or saved). "))
         return None
     if sc != scenario() and not set_scenario(sc, edited=True):
         return None
     return sc
 
 
-def quick_editor(submit_label: str = "Solve") -> tuple[bool, Scenario | None]:
+def quick_editor(submit_label: str = N_("Solve")) -> tuple[bool, Scenario | None]:
     """The single-solve editor (a form: nothing runs while typing).
 
     Returns ``(submitted, scenario)``: ``scenario`` is the validated new scenario, or None if
@@ -161,10 +166,10 @@ def quick_editor(submit_label: str = "Solve") -> tuple[bool, Scenario | None]:
             values["motion.tf"] = field_inputs("motion.tf", sc)
             values["motion.ramp"] = field_inputs("motion.ramp", sc)
             values["bounds.kind"] = st.selectbox(
-                "torque bounds", ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
+                _("torque bounds"), ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
                 key=f"{_K}w{state.version()}.bounds.kind",
-                format_func=lambda k: ("speed–torque line of the motor (eq. 36)" if k == "speed"
-                                       else "constant ±τs (eq. 22)"))
+                format_func=lambda k: (_("speed–torque line of the motor (eq. 36)") if k == "speed"
+                                       else _("constant ±τs (eq. 22)")))
         with c2:
             values["weights.W1"] = field_inputs("weights.W1", sc, columns=2)
             values["weights.W2"] = field_inputs("weights.W2", sc, columns=2)
@@ -172,9 +177,9 @@ def quick_editor(submit_label: str = "Solve") -> tuple[bool, Scenario | None]:
         with c3:
             values["motion.start"] = endpoint_inputs("start", sc)
             values["motion.end"] = endpoint_inputs("end", sc)
-        b1, b2, _ = st.columns([1, 1, 3])
-        solve_now = b1.form_submit_button(submit_label, type="primary")
-        apply_only = b2.form_submit_button("Apply without solving")
+        b1, b2, _rest = st.columns([1, 1, 3])
+        solve_now = b1.form_submit_button(_(submit_label), type="primary")
+        apply_only = b2.form_submit_button(_("Apply without solving"))
     if not (solve_now or apply_only):
         return False, None
     before = state.version()
@@ -193,27 +198,27 @@ def _set_weighting(name: str) -> None:
 def weighting_buttons() -> None:
     """Two buttons filling in the paper's weightings (case 4-1 a / b)."""
     c1, c2, c3 = st.columns([1, 1, 2])
-    c1.button("Least-effort weights (W = 0)", on_click=_set_weighting, args=("least effort",),
+    c1.button(_("Least-effort weights (W = 0)"), on_click=_set_weighting, args=("least effort",),
               key=f"{_K}wt.effort",
-              help="W1 = W2 = 0, R = diag(0.00961): the smallest torques (case 4-1 a)")
-    c2.button("Least-vibration weights", on_click=_set_weighting, args=("least vibration",),
+              help=_("W1 = W2 = 0, R = diag(0.00961): the smallest torques (case 4-1 a)"))
+    c2.button(_("Least-vibration weights"), on_click=_set_weighting, args=("least vibration",),
               key=f"{_K}wt.vibration",
-              help="W1 = diag(1, 1, 1, 1), W2 = diag(1, 1, 100, 100): penalise the joint "
-                   "deflections and, strongly, their rates; R = diag(0.00961) (case 4-1 b)")
-    c3.caption(f"Current weighting: {weighting_of(scenario())}")
+              help=_("W1 = diag(1, 1, 1, 1), W2 = diag(1, 1, 100, 100): penalise the joint "
+                     "deflections and, strongly, their rates; R = diag(0.00961) (case 4-1 b)"))
+    c3.caption(_("Current weighting: {weighting}").format(weighting=_(weighting_of(scenario()))))
 
 
 _FULL_GROUPS = (
-    ("Arm (Table 1, eqs. 27–28)", ("arm.L", "arm.m", "arm.I", "arm.Lc", "arm.J", "arm.k")),
-    ("Payload and gravity", ("payload.mass", "environment.g")),
-    ("Torque bounds (eqs. 11, 22, 36)", ("bounds.tau_s", "bounds.omega_s")),
-    ("Cost weights (eq. 9 / 31)", ("weights.W1", "weights.W2", "weights.R", "weights.Wp",
+    (N_("Arm (Table 1, eqs. 27–28)"), ("arm.L", "arm.m", "arm.I", "arm.Lc", "arm.J", "arm.k")),
+    (N_("Payload and gravity"), ("payload.mass", "environment.g")),
+    (N_("Torque bounds (eqs. 11, 22, 36)"), ("bounds.tau_s", "bounds.omega_s")),
+    (N_("Cost weights (eq. 9 / 31)"), ("weights.W1", "weights.W2", "weights.R", "weights.Wp",
                                    "weights.Wv")),
-    ("Motion", ("motion.tf", "motion.ramp")),
-    ("Solver (solve_bvp, like MATLAB's bvp4c)", ("solver.tol", "solver.bc_tol",
+    (N_("Motion"), ("motion.tf", "motion.ramp")),
+    (N_("Solver (solve_bvp, like MATLAB's bvp4c)"), ("solver.tol", "solver.bc_tol",
                                                 "solver.max_nodes", "solver.nodes")),
-    ("Maximum-payload search (Fig. 3)", ("search.start", "search.step", "search.accuracy")),
-    ("Stiffness study", ("study.k_min", "study.k_max", "study.n", "study.payload")),
+    (N_("Maximum-payload search (Fig. 3)"), ("search.start", "search.step", "search.accuracy")),
+    (N_("Stiffness study"), ("study.k_min", "study.k_max", "study.n", "study.payload")),
 )
 
 
@@ -221,32 +226,32 @@ def _full_editor() -> None:
     sc = scenario()
     with st.form(f"{_K}full.{state.version()}", border=False):
         values: dict[str, Any] = {}
-        values["meta.title"] = st.text_input("title", value=sc.title, max_chars=200,
+        values["meta.title"] = st.text_input(_("title"), value=sc.title, max_chars=200,
                                              key=f"{_K}w{state.version()}.meta.title")
-        values["meta.description"] = st.text_area("description", value=sc.description,
+        values["meta.description"] = st.text_area(_("description"), value=sc.description,
                                                   max_chars=5000, height=80,
                                                   key=f"{_K}w{state.version()}.meta.description")
         for title, keys in _FULL_GROUPS:
-            st.markdown(f"**{title}**")
+            st.markdown(f"**{_(title)}**")
             for key in keys:
                 size = FIELD_SPECS[key].size
                 values[key] = field_inputs(key, sc, columns=2 if size == 4 else None,
                                            scope="full")
             if title.startswith("Torque bounds"):
                 values["bounds.kind"] = st.selectbox(
-                    "bound type", ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
+                    _("bound type"), ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
                     key=f"{_K}w{state.version()}.full.bounds.kind",
-                    format_func=lambda k: ("speed–torque line (eq. 36)" if k == "speed"
-                                           else "constant ±τs"))
+                    format_func=lambda k: (_("speed–torque line (eq. 36)") if k == "speed"
+                                           else _("constant ±τs")))
             if title == "Motion":
                 c1, c2 = st.columns(2)
                 with c1:
                     values["motion.start"] = endpoint_inputs("start", sc, scope="full")
                 with c2:
                     values["motion.end"] = endpoint_inputs("end", sc, scope="full")
-        applied = st.form_submit_button("Apply", type="primary")
+        applied = st.form_submit_button(_("Apply"), type="primary")
     if applied and _apply(values) is not None:
-        flash("success", "Scenario updated.")
+        flash("success", _("Scenario updated."))
         st.rerun()
 
 
@@ -258,20 +263,22 @@ def _save(name: str, title: str, overwrite: bool = False) -> None:
     except PresetExistsError:
         # never replace a classmate's (or one's own earlier) preset without asking
         st.session_state[_K + "overwrite"] = name
-        flash("warning", f"A preset named **{md(name)}** exists already. Nothing was saved: choose "
-                         f"another name, or confirm below to overwrite it.")
+        flash("warning", _("A preset named **{name}** exists already. Nothing was saved: choose "
+                           "another name, or confirm below to overwrite it.").format(name=ltr(md(name))))
         return
     except ScenarioError as exc:
-        flash("error", f"Not saved. **{md(exc.field)}**: {md(exc)}")
+        flash("error", _("Not saved.") + " " + error_text(exc))
         return
     except OSError as exc:
-        flash("error", f"Not saved: the presets folder could not be written ({md(exc.strerror)}).")
+        flash("error", _("Not saved: the presets folder could not be written ({error}).").format(
+            error=md(exc.strerror)))
         return
     sc = sc.replace(name=name)
     set_scenario(sc, preset=name, edited=False)
     st.session_state[_K + "preset_picker"] = name
-    verb = "Overwrote" if overwrite else "Saved as"
-    flash("success", f"{verb} preset **{md(name)}** ({md(path.name)} in your presets folder).")
+    text = (_("Overwrote preset **{name}** ({file} in your presets folder).") if overwrite
+            else _("Saved as preset **{name}** ({file} in your presets folder)."))
+    flash("success", text.format(name=ltr(md(name)), file=ltr(md(path.name))))
 
 
 def _save_inputs() -> tuple[str, str]:
@@ -294,7 +301,7 @@ def _on_keep() -> None:
 def _on_reset() -> None:
     name = st.session_state.get(_K + "preset")
     if state.load(name):
-        flash("info", f"Back to the saved values of preset **{md(name)}**.")
+        flash("info", _("Back to the saved values of preset **{name}**.").format(name=ltr(md(name))))
 
 
 def upload_too_large(size: int) -> str | None:
@@ -306,8 +313,9 @@ def upload_too_large(size: int) -> str | None:
     """
     if size <= MAX_PRESET_BYTES:
         return None
-    return (f"Upload refused (nothing changed): the file is {size:,} bytes; a preset file may be "
-            f"at most {MAX_PRESET_BYTES:,} bytes (1 MiB).")
+    return _("Upload refused (nothing changed): the file is {size} bytes; a preset file may be "
+             "at most {limit} bytes (1 MiB).").format(size=ltr(f"{size:,}"),
+                                                       limit=ltr(f"{MAX_PRESET_BYTES:,}"))
 
 
 def apply_upload(data: bytes) -> bool:
@@ -319,18 +327,19 @@ def apply_upload(data: bytes) -> bool:
     try:
         sc = scenario_from_toml_bytes(data)
     except ScenarioError as exc:
-        flash("error", f"Upload refused (nothing changed). **{md(exc.field)}**: {md(exc)}")
+        flash("error", _("Upload refused (nothing changed).") + " " + error_text(exc))
         return False
     if not set_scenario(sc, edited=True):
         return False
-    flash("success", f"Loaded **{md(sc.title)}** from the file (not saved yet: use 'Save as').")
+    flash("success", _("Loaded **{title}** from the file (not saved yet: use 'Save as').").format(
+        title=md(sc.title)))
     return True
 
 
-PANEL_TOOLS = ("Edit every field", "Save, reset, download", "Upload a preset file")
+PANEL_TOOLS = (N_("Edit every field"), N_("Save, reset, download"), N_("Upload a preset file"))
 
 
-@guarded("scenario panel")
+@guarded(N_("scenario panel"))
 def scenario_panel(expanded: bool = False) -> None:
     """Expander on every page: edit any field, save / reset / download, upload a preset.
 
@@ -339,41 +348,41 @@ def scenario_panel(expanded: bool = False) -> None:
     panel's place and the page goes on.
     """
     sc = scenario()
-    with st.expander("Scenario and presets: edit every field, save, download, upload",
+    with st.expander(_("Scenario and presets: edit every field, save, download, upload"),
                      expanded=expanded):
-        tool = st.radio("Tool", PANEL_TOOLS, index=None, horizontal=True, key=f"{_K}panel.tool",
-                        label_visibility="collapsed")
+        tool = st.radio(_("Tool"), PANEL_TOOLS, index=None, horizontal=True, key=f"{_K}panel.tool",
+                        label_visibility="collapsed", format_func=_)
         if tool == PANEL_TOOLS[0]:
-            st.caption("Every value of the scenario with its unit; hover over ? for its allowed "
-                       "range. 'Apply' checks them all and names any value it refuses.")
+            st.caption(_("Every value of the scenario with its unit; hover over ? for its allowed "
+                         "range. 'Apply' checks them all and names any value it refuses."))
             _full_editor()
         elif tool == PANEL_TOOLS[1]:
-            st.text_input("Save as preset name", key=f"{_K}save_name",
-                          placeholder="e.g. my_case_5kg",
-                          help="1 to 64 characters from a–z, 0–9, _ and -, starting with a letter "
-                               "or digit. Shipped presets cannot be overwritten.")
+            st.text_input(_("Save as preset name"), key=f"{_K}save_name",
+                          placeholder=_("e.g. my_case_5kg"),
+                          help=_("1 to 64 characters from a–z, 0–9, _ and -, starting with a letter "
+                                 "or digit. Shipped presets cannot be overwritten."))
             if f"{_K}save_title" not in st.session_state:
                 st.session_state[f"{_K}save_title"] = sc.title
-            st.text_input("Title", key=f"{_K}save_title", max_chars=200,
-                          help="What the preset list shows, e.g. 'Case 4-2 at 5 kg, soft joints'.")
+            st.text_input(_("Title"), key=f"{_K}save_title", max_chars=200,
+                          help=_("What the preset list shows, e.g. 'Case 4-2 at 5 kg, soft joints'."))
             pending = st.session_state.get(_K + "overwrite")
             if pending and pending == _save_inputs()[0]:
                 with st.container(horizontal=True):
-                    st.button(f"Overwrite {pending}", on_click=_on_overwrite, key=f"{_K}overwrite.yes",
+                    st.button(_("Overwrite {name}").format(name=ltr(pending)), on_click=_on_overwrite, key=f"{_K}overwrite.yes",
                               type="primary")
-                    st.button("Keep the saved one", on_click=_on_keep, key=f"{_K}overwrite.no")
+                    st.button(_("Keep the saved one"), on_click=_on_keep, key=f"{_K}overwrite.no")
             with st.container(horizontal=True):
-                st.button("Save as new preset", on_click=_on_save, key=f"{_K}save",
+                st.button(_("Save as new preset"), on_click=_on_save, key=f"{_K}save",
                           type="primary")
-                st.button("Reset to saved values", on_click=_on_reset, key=f"{_K}reset",
-                          help="Reload the preset this scenario came from.")
-                download("Download scenario (TOML)", lambda: export.scenario_toml(sc),
+                st.button(_("Reset to saved values"), on_click=_on_reset, key=f"{_K}reset",
+                          help=_("Reload the preset this scenario came from."))
+                download(_("Download scenario (TOML)"), lambda: export.scenario_toml(sc),
                          f"{sc.name}.toml", "application/toml", key=f"{_K}dl.toml")
         elif tool == PANEL_TOOLS[2]:
-            up = st.file_uploader("Preset file (.toml, at most 1 MiB)", type=["toml"],
+            up = st.file_uploader(_("Preset file (.toml, at most 1 MiB)"), type=["toml"],
                                   key=f"{_K}upload.{state.version()}",
-                                  help="The file is read as TOML and checked field by field; "
-                                       "it is not saved until you choose 'Save as new preset'.")
+                                  help=_("The file is read as TOML and checked field by field; "
+                                         "it is not saved until you choose 'Save as new preset'."))
             if up is not None:
                 if apply_upload(up.getvalue()):
                     st.rerun()

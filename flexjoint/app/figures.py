@@ -13,6 +13,7 @@ from typing import Any
 
 import streamlit as st
 
+from flexjoint.app import i18n
 from flexjoint.files import export
 
 __all__ = ["ChartSpec", "prepare_chart", "show_chart", "chart_pair", "chart_specs", "download"]
@@ -94,6 +95,7 @@ def chart_specs(token: str, build: Callable[[], dict[str, Any]]) -> dict[str, Ch
     """A set of charts serialised once per ``token`` and shared by sessions.
 
     Building and validating Altair charts costs tens of ms each; the cached form makes a
-    rerun cheap.  ``token`` must identify the data (e.g. the solve keys).
+    rerun cheap.  ``token`` must identify the data (e.g. the solve keys); the session's language
+    is added to it (a chart's titles and legends are in that language).
     """
-    return _specs(token, build)
+    return _specs(f"{token}|{i18n.current()}", build)

@@ -15,6 +15,7 @@ from typing import Any, TypeVar
 
 import streamlit as st
 
+from flexjoint.app.i18n import _
 from flexjoint.app.text import md
 
 __all__ = ["guarded", "guarded_call", "problem_text"]
@@ -28,8 +29,9 @@ def problem_text(what: str, exc: BaseException) -> str:
     """The visitor's message about an unexpected error in ``what`` (safe Markdown, one line)."""
     detail = " ".join(str(exc).split())[:200]
     kind = type(exc).__name__
-    return (f"The {md(what)} could not be shown ({md(kind)}{': ' + md(detail) if detail else ''}). "
-            f"The rest of the page works; reload the page to try again.")
+    return _("The {what} could not be shown ({error}). The rest of the page works; reload the page "
+             "to try again.").format(what=md(_(what)),
+                                     error=md(kind) + (": " + md(detail) if detail else ""))
 
 
 def guarded_call(what: str, draw: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:

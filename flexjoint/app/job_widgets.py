@@ -23,7 +23,8 @@ from flexjoint.app import APP_ROOT, PAGES_DIR
 from flexjoint.app.jobs import Job, JobRunner
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import session_id as _session_id
-from flexjoint.app.text import md
+from flexjoint.app.i18n import N_, _, ltr
+from flexjoint.app.text import md, message_text
 from flexjoint.model.scenario import Scenario
 from flexjoint.status import Status
 
@@ -81,14 +82,14 @@ def direct_check(sc: Scenario) -> Solved:
 #: What to try when a solve does not converge, by its collocation code (``Solution.code``,
 #: :data:`flexjoint.solvers.solve.CODE_MESSAGES`).
 HINTS = {
-    1: "Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "
-       "mesh cap (solver.max_nodes in the Scenario panel).",
-    2: "Try a smaller payload or a longer final time: the torques are on their bounds too long.",
-    3: "Loosen solver.tol in the Scenario panel.",
-    4: "Try a smaller payload, a longer final time or a smaller step between start and end.",
-    5: "The solve took too long. Try a looser tolerance or a smaller payload; when many people "
-       "solve at once, try again in a minute.",
-    6: "Loosen solver.bc_tol or raise solver.max_nodes in the Scenario panel.",
+    1: N_("Try a smaller payload, a longer final time, a looser solver tolerance, or a larger "
+          "mesh cap (solver.max_nodes in the Scenario panel)."),
+    2: N_("Try a smaller payload or a longer final time: the torques are on their bounds too long."),
+    3: N_("Loosen solver.tol in the Scenario panel."),
+    4: N_("Try a smaller payload, a longer final time or a smaller step between start and end."),
+    5: N_("The solve took too long. Try a looser tolerance or a smaller payload; when many people "
+          "solve at once, try again in a minute."),
+    6: N_("Loosen solver.bc_tol or raise solver.max_nodes in the Scenario panel."),
 }
 
 
@@ -96,13 +97,14 @@ def show_status(label: str, solved: Solved) -> None:
     """One line per solve: converged (green), not converged with a hint (yellow), failed."""
     sol = solved.solution
     if sol is None:
-        st.error(f"**{md(label)}**: {md(solved.message)}")
+        st.error(f"**{md(label)}**: {message_text(solved.message)}")
     elif sol.success:
-        st.success(f"**{md(label)}**: {md(sol.message)}.")
+        st.success(f"**{md(label)}**: {message_text(sol.message)}.")
     else:
-        last = (" The curves below are the solver's last iterate, not an optimum."
+        last = (" " + _("The curves below are the solver's last iterate, not an optimum.")
                 if sol.t.size else "")
-        st.warning(f"**{md(label)}**: {md(sol.message)}. {HINTS.get(sol.code, '')}{last}")
+        hint = _(HINTS[sol.code]) if sol.code in HINTS else ""
+        st.warning(f"**{md(label)}**: {message_text(sol.message)}. {hint}{last}")
 
 
 def shown(solved: Mapping[str, Solved]) -> dict[str, Any]:
@@ -157,11 +159,11 @@ def job_buttons(kind: str, run_label: str, stop_help: str, start: Callable[[], A
     Run calls ``start`` (which starts or joins the job) and reruns, so that Stop is enabled
     at once; Stop detaches this session and cancels the job if nobody else watches it.
     """
-    job, _ = session_job(kind)
+    job, _sc = session_job(kind)
     running = job is not None and not job.done() and not job.cancel_requested
     with st.container(horizontal=True):
         run = st.button(run_label, type="primary", disabled=running, key=f"{_K}{kind}.run")
-        stop = st.button("Stop", disabled=not running, key=f"{_K}{kind}.stop", help=stop_help)
+        stop = st.button(_("Stop"), disabled=not running, key=f"{_K}{kind}.stop", help=stop_help)
     if run:
         start()
         st.rerun()
@@ -183,11 +185,13 @@ def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
     if job.done():
         res = job.result(0)
         p = job.progress
-        st.progress(1.0, text=f"finished after {p.elapsed:.{1 if p.elapsed < 10 else 0}f} s — {res.status}")
+        st.progress(1.0, text=_("finished after {seconds} — {status}").format(
+            seconds=ltr(f"{p.elapsed:.{1 if p.elapsed < 10 else 0}f} s"), status=_(str(res.status))))
         if p.steps:
             st.dataframe(table(p.steps), width="stretch", hide_index=True)
         if res.value is None:
-            st.error(f"The {md(what)} failed: {md(res.message)}")
+            st.error(_("The {what} failed: {message}").format(what=md(_(what)),
+                                                              message=message_text(res.message)))
             st.stop()
         return res
 
@@ -197,14 +201,15 @@ def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
             st.rerun(scope="app")
         p = job.progress
         if p.state == "queued":
-            st.progress(0.0, text=f"waiting for a free worker … {p.elapsed:.0f} s")
+            st.progress(0.0, text=_("waiting for a free worker … {seconds}").format(
+                seconds=ltr(f"{p.elapsed:.0f} s")))
         else:
             fraction, text = progress(job, p)
             if not math.isfinite(fraction):  # e.g. a first search step that did not converge
                 fraction = 0.02
             st.progress(min(max(fraction, 0.02), 0.99), text=text)
         if job.cancel_requested:
-            st.info("Stopping after the step that is running …")
+            st.info(_("Stopping after the step that is running …"))
         if p.steps:
             st.dataframe(table(p.steps), width="stretch", hide_index=True)
 

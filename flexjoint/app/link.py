@@ -24,7 +24,8 @@ import streamlit as st
 
 from flexjoint.app import state
 from flexjoint.app.state import KEY
-from flexjoint.app.text import md
+from flexjoint.app.i18n import N_, _, ltr
+from flexjoint.app.text import error_message, md
 from flexjoint.files.presets import DEFAULT_PRESET, load_preset
 from flexjoint.model.scenario import FIELD_KEYS, Endpoint, Scenario, ScenarioError, parse_set_option
 
@@ -36,8 +37,8 @@ _PRESET, _VERSION = "preset", "v"
 #: Longest value text read from a link (a list of four numbers needs well under 200).
 _MAX_VALUE = 500
 #: The notice of a session restored from its link.
-RESTORED = ("This tab's session is new (the server restarted, or the page was reloaded or opened "
-            "from a link)")
+RESTORED = N_("This tab's session is new (the server restarted, or the page was reloaded or opened "
+              "from a link)")
 
 
 def _number(x: float | int) -> str:
@@ -128,12 +129,13 @@ def _restore_values(params: Mapping[str, str]) -> tuple[dict[str, Any], list[tup
         if "." not in key:
             continue
         if len(raw) > _MAX_VALUE:
-            refused.append((key, f"{key} is not allowed: the value is longer than {_MAX_VALUE} characters"))
+            refused.append((key, md(_("{key} is not allowed: the value is longer than {limit} characters")
+                                    .format(key=key, limit=_MAX_VALUE))))
             continue
         try:
             k, v = parse_set_option(f"{key}={raw}")
         except ScenarioError as exc:
-            refused.append((exc.field, str(exc)))
+            refused.append((exc.field, error_message(exc)))
             continue
         values[k] = v
     return values, refused
@@ -151,7 +153,7 @@ def _apply_each(base: Scenario, values: Mapping[str, Any],
         try:
             sc = sc.with_values({key: value})
         except ScenarioError as exc:
-            refused.append((exc.field, str(exc)))
+            refused.append((exc.field, error_message(exc)))
     return sc
 
 
@@ -175,8 +177,9 @@ def restore() -> bool:
     if name:
         base = _base(name)
         if base is None:
-            state.flash("warning", f"{RESTORED}. The preset **{md(name[:80])}** of this link cannot be "
-                                   f"read; the default preset **{md(DEFAULT_PRESET)}** is used.")
+            state.flash("warning", _("{restored}. The preset **{name}** of this link cannot be "
+                                     "read; the default preset **{default}** is used.").format(
+                restored=_(RESTORED), name=ltr(md(name[:80])), default=ltr(md(DEFAULT_PRESET))))
             name = DEFAULT_PRESET
             base = _base(name)
     if base is None:
@@ -192,13 +195,15 @@ def restore() -> bool:
     ss[KEY + "version"] = version if 0 <= version < 10**9 else 0
     ss[KEY + "preset_picker"] = name
     for field, message in refused:
-        state.flash("error", f"{RESTORED}; a value of its link was not applied (the preset's own "
-                             f"value is used). **{md(field)}**: {md(message)}")
+        state.flash("error", _("{restored}; a value of its link was not applied (the preset's own "
+                               "value is used).").format(restored=_(RESTORED))
+                    + f" **{ltr(md(field))}**: {message}")
     if edited:
         keys = ", ".join(changed_values(sc, base))
-        state.flash("info", f"{RESTORED}. Your scenario was restored from the link: preset "
-                            f"**{md(name)}** with your changes to {md(keys)} (not saved yet).")
+        state.flash("info", _("{restored}. Your scenario was restored from the link: preset "
+                              "**{name}** with your changes to {keys} (not saved yet).").format(
+            restored=_(RESTORED), name=ltr(md(name)), keys=ltr(md(keys))))
     elif not refused and (name != DEFAULT_PRESET or version > 0):
-        state.flash("info", f"{RESTORED}. Your scenario was restored from the link: preset "
-                            f"**{md(name)}**, as saved.")
+        state.flash("info", _("{restored}. Your scenario was restored from the link: preset "
+                              "**{name}**, as saved.").format(restored=_(RESTORED), name=ltr(md(name))))
     return True

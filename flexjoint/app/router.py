@@ -15,7 +15,8 @@ import threading
 
 import streamlit as st
 
-from flexjoint.app import APP_ROOT, derivation_cache, guard, job_widgets, link, state
+from flexjoint.app import APP_ROOT, derivation_cache, guard, i18n, job_widgets, link, state
+from flexjoint.app.i18n import N_, _
 from flexjoint.app.sidebar import sidebar
 
 __all__ = ["PAGES", "run_router", "require_router", "warm_up"]
@@ -23,12 +24,12 @@ __all__ = ["PAGES", "run_router", "require_router", "warm_up"]
 #: The pages: script (relative to :data:`~flexjoint.app.APP_ROOT`), title, URL path (None: home).
 #: The scripts are in ``app_pages/``; a ``pages/`` folder must not exist (see the module's text).
 PAGES = (
-    ("app_pages/home.py", "Home", None),
-    ("app_pages/derivation.py", "Model derivation", "derivation"),
-    ("app_pages/single_solve.py", "Single solve", "single_solve"),
-    ("app_pages/max_payload.py", "Maximum payload", "max_payload"),
-    ("app_pages/stiffness.py", "Stiffness study", "stiffness"),
-    ("app_pages/sweeps.py", "Sweeps and maps", "sweeps"),
+    ("app_pages/home.py", N_("Home"), None),
+    ("app_pages/derivation.py", N_("Model derivation"), "derivation"),
+    ("app_pages/single_solve.py", N_("Single solve"), "single_solve"),
+    ("app_pages/max_payload.py", N_("Maximum payload"), "max_payload"),
+    ("app_pages/stiffness.py", N_("Stiffness study"), "stiffness"),
+    ("app_pages/sweeps.py", N_("Sweeps and maps"), "sweeps"),
 )
 
 #: Set while :func:`run_router` runs a page in this thread (Streamlit runs a script in one thread).
@@ -50,18 +51,21 @@ def run_router() -> None:
     page's link when the session is new, and written to it on every run and on every change
     (:mod:`~flexjoint.app.link`, :func:`~flexjoint.app.state.set_scenario`).
     """
-    st.set_page_config(page_title="Flexjoint — flexible-joint arm", page_icon="🦾", layout="wide",
+    i18n.init()
+    st.set_page_config(page_title=_("Flexjoint — flexible-joint arm"), page_icon="🦾", layout="wide",
                        initial_sidebar_state="expanded")
-    pages = [st.Page(str(APP_ROOT / path), title=title, default=url is None,
+    pages = [st.Page(str(APP_ROOT / path), title=_(title), default=url is None,
                      **({"url_path": url} if url else {})) for path, title, url in PAGES]
     page = st.navigation(pages, position="sidebar")
     state.init()
-    guard.guarded_call("link of this page", link.restore)
+    i18n.apply_direction()
+    guard.guarded_call(N_("link of this page"), link.restore)
     warm_up()
     with st.sidebar:
-        guard.guarded_call("sidebar", sidebar)
+        guard.guarded_call(N_("sidebar"), sidebar)
     state.show_flash()
-    guard.guarded_call("link of this page", link.sync)
+    guard.guarded_call(N_("link of this page"), link.sync)
+    guard.guarded_call(N_("link of this page"), i18n.sync_link)
     _routing.active = True
     try:
         page.run()
@@ -78,5 +82,5 @@ def require_router() -> None:
     """
     if getattr(_routing, "active", False):
         return
-    st.error("This page is part of the Flexjoint app: start it with `streamlit run app.py`.")
+    st.error(_("This page is part of the Flexjoint app: start it with `streamlit run app.py`."))
     st.stop()

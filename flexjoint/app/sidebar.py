@@ -11,7 +11,8 @@ from typing import Any
 
 import streamlit as st
 
-from flexjoint.app import state
+from flexjoint.app import i18n, state
+from flexjoint.app.i18n import _, ltr
 from flexjoint.app.state import KEY
 from flexjoint.app.text import md
 from flexjoint.files.presets import list_presets, preset_problems
@@ -21,7 +22,7 @@ __all__ = ["sidebar", "key_values", "unreadable_presets"]
 
 
 def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
-    return {n: (t if shipped else f"{t} (yours)") for n, t, shipped in rows}
+    return {n: (t if shipped else _("{title} (yours)").format(title=t)) for n, t, shipped in rows}
 
 
 def _on_pick() -> None:
@@ -41,30 +42,32 @@ def _pair(v: Sequence[float]) -> str:
 def _endpoint_text(ep: Any, joints: tuple[float, float]) -> str:
     deg = ", ".join(f"{math.degrees(a):.1f}°" for a in joints)
     if ep.kind == "point":
-        return f"tip ({_pair(ep.point)}) m, elbow {ep.elbow} → θ = ({deg})"
-    return f"θ = ({deg})"
+        return _("tip {point}, elbow {elbow} → {angles}").format(
+            point=ltr(f"({_pair(ep.point)}) m"), elbow=_(ep.elbow), angles=ltr(f"θ = ({deg})"))
+    return ltr(f"θ = ({deg})")
 
 
 def key_values(sc: Scenario) -> list[tuple[str, str]]:
     """The scenario's key values as (name, value with unit) rows for the sidebar."""
     w = weighting_of(sc)
     if w == "custom":
-        weights = f"custom: W1 = ({_pair(sc.W1)}), W2 = ({_pair(sc.W2)})"
+        weights = _("custom: {values}").format(values=ltr(f"W1 = ({_pair(sc.W1)}), W2 = ({_pair(sc.W2)})"))
     else:
-        weights = w
-    bounds = (f"speed–torque line (eq. 36), τs = {_pair(sc.tau_s)} N·m, "
-              f"ωs = {_pair(sc.omega_s)} rad/s" if sc.bounds == "speed"
-              else f"constant ±τs = ±{_pair(sc.tau_s)} N·m")
+        weights = _(w)
+    bounds = (_("speed–torque line (eq. 36), {values}").format(
+                  values=ltr(f"τs = {_pair(sc.tau_s)} N·m, ωs = {_pair(sc.omega_s)} rad/s"))
+              if sc.bounds == "speed"
+              else _("constant {values}").format(values=ltr(f"±τs = ±{_pair(sc.tau_s)} N·m")))
     return [
-        ("payload", f"{_fmt(sc.payload)} kg"),
-        ("stiffness k1, k2", f"{_pair(sc.k)} N·m/rad"),
-        ("torque bounds", bounds),
-        ("weights", f"{weights}; R = ({_pair(sc.R)})"),
-        ("final time tf", f"{_fmt(sc.tf)} s"),
-        ("ramps (eq. 24)", "off" if sc.ramp == 0 else f"{_fmt(sc.ramp)} s"),
-        ("gravity", "horizontal plane (g = 0)" if sc.g == 0 else f"g = {_fmt(sc.g)} m/s²"),
-        ("start", _endpoint_text(sc.start, sc.start_joints())),
-        ("end", _endpoint_text(sc.end, sc.end_joints())),
+        (_("payload"), ltr(f"{_fmt(sc.payload)} kg")),
+        (_("stiffness k1, k2"), ltr(f"{_pair(sc.k)} N·m/rad")),
+        (_("torque bounds"), bounds),
+        (_("weights"), f"{weights}; {ltr(f'R = ({_pair(sc.R)})')}"),
+        (_("final time tf"), ltr(f"{_fmt(sc.tf)} s")),
+        (_("ramps (eq. 24)"), _("off") if sc.ramp == 0 else ltr(f"{_fmt(sc.ramp)} s")),
+        (_("gravity"), _("horizontal plane (g = 0)") if sc.g == 0 else ltr(f"g = {_fmt(sc.g)} m/s²")),
+        (_("start"), _endpoint_text(sc.start, sc.start_joints())),
+        (_("end"), _endpoint_text(sc.end, sc.end_joints())),
     ]
 
 
@@ -72,7 +75,8 @@ def _on_pick_guarded() -> None:
     try:
         _on_pick()
     except Exception as exc:  # noqa: BLE001 - a callback error would take the whole page down
-        state.flash("error", f"The preset could not be loaded ({md(type(exc).__name__)}).")
+        state.flash("error", _("The preset could not be loaded ({error}).").format(
+            error=md(type(exc).__name__)))
 
 
 def unreadable_presets() -> None:
@@ -84,34 +88,36 @@ def unreadable_presets() -> None:
     if not problems:
         return
     lines = "  \n".join(f"{md(name)} — {md(reason)}" for name, reason in problems[:50])
-    more = f"  \n… and {len(problems) - 50} more" if len(problems) > 50 else ""
-    st.caption(f"Preset files in your folder that cannot be used:  \n{lines}{more}")
+    more = ("  \n" + _("… and {count} more").format(count=len(problems) - 50)
+            if len(problems) > 50 else "")
+    st.caption(_("Preset files in your folder that cannot be used:") + f"  \n{lines}{more}")
 
 
 def sidebar() -> None:
     """Preset picker and the current scenario's key values (every page), drawn in the current
     container (the router puts it in ``st.sidebar``)."""
     state.init()
+    i18n.language_switch()
     ss = st.session_state
     rows = list_presets()
     titles = _preset_title(rows)
-    names = [n for n, _, _ in rows]
+    names = [n for n, _t, _s in rows]
     current = ss.get(KEY + "preset")
     if current not in names and current is not None:
         names.append(current)
-        titles[current] = f"{current} (not on disk)"
+        titles[current] = _("{name} (not on disk)").format(name=current)
     if ss.get(KEY + "preset_picker") not in names:
         ss[KEY + "preset_picker"] = current if current in names else names[0]
-    st.selectbox("Preset", names, key=KEY + "preset_picker",
+    st.selectbox(_("Preset"), names, key=KEY + "preset_picker",
                  format_func=lambda n: titles.get(n, n),
                  on_change=_on_pick_guarded,
-                 help="Shipped presets are the paper's cases; yours are saved in your presets "
-                      "folder. Edit and save in the 'Scenario and presets' panel of any page.")
+                 help=_("Shipped presets are the paper's cases; yours are saved in your presets "
+                        "folder. Edit and save in the 'Scenario and presets' panel of any page."))
     unreadable_presets()
     sc = state.scenario()
-    status = "edited, not saved" if ss.get(KEY + "edited") else "as saved"
-    st.markdown(f"**Current scenario** ({status})  \n{md(sc.title)}")
+    status = _("edited, not saved") if ss.get(KEY + "edited") else _("as saved")
+    st.markdown(_("**Current scenario** ({status})").format(status=status) + f"  \n{md(sc.title)}")
     lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
     st.markdown(lines)
-    st.caption("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
-               "Angles in degrees on screen, radians in CSV files.")
+    st.caption(_("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
+                 "Angles in degrees on screen, radians in CSV files."))

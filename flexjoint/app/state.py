@@ -14,7 +14,8 @@ import uuid
 
 import streamlit as st
 
-from flexjoint.app.text import md
+from flexjoint.app.i18n import _, ltr, ngettext
+from flexjoint.app.text import error_text, md
 from flexjoint.files.presets import DEFAULT_PRESET, load_preset
 from flexjoint.model.scenario import Scenario, ScenarioError
 
@@ -57,9 +58,13 @@ def unsupported(sc: Scenario) -> str | None:
     """Why the app cannot show ``sc`` (Markdown, safe), or None."""
     if sc.n in APP_JOINTS:
         return None
-    return (f"**{md(sc.title)}** is an arm of {sc.n} joint{'s' if sc.n > 1 else ''}: the app's pages draw "
-            f"two-joint arms for now, so nothing was changed here. It runs from the command line: "
-            f"`python -m flexjoint solve --preset {sc.name}` (and `max-payload`, `stiffness`, `sweep`).")
+    return ngettext("**{title}** is an arm of {n} joint: the app's pages draw two-joint arms for now, "
+                    "so nothing was changed here. It runs from the command line: {command} (and "
+                    "`max-payload`, `stiffness`, `sweep`).",
+                    "**{title}** is an arm of {n} joints: the app's pages draw two-joint arms for now, "
+                    "so nothing was changed here. It runs from the command line: {command} (and "
+                    "`max-payload`, `stiffness`, `sweep`).", sc.n).format(
+        title=md(sc.title), n=sc.n, command=f"`python -m flexjoint solve --preset {sc.name}`")
 
 
 def set_scenario(sc: Scenario, *, preset: str | None = None, edited: bool = True) -> bool:
@@ -108,7 +113,7 @@ def load(name: str | None) -> bool:
     try:
         sc = load_preset(name)
     except ScenarioError as exc:
-        flash("error", f"**{md(exc.field)}**: {md(exc)}")
+        flash("error", error_text(exc))
         return False
     return set_scenario(sc, preset=name, edited=False)
 

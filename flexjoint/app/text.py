@@ -1,13 +1,29 @@
-"""Text that is safe to show: user and file text escaped for Markdown, errors without tracebacks."""
+"""Text that is safe to show: user and file text escaped for Markdown, errors without tracebacks,
+both in the session's language (:mod:`flexjoint.app.i18n`).
+
+The core's messages are English (the CLI prints them).  The app shows them translated:
+
+* a :class:`ScenarioError` by its template (:attr:`ScenarioError.template`, named parameters):
+  the words are translated, the key and the value stay as they are, as left-to-right islands;
+  the ``allowed`` part is translated when it is a range (``> 0 and ≤ 1e+09 N·m/rad``) or a text of
+  the catalog;
+* a result's message (``"did not converge: the mesh cap …"``) by its status's lead
+  (:class:`~flexjoint.status.Status`) and its detail, when the detail is a text of the catalog
+  (:data:`flexjoint.app.vocabulary.CORE_TEXTS`); a detail that is not (numbers made up on the
+  spot, an internal error) is shown as it is, as a left-to-right island.
+"""
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import streamlit as st
 
+from flexjoint.app.i18n import _, is_rtl, ltr
 from flexjoint.model.scenario import ScenarioError
+from flexjoint.status import Status
 
-__all__ = ["md", "show_error"]
+__all__ = ["md", "show_error", "error_text", "error_message", "allowed_text", "message_text"]
 
 _MD_SPECIAL = set("\\`*_{}[]()<>#+-.!|~$:=")
 
@@ -31,10 +47,71 @@ def md(text: Any) -> str:
     return "".join(out)
 
 
+_RANGE = re.compile(r"^([<>≤≥]) (\S+) and ([<>≤≥]) (.+?)( (?:N·m/rad|N·m|kg·m²|kg|m/s²|rad/s|m|s|degrees))?$")
+
+
+def _known(text: str) -> str | None:
+    """``text`` translated if the catalog has it, else None (English: ``text``)."""
+    translated = _(text)
+    return translated if (translated != text or not is_rtl()) else None
+
+
+def allowed_text(allowed: str) -> str:
+    """The ``allowed`` part of an error in the session's language (Markdown-safe)."""
+    m = _RANGE.match(allowed)
+    if m and is_rtl():
+        lo_op, lo, hi_op, hi, unit = m.groups()
+        return _("{low} and {high}").format(low=ltr(md(f"{lo_op} {lo}")),
+                                            high=ltr(md(f"{hi_op} {hi}{unit or ''}")))
+    known = _known(allowed)
+    return md(known) if known is not None else ltr(md(allowed))
+
+
+def error_text(exc: BaseException) -> str:
+    """A :class:`ScenarioError` as the app shows it: the key in bold, then the message in the
+    session's language (Markdown-safe).  Other errors: their kind and message."""
+    if not isinstance(exc, ScenarioError):
+        return f"{md(type(exc).__name__)}: {ltr(md(exc))}"
+    head = f"**{ltr(md(exc.field))}**"
+    template = getattr(exc, "template", None)
+    if template is None:
+        known = _known(str(exc))
+        return f"{head}: {md(known) if known is not None else ltr(md(exc))}"
+    params = exc.params
+    # the template is the catalog's text (no user text): its braces must stay, so it is not escaped
+    return head + ": " + _(template).format(
+        field=ltr(md(params["field"])), value=ltr(md(params["value"])),
+        allowed=allowed_text(str(params["allowed"])))
+
+
+def error_message(exc: BaseException) -> str:
+    """:func:`error_text` without the key in front (Markdown-safe)."""
+    return error_text(exc).split(": ", 1)[-1]
+
+
 def show_error(exc: BaseException, where: Any = None, prefix: str = "") -> None:
     """Show a :class:`ScenarioError` (field named in bold) or another error, without traceback."""
     target = where if where is not None else st
-    if isinstance(exc, ScenarioError):
-        target.error(f"{md(prefix)}**{md(exc.field)}**: {md(exc)}")
-    else:
-        target.error(f"{md(prefix)}{md(type(exc).__name__)}: {md(exc)}")
+    target.error(f"{md(prefix)}{error_text(exc)}")
+
+
+_LEADS = sorted(((s.lead, s) for s in Status), key=lambda p: -len(p[0]))
+
+
+def message_text(message: str, markdown: bool = True) -> str:
+    """A result's message (``"<status lead>: <detail>"``, :func:`flexjoint.status.message`) in the
+    session's language: the lead by its status, the detail if the catalog has it.  Markdown-safe,
+    or plain text (a table cell) with ``markdown=False``."""
+    esc = md if markdown else str
+    message = str(message)
+    if not is_rtl():
+        return esc(message)
+    for lead, _status in _LEADS:
+        if message == lead or message.startswith(lead + ": "):
+            detail = message[len(lead) + 2:]
+            if not detail:
+                return esc(_(lead))
+            known = _known(detail)
+            return f"{esc(_(lead))}: {esc(known) if known is not None else ltr(esc(detail))}"
+    known = _known(message)
+    return esc(known) if known is not None else ltr(esc(message))

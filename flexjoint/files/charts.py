@@ -25,11 +25,16 @@ are shown in degrees, speeds of the motors in rad/s (the unit of the no-load spe
 the torque line, eq. 36), deflection rates in deg/s.  Every chart carries axis titles with
 units, a legend, the width of its container (``width="container"``; the exporter fixes a
 pixel width) and fonts big enough for a projector.
+
+Every chart takes ``tr``, a translator of its titles, axis titles and legend words (English
+texts in, the shown texts out; default: English as written).  The app passes the session's
+language (:func:`flexjoint.app.i18n.chart_text`); the CLI and the files stay English.  Symbols,
+units and keys inside a text are parameters (``{symbol}``), so that they stay as they are.
 """
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import altair as alt
@@ -60,6 +65,14 @@ CASE_COLORS = ("#1f5fa8", "#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#666666")
 _HEIGHT = 360
 _TIME_TITLE = "time t (s)"
 _DEG = 180.0 / math.pi
+
+
+def _identity(text: str) -> str:
+    return text
+
+
+#: A translator of chart texts (see the module's text): English text in, shown text out.
+Translator = Callable[[str], str]
 
 
 # quantity -> (figure, per joint: (state rows to add, symbol), axis title, unit factor, unit)
@@ -119,9 +132,9 @@ def _color(labels: list[str], title: str | None = None) -> alt.Color:
                      legend=alt.Legend(title=title))
 
 
-def _empty(title: str) -> alt.Chart:
+def _empty(title: str, tr: Translator = _identity) -> alt.Chart:
     """A chart saying that there is nothing to show (keeps page layout stable)."""
-    frame = pd.DataFrame({"text": ["no converged result to show"]})
+    frame = pd.DataFrame({"text": [tr("no converged result to show")]})
     chart = (alt.Chart(frame).mark_text(fontSize=16, color="#666666")
              .encode(text="text:N")
              .properties(width="container", height=120, title=title))
@@ -134,7 +147,8 @@ def _joint_index(joint: int) -> int:
     return joint - 1
 
 
-def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None) -> alt.Chart:
+def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None,
+                tr: Translator = _identity) -> alt.Chart:
     """One state quantity of one joint against time, one line per case.
 
     Parameters
@@ -147,6 +161,8 @@ def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None
     figure : str, optional
         Figure label for the title (default: the paper's figure of case 4-1, e.g. "Fig. 5");
         "" for none.
+    tr : callable, optional
+        Translator of the texts (default: English).
     """
     if quantity not in QUANTITIES:
         raise ValueError(f"quantity = {quantity!r} is not allowed: choose one of "
@@ -155,20 +171,21 @@ def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None
     j = _joint_index(joint)
     rows, symbol = q["joints"][j], q["symbols"][j]
     figure = q["figure"] if figure is None else figure
-    title = f"{figure + ' — ' if figure else ''}joint {joint}: {q['what']}"
+    head = tr("joint {joint}: {what}").format(joint=joint, what=tr(q["what"]))
+    title = tr("{figure} — {title}").format(figure=tr(figure), title=head) if figure else head
     cases = as_cases(cases)
     if not cases:
-        return _empty(title)
+        return _empty(title, tr)
     frames = []
     for label, sol in cases.items():
         value = np.sum(sol.x[list(rows)], axis=0) * q["factor"]
         frames.append(pd.DataFrame({"t": sol.t, "value": value, "case": label}))
     data = pd.concat(frames, ignore_index=True)
     labels = list(cases)
-    y_title = f"{symbol} ({q['unit']})"
+    y_title = f"{tr(symbol)} ({q['unit']})"
     chart = (alt.Chart(data, title=alt.Title(title))
              .mark_line(strokeWidth=2.5)
-             .encode(x=alt.X("t:Q", title=_TIME_TITLE),
+             .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
                      y=alt.Y("value:Q", title=y_title),
                      color=_color(labels),
                      strokeDash=alt.StrokeDash("case:N", legend=None,
@@ -186,28 +203,30 @@ def _dashes(n: int) -> list[list[int]]:
     return [[1, 0], [8, 4], [2, 3], [12, 3, 2, 3], [4, 4], [1, 2]][:n]
 
 
-def torque(cases: Any, joint: int, figure: str | None = "Fig. 8") -> alt.Chart:
+def torque(cases: Any, joint: int, figure: str | None = "Fig. 8", tr: Translator = _identity) -> alt.Chart:
     """Motor torque of one joint with its lower and upper bound (Fig. 8; eqs. 22, 35, 36).
 
     Solid lines are the torques, thin dashed lines the bounds of the same case (with the
     speed–torque line of eq. 36 the bounds move with the motor speed).
     """
     j = _joint_index(joint)
-    title = f"{figure + ' — ' if figure else ''}joint {joint}: torque u{joint} and its bounds"
+    head = tr("joint {joint}: torque {u} and its bounds").format(joint=joint, u=f"u{joint}")
+    title = tr("{figure} — {title}").format(figure=tr(figure), title=head) if figure else head
     cases = as_cases(cases)
     if not cases:
-        return _empty(title)
+        return _empty(title, tr)
     frames = []
     for label, sol in cases.items():
         for series, values in (("torque", sol.u[j]), ("upper bound", sol.u_upper[j]),
                                ("lower bound", sol.u_lower[j])):
+            # ``series`` is a filter value (torque against its bounds), not shown as a legend
             frames.append(pd.DataFrame({"t": sol.t, "value": values, "case": label,
                                         "series": series}))
     data = pd.concat(frames, ignore_index=True)
     labels = list(cases)
     y_title = f"u{joint} (N·m)"
     base = alt.Chart(data).encode(
-        x=alt.X("t:Q", title=_TIME_TITLE),
+        x=alt.X("t:Q", title=tr(_TIME_TITLE)),
         y=alt.Y("value:Q", title=y_title),
         color=_color(labels),
         detail="series:N",
@@ -218,7 +237,7 @@ def torque(cases: Any, joint: int, figure: str | None = "Fig. 8") -> alt.Chart:
     bounds = (base.transform_filter(alt.datum.series != "torque")
               .mark_line(strokeWidth=1.5, strokeDash=[6, 4], opacity=0.8))
     chart = alt.layer(bounds, torques, title=alt.Title(
-        title, subtitle="solid: torque; dashed: lower and upper bound")).properties(
+        title, subtitle=tr("solid: torque; dashed: lower and upper bound"))).properties(
         width="container", height=_HEIGHT)
     return style(chart)
 
@@ -228,19 +247,24 @@ def _reach(sol: Any) -> float:
     return float(L[0] + L[1])
 
 
-def _markers(cases: dict[str, Any]) -> pd.DataFrame:
+_MARKER_NAMES = ("start (t = 0)", "end (t = tf)", "base joint")
+
+
+def _markers(cases: dict[str, Any], tr: Translator = _identity) -> pd.DataFrame:
     first = next(iter(cases.values()))
     return pd.DataFrame({
         "x": [first.tip[0, 0], first.tip[0, -1], 0.0],
         "y": [first.tip[1, 0], first.tip[1, -1], 0.0],
-        "marker": ["start (t = 0)", "end (t = tf)", "base joint"],
+        "marker": [tr(m) for m in _MARKER_NAMES],
     })
 
 
-_MARKER_SCALE = dict(domain=["start (t = 0)", "end (t = tf)", "base joint"],
-                     range=["#2ca02c", "#c0392b", "#333333"])
-_MARKER_SHAPES = dict(domain=["start (t = 0)", "end (t = tf)", "base joint"],
-                      range=["circle", "square", "triangle-up"])
+def _marker_scale(tr: Translator) -> dict:
+    return dict(domain=[tr(m) for m in _MARKER_NAMES], range=["#2ca02c", "#c0392b", "#333333"])
+
+
+def _marker_shapes(tr: Translator) -> dict:
+    return dict(domain=[tr(m) for m in _MARKER_NAMES], range=["circle", "square", "triangle-up"])
 
 
 def _workspace_axes(reach: float) -> tuple[alt.X, alt.Y]:
@@ -258,15 +282,15 @@ def _reach_circle(reach: float) -> alt.Chart:
             .encode(x=x, y=y, order="order:Q"))
 
 
-def workspace(cases: Any, size: int = 400) -> alt.Chart:
+def workspace(cases: Any, size: int = 400, tr: Translator = _identity) -> alt.Chart:
     """End-effector path in the workspace (m), start and end marked, reach circle dashed.
 
     The plot is square (``size`` px) so that the path is not distorted.
     """
-    title = "End-effector path in the workspace"
+    title = tr("End-effector path in the workspace")
     cases = as_cases(cases)
     if not cases:
-        return _empty(title)
+        return _empty(title, tr)
     reach = max(_reach(s) for s in cases.values())
     frames = [pd.DataFrame({"x": s.tip[0], "y": s.tip[1], "t": s.t, "case": label})
               for label, s in cases.items()]
@@ -281,16 +305,16 @@ def workspace(cases: Any, size: int = 400) -> alt.Chart:
                     tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)",
                                                                 format=".3f"),
                              alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f")]))
-    marks = (alt.Chart(_markers(cases)).mark_point(size=160, filled=True, opacity=1)
+    marks = (alt.Chart(_markers(cases, tr)).mark_point(size=160, filled=True, opacity=1)
              .encode(x=x, y=y,
-                     color=alt.Color("marker:N", title=None, scale=alt.Scale(**_MARKER_SCALE),
+                     color=alt.Color("marker:N", title=None, scale=alt.Scale(**_marker_scale(tr)),
                                      legend=alt.Legend(orient="bottom", direction="horizontal")),
                      shape=alt.Shape("marker:N", title=None,
-                                     scale=alt.Scale(**_MARKER_SHAPES)),
+                                     scale=alt.Scale(**_marker_shapes(tr))),
                      tooltip=["marker:N", alt.Tooltip("x:Q", format=".3f"),
                               alt.Tooltip("y:Q", format=".3f")]))
     chart = (alt.layer(_reach_circle(reach), path, marks,
-                       title=alt.Title(title, subtitle=["dashed circle: reach L1 + L2", " "]))
+                       title=alt.Title(title, subtitle=[tr("dashed circle: reach L1 + L2"), " "]))
              .resolve_scale(color="independent", shape="independent")
              .properties(width=size, height=size))
     return style(chart)
@@ -316,7 +340,7 @@ def pose_table(cases: Any, frames: int = 101) -> pd.DataFrame:
         columns=["case", "t", "point", "name", "x", "y"])
 
 
-def arm_scrubber(cases: Any, frames: int = 101, size: int = 400) -> alt.Chart:
+def arm_scrubber(cases: Any, frames: int = 101, size: int = 400, tr: Translator = _identity) -> alt.Chart:
     """The arm drawn at one instant; a range slider under the plot picks the instant.
 
     The whole motion is embedded as a long-format pose table (:func:`pose_table`); the
@@ -324,15 +348,15 @@ def arm_scrubber(cases: Any, frames: int = 101, size: int = 400) -> alt.Chart:
     within half a frame of it, so scrubbing runs in the browser without a server rerun.
     The tip path is drawn faintly behind the arm, the payload as a square at the tip.
     """
-    title = "The arm at time t"
+    title = tr("The arm at time t")
     cases = as_cases(cases)
     if not cases:
-        return _empty(title)
+        return _empty(title, tr)
     poses = pose_table(cases, frames)
     tf = float(poses["t"].max())
     step = tf / (max(int(frames), 2) - 1)
     t_now = alt.param(name="t_now", value=0.0,
-                      bind=alt.binding_range(min=0.0, max=tf, step=step, name="time t (s) "))
+                      bind=alt.binding_range(min=0.0, max=tf, step=step, name=tr(_TIME_TITLE) + " "))
     reach = max(_reach(s) for s in cases.values())
     labels = list(cases)
     x, y = _workspace_axes(reach)
@@ -356,32 +380,33 @@ def arm_scrubber(cases: Any, frames: int = 101, size: int = 400) -> alt.Chart:
              .mark_text(align="left", baseline="top", fontSize=18, fontWeight="bold")
              .encode(x=alt.value(8), y=alt.value(8), text="label:N"))
     chart = (alt.layer(_reach_circle(reach), ghost, links, joints, payload, clock,
-                       title=alt.Title(title, subtitle=["drag the slider under the plot",
-                                                        "square: payload; faint line: tip path"]))
+                       title=alt.Title(title, subtitle=[tr("drag the slider under the plot"),
+                                                        tr("square: payload; faint line: tip path")]))
              .add_params(t_now)
              .properties(width=size, height=size))
     return style(chart)
 
 
-def costates(sol: Any, columns: int = 2, width: int = 330) -> alt.Chart:
+def costates(sol: Any, columns: int = 2, width: int = 330, tr: Translator = _identity) -> alt.Chart:
     """The eight costates x9 … x16 (ψ' = −∂H/∂x, exact eq. 33), one small panel each.
 
     Each panel has its own y scale: the costates differ by orders of magnitude.
     """
-    title = "Costates x9 … x16 (ψ = ∂J/∂x: the price of each state)"
+    title = tr("Costates x9 … x16 (ψ = ∂J/∂x: the price of each state)")
     if sol is None or np.size(sol.t) == 0:
-        return _empty(title)
+        return _empty(title, tr)
     n = sol.costate.shape[0]
     if n == 8:
-        names = [f"x{i + 9} (costate of x{i + 1}: {layout.STATE_LABELS[i]})" for i in range(8)]
+        names = [tr("{costate} (costate of {state}: {label})").format(
+            costate=f"x{i + 9}", state=f"x{i + 1}", label=tr(layout.STATE_LABELS[i])) for i in range(8)]
     else:
-        names = [f"costate of {layout.RIGID_STATE_LABELS[i]}" for i in range(n)]
+        names = [tr("costate of {state}").format(state=tr(layout.RIGID_STATE_LABELS[i])) for i in range(n)]
     data = pd.concat([pd.DataFrame({"t": sol.t, "value": sol.costate[i], "costate": names[i],
                                     "order": i}) for i in range(n)], ignore_index=True)
     chart = (alt.Chart(data)
              .mark_line(strokeWidth=2, color=CASE_COLORS[0])
-             .encode(x=alt.X("t:Q", title=_TIME_TITLE),
-                     y=alt.Y("value:Q", title="costate"),
+             .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+                     y=alt.Y("value:Q", title=tr("costate")),
                      tooltip=[alt.Tooltip("costate:N"), alt.Tooltip("t:Q", format=".3f"),
                               alt.Tooltip("value:Q", format=".4g")])
              .properties(width=width, height=130)
@@ -393,40 +418,40 @@ def costates(sol: Any, columns: int = 2, width: int = 330) -> alt.Chart:
 
 
 # ---------------------------------------------------------------- payload and stiffness
-def _history_frame(result: Any) -> pd.DataFrame:
+def _history_frame(result: Any, tr: Translator = _identity) -> pd.DataFrame:
     rows = [{"step": int(getattr(s, "index", i)), "payload": float(s.payload),
-             "outcome": "converged" if s.converged else "did not converge",
+             "outcome": tr("converged") if s.converged else tr("did not converge"),
              "message": str(getattr(s, "message", ""))}
             for i, s in enumerate(getattr(result, "history", None) or [])]
     return pd.DataFrame(rows, columns=["step", "payload", "outcome", "message"])
 
 
-def search_history(result: Any, paper: Mapping[str, float] | None = None) -> alt.Chart:
+def search_history(result: Any, paper: Mapping[str, float] | None = None,
+                   tr: Translator = _identity) -> alt.Chart:
     """Payload tried at each step of the search (Fig. 3), green if the BVP converged.
 
     Horizontal rules mark the maximum found and, when given, the paper's values.
     """
-    title = "Maximum-payload search: payload tried at each step"
-    data = _history_frame(result)
+    title = tr("Maximum-payload search: payload tried at each step")
+    data = _history_frame(result, tr)
     if data.empty:
-        return _empty(title)
-    outcome = alt.Color("outcome:N", title="BVP at this payload",
-                        scale=alt.Scale(domain=["converged", "did not converge"],
-                                        range=["#1b9e77", "#c0392b"]))
+        return _empty(title, tr)
+    outcomes = [tr("converged"), tr("did not converge")]
+    outcome = alt.Color("outcome:N", title=tr("BVP at this payload"),
+                        scale=alt.Scale(domain=outcomes, range=["#1b9e77", "#c0392b"]))
     line = alt.Chart(data).mark_line(color="#999999", strokeWidth=1.5).encode(
-        x=alt.X("step:Q", title="search step", axis=alt.Axis(tickMinStep=1)),
-        y=alt.Y("payload:Q", title="payload mp (kg)"))
+        x=alt.X("step:Q", title=tr("search step"), axis=alt.Axis(tickMinStep=1)),
+        y=alt.Y("payload:Q", title=tr("payload mp (kg)")))
     points = alt.Chart(data).mark_point(size=110, filled=True, opacity=1).encode(
         x="step:Q", y="payload:Q", color=outcome,
-        shape=alt.Shape("outcome:N", title="BVP at this payload",
-                        scale=alt.Scale(domain=["converged", "did not converge"],
-                                        range=["circle", "cross"])),
-        tooltip=["step:Q", alt.Tooltip("payload:Q", title="payload (kg)", format=".3f"),
+        shape=alt.Shape("outcome:N", title=tr("BVP at this payload"),
+                        scale=alt.Scale(domain=outcomes, range=["circle", "cross"])),
+        tooltip=["step:Q", alt.Tooltip("payload:Q", title=tr("payload (kg)"), format=".3f"),
                  "outcome:N", "message:N"])
     refs = []
     found = getattr(result, "payload", None)
     if found is not None and np.isfinite(found):
-        refs.append({"label": f"found: {found:.2f} kg", "payload": float(found)})
+        refs.append({"label": tr("found: {payload}").format(payload=f"{found:.2f} kg"), "payload": float(found)})
     for label, value in (paper or {}).items():
         refs.append({"label": f"{label}: {value:g} kg", "payload": float(value)})
     layers = [line, points]
@@ -434,7 +459,7 @@ def search_history(result: Any, paper: Mapping[str, float] | None = None) -> alt
         rules = pd.DataFrame(refs)
         layers.append(alt.Chart(rules).mark_rule(strokeDash=[6, 4], strokeWidth=1.5).encode(
             y="payload:Q",
-            stroke=alt.Stroke("label:N", title="reference",
+            stroke=alt.Stroke("label:N", title=tr("reference"),
                               scale=alt.Scale(range=["#1f5fa8", "#7570b3", "#e7298a"]))))
     chart = (alt.layer(*layers, title=alt.Title(title))
              .resolve_scale(color="independent", shape="independent")
@@ -456,58 +481,58 @@ def _study_frame(study: Any) -> pd.DataFrame:
                                        "deflection_2", "vibration_rms", "message"])
 
 
-_K_AXIS = dict(title="joint stiffness k (N·m/rad, log scale)")
+_K_TITLE = "joint stiffness k (N·m/rad, log scale)"
 
 
-def _k_x(data: pd.DataFrame) -> alt.X:
+def _k_x(data: pd.DataFrame, tr: Translator = _identity) -> alt.X:
     """Log stiffness axis spanning the data (a little padding either side)."""
     lo, hi = float(data["stiffness"].min()), float(data["stiffness"].max())
     return alt.X("stiffness:Q", scale=alt.Scale(type="log", domain=[lo / 1.15, hi * 1.15],
-                                                nice=False), **_K_AXIS)
+                                                nice=False), title=tr(_K_TITLE))
 
 
-def payload_vs_stiffness(study: Any) -> alt.Chart:
+def payload_vs_stiffness(study: Any, tr: Translator = _identity) -> alt.Chart:
     """Maximum payload against joint stiffness (log x), the rigid arm as a dashed rule."""
-    title = "Maximum payload against joint stiffness"
+    title = tr("Maximum payload against joint stiffness")
     data = _study_frame(study)
     data = data[np.isfinite(data["max_payload"])] if not data.empty else data
     if data.empty:
-        return _empty(title)
-    x = _k_x(data)
+        return _empty(title, tr)
+    x = _k_x(data, tr)
     line = alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=90, filled=True,
                                                               color=CASE_COLORS[0]),
                                      strokeWidth=2.5, color=CASE_COLORS[0]).encode(
-        x=x, y=alt.Y("max_payload:Q", title="maximum payload mp (kg)",
+        x=x, y=alt.Y("max_payload:Q", title=tr("maximum payload mp (kg)"),
                      scale=alt.Scale(zero=False, padding=20)),
         tooltip=[alt.Tooltip("stiffness:Q", title="k (N·m/rad)", format=",.0f"),
-                 alt.Tooltip("max_payload:Q", title="max payload (kg)", format=".3f"),
+                 alt.Tooltip("max_payload:Q", title=tr("max payload (kg)"), format=".3f"),
                  "message:N"])
     layers = [line]
     rigid = getattr(study, "rigid_max_payload", None)
-    subtitle = "points: flexible joints (the axis does not start at 0)"
+    subtitle = tr("points: flexible joints (the axis does not start at 0)")
     if rigid is not None and np.isfinite(rigid):
         ref = pd.DataFrame({"payload": [float(rigid)],
-                            "label": [f"rigid arm: {float(rigid):.2f} kg"]})
+                            "label": [tr("rigid arm: {payload}").format(payload=f"{float(rigid):.2f} kg")]})
         layers.append(alt.Chart(ref).mark_rule(strokeDash=[8, 4], strokeWidth=2).encode(
-            y="payload:Q", stroke=alt.Stroke("label:N", title="reference",
+            y="payload:Q", stroke=alt.Stroke("label:N", title=tr("reference"),
                                              scale=alt.Scale(range=["#c0392b"]))))
-        subtitle += "; dashed line: the rigid arm (k → ∞)"
+        subtitle = tr("points: flexible joints (the axis does not start at 0); dashed line: the rigid arm (k → ∞)")
     chart = (alt.layer(*layers, title=alt.Title(title, subtitle=subtitle))
              .properties(width="container", height=_HEIGHT + 20))
     return style(chart)
 
 
 def _study_log_line(long: pd.DataFrame, data: pd.DataFrame, field: str, y_title: str,
-                    series: str | None, title: alt.Title) -> alt.Chart:
+                    series: str | None, title: alt.Title, tr: Translator = _identity) -> alt.Chart:
     """Points joined by lines on log–log axes: ``field`` against stiffness, one line per
     value of ``series`` (or a single line)."""
     tooltip = [alt.Tooltip("stiffness:Q", title="k (N·m/rad)", format=",.0f")]
     tooltip += [f"{series}:N"] if series else []
     tooltip += [alt.Tooltip(f"{field}:Q", title=y_title, format=".4g")]
-    encoding = dict(x=_k_x(data), y=alt.Y(f"{field}:Q", title=y_title, scale=alt.Scale(type="log")),
+    encoding = dict(x=_k_x(data, tr), y=alt.Y(f"{field}:Q", title=y_title, scale=alt.Scale(type="log")),
                     tooltip=tooltip)
     if series:
-        encoding["color"] = alt.Color(f"{series}:N", title=series,
+        encoding["color"] = alt.Color(f"{series}:N", title=tr(series),
                                       scale=alt.Scale(range=list(CASE_COLORS[:2])))
         mark = dict(point=alt.OverlayMarkDef(size=90, filled=True))
     else:
@@ -518,35 +543,35 @@ def _study_log_line(long: pd.DataFrame, data: pd.DataFrame, field: str, y_title:
     return style(chart)
 
 
-def deflection_vs_stiffness(study: Any) -> alt.Chart:
+def deflection_vs_stiffness(study: Any, tr: Translator = _identity) -> alt.Chart:
     """Peak joint deflections |x5|, |x7| (deg) against stiffness at the study's payload."""
     payload = getattr(study, "payload", None)
-    title = "Peak joint deflection against stiffness"
-    subtitle = f"at the fixed payload {payload:g} kg" if payload is not None else ""
+    title = tr("Peak joint deflection against stiffness")
+    subtitle = tr("at the fixed payload {payload}").format(payload=f"{payload:g} kg") if payload is not None else ""
     data = _study_frame(study)
     if data.empty:
-        return _empty(title)
+        return _empty(title, tr)
     long = data.melt(id_vars=["stiffness", "success"], value_vars=["deflection_1", "deflection_2"],
                      var_name="joint", value_name="deflection")
-    long["joint"] = long["joint"].map({"deflection_1": "joint 1: max |x5|",
-                                       "deflection_2": "joint 2: max |x7|"})
+    long["joint"] = long["joint"].map({"deflection_1": tr("joint 1: max |x5|"),
+                                       "deflection_2": tr("joint 2: max |x7|")})
     long = long[np.isfinite(long["deflection"])]
-    return _study_log_line(long, data, "deflection", "peak deflection (deg)", "joint",
-                           alt.Title(title, subtitle=subtitle))
+    return _study_log_line(long, data, "deflection", tr("peak deflection (deg)"), "joint",
+                           alt.Title(title, subtitle=subtitle), tr)
 
 
-def vibration_vs_stiffness(study: Any) -> alt.Chart:
+def vibration_vs_stiffness(study: Any, tr: Translator = _identity) -> alt.Chart:
     """RMS vibration (x5..x8 together, as in the cost) against stiffness."""
     payload = getattr(study, "payload", None)
-    title = "RMS vibration against stiffness"
-    at = f"at the fixed payload {payload:g} kg; " if payload is not None else ""
+    title = tr("RMS vibration against stiffness")
     data = _study_frame(study)
     data = data[np.isfinite(data["vibration_rms"])] if not data.empty else data
     if data.empty:
-        return _empty(title)
-    return _study_log_line(data, data, "vibration_rms", "RMS vibration", None, alt.Title(
-        title, subtitle=[f"{at}RMS over time of x5, x7 (rad)",
-                         "and of their rates x6, x8 (rad/s) together"]))
+        return _empty(title, tr)
+    first = (tr("at the fixed payload {payload}; RMS over time of x5, x7 (rad)").format(payload=f"{payload:g} kg")
+             if payload is not None else tr("RMS over time of x5, x7 (rad)"))
+    return _study_log_line(data, data, "vibration_rms", tr("RMS vibration"), None, alt.Title(
+        title, subtitle=[first, tr("and of their rates x6, x8 (rad/s) together")]), tr)
 
 
 # ------------------------------------------------------------------ sweeps and the workspace map
@@ -579,37 +604,39 @@ def _axis_scale(values: Any) -> alt.Scale:
     return alt.Scale(zero=False)
 
 
-def sweep_line(result: Any, column: str | None = None) -> alt.Chart:
+def sweep_line(result: Any, column: str | None = None, tr: Translator = _identity) -> alt.Chart:
     """A 1-D sweep: ``column`` (default the sweep's metric) against the swept key; points that did not
     converge are left out (they are in the table)."""
     column = column or result.column
     key = result.keys[0]
-    title = f"{_SWEEP_LABELS.get(column, column)} against {key}"
+    label = tr(_SWEEP_LABELS.get(column, column))
+    title = tr("{metric} against {key}").format(metric=label, key=key)
     data = _sweep_frame(result, column)
     data = data[np.isfinite(data["value"])] if not data.empty else data
     if data.empty:
-        return _empty(title)
+        return _empty(title, tr)
     field = key.replace(".", "_").replace("[", "_").replace("]", "")
     data = data.rename(columns={key: field})
     chart = (alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=80, filled=True, color=CASE_COLORS[0]),
                                        strokeWidth=2.5, color=CASE_COLORS[0])
              .encode(x=alt.X(f"{field}:Q", title=key, scale=_axis_scale(result.axes[0])),
-                     y=alt.Y("value:Q", title=_SWEEP_LABELS.get(column, column), scale=alt.Scale(zero=False)),
+                     y=alt.Y("value:Q", title=label, scale=alt.Scale(zero=False)),
                      tooltip=[alt.Tooltip(f"{field}:Q", title=key, format=".4g"),
                               alt.Tooltip("value:Q", title=column, format=".4f"), "status:N", "message:N"])
-             .properties(title=alt.Title(title, subtitle="points: converged grid points"),
+             .properties(title=alt.Title(title, subtitle=tr("points: converged grid points")),
                          width="container", height=_HEIGHT))
     return style(chart)
 
 
-def sweep_heatmap(result: Any, column: str | None = None) -> alt.Chart:
+def sweep_heatmap(result: Any, column: str | None = None, tr: Translator = _identity) -> alt.Chart:
     """A 2-D sweep: ``column`` over the grid of the two keys, one cell per point (grey: no answer)."""
     column = column or result.column
     k1, k2 = result.keys
-    title = f"{_SWEEP_LABELS.get(column, column)} over {k1} × {k2}"
+    label = tr(_SWEEP_LABELS.get(column, column))
+    title = tr("{metric} over {keys}").format(metric=label, keys=f"{k1} × {k2}")
     data = _sweep_frame(result, column)
     if data.empty:
-        return _empty(title)
+        return _empty(title, tr)
     f1, f2 = (k.replace(".", "_").replace("[", "_").replace("]", "") for k in (k1, k2))
     data = data.rename(columns={k1: f1, k2: f2})
     data[f1 + "_label"] = [f"{v:.4g}" for v in data[f1]]
@@ -621,7 +648,7 @@ def sweep_heatmap(result: Any, column: str | None = None) -> alt.Chart:
     ok = data[np.isfinite(data["value"])]
     bad = data[~np.isfinite(data["value"])]
     layers = [base.mark_rect().encode(
-        color=alt.Color("value:Q", title=_SWEEP_LABELS.get(column, column), scale=alt.Scale(scheme="viridis")),
+        color=alt.Color("value:Q", title=label, scale=alt.Scale(scheme="viridis")),
         tooltip=[alt.Tooltip(f"{f1}:Q", title=k1, format=".4g"), alt.Tooltip(f"{f2}:Q", title=k2, format=".4g"),
                  alt.Tooltip("value:Q", title=column, format=".4f"), "status:N"]).transform_filter(
         "isFinite(datum.value)")]
@@ -629,22 +656,22 @@ def sweep_heatmap(result: Any, column: str | None = None) -> alt.Chart:
         layers.append(base.mark_rect(color="#cccccc").encode(tooltip=["status:N", "message:N"])
                       .transform_filter("!isFinite(datum.value)"))
     del ok
-    chart = alt.layer(*layers, title=alt.Title(title, subtitle="grey: no converged answer")).properties(
+    chart = alt.layer(*layers, title=alt.Title(title, subtitle=tr("grey: no converged answer"))).properties(
         width="container", height=_HEIGHT + 40)
     return style(chart)
 
 
-def workspace_map(result: Any, size: int = 460) -> alt.Chart:
+def workspace_map(result: Any, size: int = 460, tr: Translator = _identity) -> alt.Chart:
     """The load-capacity map: the maximum payload from the start pose to each end point (colour), drawn
     over the workspace at equal x/y scale with the arm in its start pose; unreachable points as grey
     crosses, points without a converged answer as open squares."""
-    title = "Maximum payload from the start pose to each end point"
+    title = tr("Maximum payload from the start pose to each end point")
     sc = result.scenario
     L = tuple(sc.L[:2])
     reach = float(L[0] + L[1])
     data = _sweep_frame(result, "max_payload")
     if data.empty:
-        return _empty(title)
+        return _empty(title, tr)
     x, y = _workspace_axes(reach)
     grid = int(result.details.get("grid", len(result.axes[0])))
     cell = max(20.0, (size / (grid + 1)) ** 2 * 0.8)
@@ -659,9 +686,9 @@ def workspace_map(result: Any, size: int = 460) -> alt.Chart:
                                                  alt.Tooltip("y:Q", format=".3f")]))
     if not ok.empty:
         layers.append(alt.Chart(ok).mark_square(size=cell, opacity=0.95).encode(
-            x=x, y=y, color=alt.Color("value:Q", title="max payload (kg)", scale=alt.Scale(scheme="viridis")),
+            x=x, y=y, color=alt.Color("value:Q", title=tr("max payload (kg)"), scale=alt.Scale(scheme="viridis")),
             tooltip=[alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f"),
-                     alt.Tooltip("value:Q", title="max payload (kg)", format=".3f")]))
+                     alt.Tooltip("value:Q", title=tr("max payload (kg)"), format=".3f")]))
     if not not_ok.empty:
         layers.append(alt.Chart(not_ok).mark_square(size=cell, filled=False, color="#c0392b", strokeWidth=1.5)
                       .encode(x=x, y=y, tooltip=["status:N", "message:N"]))
@@ -673,9 +700,9 @@ def workspace_map(result: Any, size: int = 460) -> alt.Chart:
     layers.append(alt.Chart(arm).mark_line(color="#222222", strokeWidth=5,
                                            point=alt.OverlayMarkDef(color="#222222", size=90, filled=True))
                   .encode(x=x, y=y, order="order:Q"))
-    subtitle = [f"the arm in its start pose (black); end poses by inverse kinematics, elbow "
-                f"{result.details.get('elbow', '')}; tf = {sc.tf:g} s",
-                "grey crosses: unreachable; red squares: no converged answer"]
+    subtitle = [tr("the arm in its start pose (black); end poses by inverse kinematics, elbow {elbow}; {tf}")
+                .format(elbow=tr(str(result.details.get("elbow", ""))), tf=f"tf = {sc.tf:g} s"),
+                tr("grey crosses: unreachable; red squares: no converged answer")]
     chart = (alt.layer(*layers, title=alt.Title(title, subtitle=subtitle))
              .properties(width=size, height=size))
     return style(chart)

@@ -22,14 +22,25 @@ class ScenarioError(ValueError):
         The rejected value.
     allowed : str
         What would have been accepted, in words with units.
+    template : str or None
+        The message as a template with named parameters (``{field}``, ``{value}``, ``{allowed}``),
+        :data:`TEMPLATE`, so that the app can show it in another language with the key and the
+        value as they are; None when the message was written out by the caller (``message=``).
+    params : dict
+        The template's parameters: ``field``, ``value`` (its short printable form), ``allowed``.
     """
+
+    #: The message of every error raised without ``message=``.
+    TEMPLATE = "{field} = {value} is not allowed: {allowed}"
 
     def __init__(self, field: str, value: Any, allowed: str, message: str | None = None):
         self.field = field
         self.value = value
         self.allowed = allowed
+        self.params = {"field": field, "value": _show(value), "allowed": allowed}
+        self.template = self.TEMPLATE if message is None else None
         if message is None:
-            message = f"{field} = {_show(value)} is not allowed: {allowed}"
+            message = self.TEMPLATE.format(**self.params)
         super().__init__(message)
 
 
