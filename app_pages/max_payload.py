@@ -39,7 +39,7 @@ st.markdown(_(
     "**This search:** {title} — stiffness {k}; {bounds}; {tf}; weights: {weighting}. Paper's "
     "algorithm: start {start}, step {step}, accuracy {accuracy}, BVP tolerance {tol} (change them "
     "in the Scenario panel).").format(
-    title=text.md(sc.title), k=ltr(f"{sc.k[0]:g}, {sc.k[1]:g} N·m/rad"), bounds=bounds,
+    title=text.md(_(sc.title)), k=ltr(f"{sc.k[0]:g}, {sc.k[1]:g} N·m/rad"), bounds=bounds,
     tf=ltr(f"tf = {sc.tf:g} s"), weighting=_(weighting_of(sc)), start=ltr(f"{sc.search_start:g} kg"),
     step=ltr(f"{sc.search_step:g} kg"), accuracy=ltr(f"e = {sc.search_accuracy:g} kg"),
     tol=ltr(f"ε = {sc.tol:g}")))

@@ -36,7 +36,7 @@ keys = sweep_keys()
 def _spec_help(key):
     spec = FIELD_SPECS[key]
     what = _("{what} (both joints alike)").format(what=_(spec.what)) if spec.size else _(spec.what)
-    return f"{what}: {ltr(spec.range_text())}"
+    return f"{what}: {text.allowed_text(spec.range_text())}"
 
 
 def _current(key):

@@ -4,6 +4,10 @@ that derives the derivation page's default view when the server starts.
 Deriving takes sympy about 9 s; ``st.cache_resource`` computes each entry once and shares it
 with every session, and :func:`derive_in_background` (started by the router on the first page
 view) fills the default view's entries before anybody opens the page.
+
+The cached functions show no spinner of their own (a cache's spinner text is fixed when the
+function is defined): the public ones show it in the session's language the first time this
+process computes an entry (:func:`_spinning`).
 """
 from __future__ import annotations
 
@@ -14,33 +18,64 @@ from typing import Any
 
 import streamlit as st
 
+from flexjoint.app.i18n import N_, _
 from flexjoint.files import export
 
 __all__ = ["derivation", "derivation_rows", "costate_differences", "derivation_tex",
            "derive_in_background", "THREAD_NAME"]
 
 
-@st.cache_resource(show_spinner="Deriving the model with sympy (a few seconds, once) …")
-def derivation() -> Any:
-    """The sympy derivation, once per server process."""
+#: The entries this process has computed (their spinner is not shown again).
+_DONE: set[tuple] = set()
+
+
+def _spinning(message: str, key: tuple, compute: Any) -> Any:
+    """``compute()``, under a spinner saying ``message`` (translated) the first time for ``key``."""
+    if key in _DONE:
+        return compute()
+    with st.spinner(_(message)):
+        out = compute()
+    _DONE.add(key)
+    return out
+
+
+@st.cache_resource(show_spinner=False)
+def _derivation() -> Any:
     from flexjoint.model.derivation import derive
     return derive()
 
 
-@st.cache_resource(max_entries=8, show_spinner="Writing the equations …")
+@st.cache_resource(max_entries=8, show_spinner=False)
+def _rows(gravity: bool, bounds: str) -> list[tuple[str, str, str]]:
+    return _derivation().equations(gravity=gravity, bounds=bounds)
+
+
+@st.cache_resource(max_entries=4, show_spinner=False)
+def _differences(gravity: bool) -> dict[int, bool]:
+    _derivation()
+    from flexjoint.model.derivation import costate_differences as compare
+    return compare(gravity)
+
+
+def derivation() -> Any:
+    """The sympy derivation, once per server process."""
+    return _spinning(N_("Deriving the model with sympy (a few seconds, once) …"), ("derive",),
+                     _derivation)
+
+
 def derivation_rows(gravity: bool, bounds: str) -> list[tuple[str, str, str]]:
     """``derive().equations(gravity, bounds)`` rows, cached per option pair."""
-    return derivation().equations(gravity=gravity, bounds=bounds)
+    derivation()  # with its own spinner, if it is not derived yet
+    return _spinning(N_("Writing the equations …"), ("rows", gravity, bounds),
+                     lambda: _rows(gravity, bounds))
 
 
-@st.cache_resource(max_entries=4, show_spinner="Comparing the exact costate equations with "
-                                                "the printed eq. 33 …")
 def costate_differences(gravity: bool) -> dict[int, bool]:
     """:func:`flexjoint.model.derivation.costate_differences` (costate 9..16 -> whether the exact
     line differs from the printed eq. 33), once per server process and option."""
     derivation()  # with its own spinner, if it is not derived yet
-    from flexjoint.model.derivation import costate_differences as compare
-    return compare(gravity)
+    return _spinning(N_("Comparing the exact costate equations with the printed eq. 33 …"),
+                     ("differences", gravity), lambda: _differences(gravity))
 
 
 def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bounds: str,
@@ -62,8 +97,8 @@ def derive_in_background() -> threading.Thread:
     (``st.cache_resource`` computes each entry once)."""
     def work() -> None:
         try:
-            derivation_rows(False, "speed")
-            costate_differences(False)
+            _rows(False, "speed")
+            _differences(False)
         except Exception:  # noqa: BLE001 - the page computes it itself, with its own message
             pass
 

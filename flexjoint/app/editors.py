@@ -18,7 +18,7 @@ from flexjoint.app.i18n import N_, _, ltr
 from flexjoint.app.figures import download
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import flash, scenario, set_scenario, show_flash
-from flexjoint.app.text import error_text, md, show_error
+from flexjoint.app.text import allowed_text, error_text, md, show_error
 from flexjoint.files import export
 from flexjoint.files.presets import (MAX_PRESET_BYTES, PresetExistsError, save_preset,
                                      scenario_from_toml_bytes)
@@ -47,6 +47,13 @@ _WEIGHT_LABELS = {
     "weights.W2": ["w2 on x2", "w4 on x4", "w6 on x6", "w8 on x8"],
     "weights.R": ["r1 on u1", "r2 on u2"],
 }
+
+
+def _weight_label(key: str, label: str) -> str:
+    """``"W1: w1 on x1"``: the matrix, the weight and the state it weights (``label``)."""
+    weight, state = label.split(" on ")
+    return ltr(key.split(".")[1]) + ": " + _("{weight} on {state}").format(weight=ltr(weight),
+                                                                          state=ltr(state))
 
 
 def _element_labels(key: str) -> list[str]:
@@ -79,20 +86,20 @@ def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str 
     """
     spec = FIELD_SPECS[key]
     value = getattr(sc, _ATTR_OF_KEY[key])
-    unit = f" ({spec.unit})" if spec.unit else ""
+    unit = " " + ltr(f"({spec.unit})") if spec.unit else ""
     what = _(spec.what)
     help_text = _("{what}: allowed {range}. Preset key: {key}").format(
-        what=what, range=ltr(spec.range_text()), key=ltr(key))
+        what=what, range=allowed_text(spec.range_text()), key=ltr(key))
     base = f"{_K}w{state.version()}.{scope}.{key}"
     if not spec.size:
-        return _number_widget(f"{what}{ltr(unit)}", value, key, spec, help_text, base)
+        return _number_widget(f"{what}{unit}", value, key, spec, help_text, base)
     labels = _element_labels(key)
     cols = st.columns(columns or spec.size)
     out = []
     for i, (label, v) in enumerate(zip(labels, value)):
         with cols[i % len(cols)]:
-            text = (ltr(f"{key.split('.')[1]}: {label}") if key in _WEIGHT_LABELS
-                    else _("{what}, {label}").format(what=what, label=_(label)) + ltr(unit))
+            text = (_weight_label(key, label) if key in _WEIGHT_LABELS
+                    else _("{what}, {label}").format(what=what, label=_(label)) + unit)
             out.append(_number_widget(text, v, key, spec, f"{help_text}{ltr(f'[{i}]')}", f"{base}[{i}]"))
     return out
 

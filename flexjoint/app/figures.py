@@ -6,6 +6,7 @@ that a rerun only copies bytes.  Files are produced when a download button is cl
 """
 from __future__ import annotations
 
+import functools
 import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -13,8 +14,15 @@ from typing import Any
 
 import streamlit as st
 
-from flexjoint.app import i18n
+from flexjoint.app import APP_ROOT, i18n
 from flexjoint.files import export
+
+#: The app's fonts (static/fonts/): served to the browser, and registered with vl-convert for the
+#: PNG / SVG files, so that a Persian chart's titles render there too.
+FONT_DIR = APP_ROOT / "static" / "fonts"
+#: The charts' font in a right-to-left language: Persian letters in Vazirmatn (its
+#: Arabic-script-only cut), Latin ones in the default sans-serif.
+RTL_CHART_FONT = "Vazirmatn, sans-serif"
 
 __all__ = ["ChartSpec", "prepare_chart", "show_chart", "chart_pair", "chart_specs", "download"]
 
@@ -47,6 +55,9 @@ def prepare_chart(chart: Any) -> ChartSpec:
     from streamlit import dataframe_util
     text = _spec_json(chart)
     spec = json.loads(text)
+    if i18n.is_rtl():
+        spec.setdefault("config", {})["font"] = RTL_CHART_FONT
+        text = json.dumps(spec)
     datasets = {name: dataframe_util.convert_anything_to_arrow_bytes(values)
                 for name, values in spec.pop("datasets", {}).items()}
     return ChartSpec(text=text, light=json.dumps(spec), datasets=datasets)
@@ -68,10 +79,26 @@ def show_chart(chart: Any, name: str, key: str) -> None:
                        key=f"{key}.chart")
     text = prepared.text
     with st.container(horizontal=True, gap="small"):
-        download("PNG", lambda: export.chart_png(text), f"{name}.png", "image/png",
+        download("PNG", lambda: _with_fonts(export.chart_png, text), f"{name}.png", "image/png",
                  key=f"{key}.png")
-        download("SVG", lambda: export.chart_svg(text), f"{name}.svg", "image/svg+xml",
+        download("SVG", lambda: _with_fonts(export.chart_svg, text), f"{name}.svg", "image/svg+xml",
                  key=f"{key}.svg")
+
+
+@functools.lru_cache(maxsize=1)
+def _register_fonts() -> None:
+    """Make the app's fonts known to vl-convert (once per process; a missing folder is no error)."""
+    try:
+        import vl_convert
+        if FONT_DIR.is_dir():
+            vl_convert.register_font_directory(str(FONT_DIR))
+    except Exception:  # noqa: BLE001 - without them a file still renders, Persian letters aside
+        pass
+
+
+def _with_fonts(render: Callable[[str], bytes], text: str) -> bytes:
+    _register_fonts()
+    return render(text)
 
 
 def chart_pair(specs: Mapping[str, Any], name: str, file_prefix: str, title: str,

@@ -136,12 +136,16 @@ def tr_for(lang: str) -> Callable[[str], str]:
     return translations(lang).gettext
 
 
-def ltr(text: Any) -> str:
+def ltr(text: Any, nowrap: bool = False) -> str:
     """``text`` as a left-to-right island of a Persian sentence (a key, a number with its unit, a
-    file name): wrapped in Unicode isolates when the session is right to left, as it is otherwise."""
+    file name): wrapped in Unicode isolates when the session is right to left, as it is otherwise.
+    ``nowrap``: its spaces do not break (a short island in a narrow column, e.g. the sidebar,
+    would otherwise be split over two lines, each read in the other's place)."""
     text = str(text)
     if not text or not is_rtl():
         return text
+    if nowrap:
+        text = text.replace(" ", "\u00a0")
     return f"{_LRI}{text}{_PDI}"
 
 

@@ -22,7 +22,7 @@ __all__ = ["sidebar", "key_values", "unreadable_presets"]
 
 
 def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
-    return {n: (t if shipped else _("{title} (yours)").format(title=t)) for n, t, shipped in rows}
+    return {n: (_(t) if shipped else _("{title} (yours)").format(title=t)) for n, t, shipped in rows}
 
 
 def _on_pick() -> None:
@@ -43,29 +43,30 @@ def _endpoint_text(ep: Any, joints: tuple[float, float]) -> str:
     deg = ", ".join(f"{math.degrees(a):.1f}°" for a in joints)
     if ep.kind == "point":
         return _("tip {point}, elbow {elbow} → {angles}").format(
-            point=ltr(f"({_pair(ep.point)}) m"), elbow=_(ep.elbow), angles=ltr(f"θ = ({deg})"))
-    return ltr(f"θ = ({deg})")
+            point=ltr(f"({_pair(ep.point)}) m", nowrap=True), elbow=_(ep.elbow), angles=ltr(f"θ = ({deg})", nowrap=True))
+    return ltr(f"θ = ({deg})", nowrap=True)
 
 
 def key_values(sc: Scenario) -> list[tuple[str, str]]:
     """The scenario's key values as (name, value with unit) rows for the sidebar."""
     w = weighting_of(sc)
     if w == "custom":
-        weights = _("custom: {values}").format(values=ltr(f"W1 = ({_pair(sc.W1)}), W2 = ({_pair(sc.W2)})"))
+        weights = _("custom: {w1}, {w2}").format(w1=ltr(f"W1 = ({_pair(sc.W1)})", nowrap=True),
+                                                  w2=ltr(f"W2 = ({_pair(sc.W2)})", nowrap=True))
     else:
         weights = _(w)
-    bounds = (_("speed–torque line (eq. 36), {values}").format(
-                  values=ltr(f"τs = {_pair(sc.tau_s)} N·m, ωs = {_pair(sc.omega_s)} rad/s"))
+    bounds = (_("speed–torque line (eq. 36), {tau}, {omega}").format(
+                  tau=ltr(f"τs = {_pair(sc.tau_s)} N·m", nowrap=True), omega=ltr(f"ωs = {_pair(sc.omega_s)} rad/s", nowrap=True))
               if sc.bounds == "speed"
-              else _("constant {values}").format(values=ltr(f"±τs = ±{_pair(sc.tau_s)} N·m")))
+              else _("constant {values}").format(values=ltr(f"±τs = ±{_pair(sc.tau_s)} N·m", nowrap=True)))
     return [
-        (_("payload"), ltr(f"{_fmt(sc.payload)} kg")),
-        (_("stiffness k1, k2"), ltr(f"{_pair(sc.k)} N·m/rad")),
+        (_("payload"), ltr(f"{_fmt(sc.payload)} kg", nowrap=True)),
+        (_("stiffness k1, k2"), ltr(f"{_pair(sc.k)} N·m/rad", nowrap=True)),
         (_("torque bounds"), bounds),
-        (_("weights"), f"{weights}; {ltr(f'R = ({_pair(sc.R)})')}"),
-        (_("final time tf"), ltr(f"{_fmt(sc.tf)} s")),
-        (_("ramps (eq. 24)"), _("off") if sc.ramp == 0 else ltr(f"{_fmt(sc.ramp)} s")),
-        (_("gravity"), _("horizontal plane (g = 0)") if sc.g == 0 else ltr(f"g = {_fmt(sc.g)} m/s²")),
+        (_("weights"), _("{weights}; {r}").format(weights=weights, r=ltr(f"R = ({_pair(sc.R)})", nowrap=True))),
+        (_("final time tf"), ltr(f"{_fmt(sc.tf)} s", nowrap=True)),
+        (_("ramps (eq. 24)"), _("off") if sc.ramp == 0 else ltr(f"{_fmt(sc.ramp)} s", nowrap=True)),
+        (_("gravity"), _("horizontal plane (g = 0)") if sc.g == 0 else ltr(f"g = {_fmt(sc.g)} m/s²", nowrap=True)),
         (_("start"), _endpoint_text(sc.start, sc.start_joints())),
         (_("end"), _endpoint_text(sc.end, sc.end_joints())),
     ]
@@ -116,7 +117,7 @@ def sidebar() -> None:
     unreadable_presets()
     sc = state.scenario()
     status = _("edited, not saved") if ss.get(KEY + "edited") else _("as saved")
-    st.markdown(_("**Current scenario** ({status})").format(status=status) + f"  \n{md(sc.title)}")
+    st.markdown(_("**Current scenario** ({status})").format(status=status) + f"  \n{md(_(sc.title))}")
     lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
     st.markdown(lines)
     st.caption(_("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "

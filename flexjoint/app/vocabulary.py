@@ -15,7 +15,7 @@ import re
 
 from flexjoint.app.i18n import N_, _, ltr
 
-__all__ = ["CORE_TEXTS", "CHART_TEXTS", "DERIVATION_TITLES", "derivation_title"]
+__all__ = ["CORE_TEXTS", "PRESET_TITLES", "CHART_TEXTS", "DERIVATION_TITLES", "derivation_title"]
 
 CORE_TEXTS = (
     # FIELD_SPECS "what" (flexjoint/model/scenario.py)
@@ -64,13 +64,24 @@ CORE_TEXTS = (
     N_("peak motor torque max |u| (N·m)"),
 )
 
+#: The titles of the shipped presets (``presets/*.toml`` ``[meta] title``), shown in the sidebar's
+#: picker; a user's own preset keeps its title as written.
+PRESET_TITLES = (
+    N_("Case 4-1 (a): least effort, 2 kg"), N_("Case 4-1 (b): least vibration, 2 kg"),
+    N_("Case 4-2 (a): maximum payload, least effort"),
+    N_("Case 4-2 (b): maximum payload, least vibration"),
+    N_("One flexible joint (Table 1 link and motor, k = 5000)"),
+    N_("Stiffness study: flexible against rigid arm"), N_("Table 1 base case (least effort)"),
+    N_("Three flexible joints (Table 1 links and motors, k = 5000)"),
+    N_("Demo: vertical plane with gravity"),
+)
+
 #: Words of the charts (:mod:`flexjoint.files.charts`) that come from tables of the core: the
 #: quantities (``QUANTITIES`` what / symbols / figure), the state labels of
 #: :mod:`flexjoint.model.layout` and the sweep metrics' axis titles (``_SWEEP_LABELS``).
 CHART_TEXTS = (
     N_("deflection"), N_("deflection rate"), N_("motor speed"), N_("motor angle"), N_("link angle"),
-    N_("x5 = θ1 − θ2"), N_("x7 = θ3 − θ4"), N_("x6 = dx5/dt"), N_("x8 = dx7/dt"),
-    N_("x2 = dθ2/dt"), N_("x4 = dθ4/dt"), N_("x1 = θ2"), N_("x3 = θ4"),
+    # (the symbols of the other quantities, x5 = θ1 − θ2 …, are formulas and stay as they are)
     N_("θ1 = x1 + x5 (link 1)"), N_("θ3 = x3 + x7 (link 2 relative to link 1)"),
     N_("Fig. 5"), N_("Fig. 6"), N_("Fig. 7"), N_("Fig. 8"),
     N_("motor 1 angle"), N_("motor 1 speed"), N_("motor 2 angle"), N_("motor 2 speed"),

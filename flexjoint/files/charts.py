@@ -171,7 +171,8 @@ def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None
     j = _joint_index(joint)
     rows, symbol = q["joints"][j], q["symbols"][j]
     figure = q["figure"] if figure is None else figure
-    head = tr("joint {joint}: {what}").format(joint=joint, what=tr(q["what"]))
+    what = q["what"]
+    head = tr("joint {joint}: {what}").format(joint=joint, what=tr(what))
     title = tr("{figure} — {title}").format(figure=tr(figure), title=head) if figure else head
     cases = as_cases(cases)
     if not cases:
