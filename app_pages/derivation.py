@@ -2,7 +2,7 @@
 import streamlit as st
 
 from flexjoint.app import derivation_cache, editors, figures, router
-from flexjoint.app.i18n import N_, _, ltr
+from flexjoint.app.i18n import N_, _, labelled, ltr
 from flexjoint.app.vocabulary import derivation_title
 from flexjoint.files import export
 
@@ -25,12 +25,15 @@ _WIDTH = 300  # characters of LaTeX per displayed line (KaTeX scrolls sideways b
 
 c1, c2 = st.columns(2)
 gravity = c1.radio(_("Plane of motion"), [False, True], horizontal=True, key="fj.derivation.gravity",
-                   format_func=lambda g: _("vertical (with gravity)") if g else _("horizontal (g = 0)"),
+                   format_func=labelled([False, True],
+                                        lambda g: _("vertical (with gravity)") if g else _("horizontal (g = 0)"),
+                                        key="fj.derivation.gravity"),
                    help=_("The paper's cases are all in the horizontal plane (g = 0); with "
                           "gravity the G terms and the static torques appear."))
-bounds = c2.radio(_("Torque bounds"), ["speed", "constant"], horizontal=True,
-                  format_func=lambda k: _("speed–torque line (eq. 36)") if k == "speed"
-                  else _("constant ±τs (eq. 22)"))
+bounds = c2.radio(_("Torque bounds"), ["speed", "constant"], horizontal=True, key="fj.derivation.bounds",
+                  format_func=labelled(["speed", "constant"],
+                                       lambda k: _("speed–torque line (eq. 36)") if k == "speed"
+                                       else _("constant ±τs (eq. 22)"), key="fj.derivation.bounds"))
 
 rows = derivation_cache.derivation_rows(gravity, bounds)
 differs = derivation_cache.costate_differences(gravity)
@@ -235,7 +238,8 @@ STEPS[N_("9. Rigid arm")] = rigid_step
 ALL = N_("All steps")
 
 step = st.radio(_("Step"), [*STEPS, ALL], horizontal=True, key="fj.derivation.step",
-                format_func=lambda k: _(k).split(" (")[0] if k != ALL else _(k),
+                format_func=labelled([*STEPS, ALL], lambda k: _(k).split(" (")[0] if k != ALL else _(k),
+                                     key="fj.derivation.step"),
                 help=_("One step of the derivation at a time, in the paper's order; 'All steps' "
                        "shows the whole derivation on one page."))
 for name, draw in STEPS.items():

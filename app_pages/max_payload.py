@@ -6,7 +6,7 @@ import pandas as pd
 import streamlit as st
 
 from flexjoint.app import editors, figures, i18n, job_widgets, router, state, text
-from flexjoint.app.i18n import N_, _, chart_text, ltr
+from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.status import Status
@@ -44,7 +44,7 @@ st.markdown(_(
     step=ltr(f"{sc.search_step:g} kg"), accuracy=ltr(f"e = {sc.search_accuracy:g} kg"),
     tol=ltr(f"ε = {sc.tol:g}")))
 
-method = st.radio(_("Method"), list(METHODS), format_func=lambda m: _(METHODS[m]),
+method = st.radio(_("Method"), list(METHODS), format_func=labelled(METHODS, lambda m: _(METHODS[m]), key="fj.payload.method"),
                   key="fj.payload.method")
 
 def start():

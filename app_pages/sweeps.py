@@ -5,7 +5,7 @@ import pandas as pd
 import streamlit as st
 
 from flexjoint.app import editors, figures, job_widgets, router, state, text
-from flexjoint.app.i18n import N_, _, chart_text, ltr
+from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import FIELD_SPECS
 from flexjoint.status import Status
@@ -28,8 +28,8 @@ st.markdown(_(
 editors.scenario_panel()
 sc = state.scenario()
 
-mode = st.radio(_("What"), (N_("Sweep of one or two keys"), N_("Workspace load-capacity map")),
-                horizontal=True, key=K + "mode", format_func=_)
+MODES = (N_("Sweep of one or two keys"), N_("Workspace load-capacity map"))
+mode = st.radio(_("What"), MODES, horizontal=True, key=K + "mode", format_func=labelled(MODES, key=K + "mode"))
 keys = sweep_keys()
 
 
@@ -71,7 +71,7 @@ if mode.startswith("Sweep"):
             key2, values2 = axis_inputs("second", "arm.k")
     c1, c2, c3 = st.columns(3)
     metric = c1.selectbox(_("per point"), list(METRICS), key=K + "metric",
-                          format_func=lambda m: _(METRIC_LABELS[METRICS[m]]))
+                          format_func=labelled(METRICS, lambda m: _(METRIC_LABELS[METRICS[m]]), key=K + "metric"))
     log = c2.checkbox(_("log spacing"), key=K + "log",
                       help=_("values spaced evenly in log(value); from and to > 0"))
     direct = c3.checkbox(_("check by the direct method"), key=K + "direct", disabled=metric != "max-payload",
@@ -93,7 +93,7 @@ else:
     c1, c2 = st.columns(2)
     grid = c1.slider(_("grid points per side"), 3, min(MAX_GRID, 41), 15, key=K + "grid")
     elbow = c2.radio(_("elbow branch of the end poses"), ("down", "up"), horizontal=True, key=K + "elbow",
-                     index=0 if sc.end.elbow == "down" else 1, format_func=_)
+                     index=0 if sc.end.elbow == "down" else 1, format_func=labelled(["down", "up"], key=K + "elbow"))
     xs, _ys = map_grid(sc, grid)
     st.caption(_("{grid} end points from {low} to {high}; start pose and {tf} from the scenario; points "
                  "outside the reach are marked unreachable.").format(

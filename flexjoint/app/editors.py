@@ -14,7 +14,7 @@ import streamlit as st
 
 from flexjoint.app import state
 from flexjoint.app.guard import guarded
-from flexjoint.app.i18n import N_, _, ltr
+from flexjoint.app.i18n import N_, _, labelled, ltr
 from flexjoint.app.figures import download
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import flash, scenario, set_scenario, show_flash
@@ -113,7 +113,9 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
                 else _("**End pose** (at rest, eq. 37)"))
     kind = st.radio(_("given as"), ["joints", "point"], index=0 if ep.kind == "joints" else 1,
                     key=prefix + ".kind", horizontal=True,
-                    format_func=lambda k: _("joint angles") if k == "joints" else _("tip point"),
+                    format_func=labelled(["joints", "point"],
+                                         lambda k: _("joint angles") if k == "joints" else _("tip point"),
+                                         key=prefix + ".kind"),
                     help=_("Joint angles θ1 (link 1 from the x axis) and θ3 (link 2 relative to "
                            "link 1), or a tip position solved by inverse kinematics."))
     c1, c2 = st.columns(2)
@@ -138,7 +140,7 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
                              key=prefix + ".py", help=help_p)
     elbow = st.radio(_("elbow branch (for a tip point)"), ["down", "up"],
                      index=0 if ep.elbow == "down" else 1, key=prefix + ".elbow", horizontal=True,
-                     format_func=_,
+                     format_func=labelled(["down", "up"], key=prefix + ".elbow"),
                      help=_("down: θ3 ≤ 0 as in the paper's case; up: θ3 ≥ 0"))
     if kind == "joints":
         return {"kind": "joints", "joints_deg": [th1, th3], "elbow": elbow}
@@ -175,8 +177,10 @@ def quick_editor(submit_label: str = N_("Solve")) -> tuple[bool, Scenario | None
             values["bounds.kind"] = st.selectbox(
                 _("torque bounds"), ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
                 key=f"{_K}w{state.version()}.bounds.kind",
-                format_func=lambda k: (_("speed–torque line of the motor (eq. 36)") if k == "speed"
-                                       else _("constant ±τs (eq. 22)")))
+                format_func=labelled(["speed", "constant"],
+                                     lambda k: (_("speed–torque line of the motor (eq. 36)") if k == "speed"
+                                                else _("constant ±τs (eq. 22)")),
+                                     key=f"{_K}w{state.version()}.bounds.kind"))
         with c2:
             values["weights.W1"] = field_inputs("weights.W1", sc, columns=2)
             values["weights.W2"] = field_inputs("weights.W2", sc, columns=2)
@@ -248,8 +252,10 @@ def _full_editor() -> None:
                 values["bounds.kind"] = st.selectbox(
                     _("bound type"), ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
                     key=f"{_K}w{state.version()}.full.bounds.kind",
-                    format_func=lambda k: (_("speed–torque line (eq. 36)") if k == "speed"
-                                           else _("constant ±τs")))
+                    format_func=labelled(["speed", "constant"],
+                                         lambda k: (_("speed–torque line (eq. 36)") if k == "speed"
+                                                    else _("constant ±τs")),
+                                         key=f"{_K}w{state.version()}.full.bounds.kind"))
             if title == "Motion":
                 c1, c2 = st.columns(2)
                 with c1:
@@ -358,7 +364,7 @@ def scenario_panel(expanded: bool = False) -> None:
     with st.expander(_("Scenario and presets: edit every field, save, download, upload"),
                      expanded=expanded):
         tool = st.radio(_("Tool"), PANEL_TOOLS, index=None, horizontal=True, key=f"{_K}panel.tool",
-                        label_visibility="collapsed", format_func=_)
+                        label_visibility="collapsed", format_func=labelled(PANEL_TOOLS, key=f"{_K}panel.tool"))
         if tool == PANEL_TOOLS[0]:
             st.caption(_("Every value of the scenario with its unit; hover over ? for its allowed "
                          "range. 'Apply' checks them all and names any value it refuses."))

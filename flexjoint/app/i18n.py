@@ -43,7 +43,7 @@ from typing import Any
 __all__ = ["LANGUAGES", "DEFAULT", "RTL", "LOCALE_DIR", "DOMAIN", "N_", "_", "gettext", "ngettext",
            "current", "is_rtl", "translations", "catalog_path", "set_language", "init",
            "language_switch", "sync_link", "apply_direction", "ltr", "rtl", "chart_text",
-           "tr_for", "KEY"]
+           "labelled", "tr_for", "KEY"]
 
 #: The languages of the app: code -> its own name (what the switch shows).
 LANGUAGES = {"en": "English", "fa": "فارسی"}
@@ -55,6 +55,8 @@ RTL = frozenset({"fa"})
 KEY = "fj.lang"
 _PARAM = "lang"
 _PICKER = "fj.lang.picker"
+#: Session-state key of the keys of the choice widgets whose labels are translated (:func:`labelled`).
+_RELABELLED = "fj.lang.relabelled"
 #: gettext domain and catalog folder.
 DOMAIN = "flexjoint"
 LOCALE_DIR = Path(__file__).resolve().parent.parent / "locale"
@@ -131,6 +133,23 @@ def ngettext(singular: str, plural: str, n: int) -> str:
     return translations(current()).ngettext(singular, plural, n)
 
 
+def labelled(options: Any, label: Callable[[Any], str] | None = None, *,
+             key: str | None = None) -> Callable[[Any], str]:
+    """A choice widget's ``format_func`` showing each of ``options`` by ``label`` (default: its
+    translation), worked out now, in this run's language: Streamlit may call a format function
+    again later, outside the run (its testing tool does), when the session's language is unknown.
+
+    ``key``, the widget's key: the browser keeps a choice by its shown label, which a language
+    switch changes; :func:`language_switch` gives such widgets their value again, so that the
+    choice stays (and is shown) in the other language."""
+    label = label or gettext
+    shown = {option: label(option) for option in options}
+    ss = _session()
+    if key is not None and ss is not None:
+        ss.setdefault(_RELABELLED, set()).add(key)
+    return lambda option: shown.get(option, str(option))
+
+
 def tr_for(lang: str) -> Callable[[str], str]:
     """A translator of one fixed language (for code that runs outside the session, e.g. tests)."""
     return translations(lang).gettext
@@ -204,7 +223,13 @@ def sync_link() -> None:
 
 def _on_switch() -> None:
     import streamlit as st
-    set_language(st.session_state.get(_PICKER, DEFAULT))
+    ss = st.session_state
+    set_language(ss.get(_PICKER, DEFAULT))
+    # a choice is kept in the browser by its label: set each value again, so that the next run
+    # sends it with its label in the new language (else the browser would show no choice)
+    for key in ss.get(_RELABELLED, ()):
+        if key in ss:
+            ss[key] = ss[key]
 
 
 def language_switch() -> None:

@@ -110,7 +110,7 @@ def sidebar() -> None:
     if ss.get(KEY + "preset_picker") not in names:
         ss[KEY + "preset_picker"] = current if current in names else names[0]
     st.selectbox(_("Preset"), names, key=KEY + "preset_picker",
-                 format_func=lambda n: titles.get(n, n),
+                 format_func=i18n.labelled(names, lambda n: titles.get(n, n), key=KEY + "preset_picker"),
                  on_change=_on_pick_guarded,
                  help=_("Shipped presets are the paper's cases; yours are saved in your presets "
                         "folder. Edit and save in the 'Scenario and presets' panel of any page."))

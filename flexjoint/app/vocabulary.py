@@ -18,6 +18,8 @@ from flexjoint.app.i18n import N_, _, ltr
 __all__ = ["CORE_TEXTS", "PRESET_TITLES", "CHART_TEXTS", "DERIVATION_TITLES", "derivation_title"]
 
 CORE_TEXTS = (
+    # the message of a refused value (flexjoint/model/errors.py ScenarioError.TEMPLATE)
+    N_("{field} = {value} is not allowed: {allowed}"),
     # FIELD_SPECS "what" (flexjoint/model/scenario.py)
     N_("number of joints"), N_("link length"), N_("link mass"),
     N_("link inertia about the centre of mass"), N_("centre-of-mass distance from the joint"),
