@@ -176,7 +176,8 @@ def costate_step() -> None:
         n=n_diff, where=_("with gravity") if gravity else _("in the horizontal plane")))
     named_block(by_eq.get("33-named", []))
     kinds = ("33-printed", "33-exact", "33-omitted")
-    labels = (r"\text{eq. 33 as printed:}", r"\text{exact:}", r"\text{difference:}")  # LaTeX stays English
+    labels = tuple(r"\text{" + _(label) + "}" for label in (
+        N_("eq. 33 as printed:"), N_("exact:"), N_("difference:")))  # words of the catalog: no LaTeX specials
     for i, lines in enumerate(zip(*(by_eq.get(k, []) for k in kinds))):
         index = 9 + i
         st.subheader(_("{costate} (costate of {state})").format(costate=ltr(f"x{index}'"),

@@ -27,7 +27,7 @@ _spec = importlib.util.spec_from_file_location("i18n_script", ROOT / "scripts" /
 script = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(script)
 
-#: Texts whose Persian reads exactly as the English: templates made of parameters and symbols.
+#: Templates of parameters only: their Persian is the English with a right-to-left mark (U+200F).
 SAME_IN_BOTH = {"{figure} — {title}"}
 ARABIC = re.compile(r"[\u0600-\u06FF]")
 PARAM = re.compile(r"\{(\w*)\}")
@@ -61,7 +61,8 @@ def test_every_text_of_the_sources_has_a_persian_translation(catalog, extracted)
             if not form or ours.fuzzy:
                 bad.append(("empty or fuzzy", english[0]))
             elif english[0] in SAME_IN_BOTH:
-                continue
+                if form != "\u200f" + english[0]:
+                    bad.append(("no right-to-left mark", english[0]))
             elif form in english:
                 bad.append(("left in English", english[0]))
             elif not ARABIC.search(form):
@@ -205,3 +206,11 @@ def test_charts_take_a_translator_and_stay_english_by_default():
     values = [d for ds in persian["datasets"].values() for d in ds]
     assert {d["outcome"] for d in values if "outcome" in d} == {"همگرا شد"}
     assert "found: 1.00 kg" not in str(values) and "1.00 kg" in str(values)
+
+
+def test_a_chart_title_of_parameters_only_reads_right_to_left(persian):
+    from flexjoint.files import charts
+    assert i18n.chart_text("{figure} — {title}").startswith("\u2067\u200f")
+    title = charts.time_series({}, "deflection", 1, tr=i18n.chart_text).to_dict()["title"]
+    title = title if isinstance(title, str) else title["text"]
+    assert title.startswith("\u2067\u200f\u2067شکل 5")        # the whole title is one RTL isolate

@@ -69,6 +69,32 @@ STATE_JS = """() => {
 }"""
 
 
+#: Every left-to-right island (U+2066 … U+2069) on the page whose characters do not run left to
+#: right on screen (a key, a unit or a number read backwards inside a Persian sentence).
+ISLANDS_JS = """() => {
+  const bad = []; let seen = 0;
+  for (const root of document.querySelectorAll('[data-testid="stMain"], [data-testid="stSidebar"]')) {
+  const w = document.createTreeWalker(root, NodeFilter.SHOW_TEXT);
+  let n;
+  while ((n = w.nextNode())) {
+    if (!n.parentElement.getClientRects().length) continue;
+    for (const m of n.data.matchAll(/\u2066([^\u2069]*)\u2069/g)) {
+      seen++;
+      const xs = [];
+      for (let k = m.index + 1; k < m.index + 1 + m[1].length; k++) {
+        if (n.data[k] === ' ' || n.data[k] === '\u00a0') continue;
+        const r = document.createRange(); r.setStart(n, k); r.setEnd(n, k + 1);
+        const b = r.getBoundingClientRect(); xs.push([b.x, b.y]);
+      }
+      for (let k = 1; k < xs.length; k++)
+        if (Math.abs(xs[k][1] - xs[k - 1][1]) < 2 && xs[k][0] < xs[k - 1][0]) { bad.push(m[1]); break; }
+    }
+  }
+  }
+  return {seen, bad};
+}"""
+
+
 def latin_words(text: str) -> list[str]:
     text = re.sub("\u2066[^\u2069]*\u2069", " ", text)                 # LTR islands: keys, units, numbers
     words = re.findall(r"[A-Za-z][A-Za-z0-9_']*", text)
@@ -89,8 +115,12 @@ def page():
 def _open(page, server, path, title):
     page.goto(f"{server}/{path}?lang=fa")
     page.wait_for_selector(f"h1:has-text('{title}')", timeout=60_000)
-    # the derivation page derives with sympy on a fresh server: wait for its spinner to go
-    page.wait_for_function("() => !document.querySelector('[data-testid=stSpinner]')", timeout=120_000)
+    if path == "derivation":
+        # derived with sympy on a fresh server (about 10 s, more on a busy machine); then the
+        # whole derivation on one page, so that every step's prose is read
+        page.wait_for_selector("h2:has-text('۱. انرژی‌ها')", timeout=240_000)
+        page.get_by_text("همهٔ گام‌ها", exact=True).click()
+        page.wait_for_selector("h2:has-text('۹. بازوی صلب')", timeout=120_000)
     page.wait_for_timeout(800)
 
 
@@ -106,6 +136,8 @@ def test_every_page_in_persian_is_right_to_left_in_vazirmatn_from_this_server(se
                                           for u in state["fontFiles"]), state["fontFiles"]
         outside = [u for u in state["resources"] if not u.startswith((state["origin"], "data:", "blob:"))]
         assert not outside, outside
+        islands = page.evaluate(ISLANDS_JS)
+        assert islands["seen"] > 0 and not islands["bad"], (path, islands)
         words = latin_words(page.evaluate(TEXT_JS))
         if words:
             leftovers[path or "home"] = sorted(set(words))

@@ -62,6 +62,9 @@ DOMAIN = "flexjoint"
 LOCALE_DIR = Path(__file__).resolve().parent.parent / "locale"
 
 _LRI, _RLI, _PDI = "\u2066", "\u2067", "\u2069"
+#: The right-to-left mark: a template of parameters only (``{figure} — {title}``) carries it in
+#: its Persian form, so that it reads right to left (:func:`rtl`).
+_RLM = "\u200f"
 _ARABIC = re.compile(r"[\u0600-\u06FF\uFB50-\uFDFF\uFE70-\uFEFF]")
 
 
@@ -169,10 +172,10 @@ def ltr(text: Any, nowrap: bool = False) -> str:
 
 
 def rtl(text: Any) -> str:
-    """``text`` as a right-to-left isolate when it holds Persian letters (for places whose base
-    direction is left to right: chart titles and legends)."""
+    """``text`` as a right-to-left isolate when it holds Persian letters or a right-to-left mark
+    (for places whose base direction is left to right: chart titles and legends)."""
     text = str(text)
-    if not _ARABIC.search(text):
+    if not (_ARABIC.search(text) or _RLM in text):
         return text
     return f"{_RLI}{text}{_PDI}"
 
