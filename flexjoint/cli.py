@@ -4,9 +4,11 @@ Subcommands
 -----------
 ``presets``
     List the presets: name, shipped or user, title.
-``solve --preset NAME [--set KEY=VALUE …] [--csv out.csv] [--modified-law | --no-modified-law]``
+``solve --preset NAME [--set KEY=VALUE …] [--csv out.csv] [--modified-law | --no-modified-law] [--no-explain]``
     One solve (:func:`flexjoint.solvers.solve.solve`); prints a summary and writes every time series
-    (:meth:`flexjoint.solvers.solve.Solution.table`, SI units, angles in rad) to the CSV file.
+    (:meth:`flexjoint.solvers.solve.Solution.table`, SI units, angles in rad) to the CSV file.  When it
+    does not converge it also says whether the payload is more than the arm can carry
+    (:func:`flexjoint.studies.explain.explain_failure`).
 ``max-payload --preset NAME [--method paper|robust|direct] [--csv history.csv]``
     The maximum payload (:func:`flexjoint.studies.payload.max_payload`, paper §2-5 / Fig. 3) beside the
     paper's 11.3 / 11.1 kg; the CSV holds the search history, one step a row.
@@ -88,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_options(p)
     p.add_argument("--modified-law", action=argparse.BooleanOptionalAction, default=None,
                    help="use the modified control law of eq. 24 (default: on when motion.ramp > 0)")
+    p.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
+                   help="when the solve does not converge, find the maximum payload of the motion and say "
+                        "whether the payload is too heavy (default: on; --no-explain skips it)")
 
     p = sub.add_parser("max-payload", help="maximum payload (paper Fig. 3, robust mode or direct method)")
     scenario_options(p)
@@ -306,9 +311,21 @@ def _cmd_solve(args) -> int:
         if line:
             print(line + ("" if s.success else " (not converged: the last iterate of the solver)"))
     if not s.success:
+        if args.explain and s.status not in (s.status.BUDGET, s.status.CANCELLED):
+            _explain(sc, s, budget, t0)
         _err(s.message)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _explain(sc, s, budget, t0) -> None:
+    """Print why the solve failed: the maximum payload of the motion against the payload asked for."""
+    from flexjoint.studies.explain import explain_failure
+
+    left = None if budget is None else max(budget - (time.perf_counter() - t0), 1.0)
+    print("explaining: searching the maximum payload of this motion …", flush=True)
+    e = explain_failure(sc, s.message, time_budget=left if left is None else min(left, 120.0))
+    print(f"explanation: {e.text}")
 
 
 def _cmd_max_payload(args) -> int:

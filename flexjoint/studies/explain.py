@@ -1,0 +1,128 @@
+"""Why a solve failed, in words and numbers: is the payload more than the arm can carry?
+
+A single solve that does not converge says only what became of the collocation ("failed: the
+integration produced NaN …").  The usual reason, for a payload too heavy for the motion, is a
+question the package can answer: the maximum payload of the same scenario (the robust search,
+with the direct method as a fall-back when the robust one finds no answer).  :func:`explain_failure`
+compares the payload asked for with that maximum and says which of these it is:
+
+==================  ===========================================================================
+``reason``          meaning
+==================  ===========================================================================
+``"too_heavy"``     the payload is above the certified maximum: no motion exists
+``"at_limit"``      the payload lies in the maximum's bracket, at the edge of what is possible
+``"not_payload"``   the payload is within reach: the solver failed for another reason
+``"no_motion"``     not even the arm without payload can make the motion within the bounds
+``"unknown"``       the maximum could not be found either (its status says why)
+==================  ===========================================================================
+
+An :class:`Explanation` carries the numbers and the reason, so the app can say it in any
+language; :attr:`Explanation.text` is the English sentence the command line prints.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from flexjoint.status import Status
+from flexjoint.studies.payload import max_payload
+
+__all__ = ["Explanation", "REASONS", "explain_failure"]
+
+REASONS = ("too_heavy", "at_limit", "not_payload", "no_motion", "unknown")
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """What :func:`explain_failure` found.
+
+    ``asked``: the scenario's payload (kg); ``maximum``: the maximum payload found (kg, the lower
+    end of the certified bracket; NaN when none was found), ``bracket`` (lower, upper) kg;
+    ``method`` the search that found it ("robust" or "direct"), ``status`` that search's status,
+    ``reason`` one of :data:`REASONS`, ``tf`` the motion time (s), ``detail`` the failed solve's
+    own message.
+    """
+
+    reason: str
+    asked: float
+    maximum: float
+    bracket: tuple[float, float]
+    method: str
+    status: Status
+    tf: float
+    detail: str = ""
+
+    @property
+    def text(self) -> str:
+        """The explanation as one English sentence (the command line's)."""
+        at_most = _two_decimals(self.maximum, self.bracket[1])
+        if self.reason == "too_heavy":
+            return (f"with these bounds this arm can carry at most {at_most:.2f} kg from start to end "
+                    f"in {self.tf:g} s; you asked for {self.asked:g} kg ({self.method} search)")
+        if self.reason == "at_limit":
+            lo, hi = self.bracket
+            return (f"{self.asked:g} kg is at the limit of what this arm can carry from start to end in "
+                    f"{self.tf:g} s (the maximum lies between {lo:.4f} and {hi:.4f} kg): no motion stays "
+                    "inside the bounds with any margin; try a slightly lighter payload")
+        if self.reason == "not_payload":
+            return (f"this arm can carry up to {at_most:.2f} kg from start to end in {self.tf:g} s, so "
+                    f"{self.asked:g} kg is within reach: the solver failed for another reason "
+                    "(try a looser tolerance, more mesh nodes, or the least-effort weighting first)")
+        if self.reason == "no_motion":
+            return (f"not even the arm without a payload can move from start to end in {self.tf:g} s "
+                    "within these torque and speed bounds: allow more time or larger bounds")
+        return f"the maximum payload of this motion could not be found either ({self.status.value})"
+
+
+def _two_decimals(x: float, upper: float) -> float:
+    """``x`` to 0.01 kg: rounded when that stays inside the certified bracket (``≤ upper``), else
+    rounded down, so "at most" never claims more than the search proved."""
+    if not math.isfinite(x):
+        return x
+    r = round(x, 2)
+    return r if r <= upper else math.floor(x * 100.0) / 100.0
+
+
+#: The solver settings the search uses: the defaults, not the failed solve's own (a mesh cap of
+#: 101 nodes may be why the solve failed; the maximum must not inherit it).
+_SOLVER_KEYS = ("tol", "bc_tol", "max_nodes", "nodes")
+
+
+def _search(scenario, time_budget, cancel):
+    """The maximum payload by the robust search, else the direct method (when it is installed)."""
+    defaults = type(scenario).__dataclass_fields__
+    scenario = scenario.replace(**{k: defaults[k].default for k in _SOLVER_KEYS})
+    r = max_payload(scenario, "robust", time_budget=time_budget, cancel=cancel)
+    if r.success or r.status in (Status.INFEASIBLE, Status.CANCELLED):
+        return r
+    try:
+        d = max_payload(scenario, "direct")
+    except (ImportError, ValueError):  # casadi not installed; an arm the direct method cannot take
+        return r
+    return d if d.success else r
+
+
+def explain_failure(scenario, detail: str = "", *, time_budget: float | None = 60.0,
+                    cancel=None) -> Explanation:
+    """Explain why ``scenario`` could not be solved: compare its payload with the maximum.
+
+    ``detail`` is the failed solve's message (kept in the explanation); ``time_budget`` bounds the
+    maximum-payload search (seconds); ``cancel`` stops it.  Never raises for a valid scenario.
+    """
+    asked = float(scenario.payload)
+    r = _search(scenario, time_budget, cancel)
+    lo = float(r.details.get("lower_bound", r.payload))
+    hi = float(r.details.get("upper_bound", r.payload))
+    if r.status is Status.INFEASIBLE:
+        reason = "no_motion"
+    elif not r.success or not math.isfinite(r.payload):
+        reason = "unknown"
+    elif asked > hi * (1 + 1e-9) or (asked > r.payload and hi <= lo):
+        reason = "too_heavy"
+    elif asked > lo:
+        reason = "at_limit"
+    else:
+        reason = "not_payload"
+    return Explanation(reason=reason, asked=asked, maximum=float(r.payload) if r.success else math.nan,
+                       bracket=(lo, hi), method=r.method, status=r.status, tf=float(scenario.tf),
+                       detail=detail)

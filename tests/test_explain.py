@@ -1,0 +1,85 @@
+"""Why a solve failed (flexjoint.studies.explain): the payload asked for against the maximum.
+
+The maximum comes from the robust search (certified bracket); the explanation says "too heavy",
+"at the limit", "within reach" or "no motion at all" with the numbers, and the CLI's ``solve``
+prints it after a failed solve.
+"""
+import math
+
+import pytest
+
+from flexjoint import cli
+from flexjoint.files.presets import load_preset
+from flexjoint.status import Status
+from flexjoint.studies.explain import REASONS, Explanation, _two_decimals, explain_failure
+from flexjoint.studies.payload import max_payload
+
+
+@pytest.fixture(scope="module")
+def base():
+    return load_preset("table1_base")
+
+
+@pytest.fixture(scope="module")
+def limit(base):
+    r = max_payload(base, "robust")
+    assert r.success
+    return r
+
+
+def test_too_heavy_names_the_maximum_and_the_request(base, limit):
+    e = explain_failure(base.replace(payload=15.0))
+    assert e.reason == "too_heavy" and e.status is Status.CONVERGED and e.method == "robust"
+    lo, hi = e.bracket
+    assert lo == pytest.approx(limit.details["lower_bound"]) and hi == pytest.approx(limit.details["upper_bound"])
+    assert lo <= e.maximum <= hi < 15.0
+    shown = f"{_two_decimals(e.maximum, hi):.2f}"
+    assert f"at most {shown} kg" in e.text and "you asked for 15 kg" in e.text and "in 1 s" in e.text
+    assert lo - 0.01 < float(shown) <= hi
+
+
+def test_within_reach_is_not_blamed_on_the_payload(base, limit):
+    e = explain_failure(base.replace(payload=2.0, max_nodes=101), "did not converge: the mesh cap")
+    assert e.reason == "not_payload"
+    # the search uses the default solver settings, not the failed solve's mesh cap
+    assert e.maximum == pytest.approx(limit.payload, rel=1e-9)
+    assert "2 kg is within reach" in e.text and e.detail.startswith("did not converge")
+
+
+def test_inside_the_bracket_is_at_the_limit(base, limit):
+    lo, hi = limit.details["lower_bound"], limit.details["upper_bound"]
+    e = explain_failure(base.replace(payload=(lo + hi) / 2))
+    assert e.reason == "at_limit" and f"{lo:.4f}" in e.text and f"{hi:.4f}" in e.text
+
+
+@pytest.mark.slow
+def test_a_motion_too_fast_for_any_payload_is_no_motion(base):
+    e = explain_failure(base.replace(tf=0.2, payload=2.0), time_budget=60)
+    assert e.reason == "no_motion" and e.status is Status.INFEASIBLE and math.isnan(e.maximum)
+    assert "not even the arm without a payload" in e.text and "0.2 s" in e.text
+
+
+def test_two_decimals_never_claims_more_than_the_bracket():
+    assert _two_decimals(12.0397, 12.0441) == 12.04      # rounding stays inside the bracket
+    assert _two_decimals(10.7386, 10.7399) == 10.73      # rounding up would leave it: rounded down
+    assert math.isnan(_two_decimals(math.nan, 1.0))
+
+
+def test_every_reason_has_words():
+    for reason in REASONS:
+        e = Explanation(reason=reason, asked=3.0, maximum=2.5, bracket=(2.5, 2.6), method="robust",
+                        status=Status.CONVERGED if reason != "unknown" else Status.STALLED, tf=1.0)
+        assert e.text and "None" not in e.text and "nan" not in e.text.lower()
+
+
+def test_cli_solve_explains_an_infeasible_payload(capsys):
+    code = cli.main(["solve", "--set", "payload.mass=15"])
+    out, err = capsys.readouterr()
+    assert code == 1 and "Traceback" not in err
+    assert "explanation: with these bounds this arm can carry at most" in out and "you asked for 15 kg" in out
+
+
+def test_cli_solve_no_explain_skips_the_search(capsys):
+    code = cli.main(["solve", "--set", "payload.mass=15", "--no-explain"])
+    out, _ = capsys.readouterr()
+    assert code == 1 and "explanation:" not in out
