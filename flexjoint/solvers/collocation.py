@@ -66,26 +66,31 @@ class _System:
         self.l = na + m - 1
         self.u = max(2 * m - 1 - na, m - 1)
         self.M = self.N * m
-        self._index()
+        self.width = 2 * self.l + self.u + 1
 
-    def _index(self):
-        """Flat indices into the band storage for every block entry (computed once per mesh).
+    def _band_views(self, abT):
+        """Writable views of the three kinds of block inside the band storage ``abT`` (shape (M, W)).
 
-        LAPACK's band storage holds ``A[i, j]`` at ``ab[l + u + i − j, j]``; ``ab`` is kept in
-        Fortran order (so ``gbtrf`` factorises it in place), i.e. flat index ``j·W + (l + u + i − j)``.
+        LAPACK's band storage holds ``A[i, j]`` at ``ab[l + u + i − j, j]``; ``ab`` is kept in Fortran
+        order (so ``gbtrf`` factorises it in place), i.e. flat index ``j·W + (l + u + i − j)``. Each
+        block is then a strided array in that flat buffer — entry (ii, jj) of interval i's block (rows
+        na + m·i + ii, columns m·i + jj) sits at ``m·W·i + jj·(W − 1) + ii + na + l + u`` — so it is
+        written with one strided copy, without index arrays:
+
+        - ``col``: (N − 1, m, 2m), the collocation block of each interval;
+        - ``a``: (na, m), the conditions at ``a`` on the columns of node 0;
+        - ``b``: (m − na, m), the conditions at ``b`` on the columns of node N − 1.
         """
-        m, N, na, l, u, M = self.m, self.N, self.na, self.l, self.u, self.M
-        W = 2 * l + u + 1
-        # interval i's block: rows na + m·i + ii, columns m·i + jj  →  flat m·W·i + jj·(W − 1) + ii + na + l + u
-        ii, jj = np.meshgrid(np.arange(m), np.arange(2 * m), indexing="ij")
-        base = (jj * (W - 1) + ii + na + l + u).ravel()
-        self.idx_col = ((m * W) * np.arange(N - 1)[:, None] + base[None, :]).ravel()
-        ia, ja = np.meshgrid(np.arange(na), np.arange(m), indexing="ij")
-        self.idx_a = (ja * W + l + u + ia - ja).ravel()
-        nb = m - na
-        ib, jb = np.meshgrid(M - nb + np.arange(nb), M - m + np.arange(m), indexing="ij")
-        self.idx_b = (jb * W + l + u + ib - jb).ravel()
-        self.width = W
+        m, na, l, u, M, W = self.m, self.na, self.l, self.u, self.M, self.width
+        flat = abT.reshape(-1)
+        e = flat.itemsize
+        view = np.lib.stride_tricks.as_strided
+        col = view(flat[na + l + u:], shape=(self.N - 1, m, 2 * m), strides=(m * W * e, e, (W - 1) * e),
+                   writeable=True)
+        a = view(flat[l + u:], shape=(na, m), strides=(e, (W - 1) * e), writeable=True)
+        b = view(flat[(M - m) * (W - 1) + M - (m - na) + l + u:], shape=(m - na, m), strides=(e, (W - 1) * e),
+                 writeable=True)
+        return col, a, b
 
     def split(self, z):
         return z[: self.n], z[self.n:, 0]
@@ -140,7 +145,8 @@ class _System:
         eye = np.eye(m)
         T0 = Jm @ Jn[:-1]
         T1 = Jm @ Jn[1:]
-        blocks = np.empty((N - 1, m, 2 * m))
+        abT = np.zeros((self.M, self.width))  # C order: its transpose is the Fortran-ordered band
+        blocks, band_a, band_b = self._band_views(abT)
         blocks[:, :, :m] = -eye - h / 6 * (Jn[:-1] + 2 * Jm) - h ** 2 / 12 * T0
         blocks[:, :, m:] = eye - h / 6 * (Jn[1:] + 2 * Jm) + h ** 2 / 12 * T1
         ya, pa = self.split(z[:, :1])
@@ -158,11 +164,8 @@ class _System:
             dp = np.asarray(out[2], float)
             Ba[self.rows_a, n:] = dp[self.rows_a]
             Bb[self.rows_b, n:] = dp[self.rows_b]
-        abT = np.zeros((self.M, self.width))  # C order: its transpose is the Fortran-ordered band
-        flat = abT.reshape(-1)
-        flat[self.idx_col] = blocks.ravel()
-        flat[self.idx_a] = Ba[self.rows_a].ravel()
-        flat[self.idx_b] = Bb[self.rows_b].ravel()
+        band_a[...] = Ba[self.rows_a]
+        band_b[...] = Bb[self.rows_b]
         return abT.T
 
     def factor(self, ab):
@@ -175,10 +178,15 @@ class _System:
 
 
 def _newton(S: _System, z, bvp_tol, bc_tol):
-    """scipy's ``solve_newton`` with the banded system (same constants, same acceptance rules)."""
+    """scipy's ``solve_newton`` with the banded system (same constants, same acceptance rules).
+
+    Returns ``(z, singular, parts)``: ``parts`` is :meth:`_System.residual` at the returned ``z``
+    (the last one evaluated), so the caller need not evaluate it again.
+    """
     tol_r = 2 / 3 * S.h * 5e-2 * bvp_tol
     max_njev, max_iter, sigma, tau, n_trial = 4, 8, 0.2, 0.5, 4
-    res, col, bc, z_mid, _, F_mid = S.residual(z)
+    parts = S.residual(z)
+    res, col, bc, z_mid, _, F_mid = parts
     njev, singular, recompute = 0, False, True
     LU = step = cost = None
     for _ in range(max_iter):
@@ -193,7 +201,8 @@ def _newton(S: _System, z, bvp_tol, bc_tol):
         alpha = 1.0
         for trial in range(n_trial + 1):
             z_new = z - alpha * step
-            res, col, bc, z_mid, _, F_mid = S.residual(z_new)
+            parts = S.residual(z_new)
+            res, col, bc, z_mid, _, F_mid = parts
             step_new = S.step(LU, res)
             cost_new = float(np.vdot(step_new, step_new))
             if cost_new < (1 - 2 * alpha * sigma) * cost:
@@ -209,7 +218,7 @@ def _newton(S: _System, z, bvp_tol, bc_tol):
             step, cost, recompute = step_new, cost_new, False
         else:
             recompute = True
-    return z, singular
+    return z, singular, parts
 
 
 def _rms_residuals(S: _System, sol, col, F_mid):
@@ -260,9 +269,8 @@ def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_no
     status, iteration, max_iteration = 0, 0, 10
     while True:
         S = _System(fun_p, bc_p, jac_p, bcj_p, n, k, rows[0], rows[1], x)
-        z, singular = _newton(S, z, tol, bc_tol)
+        z, singular, (_, col, bcr, _, F, F_mid) = _newton(S, z, tol, bc_tol)
         iteration += 1
-        _, col, bcr, _, F, F_mid = S.residual(z)
         sol = create_spline(z, F, x, S.h)
         rms = _rms_residuals(S, sol, col, F_mid)
         max_bc = float(np.max(np.abs(bcr)))
