@@ -20,6 +20,9 @@ Subcommands
     ``START:STOP:N``; the CSV holds one row per point.
 ``map --preset NAME --grid N [--elbow down|up] [--scheduler ADDRESS]``
     The workspace load-capacity map (:func:`flexjoint.studies.workspace.workspace_map`).
+``animate --preset NAME [--gif out.gif] [--html out.html] [--exaggeration F] [--speed S] [--both]``
+    The arm, moving (:mod:`flexjoint.files.animation`): a looping GIF for slides, and/or the
+    interactive animation as one self-contained HTML file (needs the app extra).
 
 Every subcommand that takes a preset also takes ``--set KEY=VALUE`` (dotted preset keys, parsed by
 :func:`flexjoint.model.scenario.parse_set_options`, never evaluated), ``--check`` (validate the inputs
@@ -106,6 +109,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stiffness values, N·m/rad (default: the preset's study.k_min … k_max, study.n values)")
     p.add_argument("--workers", type=int, default=2, metavar="N", help="worker processes (default 2)")
     _sweep_parsers(sub, scenario_options)
+
+    p = sub.add_parser("animate", help="the arm, moving: an animated GIF (for slides) and/or an HTML page")
+    scenario_options(p)
+    p.add_argument("--gif", metavar="PATH", help="write the animation as a looping GIF")
+    p.add_argument("--html", metavar="PATH", help="write the interactive animation (play, loop, scrub) as one "
+                                                   "self-contained HTML file")
+    p.add_argument("--exaggeration", type=float, default=1.0, metavar="F",
+                   help="draw the joint deflections F times larger (1 to 100; default 1)")
+    p.add_argument("--speed", type=float, default=1.0, metavar="S", help="GIF speed × real time (0.25 to 2)")
+    p.add_argument("--frames", type=int, default=51, metavar="N", help="frames (2 to 400; default 51)")
+    p.add_argument("--both", action="store_true",
+                   help="draw least effort and least vibration together (the second as a ghost)")
     return parser
 
 
@@ -179,32 +194,43 @@ def _scenario(args):
 
 def _csv_path(args) -> Path | None:
     """Check before computing that the CSV file can be written (so no result is lost at the end)."""
-    if args.csv is None:
+    return _out_path(args.csv, "--csv")
+
+
+def _out_path(text: str | None, flag: str) -> Path | None:
+    """Check before computing that the file named by ``flag`` can be written."""
+    if text is None:
         return None
-    text = args.csv
     allowed = "must be a file path in an existing folder that you may write to"
     if not text or "\0" in text:
-        raise UsageError(f"--csv {text!r} is not allowed: {allowed}")
+        raise UsageError(f"{flag} {text!r} is not allowed: {allowed}")
     path = Path(text).expanduser()
     folder = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
-        raise UsageError(f"--csv {text!r} is a folder: {allowed}")
+        raise UsageError(f"{flag} {text!r} is a folder: {allowed}")
     if not folder.is_dir():
-        raise UsageError(f"--csv {text!r}: the folder {str(folder)!r} does not exist; the path {allowed}")
+        raise UsageError(f"{flag} {text!r}: the folder {str(folder)!r} does not exist; the path {allowed}")
     if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise UsageError(f"--csv {text!r} cannot be written: the path {allowed}")
+        raise UsageError(f"{flag} {text!r} cannot be written: the path {allowed}")
     return path
 
 
-def _write_csv(path: Path | None, data: bytes) -> str:
+def _write_csv(path: Path | None, data: bytes, flag: str = "--csv") -> str:
     if path is None:
         return ""
     try:
         path.write_bytes(data)
     except OSError as exc:
-        raise UsageError(f"--csv {str(path)!r} cannot be written ({exc.strerror or exc}): the path must be "
+        raise UsageError(f"{flag} {str(path)!r} cannot be written ({exc.strerror or exc}): the path must be "
                          "a file path in an existing folder that you may write to") from None
-    return f"csv: {path}"
+    return f"{flag.lstrip('-')}: {path}"
+
+
+def _announce(args, sc) -> tuple[float, float]:
+    """Print the scenario; return the time budget and the start time of the computation."""
+    for line in _scenario_lines(sc):
+        print(line)
+    return _budget(args), time.perf_counter()
 
 
 def _scenario_lines(sc) -> list[str]:
@@ -276,10 +302,7 @@ def _cmd_solve(args) -> int:
                          "set it, e.g. --set motion.ramp=0.05")
     if args.check:
         return _check_only(args, sc)
-    for line in _scenario_lines(sc):
-        print(line)
-    budget = _budget(args)
-    t0 = time.perf_counter()
+    budget, t0 = _announce(args, sc)
     try:
         s = solve(sc, modified_law=modified, time_budget=budget)
     except ValueError as exc:  # invalid argument combinations are the only errors solve raises
@@ -326,6 +349,49 @@ def _explain(sc, s, budget, t0) -> None:
     print("explaining: searching the maximum payload of this motion …", flush=True)
     e = explain_failure(sc, s.message, time_budget=left if left is None else min(left, 120.0))
     print(f"explanation: {e.text}")
+
+
+def _cmd_animate(args) -> int:
+    from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
+    from flexjoint.solvers.solve import solve
+
+    sc = _scenario(args)
+    gif, html = _out_path(args.gif, "--gif"), _out_path(args.html, "--html")
+    if gif is None and html is None:
+        raise UsageError("--gif PATH or --html PATH is needed: where to write the animation")
+    from flexjoint.files import animation
+    try:
+        animation.check_options(args.exaggeration, args.frames, args.speed)
+    except ValueError as exc:
+        raise UsageError(f"--{exc}") from None
+    try:
+        if gif is not None:
+            import PIL  # noqa: F401 - only to give a clear message before computing
+        if html is not None:
+            import plotly  # noqa: F401
+    except ImportError as exc:
+        raise UsageError(f"animate needs the app extra ({exc.name}): pip install -e '.[app]'") from None
+    if args.check:
+        return _check_only(args, sc)
+    budget, t0 = _announce(args, sc)
+    cases = ({name: with_weighting(sc, name) for name in WEIGHTINGS} if args.both
+             else {weighting_of(sc): sc})
+    solved = {}
+    for label, case in cases.items():
+        left = budget - (time.perf_counter() - t0)
+        s = solve(case, time_budget=max(left, 0.001))
+        print(f"{label}: {s.status} — {_one_line(s.message)}")
+        if not s.success:
+            _err(f"{label}: {s.message}")
+            return EXIT_FAILED
+        solved[label] = s
+    if gif is not None:
+        data = animation.arm_gif(solved, exaggeration=args.exaggeration, frames=args.frames, speed=args.speed)
+        print(_write_csv(gif, data, "--gif"))
+    if html is not None:
+        fig = animation.arm_figure(solved, exaggeration=args.exaggeration, frames=args.frames)
+        print(_write_csv(html, fig.to_html(include_plotlyjs=True, full_html=True).encode(), "--html"))
+    return EXIT_OK
 
 
 def _cmd_max_payload(args) -> int:
@@ -549,4 +615,5 @@ def _cmd_map(args) -> int:
 
 
 _COMMAND_FUNCTIONS = {"presets": _cmd_presets, "solve": _cmd_solve, "max-payload": _cmd_max_payload,
-                      "stiffness": _cmd_stiffness, "sweep": _cmd_sweep, "map": _cmd_map}
+                      "stiffness": _cmd_stiffness, "sweep": _cmd_sweep, "map": _cmd_map,
+                      "animate": _cmd_animate}

@@ -1,0 +1,162 @@
+"""The moving arm (flexjoint.files.animation): geometry of the frames, the Plotly animation, the GIF."""
+import io
+import math
+import re
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from flexjoint.files import animation as A
+from flexjoint.model.kinematics import joint_positions
+from flexjoint.model.layout import layout
+
+
+@pytest.fixture(scope="module")
+def two(solved):
+    return {"least effort": solved("case41a_least_effort", modified_law=False),
+            "least vibration": solved("case41b_least_vibration", modified_law=False)}
+
+
+@pytest.fixture(scope="module")
+def rigid_table1(solved_rigid):
+    return solved_rigid("table1_base")
+
+
+@pytest.fixture(scope="module")
+def solved_three_link(solved):
+    sol = solved("three_link_flexible")
+    assert sol.t.size
+    return sol
+
+
+def _angles(points):
+    """Absolute link directions of drawn points (m, n + 1, 2) → relative joint angles (n, m)."""
+    d = np.diff(points, axis=1)
+    phi = np.unwrap(np.arctan2(d[..., 1], d[..., 0]), axis=0)
+    return np.diff(np.concatenate([np.zeros((phi.shape[0], 1)), phi], axis=1), axis=1).T
+
+
+def test_true_frames_follow_the_solution(two):
+    sol = two["least effort"]
+    f = A.arm_frames(sol, frames=41)
+    assert f.points.shape == (41, 3, 2) and f.deflection.shape == (41, 2)
+    assert np.allclose(f.points[:, 0], 0.0)
+    tip_x = np.interp(f.t, sol.t, sol.tip[0])
+    assert np.allclose(f.points[:, -1, 0], tip_x, atol=2e-3)   # interpolated between samples
+    assert np.allclose(np.linalg.norm(np.diff(f.points, axis=1), axis=2), sol.scenario.L)  # true lengths
+    assert f.t[0] == sol.t[0] and f.t[-1] == sol.t[-1] and np.allclose(np.diff(f.t), np.diff(f.t)[0])
+
+
+def test_exaggeration_scales_the_deflection_only(two):
+    sol = two["least vibration"]
+    lay = layout(2)
+    e = 40.0
+    f1, fe = A.arm_frames(sol, 31, 1.0), A.arm_frames(sol, 31, e)
+    motor = np.array([np.interp(f1.t, sol.t, sol.x[r]) for r in lay.motor_angle])
+    defl = np.array([np.interp(f1.t, sol.t, sol.x[r]) for r in lay.deflection])
+    assert np.allclose(_angles(fe.points), motor + e * defl, atol=1e-9)
+    assert np.allclose(_angles(f1.points), motor + defl, atol=1e-9)
+    assert np.allclose(fe.deflection, f1.deflection)           # the colours stay the true deflection
+    assert np.max(np.abs(fe.points - f1.points)) > 10 * np.max(np.abs(defl))  # visibly moved
+
+
+def test_rigid_arm_has_no_deflection(rigid_table1):
+    f = A.arm_frames(rigid_table1, 11, 50.0)
+    assert np.all(f.deflection == 0.0)
+    expect = joint_positions(np.array([np.interp(f.t, rigid_table1.t, a) for a in rigid_table1.link_angles]),
+                             rigid_table1.scenario.L)[-1].T
+    assert np.allclose(f.points[:, -1], expect)
+
+
+@pytest.mark.parametrize("bad, words", [
+    (dict(exaggeration=0.5), ["exaggeration", "1", "100"]),
+    (dict(exaggeration=float("nan")), ["exaggeration"]),
+    (dict(frames=1), ["frames", "2", "400"]),
+    (dict(frames=2.5), ["frames", "whole number"]),
+    (dict(speed=3), ["speed", "0.25", "2"]),
+    (dict(speed="fast"), ["speed", "number"]),
+])
+def test_bad_options_name_the_option_and_range(bad, words):
+    with pytest.raises(ValueError) as err:
+        A.check_options(**bad)
+    assert all(w in str(err.value) for w in words)
+
+
+def test_no_motion_to_draw_is_a_message(two):
+    empty = two["least effort"].__class__.__new__(two["least effort"].__class__)
+    object.__setattr__(empty, "t", np.array([]))
+    with pytest.raises(ValueError, match="no motion"):
+        A.arm_frames(empty)
+
+
+def test_figure_has_frames_controls_and_equal_scale(two):
+    fig = A.arm_figure(dict(two), exaggeration=20, frames=25, font_size=18)
+    assert len(fig.frames) == 25
+    assert fig.layout.yaxis.scaleanchor == "x" and fig.layout.yaxis.scaleratio == 1
+    assert tuple(fig.layout.xaxis.range) == tuple(fig.layout.yaxis.range)
+    buttons = fig.layout.updatemenus[0].buttons
+    labels = [b.label for b in buttons]
+    assert labels[:4] == ["▶ 0.25×", "▶ 0.5×", "▶ 1×", "▶ 2×"] and "pause" in labels[-1]
+    dt = two["least effort"].scenario.tf / 24
+    durations = [b.args[1]["frame"]["duration"] for b in buttons[:4]]
+    assert durations == [round(1000 * dt / s) for s in A.SPEEDS]
+    loop = buttons[4]
+    assert len(loop.args[0]) == 25 * A.LOOPS
+    assert len(fig.layout.sliders[0].steps) == 25
+    assert fig.layout.font.size == 18
+    # one colour scale for both cases: cmax is the largest true deflection in degrees
+    peak = max(math.degrees(np.max(np.abs(s.x[4:8:2]))) for s in two.values())
+    motors = [tr for tr in fig.frames[0].data if tr.marker is not None and tr.marker.cmax is not None]
+    assert motors and all(m.marker.cmax == pytest.approx(peak, rel=1e-12) for m in motors)
+    opacities = sorted({tr.opacity for tr in fig.frames[3].data})
+    assert opacities == [0.35, 1.0]                      # the second case is a ghost
+
+
+def test_nlink_figure_draws_every_joint(solved_three_link):
+    fig = A.arm_figure(solved_three_link, frames=5)
+    links = [tr for tr in fig.frames[2].data if tr.mode == "lines"]
+    assert len(links[0].x) == 4                          # base, two joints, tip
+
+
+def test_gif_loops_with_real_time_frames(two):
+    data = A.arm_gif(dict(two), exaggeration=30, frames=51, speed=1.0, size=240)
+    im = Image.open(io.BytesIO(data))
+    assert im.format == "GIF" and im.size == (240, 240) and im.info["loop"] == 0
+    assert im.n_frames == 51 and im.info["duration"] == 20
+    slow = Image.open(io.BytesIO(A.arm_gif(two["least effort"], frames=21, speed=0.25, size=160)))
+    assert slow.n_frames == 21 and slow.info["duration"] == 200          # 0.05 s / 0.25
+    fast = Image.open(io.BytesIO(A.arm_gif(two["least effort"], frames=200, speed=2.0, size=160)))
+    assert fast.n_frames == 26 and fast.info["duration"] >= 20          # capped to ≥ 20 ms frames
+    first = np.asarray(im.convert("RGB"))
+    im.seek(40)
+    assert np.any(first != np.asarray(im.convert("RGB")))              # the arm moves
+
+
+def test_cli_animate_writes_gif_and_html(tmp_path, capsys):
+    from flexjoint import cli
+
+    gif, html = tmp_path / "arm.gif", tmp_path / "arm.html"
+    code = cli.main(["animate", "--preset", "case41b_least_vibration", "--both", "--exaggeration", "30",
+                     "--frames", "21", "--gif", str(gif), "--html", str(html)])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert Image.open(gif).n_frames == 21
+    text = html.read_text()
+    assert "Plotly.newPlot" in text and "least vibration" in text
+    assert not re.search(r"<script[^>]*\bsrc=", text)        # self-contained: plotly.js is inside
+    assert f"gif: {gif}" in out and f"html: {html}" in out
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["animate"], ["--gif", "--html"]),
+    (["animate", "--gif", "/tmp/x.gif", "--exaggeration", "500"], ["--exaggeration", "1", "100"]),
+    (["animate", "--gif", "/tmp/x.gif", "--speed", "0.1"], ["--speed", "0.25", "2"]),
+    (["animate", "--gif", "/nonexistent-flexjoint-folder/x.gif"], ["--gif", "does not exist"]),
+])
+def test_cli_animate_bad_input_is_one_line(argv, words, capsys):
+    from flexjoint import cli
+
+    code = cli.main(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1 and all(w in err for w in words), err
