@@ -309,7 +309,7 @@ def _cmd_solve(args) -> int:
         raise UsageError(str(exc)) from None
     if _budget_line(s.status, t0):
         print(_budget_line(s.status, t0))
-    print(f"law: {'modified (eq. 24), ramps ' + format(sc.ramp, 'g') + ' s' if modified else 'optimal (eqs. 22/35)'}")
+    print(f"law: {_law_line(sc, s) if modified else 'optimal (eqs. 22/35)'}")
     print(f"status: {s.status} (collocation code {s.code}) — {s.message}")
     if s.t.size:
         deg = 180.0 / math.pi
@@ -339,6 +339,15 @@ def _cmd_solve(args) -> int:
         _err(s.message)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _law_line(sc, s) -> str:
+    """The modified law of a solve: its ramps, re-solves and the torque jump left at t1, t2."""
+    how = "as printed" if sc.ramp_passes == 1 else f"until continuous, at most {sc.ramp_passes}"
+    line = f"modified (eq. 24), ramps {sc.ramp:g} s, re-solves {how}"
+    if s.ramp_passes_done:
+        line += f": {s.ramp_passes_done} made, largest torque jump at t1, t2 {s.ramp_jump:.3g} N·m"
+    return line
 
 
 def _explain(sc, s, budget, t0) -> None:

@@ -349,19 +349,34 @@ def test_least_vibration_weights_cut_peak_deflections_without_ramps(solved):
     assert b.vibration_rms <= 0.4 * a.vibration_rms
 
 
-def test_least_vibration_weights_with_the_eq24_law(solved):
-    """Both presets as shipped (0.05 s ramps): the RMS of x5..x8 falls by ≥ 25 % (measured 31 %:
-    0.0905 → 0.0621). The *peaks* are not all reduced with the ramps (measured |x5| +9 %, |x6| +20 %,
-    |x7| −4 %, |x8| −0.4 %): the re-solve's optimal torque jumps at t1 (u1: 81.4 → 61.8 N·m in (b)),
-    so this test asserts only the RMS."""
-    a, b = solved(CASE_A), solved(CASE_B)
+def test_least_vibration_weights_with_the_eq24_law_as_printed(solved):
+    """Both presets with the paper's single re-solve of eq. 24 (``ramp_passes=1``): the RMS of x5..x8
+    falls by ≥ 25 % (measured 31 %: 0.0905 → 0.0621). The *peaks* are not all reduced (measured
+    |x5| 0.385° → 0.419°, +9 %; |x6| +20 %; |x7| −4 %; |x8| −0.4 %): the re-solve's optimal torque
+    jumps at t1 (u1: 81.4 → 61.8 N·m in (b); largest jumps 11.1 and 24.5 N·m), so this test asserts
+    only the RMS — and that the jumps are there."""
+    a, b = solved(CASE_A, ramp_passes=1), solved(CASE_B, ramp_passes=1)
     assert a.success and b.success and a.law.ramp == b.law.ramp == RAMP
+    assert a.ramp_passes_done == b.ramp_passes_done == 1
+    assert b.vibration_rms <= 0.75 * a.vibration_rms
+    assert min(a.ramp_jump, b.ramp_jump) > 5.0
+
+
+def test_shipped_case41_presets_meet_the_papers_fig5_claim(solved, preset):
+    """The shipped presets, as they are (eq. 24 re-solved until the torque is continuous, the
+    default): every peak deflection of (b) least vibration is below that of (a) least effort — the
+    paper's Fig. 5 claim, which the single re-solve as printed breaks for |x5| (see above).
+    Measured: |x5| 0.4029° → 0.3668°, |x7| 0.2558° → 0.2272°; the jumps end at 0.060 and 0.063 N·m
+    after 4 and 9 re-solves (limit 1e-3 τs = 0.104 N·m)."""
+    a, b = solved(CASE_A), solved(CASE_B)
+    assert a.success and b.success
+    for s in (a, b):
+        assert s.scenario.ramp_passes == 20 and 1 < s.ramp_passes_done < 20
+        assert s.ramp_jump <= 1e-3 * min(s.scenario.tau_s)
+    assert all(pb < pa for pa, pb in zip(a.peak_deflection, b.peak_deflection))
     assert b.vibration_rms <= 0.75 * a.vibration_rms
 
 
-# ----------------------------------------------------------------------------------------------
-# eq. 24, the modified law
-# ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("name,cut", [(CASE_A, 0.4), (CASE_B, 0.2)])
 def test_eq24_torque_starts_and_ends_at_equilibrium(solved, name, cut):
     """g = 0: the torque is 0 at t0 and tf (≤ 1e-12 N·m) where the unmodified law jumps (> 10 N·m);
@@ -369,7 +384,7 @@ def test_eq24_torque_starts_and_ends_at_equilibrium(solved, name, cut):
     on [0, t1] falls by ≥ ``cut`` (measured (a) 0.402 → 0.182 rad/s, −55 %; (b) 0.300 → 0.219, −27 %).
     Case (a) also cuts each joint by ≥ 40 % (x6 −55 %, x8 −60 %); in case (b) joint 2's peak rate
     on [0, t1] rises slightly (0.0527 → 0.0576 rad/s), so only the larger one is asserted there."""
-    s = solved(name)
+    s = solved(name, ramp_passes=1)
     first = s.first_pass
     assert s.success and first is not None and first.success
     assert np.max(np.abs(s.u[:, 0])) <= 1e-12 and np.max(np.abs(s.u[:, -1])) <= 1e-12

@@ -160,6 +160,7 @@ FIELD_SPECS: dict[str, FieldSpec] = {
     "weights.Wv": FieldSpec("end-velocity error weight Wv", "", 0, 1e8),
     "motion.tf": FieldSpec("final time", "s", 0, 100, lo_open=True),
     "motion.ramp": FieldSpec("ramp length", "s", 0, 50, hi_open=True),
+    "motion.ramp_passes": FieldSpec("most re-solves of eq. 24 (1 = as printed)", "", 1, 100, integer=True),
     "solver.tol": FieldSpec("collocation tolerance", "", 1e-8, 1e-1),
     "solver.bc_tol": FieldSpec("boundary-condition tolerance", "", 1e-12, 1e-2),
     "solver.max_nodes": FieldSpec("maximum number of mesh nodes", "", 10, 1_000_000,
@@ -188,7 +189,7 @@ FIELD_KEYS: dict[str, str] = {
     "bounds": "bounds.kind", "tau_s": "bounds.tau_s", "omega_s": "bounds.omega_s",
     "W1": "weights.W1", "W2": "weights.W2", "R": "weights.R",
     "Wp": "weights.Wp", "Wv": "weights.Wv",
-    "tf": "motion.tf", "ramp": "motion.ramp",
+    "tf": "motion.tf", "ramp": "motion.ramp", "ramp_passes": "motion.ramp_passes",
     "start": "motion.start", "end": "motion.end",
     "tol": "solver.tol", "bc_tol": "solver.bc_tol",
     "max_nodes": "solver.max_nodes", "nodes": "solver.nodes",
@@ -503,6 +504,9 @@ class Scenario:
     ramp : float
         Ramp length t1 = tf − t2 of the modified control law (eq. 24), s; 0 = off;
         must be < tf/2.
+    ramp_passes : int
+        Most re-solves of eq. 24.  The default re-solves until the torque is continuous at t1 and
+        t2 (the fixed point; case 4-1 needs 4 and 9); 1 is the paper's single re-solve, as printed.
     tol, bc_tol : float
         ``solve_bvp`` collocation tolerance (paper ε = 1e-3) and boundary tolerance.
     max_nodes, nodes : int
@@ -541,6 +545,7 @@ class Scenario:
     start: Endpoint = _DEFAULT_START
     end: Endpoint = _DEFAULT_END
     ramp: float = 0.0
+    ramp_passes: int = 20
     tol: float = 1e-3
     bc_tol: float = 1e-6
     max_nodes: int = 20000

@@ -181,6 +181,7 @@ class Solution:
     law: ControlLaw | None = None
     first_pass: "Solution | None" = field(default=None, repr=False)
     ramp_jump: float = float("nan")  # eq. 24: largest torque jump at t1, t2 (N·m); NaN without ramps
+    ramp_passes_done: int = 0        # eq. 24: re-solves made (0 without ramps)
     joints: np.ndarray | None = field(default=None, repr=False)  # (n, 2, m) ends of the links; [-1] is the tip
 
     @property
@@ -671,7 +672,7 @@ def _law_values(sol: Solution, t1, t2):
 
 def solve(scenario, *, guess: Solution | None = None,
           modified_law: bool | None = None, ramp: float | None = None, time_budget: float | None = None,
-          samples: int = 401, tol=None, max_nodes=None, ramp_passes: int = 1,
+          samples: int = 401, tol=None, max_nodes=None, ramp_passes: int | None = None,
           ramp_tol: float | None = None) -> Solution:
     """Solve the flexible-joint optimal-control problem of ``scenario``.
 
@@ -682,11 +683,13 @@ def solve(scenario, *, guess: Solution | None = None,
     guess : a previous :class:`Solution` to warm-start from (its mesh and all 16 unknowns).
     modified_law : use the modified control law of eq. 24 (default: on when ``scenario.ramp > 0``).
     ramp : ramp length in s for eq. 24 (default ``scenario.ramp``, 0.05 s in the paper).
-    ramp_passes : re-solves with the ramps. The paper does one: read ``U11 = U(t1)``, ``U12 = U(t2)``
-        from the unmodified solution, re-solve. The re-solved optimal law no longer meets those
-        values, so the torque still jumps at ``t1``, ``t2`` (``Solution.ramp_jump``). With
-        ``ramp_passes > 1`` the ramp end values are re-read from each re-solve (a fixed-point
-        iteration) until the jump is below ``ramp_tol`` N·m (default 1e-3 of the stall torque).
+    ramp_passes : most re-solves with the ramps (default ``scenario.ramp_passes``, 20). The paper does
+        one ("as printed", ``ramp_passes=1``): read ``U11 = U(t1)``, ``U12 = U(t2)`` from the
+        unmodified solution, re-solve. The re-solved optimal law no longer meets those values, so
+        the torque still jumps at ``t1``, ``t2`` (``Solution.ramp_jump``). With ``ramp_passes > 1``
+        the ramp end values are re-read from each re-solve (a fixed-point iteration) until the jump
+        is below ``ramp_tol`` N·m (default 1e-3 of the stall torque); ``Solution.ramp_passes_done``
+        says how many re-solves were made.
     time_budget : seconds for the whole solve, its eq. 24 passes included; then it stops with status
         BUDGET (code 5).
     samples : points of the uniform output grid.
@@ -699,6 +702,7 @@ def solve(scenario, *, guess: Solution | None = None,
     """
     check_mesh_memory(scenario, max_nodes)
     ramp = float(scenario.ramp if ramp is None else ramp)
+    ramp_passes = int(scenario.ramp_passes if ramp_passes is None else ramp_passes)
     if modified_law is None:
         modified_law = ramp > 0
     if modified_law and not (0 < ramp < scenario.tf / 2):
@@ -716,11 +720,12 @@ def solve(scenario, *, guess: Solution | None = None,
     u11, u12 = _law_values(first, t1, t2)
     limit = float(1e-3 * min(scenario.tau_s)) if ramp_tol is None else float(ramp_tol)
     current = first
-    for _ in range(int(ramp_passes)):
+    for done in range(1, ramp_passes + 1):
         law = ControlLaw(ramp=ramp, u0=u0, uf=uf, u11=u11, u12=u12)
         if time_budget is not None:
             kw["time_budget"] = max(time_budget - (time.perf_counter() - t_start), 1e-3)
         nxt = _run("flexible", scenario, guess=current, law=law, **kw)
+        nxt.ramp_passes_done = done
         if not nxt.success:
             current = nxt
             break
