@@ -366,8 +366,8 @@ def test_shipped_case41_presets_meet_the_papers_fig5_claim(solved, preset):
     """The shipped presets, as they are (eq. 24 re-solved until the torque is continuous, the
     default): every peak deflection of (b) least vibration is below that of (a) least effort — the
     paper's Fig. 5 claim, which the single re-solve as printed breaks for |x5| (see above).
-    Measured: |x5| 0.4029° → 0.3668°, |x7| 0.2558° → 0.2272°; the jumps end at 0.060 and 0.063 N·m
-    after 4 and 9 re-solves (limit 1e-3 τs = 0.104 N·m)."""
+    Measured: |x5| 0.4026° → 0.3668°, |x7| 0.2557° → 0.2271°; the jumps end at 0.031 and 0.023 N·m
+    after 3 and 4 re-solves with Anderson mixing (plain re-solving: 4 and 9; limit 1e-3 τs = 0.104 N·m)."""
     a, b = solved(CASE_A), solved(CASE_B)
     assert a.success and b.success
     for s in (a, b):
