@@ -35,7 +35,8 @@ sc = state.scenario()
 bounds = (f"constant bounds ±{sc.tau_s[0]:g} N·m" if sc.bounds == "constant"
           else "speed–torque bounds (eq. 36)")
 st.markdown(
-    f"**This search:** {text.md(sc.title)} — stiffness {sc.k[0]:g}, {sc.k[1]:g} N·m/rad; "
+    f"**This search:** {text.md(sc.title)} — {sc.n} joint{'s' if sc.n > 1 else ''}, stiffness "
+    f"{', '.join(f'{k:g}' for k in sc.k)} N·m/rad; "
     f"{bounds}; "
     f"tf = {sc.tf:g} s; weights: {weighting_of(sc)}. Paper's algorithm: start "
     f"{sc.search_start:g} kg, step {sc.search_step:g} kg, accuracy e = {sc.search_accuracy:g} kg, "
@@ -112,11 +113,12 @@ if job is not None:
     m1, m2, m3, m4 = st.columns(4)
     m1.metric("maximum payload found", f"{found:.2f} kg" if result.success else "none",
               help=f"method: {result.method}; {result.wall_time:.1f} s")
+    paper_arm = result.success and job_sc.n == 2  # the paper's numbers are of two joints
     m2.metric("paper, least effort", f"{PAPER['least effort']} kg",
-              delta=f"{found - PAPER['least effort']:+.2f} kg" if result.success else None,
+              delta=f"{found - PAPER['least effort']:+.2f} kg" if paper_arm else None,
               delta_color="off")
     m3.metric("paper, least vibration", f"{PAPER['least vibration']} kg",
-              delta=f"{found - PAPER['least vibration']:+.2f} kg" if result.success else None,
+              delta=f"{found - PAPER['least vibration']:+.2f} kg" if paper_arm else None,
               delta_color="off")
     m4.metric("search time", f"{result.wall_time:.1f} s",
               help=f"{len(result.history)} steps")
@@ -125,7 +127,11 @@ if job is not None:
                if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numbers:
         st.caption("Details: " + text.md(", ".join(f"{k} = {v:.6g}" for k, v in numbers.items())))
-    if job_sc.k != (5000.0, 5000.0) or job_sc.bounds != "constant":
+    if job_sc.n != 2:
+        st.caption(f"Your arm has {job_sc.n} joint{'s' if job_sc.n > 1 else ''}; the paper's case 4-2 "
+                   "is of two joints (k = 5000 N·m/rad, constant bounds), so its numbers are not "
+                   "directly comparable.")
+    elif job_sc.k != (5000.0, 5000.0) or job_sc.bounds != "constant":
         st.caption("Your scenario is not the paper's case 4-2 (k = 5000 N·m/rad, constant "
                    "bounds), so its numbers are not directly comparable.")
     st.info(
@@ -179,9 +185,11 @@ if job is not None:
         cases = {f"{result.method} search, {result.solution.payload:.2f} kg": result.solution}
         token = f"search|{job.key}"
     if cases:
+        n = charts.joints_of(cases)
+
         def build():
             out = {}
-            for j in (1, 2):
+            for j in range(1, n + 1):
                 out[f"deflection_{j}"] = charts.time_series(cases, "deflection", j, figure="")
                 out[f"torque_{j}"] = charts.torque(cases, j, figure="")
                 out[f"motor_speed_{j}"] = charts.time_series(cases, "motor_speed", j, figure="")
@@ -190,7 +198,7 @@ if job is not None:
         specs = figures.chart_specs(token, build)
         for name, title in (("torque", "Torques and bounds"), ("deflection", "Joint deflections"),
                             ("motor_speed", "Motor speeds")):
-            figures.chart_pair(specs, name, "max_payload_", title)
+            figures.chart_pair(specs, name, "max_payload_", title, joints=n)
         cols = st.columns(len(cases))
         for i, (label, sol) in enumerate(cases.items()):
             with cols[i]:

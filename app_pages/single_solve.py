@@ -7,14 +7,16 @@ import streamlit as st
 
 from flexjoint.app import editors, figures, job_widgets, router, state
 from flexjoint.files import charts, export
+from flexjoint.model.layout import layout
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers import direct
 
 router.require_router()
 
 st.title("Single solve")
+n_states = 4 * state.scenario().n
 st.markdown(
-    "One optimal point-to-point motion: Pontryagin's conditions (8 states, 8 costates, "
+    f"One optimal point-to-point motion: Pontryagin's conditions ({n_states} states, {n_states} costates, "
     "eqs. 29–36) solved as a boundary value problem by collocation. Change the values, then "
     "press **Solve** — nothing is computed while you type. Identical scenarios are solved "
     "once and shared by everyone using the app.")
@@ -25,7 +27,8 @@ overlay = st.checkbox(
     "Overlay least effort and least vibration (solves the same scenario with both weightings)",
     key="fj.overlay",
     help="least effort: W1 = W2 = 0; least vibration: W1 = diag(1), W2 = diag(1, 1, 100, 100) "
-         "(case 4-1 of the paper). Takes effect on the next Solve.")
+         "(case 4-1 of the paper; for n joints W2 = 1 on the motor speeds and 100 on the deflection "
+         "rates). Takes effect on the next Solve.")
 submitted, sc = editors.quick_editor("Solve")
 
 def cases_for(sc, overlay):
@@ -70,41 +73,54 @@ def deg(x):
     return math.degrees(x)
 
 
+def deflection_names(n):
+    """The paper's names of the joint deflections of an arm of n joints (x5, x7 for two)."""
+    return [f"x{r + 1}" for r in layout(n).deflection]
+
+
 def metrics_table(solutions):
     rows = {}
     for label, sol in solutions.items():
-        d5, d7 = sol.peak_deflection if sol.t.size else (math.nan, math.nan)
-        rows[label] = {
+        n = sol.scenario.n
+        peaks = sol.peak_deflection if sol.t.size else (math.nan,) * n
+        effort = " + ".join(f"r{i} u{i}²" for i in range(1, n + 1))
+        row = {
             "converged": "yes" if sol.success else f"no ({sol.status})",
             "cost: total": sol.cost["total"],
-            "cost: effort ½∫(r1 u1² + r2 u2²) dt": sol.cost["effort"],
+            f"cost: effort ½∫({effort}) dt": sol.cost["effort"],
             "cost: states ½∫Σ wi xi² dt": sol.cost["state"],
-            "peak deflection |x5| (deg)": deg(d5),
-            "peak deflection |x7| (deg)": deg(d7),
-            "RMS vibration (x5 … x8)": sol.vibration_rms if sol.t.size else math.nan,
-            "peak torque |u1|, |u2| (N·m)": ", ".join(f"{v:.1f}" for v in sol.peak_torque)
-            if sol.t.size else "",
+        }
+        for name, peak in zip(deflection_names(n), peaks):
+            row[f"peak deflection |{name}| (deg)"] = deg(peak)
+        row.update({
+            f"RMS vibration (x{2 * n + 1} … x{4 * n})": sol.vibration_rms if sol.t.size else math.nan,
+            f"peak torque {', '.join(f'|u{i}|' for i in range(1, n + 1))} (N·m)":
+                ", ".join(f"{v:.1f}" for v in sol.peak_torque) if sol.t.size else "",
             "boundary-condition residual": sol.bc_residual,
             "collocation residual (max RMS)": sol.collocation_residual,
             "mesh nodes": sol.nodes,
             "solve time (s, when first computed)": sol.wall_time,
-        }
+        })
+        rows[label] = row
     frame = pd.DataFrame(rows)
     return frame.map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
 
 
 first_label, first = next(iter(solutions.items()))
-cols = st.columns(6)
+n = first.scenario.n
+# the paper's arm: one row of six; more joints: the peak deflections in a row of their own
+cols = st.columns(4 + n) if n <= 2 else st.columns(4) + st.columns(n)
+deflection_cols, rest = (cols[1:1 + n], cols[1 + n:]) if n <= 2 else (cols[4:], cols[1:4])
 cols[0].metric("converged", "yes" if first.success else "no", help=first.message)
 if first.t.size:
-    d5, d7 = first.peak_deflection
-    cols[1].metric("peak deflection |x5|", f"{deg(d5):.3f}°", help="joint 1")
-    cols[2].metric("peak deflection |x7|", f"{deg(d7):.3f}°", help="joint 2")
-    cols[3].metric("RMS vibration", f"{first.vibration_rms:.3g}",
-                   help="RMS over time of x5 … x8 together (rad and rad/s, as in the cost)")
-    cols[4].metric("cost (total)", f"{first.cost['total']:.4g}",
+    for i, (column, name, peak) in enumerate(zip(deflection_cols, deflection_names(n),
+                                                 first.peak_deflection)):
+        column.metric(f"peak deflection |{name}|", f"{deg(peak):.3f}°", help=f"joint {i + 1}")
+    rest[0].metric("RMS vibration", f"{first.vibration_rms:.3g}",
+                   help=f"RMS over time of x{2 * n + 1} … x{4 * n} together (rad and rad/s, as in the cost)")
+    rest[1].metric("cost (total)", f"{first.cost['total']:.4g}",
                    help=f"effort {first.cost['effort']:.4g} + states {first.cost['state']:.4g}")
-cols[5].metric("solve time", f"{first.wall_time:.2f} s", help=f"{first.nodes} mesh nodes")
+rest[2].metric("solve time", f"{first.wall_time:.2f} s", help=f"{first.nodes} mesh nodes")
 st.caption(f"Metrics above: **{first_label}**. All cases:")
 st.table(metrics_table(solutions))
 
@@ -156,12 +172,16 @@ if with_first_pass:
 token = result["token"] + ("|first" if with_first_pass else "")
 
 
+n = charts.joints_of(shown)
+joints = range(1, n + 1)
+
+
 def build():
     out = {}
     for q in ("deflection", "deflection_rate", "motor_speed", "link_angle"):
-        for j in (1, 2):
+        for j in joints:
             out[f"{q}_{j}"] = charts.time_series(plot_cases, q, j)
-    for j in (1, 2):
+    for j in joints:
         out[f"torque_{j}"] = charts.torque(plot_cases, j)
     out["workspace"] = charts.workspace(shown)
     out["arm"] = charts.arm_scrubber(shown)
@@ -173,16 +193,25 @@ specs = figures.chart_specs(token, build)
 
 
 def pair(name, title, caption=""):
-    figures.chart_pair(specs, name, "", title, caption)
+    figures.chart_pair(specs, name, "", title, caption, joints=n)
 
 
-pair("deflection", "Joint deflections x5, x7 (Fig. 5)",
+def names(rows):
+    """The paper's names of state rows (x5, x7 for the deflections of two joints)."""
+    return ", ".join(f"x{r + 1}" for r in rows)
+
+
+lay = layout(n)
+# the paper's figure numbers belong to its two-joint arm
+fig = (lambda number: f" (Fig. {number})") if n == 2 else (lambda number: f" (as Fig. {number} for two joints)")
+pair("deflection", f"Joint deflections {names(lay.deflection)}{fig(5)}",
      "The spring twist between motor and link: what least-vibration weights reduce.")
-pair("deflection_rate", "Deflection rates x6, x8 (Fig. 6)")
-pair("motor_speed", "Motor speeds x2, x4 (Fig. 7)",
+pair("deflection_rate", f"Deflection rates {names(lay.deflection_rate)}{fig(6)}")
+pair("motor_speed", f"Motor speeds {names(lay.motor_speed)}{fig(7)}",
      "With speed-dependent bounds the torque limit falls as the motor speeds up (eq. 36).")
-pair("torque", "Motor torques with their bounds (Fig. 8)")
-pair("link_angle", "Link angles θ1 = x1 + x5, θ3 = x3 + x7")
+pair("torque", f"Motor torques with their bounds{fig(8)}")
+pair("link_angle", "Link angles " + ", ".join(
+    f"θ{2 * i + 1} = x{a + 1} + x{d + 1}" for i, (a, d) in enumerate(zip(lay.motor_angle, lay.deflection))))
 
 st.subheader("The arm and its tip path")
 left, right = st.columns(2)
@@ -191,9 +220,9 @@ with left:
 with right:
     figures.show_chart(specs["workspace"], "tip_path", "fig.workspace")
 
-st.subheader("Costates x9 … x16")
+st.subheader(f"Costates x{4 * n + 1} … x{8 * n}")
 st.caption(f"Of **{next(iter(shown))}**. The costate of a state is the sensitivity of the "
-           "optimal cost to it; the torques follow from x10, x12, x14, x16 (eq. 34).")
+           f"optimal cost to it; the torques follow from {names(4 * n + r for r in sorted(lay.motor_speed + lay.deflection_rate))} (eq. 34).")
 figures.show_chart(specs["costates"], "costates", "fig.costates")
 
 st.subheader("Downloads")
@@ -205,5 +234,9 @@ for i, (label, sol) in enumerate(shown.items()):
 with cols[-1]:
     figures.download("Scenario (TOML)", lambda: export.scenario_toml(result["scenario"]),
                 f"{result['scenario'].name}.toml", "application/toml", key="toml.solved")
-st.caption("CSV columns: t (s); x1 … x8 and their costates; u1, u2 with their bounds (N·m); "
-           "link angles theta1, theta3; tip and elbow positions (m). Angles in radians.")
+st.caption(f"CSV columns: t (s); x1 … x{4 * n} and their costates; "
+           f"{', '.join(f'u{i}' for i in joints)} with their bounds (N·m); "
+           f"link angles {', '.join(lay.link_angle_names)}; "
+           + ("tip and elbow positions (m)" if n == 2 else
+              "tip position (m)" if n == 1 else "tip and joint positions (m)")
+           + ". Angles in radians.")

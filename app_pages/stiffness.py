@@ -7,15 +7,17 @@ import streamlit as st
 
 from flexjoint.app import editors, figures, job_widgets, router, state, text
 from flexjoint.files import charts, export
+from flexjoint.model.layout import layout
 from flexjoint.model.scenario import weighting_of
 from flexjoint.status import Status
 
 router.require_router()
 
 st.title("Stiffness study")
+alike = "both joints alike" if state.scenario().n == 2 else "every joint alike"
 st.markdown(
-    "How much does joint flexibility cost? For several joint stiffnesses k (both joints "
-    "alike, log-spaced) the study finds the **maximum payload** (robust search, the "
+    f"How much does joint flexibility cost? For several joint stiffnesses k ({alike}, "
+    "log-spaced) the study finds the **maximum payload** (robust search, the "
     "feasibility limit) and, at a fixed payload, the **peak deflections** and the **RMS "
     "vibration** of the optimal motion. The **rigid arm** (k → ∞, motor inertia added to the "
     "links) is the reference: as k grows the flexible arm should approach it. The paper "
@@ -39,17 +41,20 @@ job, job_sc = job_widgets.session_job("study")
 
 def point_rows(points):
     rows = []
+    deflections = [f"x{r + 1}" for r in layout(job_sc.n).deflection]  # x5, x7 for two joints
     for p in sorted(points, key=lambda p: p.stiffness):
         rigid = not math.isfinite(p.stiffness)
-        rows.append({
-            "stiffness (N·m/rad)": "rigid arm" if rigid else f"{p.stiffness:,.0f}",
-            "max payload (kg)": p.max_payload,
-            "peak |x5| (deg)": math.degrees(p.peak_deflection[0]) if not rigid else None,
-            "peak |x7| (deg)": math.degrees(p.peak_deflection[1]) if not rigid else None,
+        row = {"stiffness (N·m/rad)": "rigid arm" if rigid else f"{p.stiffness:,.0f}",
+               "max payload (kg)": p.max_payload}
+        for i, name in enumerate(deflections):
+            row[f"peak |{name}| (deg)"] = (math.degrees(p.peak_deflection[i])
+                                           if not rigid and i < len(p.peak_deflection) else None)
+        row.update({
             "RMS vibration": p.vibration_rms if not rigid else None,
             "time (s)": p.wall_time,
             "message": p.message,
         })
+        rows.append(row)
     # the rigid arm has no joint deflection: a dash, not "None"
     return pd.DataFrame(rows).style.format(na_rep="—", precision=4)
 

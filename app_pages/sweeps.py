@@ -34,7 +34,7 @@ keys = sweep_keys()
 
 def _spec_help(key):
     spec = FIELD_SPECS[key]
-    joint = " (both joints alike)" if spec.size else ""
+    joint = (" (both joints alike)" if sc.n == 2 else " (every joint alike)") if spec.size else ""
     return f"{spec.what}{joint}: {spec.range_text()}"
 
 
@@ -86,6 +86,10 @@ if mode.startswith("Sweep"):
             f"{k} = {', '.join(f'{v:.4g}' for v in a)}" for k, a in zip([key, key2], axes)))
         options = dict(mode="sweep", key=key, values=values, key2=key2, values2=values2, metric=metric,
                        log=log, check_direct=bool(direct and metric == "max-payload"))
+elif sc.n != 2:
+    st.info(f"The workspace map needs the end points as tip points, which are solved by inverse "
+            f"kinematics for two joints only; this arm has {sc.n} joint{'s' if sc.n > 1 else ''}. "
+            f"Sweep a key instead (e.g. motion.tf or arm.k), or pick a two-joint preset.")
 else:
     c1, c2 = st.columns(2)
     grid = c1.slider("grid points per side", 3, min(MAX_GRID, 41), 15, key=K + "grid")

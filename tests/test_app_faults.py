@@ -649,16 +649,16 @@ def test_a_hand_written_link_is_read_and_rewritten_in_the_apps_own_form():
     assert params["utm_source"] == "lecture"                # someone else's parameter is kept
 
 
-def test_an_arm_the_app_cannot_draw_is_refused_with_the_command_to_run_it():
-    """The three-joint preset is listed; picking it keeps the two-joint scenario, says why and how
-    to run it from the command line, and the picker shows the scenario kept."""
+def test_a_three_joint_preset_is_picked_like_any_other():
+    """The three-joint preset is listed; picking it makes it the session's scenario (no refusal),
+    the sidebar says how many joints, and the picker shows it."""
     at = open_page("single_solve")
     picker = at.sidebar.selectbox[0]
     assert "three_link_flexible" in picker.options or any("Three flexible joints" in o for o in picker.options)
-    before = at.session_state["fj.scenario"]
     picker.set_value("three_link_flexible").run()
     assert not at.exception
-    assert at.session_state["fj.scenario"] == before
-    text = " ".join(w.value for w in at.warning)
-    assert "3 joints" in text and "python -m flexjoint solve --preset three_link_flexible" in text
-    assert at.sidebar.selectbox[0].value == before.name
+    assert at.session_state["fj.scenario"].n == 3
+    assert "3 flexible joints" in texts(at.sidebar.markdown)
+    assert "stiffness k1, k2, k3" in texts(at.sidebar.markdown)
+    assert not at.warning
+    assert at.sidebar.selectbox[0].value == "three_link_flexible"

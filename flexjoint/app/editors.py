@@ -21,10 +21,11 @@ from flexjoint.app.text import md, show_error
 from flexjoint.files import export
 from flexjoint.files.presets import (MAX_PRESET_BYTES, PresetExistsError, save_preset,
                                      scenario_from_toml_bytes)
+from flexjoint.model.layout import MAX_JOINTS
 from flexjoint.model.scenario import (FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError,
                                       weighting_of, with_weighting)
 
-__all__ = ["field_inputs", "endpoint_inputs", "quick_editor", "weighting_buttons",
+__all__ = ["field_inputs", "endpoint_inputs", "resized", "TIP_TWO_JOINTS", "quick_editor", "weighting_buttons",
            "apply_upload", "upload_too_large", "scenario_panel", "PANEL_TOOLS"]
 
 #: Scenario attribute of each dotted key (``"arm.k"`` -> ``"k"``).
@@ -41,17 +42,23 @@ _STEPS = {
     "study.n": 1, "study.payload": 0.5,
 }
 
-_WEIGHT_LABELS = {
-    "weights.W1": ["w1 on x1", "w3 on x3", "w5 on x5", "w7 on x7"],
-    "weights.W2": ["w2 on x2", "w4 on x4", "w6 on x6", "w8 on x8"],
-    "weights.R": ["r1 on u1", "r2 on u2"],
-}
+def _weight_labels(key: str, n: int) -> list[str] | None:
+    """Labels of the weights of an ``n``-joint arm: W1 on the odd states x1, x3, …, W2 on the even
+    ones, R on the torques (for two joints: "w1 on x1" … "w7 on x7", "r1 on u1", "r2 on u2")."""
+    if key == "weights.W1":
+        return [f"w{i} on x{i}" for i in range(1, 4 * n, 2)]
+    if key == "weights.W2":
+        return [f"w{i} on x{i}" for i in range(2, 4 * n + 1, 2)]
+    if key == "weights.R":
+        return [f"r{i} on u{i}" for i in range(1, n + 1)]
+    return None
 
 
-def _element_labels(key: str) -> list[str]:
-    if key in _WEIGHT_LABELS:
-        return _WEIGHT_LABELS[key]
-    spec = FIELD_SPECS[key]
+def _element_labels(key: str, n: int = 2) -> list[str]:
+    weights = _weight_labels(key, n)
+    if weights is not None:
+        return weights
+    spec = FIELD_SPECS[key].sized(n)
     if not spec.size:
         return [""]
     inner = spec.labels.strip("()").split(", ")
@@ -76,60 +83,84 @@ def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str 
     limits are set on the widgets: the scenario's validation judges every value, so that a
     wrong one is refused with a message that names the field and its range.
     """
-    spec = FIELD_SPECS[key]
+    spec = FIELD_SPECS[key].sized(sc.n)
     value = getattr(sc, _ATTR_OF_KEY[key])
     unit = f" ({spec.unit})" if spec.unit else ""
     help_text = f"{spec.what}: allowed {spec.range_text()}. Preset key: {key}"
     base = f"{_K}w{state.version()}.{scope}.{key}"
     if not spec.size:
         return _number_widget(f"{spec.what}{unit}", value, key, spec, help_text, base)
-    labels = _element_labels(key)
+    labels = _element_labels(key, sc.n)
+    weights = _weight_labels(key, sc.n) is not None
     cols = st.columns(columns or spec.size)
     out = []
     for i, (label, v) in enumerate(zip(labels, value)):
         with cols[i % len(cols)]:
-            text = (f"{key.split('.')[1]}: {label}" if key in _WEIGHT_LABELS
+            text = (f"{key.split('.')[1]}: {label}" if weights
                     else f"{spec.what}, {label}{unit}")
             out.append(_number_widget(text, v, key, spec, f"{help_text}[{i}]", f"{base}[{i}]"))
     return out
 
 
+def _angle_names(n: int) -> list[str]:
+    """The paper's names of the joint angles of an ``n``-joint arm: θ1, θ3, θ5, … (link angles)."""
+    return [f"θ{2 * i + 1}" for i in range(n)]
+
+
+#: Why the tip inputs are off for an arm of other than two joints (the scenario refuses a tip point).
+TIP_TWO_JOINTS = ("A tip point is solved by inverse kinematics for two joints only: for this arm give "
+                  "the joint angles.")
+
+
 def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str, Any]:
-    """Start or end pose: given as joint angles (deg) or as a tip point (m) with an elbow branch."""
+    """Start or end pose: given as joint angles (deg, one per joint) or, for two joints, as a tip
+    point (m) with an elbow branch."""
     ep = getattr(sc, which)
     joints = getattr(sc, f"{which}_joints")()
+    n = sc.n
+    tip_ok = n == 2
     prefix = f"{_K}w{state.version()}.{scope}.motion.{which}"
+    names = _angle_names(n)
     st.markdown(f"**{'Start' if which == 'start' else 'End'} pose** (at rest, eq. 37)")
+    relative = (f"{names[0]} (link 1 from the x axis) and "
+                + (f"{names[1]} (link 2 relative to link 1)" if n == 2 else
+                   f"{', '.join(names[1:])} (each link relative to the one before)") if n > 1 else
+                f"{names[0]} (the link from the x axis)")
     kind = st.radio("given as", ["joints", "point"], index=0 if ep.kind == "joints" else 1,
-                    key=prefix + ".kind", horizontal=True,
+                    key=prefix + ".kind", horizontal=True, disabled=not tip_ok,
                     format_func=lambda k: "joint angles" if k == "joints" else "tip point",
-                    help="Joint angles θ1 (link 1 from the x axis) and θ3 (link 2 relative to "
-                         "link 1), or a tip position solved by inverse kinematics.")
-    c1, c2 = st.columns(2)
+                    help=f"Joint angles {relative}, or a tip position solved by inverse kinematics"
+                         + ("." if tip_ok else f" (two joints only). {TIP_TWO_JOINTS}"))
     deg = ep.joints_deg if ep.joints_deg is not None else tuple(math.degrees(a) for a in joints)
     if ep.point is not None:
         point = ep.point
     else:
-        from flexjoint.model.kinematics import tip_position
-        tip = tip_position(joints[0], joints[1], sc.L)
+        from flexjoint.model.kinematics import joint_positions
+        tip = joint_positions(joints, sc.L)[-1]
         point = (round(float(tip[0]), 4), round(float(tip[1]), 4))
     help_j = "joint angle in degrees, allowed −360 … 360. Used when 'given as' is joint angles."
-    help_p = "tip position in m, must be reachable. Used when 'given as' is tip point."
-    with c1:
-        th1 = st.number_input("θ1 (deg)", value=float(deg[0]), step=5.0, format="%g",
-                              key=prefix + ".th1", help=help_j)
-        px = st.number_input("tip x (m)", value=float(point[0]), step=0.05, format="%g",
-                             key=prefix + ".px", help=help_p)
-    with c2:
-        th3 = st.number_input("θ3 (deg)", value=float(deg[1]), step=5.0, format="%g",
-                              key=prefix + ".th3", help=help_j)
-        py = st.number_input("tip y (m)", value=float(point[1]), step=0.05, format="%g",
-                             key=prefix + ".py", help=help_p)
+    help_p = ("tip position in m, must be reachable. Used when 'given as' is tip point." if tip_ok
+              else f"the tip of the start values, m. {TIP_TWO_JOINTS}")
+    angle_cols = st.columns(2)
+    angles = []
+    for i, (name, value) in enumerate(zip(names, deg)):
+        with angle_cols[i % 2]:
+            angles.append(st.number_input(f"{name} (deg)", value=float(value), step=5.0, format="%g",
+                                          key=f"{prefix}.th{2 * i + 1}", help=help_j))
+    c1, c2 = st.columns(2)
+    px = c1.number_input("tip x (m)", value=float(point[0]), step=0.05, format="%g",
+                         key=prefix + ".px", help=help_p, disabled=not tip_ok)
+    py = c2.number_input("tip y (m)", value=float(point[1]), step=0.05, format="%g",
+                         key=prefix + ".py", help=help_p, disabled=not tip_ok)
     elbow = st.radio("elbow branch (for a tip point)", ["down", "up"],
                      index=0 if ep.elbow == "down" else 1, key=prefix + ".elbow", horizontal=True,
-                     help="down: θ3 ≤ 0 as in the paper's case; up: θ3 ≥ 0")
-    if kind == "joints":
-        return {"kind": "joints", "joints_deg": [th1, th3], "elbow": elbow}
+                     disabled=not tip_ok,
+                     help="down: θ3 ≤ 0 as in the paper's case; up: θ3 ≥ 0"
+                          + ("" if tip_ok else f". {TIP_TWO_JOINTS}"))
+    if not tip_ok:
+        st.caption(TIP_TWO_JOINTS)
+    if kind == "joints" or not tip_ok:
+        return {"kind": "joints", "joints_deg": angles, "elbow": elbow}
     return {"kind": "point", "point": [px, py], "elbow": elbow}
 
 
@@ -157,9 +188,10 @@ def quick_editor(submit_label: str = "Solve") -> tuple[bool, Scenario | None]:
         values: dict[str, Any] = {}
         with c1:
             values["payload.mass"] = field_inputs("payload.mass", sc)
-            values["arm.k"] = field_inputs("arm.k", sc)
+            values["arm.k"] = field_inputs("arm.k", sc, columns=2 if sc.n > 2 else None)
             values["motion.tf"] = field_inputs("motion.tf", sc)
             values["motion.ramp"] = field_inputs("motion.ramp", sc)
+            values["motion.ramp_passes"] = field_inputs("motion.ramp_passes", sc)
             values["bounds.kind"] = st.selectbox(
                 "torque bounds", ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
                 key=f"{_K}w{state.version()}.bounds.kind",
@@ -198,8 +230,12 @@ def weighting_buttons() -> None:
               help="W1 = W2 = 0, R = diag(0.00961): the smallest torques (case 4-1 a)")
     c2.button("Least-vibration weights", on_click=_set_weighting, args=("least vibration",),
               key=f"{_K}wt.vibration",
-              help="W1 = diag(1, 1, 1, 1), W2 = diag(1, 1, 100, 100): penalise the joint "
-                   "deflections and, strongly, their rates; R = diag(0.00961) (case 4-1 b)")
+              help=("W1 = diag(1, 1, 1, 1), W2 = diag(1, 1, 100, 100): penalise the joint "
+                    "deflections and, strongly, their rates; R = diag(0.00961) (case 4-1 b)"
+                    if scenario().n == 2 else
+                    "W1 = 1 on every angle and deflection, W2 = 1 on the motor speeds and 100 on "
+                    "the deflection rates: penalise the joint deflections and, strongly, their "
+                    "rates; R = 0.00961 on every torque (case 4-1 b for n joints)"))
     c3.caption(f"Current weighting: {weighting_of(scenario())}")
 
 
@@ -209,7 +245,7 @@ _FULL_GROUPS = (
     ("Torque bounds (eqs. 11, 22, 36)", ("bounds.tau_s", "bounds.omega_s")),
     ("Cost weights (eq. 9 / 31)", ("weights.W1", "weights.W2", "weights.R", "weights.Wp",
                                    "weights.Wv")),
-    ("Motion", ("motion.tf", "motion.ramp")),
+    ("Motion", ("motion.tf", "motion.ramp", "motion.ramp_passes")),
     ("Solver (solve_bvp, like MATLAB's bvp4c)", ("solver.tol", "solver.bc_tol",
                                                 "solver.max_nodes", "solver.nodes")),
     ("Maximum-payload search (Fig. 3)", ("search.start", "search.step", "search.accuracy")),
@@ -217,8 +253,78 @@ _FULL_GROUPS = (
 )
 
 
+def resized(sc: Scenario, n: int) -> Scenario:
+    """``sc`` as an arm of ``n`` joints: every per-joint list (L, m, I, Lc, J, k, τs, ωs, R, the start
+    and end joint angles) is cut to ``n`` entries or extended by repeating its last joint's value;
+    W1 and W2 (the angle half and the rate half, see :mod:`flexjoint.model.layout`) likewise, half by
+    half.  A tip point becomes its joint angles.  Raises ScenarioError if the result is refused
+    (e.g. start and end poses that become equal)."""
+    def fit(values: Any) -> list[float]:
+        values = list(values)
+        return values[:n] + [values[-1]] * (n - len(values))
+
+    def halves(values: Any) -> list[float]:
+        half = len(values) // 2
+        return fit(values[:half]) + fit(values[half:])
+
+    out: dict[str, Any] = {"arm.n": n}
+    for key, spec in FIELD_SPECS.items():
+        if spec.per:
+            value = getattr(sc, _ATTR_OF_KEY[key])
+            out[key] = fit(value) if spec.per == "joint" else halves(value)
+    for which in ("start", "end"):
+        ep = getattr(sc, which)
+        deg = (list(ep.joints_deg) if ep.kind == "joints" else
+               [math.degrees(a) for a in getattr(sc, f"{which}_joints")()])
+        out[f"motion.{which}"] = {"kind": "joints", "joints_deg": fit(deg), "elbow": ep.elbow}
+    return sc.with_values(out)
+
+
+def _resize_text(sc: Scenario, n: int) -> str:
+    """What changing the number of joints of ``sc`` to ``n`` does, in words (Markdown)."""
+    if n > sc.n:
+        how = (f"extended to {n} entries by repeating joint {sc.n}'s values" if n > sc.n + 1 else
+               f"extended to {n} entries: joint {n} repeats joint {sc.n}'s values")
+    else:
+        gone = f"joint {n + 1}" if n + 1 == sc.n else f"joints {n + 1} … {sc.n}"
+        how = f"cut to {n} entr{'y' if n == 1 else 'ies'}: the values of {gone} are dropped"
+    return (f"Every per-joint list (L, m, I, Lc, J, k, τs, ωs, R and the start and end joint angles) "
+            f"is {how}; W1 and W2 become {2 * n} long the same way (the angle half and the rate half "
+            f"each)." + ("" if n == 2 else " A tip point becomes its joint angles (tip points are "
+                                             "for two joints only)."))
+
+
+def _on_resize(n: int) -> None:
+    sc = scenario()
+    try:
+        new = resized(sc, n)
+    except ScenarioError as exc:
+        flash("error", f"Not changed to {n} joints. **{md(exc.field)}**: {md(exc)}")
+        return
+    text = md(_resize_text(sc, n))
+    set_scenario(new, edited=True)
+    flash("success", f"The arm has {n} joint{'s' if n > 1 else ''} now. {text} Check the values "
+                     f"below and Apply, or save the scenario as a preset.")
+
+
+def _joints_control(sc: Scenario) -> None:
+    """The number of joints, outside the form: changing it offers to resize every per-joint list."""
+    n = st.selectbox("number of joints n", list(range(1, MAX_JOINTS + 1)), index=sc.n - 1,
+                     key=f"{_K}w{state.version()}.full.arm.n",
+                     help=f"{FIELD_SPECS['arm.n'].what}: allowed 1 … {MAX_JOINTS}. Preset key: arm.n. "
+                          "Every per-joint list has n entries, the state weights W1, W2 have 2n.")
+    if n == sc.n:
+        return
+    st.info(f"This arm has {sc.n} joint{'s' if sc.n > 1 else ''}. Changing to {n}: "
+            f"{md(_resize_text(sc, n))} Edits in the form below that were not applied are "
+            f"discarded.")
+    st.button(f"Change to {n} joint{'s' if n > 1 else ''}", on_click=_on_resize, args=(n,),
+              key=f"{_K}resize.{state.version()}", type="primary")
+
+
 def _full_editor() -> None:
     sc = scenario()
+    _joints_control(sc)
     with st.form(f"{_K}full.{state.version()}", border=False):
         values: dict[str, Any] = {}
         values["meta.title"] = st.text_input("title", value=sc.title, max_chars=200,
@@ -229,9 +335,9 @@ def _full_editor() -> None:
         for title, keys in _FULL_GROUPS:
             st.markdown(f"**{title}**")
             for key in keys:
-                size = FIELD_SPECS[key].size
-                values[key] = field_inputs(key, sc, columns=2 if size == 4 else None,
-                                           scope="full")
+                state_weights = FIELD_SPECS[key].per == "joint2"
+                values[key] = field_inputs(key, sc, columns=sc.n if state_weights and sc.n > 1
+                                           else None, scope="full")
             if title.startswith("Torque bounds"):
                 values["bounds.kind"] = st.selectbox(
                     "bound type", ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,

@@ -74,15 +74,17 @@ def show_chart(chart: Any, name: str, key: str) -> None:
 
 
 def chart_pair(specs: Mapping[str, Any], name: str, file_prefix: str, title: str,
-               caption: str = "") -> None:
-    """Joint 1 and joint 2 of one figure side by side (``specs[name_1]``, ``specs[name_2]``)."""
+               caption: str = "", joints: int = 2) -> None:
+    """One figure, one panel per joint (``specs[name_1]`` … ``specs[name_n]``), two side by side
+    in a row (the paper's arm: joint 1 and joint 2 side by side)."""
     st.subheader(title)
     if caption:
         st.caption(caption)
-    for joint, column in zip((1, 2), st.columns(2)):
-        with column:
-            show_chart(specs[f"{name}_{joint}"], f"{file_prefix}{name}_joint{joint}",
-                       f"fig.{file_prefix}{name}.{joint}")
+    for first in range(1, joints + 1, 2):
+        for joint, column in zip(range(first, min(first + 1, joints) + 1), st.columns(2)):
+            with column:
+                show_chart(specs[f"{name}_{joint}"], f"{file_prefix}{name}_joint{joint}",
+                           f"fig.{file_prefix}{name}.{joint}")
 
 
 @st.cache_resource(max_entries=48, show_spinner=False)

@@ -26,7 +26,7 @@ def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
 
 def _on_pick() -> None:
     if not state.load(st.session_state.get(KEY + "preset_picker")):
-        # refused (unreadable, or an arm the app cannot draw): the picker shows the scenario kept
+        # refused (unreadable): the picker shows the scenario kept
         st.session_state[KEY + "preset_picker"] = st.session_state.get(KEY + "preset")
 
 
@@ -38,7 +38,7 @@ def _pair(v: Sequence[float]) -> str:
     return ", ".join(_fmt(a) for a in v)
 
 
-def _endpoint_text(ep: Any, joints: tuple[float, float]) -> str:
+def _endpoint_text(ep: Any, joints: tuple[float, ...]) -> str:
     deg = ", ".join(f"{math.degrees(a):.1f}°" for a in joints)
     if ep.kind == "point":
         return f"tip ({_pair(ep.point)}) m, elbow {ep.elbow} → θ = ({deg})"
@@ -55,9 +55,11 @@ def key_values(sc: Scenario) -> list[tuple[str, str]]:
     bounds = (f"speed–torque line (eq. 36), τs = {_pair(sc.tau_s)} N·m, "
               f"ωs = {_pair(sc.omega_s)} rad/s" if sc.bounds == "speed"
               else f"constant ±τs = ±{_pair(sc.tau_s)} N·m")
+    stiffness = "stiffness " + ", ".join(f"k{i}" for i in range(1, sc.n + 1))
     return [
+        ("joints", f"{sc.n} flexible joint{'s' if sc.n > 1 else ''}"),
         ("payload", f"{_fmt(sc.payload)} kg"),
-        ("stiffness k1, k2", f"{_pair(sc.k)} N·m/rad"),
+        (stiffness, f"{_pair(sc.k)} N·m/rad"),
         ("torque bounds", bounds),
         ("weights", f"{weights}; R = ({_pair(sc.R)})"),
         ("final time tf", f"{_fmt(sc.tf)} s"),

@@ -49,26 +49,9 @@ def scenario() -> Scenario:
     return st.session_state[KEY + "scenario"]
 
 
-#: The numbers of joints the app's pages draw; other arms run from the command line for now.
-APP_JOINTS = (2,)
-
-
-def unsupported(sc: Scenario) -> str | None:
-    """Why the app cannot show ``sc`` (Markdown, safe), or None."""
-    if sc.n in APP_JOINTS:
-        return None
-    return (f"**{md(sc.title)}** is an arm of {sc.n} joint{'s' if sc.n > 1 else ''}: the app's pages draw "
-            f"two-joint arms for now, so nothing was changed here. It runs from the command line: "
-            f"`python -m flexjoint solve --preset {sc.name}` (and `max-payload`, `stiffness`, `sweep`).")
-
-
 def set_scenario(sc: Scenario, *, preset: str | None = None, edited: bool = True) -> bool:
-    """Replace the session's scenario; editors re-read it on the next run.  An arm the app cannot
-    draw (:func:`unsupported`) is refused with a message; returns whether the scenario was set."""
-    why = unsupported(sc)
-    if why:
-        flash("warning", why)
-        return False
+    """Replace the session's scenario (an arm of any number of joints the scenario allows);
+    editors re-read it on the next run.  Returns True (the scenario was set)."""
     ss = st.session_state
     ss[KEY + "scenario"] = sc
     if preset is not None:

@@ -40,6 +40,8 @@ from flexjoint.model import layout
 
 __all__ = [
     "QUANTITIES",
+    "quantities",
+    "joints_of",
     "CASE_COLORS",
     "as_cases",
     "time_series",
@@ -62,31 +64,52 @@ _TIME_TITLE = "time t (s)"
 _DEG = 180.0 / math.pi
 
 
-# quantity -> (figure, per joint: (state rows to add, symbol), axis title, unit factor, unit)
-QUANTITIES: dict[str, dict[str, Any]] = {
-    "deflection": dict(
-        figure="Fig. 5", what="deflection",
-        joints=((layout.DEFLECTION[0],), (layout.DEFLECTION[1],)),
-        symbols=("x5 = θ1 − θ2", "x7 = θ3 − θ4"), factor=_DEG, unit="deg"),
-    "deflection_rate": dict(
-        figure="Fig. 6", what="deflection rate",
-        joints=((layout.DEFLECTION_RATE[0],), (layout.DEFLECTION_RATE[1],)),
-        symbols=("x6 = dx5/dt", "x8 = dx7/dt"), factor=_DEG, unit="deg/s"),
-    "motor_speed": dict(
-        figure="Fig. 7", what="motor speed",
-        joints=((layout.MOTOR_SPEED[0],), (layout.MOTOR_SPEED[1],)),
-        symbols=("x2 = dθ2/dt", "x4 = dθ4/dt"), factor=1.0, unit="rad/s"),
-    "motor_angle": dict(
-        figure="", what="motor angle",
-        joints=((layout.MOTOR_ANGLE[0],), (layout.MOTOR_ANGLE[1],)),
-        symbols=("x1 = θ2", "x3 = θ4"), factor=_DEG, unit="deg"),
-    "link_angle": dict(
-        figure="", what="link angle",
-        joints=((layout.MOTOR_ANGLE[0], layout.DEFLECTION[0]),
-                (layout.MOTOR_ANGLE[1], layout.DEFLECTION[1])),
-        symbols=("θ1 = x1 + x5 (link 1)", "θ3 = x3 + x7 (link 2 relative to link 1)"),
-        factor=_DEG, unit="deg"),
-}
+def _joint_symbols(n: int) -> dict[str, tuple[str, ...]]:
+    """Per quantity, the axis symbol of each joint of an ``n``-joint arm (the paper's numbering:
+    link i is θ_{2i−1}, motor i θ_{2i}; rows from :mod:`flexjoint.model.layout`)."""
+    lay = layout.layout(n)
+    x = lambda row: f"x{row + 1}"  # noqa: E731 - the paper's 1-based state name
+    link = lambda i: f"θ{2 * i + 1}"  # noqa: E731
+    motor = lambda i: f"θ{2 * i + 2}"  # noqa: E731
+    return {
+        "deflection": tuple(f"{x(r)} = {link(i)} − {motor(i)}" for i, r in enumerate(lay.deflection)),
+        "deflection_rate": tuple(f"{x(r)} = d{x(d)}/dt" for i, (r, d) in
+                                 enumerate(zip(lay.deflection_rate, lay.deflection))),
+        "motor_speed": tuple(f"{x(r)} = d{motor(i)}/dt" for i, r in enumerate(lay.motor_speed)),
+        "motor_angle": tuple(f"{x(r)} = {motor(i)}" for i, r in enumerate(lay.motor_angle)),
+        "link_angle": tuple(
+            f"{link(i)} = {x(a)} + {x(d)} (link {i + 1}"
+            f"{f' relative to link {i})' if i else ')'}"
+            for i, (a, d) in enumerate(zip(lay.motor_angle, lay.deflection))),
+    }
+
+
+def quantities(n: int = 2) -> dict[str, dict[str, Any]]:
+    """quantity -> figure (the paper's, for two joints), what, per joint the state rows to add and the
+    axis symbol, unit factor and unit — for an arm of ``n`` joints."""
+    lay = layout.layout(n)
+    symbols = _joint_symbols(n)
+    rows = {
+        "deflection": tuple((r,) for r in lay.deflection),
+        "deflection_rate": tuple((r,) for r in lay.deflection_rate),
+        "motor_speed": tuple((r,) for r in lay.motor_speed),
+        "motor_angle": tuple((r,) for r in lay.motor_angle),
+        "link_angle": tuple(zip(lay.motor_angle, lay.deflection)),
+    }
+    meta = {
+        "deflection": ("Fig. 5", "deflection", _DEG, "deg"),
+        "deflection_rate": ("Fig. 6", "deflection rate", _DEG, "deg/s"),
+        "motor_speed": ("Fig. 7", "motor speed", 1.0, "rad/s"),
+        "motor_angle": ("", "motor angle", _DEG, "deg"),
+        "link_angle": ("", "link angle", _DEG, "deg"),
+    }
+    return {q: dict(figure=fig if n == 2 else "", what=what, joints=rows[q], symbols=symbols[q],
+                    factor=factor, unit=unit)
+            for q, (fig, what, factor, unit) in meta.items()}
+
+
+#: The quantities of the paper's two-joint arm (see :func:`quantities`).
+QUANTITIES: dict[str, dict[str, Any]] = quantities(2)
 
 
 def style(chart: alt.TopLevelMixin) -> alt.TopLevelMixin:
@@ -128,9 +151,21 @@ def _empty(title: str) -> alt.Chart:
     return style(chart)
 
 
-def _joint_index(joint: int) -> int:
-    if joint not in (1, 2):
-        raise ValueError(f"joint = {joint!r} is not allowed: joint must be 1 or 2")
+def joints_of(cases: Any) -> int:
+    """The number of joints of the arm of a Solution or of the first of several cases (2 when there is
+    none: the paper's arm)."""
+    cases = as_cases(cases)
+    if not cases:
+        return 2
+    sol = next(iter(cases.values()))
+    n = getattr(getattr(sol, "scenario", None), "n", None)
+    return int(n) if n else max(np.shape(sol.u)[0], 1)
+
+
+def _joint_index(joint: int, n: int = 2) -> int:
+    if not (isinstance(joint, int) and 1 <= joint <= n):
+        allowed = "1 or 2" if n == 2 else ("1" if n == 1 else f"1 to {n}")
+        raise ValueError(f"joint = {joint!r} is not allowed: joint must be {allowed}")
     return joint - 1
 
 
@@ -140,19 +175,20 @@ def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None
     Parameters
     ----------
     cases : Solution or mapping label -> Solution
-        Flexible-arm solutions (``x`` of shape (8, m)).
+        Flexible-arm solutions of one arm of n joints (``x`` of shape (4n, m); 8 for the paper's two).
     quantity : {"deflection", "deflection_rate", "motor_speed", "motor_angle", "link_angle"}
-        See :data:`QUANTITIES`.
-    joint : {1, 2}
+        See :func:`quantities`.
+    joint : 1 … n
     figure : str, optional
-        Figure label for the title (default: the paper's figure of case 4-1, e.g. "Fig. 5");
-        "" for none.
+        Figure label for the title (default: the paper's figure of case 4-1, e.g. "Fig. 5", for two
+        joints, none otherwise); "" for none.
     """
     if quantity not in QUANTITIES:
         raise ValueError(f"quantity = {quantity!r} is not allowed: choose one of "
                          f"{', '.join(QUANTITIES)}")
-    q = QUANTITIES[quantity]
-    j = _joint_index(joint)
+    n = joints_of(cases)
+    q = quantities(n)[quantity]
+    j = _joint_index(joint, n)
     rows, symbol = q["joints"][j], q["symbols"][j]
     figure = q["figure"] if figure is None else figure
     title = f"{figure + ' — ' if figure else ''}joint {joint}: {q['what']}"
@@ -186,13 +222,18 @@ def _dashes(n: int) -> list[list[int]]:
     return [[1, 0], [8, 4], [2, 3], [12, 3, 2, 3], [4, 4], [1, 2]][:n]
 
 
-def torque(cases: Any, joint: int, figure: str | None = "Fig. 8") -> alt.Chart:
+def torque(cases: Any, joint: int, figure: str | None = None) -> alt.Chart:
     """Motor torque of one joint with its lower and upper bound (Fig. 8; eqs. 22, 35, 36).
 
     Solid lines are the torques, thin dashed lines the bounds of the same case (with the
-    speed–torque line of eq. 36 the bounds move with the motor speed).
+    speed–torque line of eq. 36 the bounds move with the motor speed).  ``joint`` is 1 … n;
+    ``figure`` is the title's figure label (default the paper's "Fig. 8" for two joints, none
+    otherwise; "" for none).
     """
-    j = _joint_index(joint)
+    n = joints_of(cases)
+    j = _joint_index(joint, n)
+    if figure is None:
+        figure = "Fig. 8" if n == 2 else ""
     title = f"{figure + ' — ' if figure else ''}joint {joint}: torque u{joint} and its bounds"
     cases = as_cases(cases)
     if not cases:
@@ -224,8 +265,13 @@ def torque(cases: Any, joint: int, figure: str | None = "Fig. 8") -> alt.Chart:
 
 
 def _reach(sol: Any) -> float:
-    L = getattr(sol.scenario, "L", (1.0, 1.0))
-    return float(L[0] + L[1])
+    """The reach of the arm, L1 + … + Ln (m)."""
+    return float(sum(getattr(sol.scenario, "L", (1.0, 1.0))))
+
+
+def _reach_text(n: int) -> str:
+    """"L1 + L2" for the paper's arm; the sum of the n link lengths in general."""
+    return " + ".join(f"L{i}" for i in range(1, n + 1))
 
 
 def _markers(cases: dict[str, Any]) -> pd.DataFrame:
@@ -290,26 +336,43 @@ def workspace(cases: Any, size: int = 400) -> alt.Chart:
                      tooltip=["marker:N", alt.Tooltip("x:Q", format=".3f"),
                               alt.Tooltip("y:Q", format=".3f")]))
     chart = (alt.layer(_reach_circle(reach), path, marks,
-                       title=alt.Title(title, subtitle=["dashed circle: reach L1 + L2", " "]))
+                       title=alt.Title(title, subtitle=[f"dashed circle: reach {_reach_text(joints_of(cases))}", " "]))
              .resolve_scale(color="independent", shape="independent")
              .properties(width=size, height=size))
     return style(chart)
 
 
+def _point_names(n: int) -> tuple[str, ...]:
+    """Names of the drawn points of an ``n``-joint arm: the base, the joints after it, the tip
+    (the paper's arm: base, elbow, tip)."""
+    if n == 2:
+        return ("base", "elbow", "tip")
+    return ("base", *(f"joint {i}" for i in range(2, n + 1)), "tip")
+
+
+def _link_ends(sol: Any) -> np.ndarray:
+    """Ends of the links, shape (n, 2, m) (the last one is the tip)."""
+    joints = getattr(sol, "joints", None)
+    if joints is not None and np.size(joints):
+        return np.asarray(joints)
+    return np.stack([sol.elbow, sol.tip])
+
+
 def pose_table(cases: Any, frames: int = 101) -> pd.DataFrame:
     """Long-format table of arm poses: one row per case, instant and point.
 
-    Columns: ``case``, ``t`` (s), ``point`` (0 base, 1 elbow, 2 tip), ``name``,
-    ``x``, ``y`` (m).  ``frames`` instants are taken evenly from each solution's samples.
+    Columns: ``case``, ``t`` (s), ``point`` (0 base, 1 … n−1 the joints after it, n the tip; the
+    paper's arm: 0 base, 1 elbow, 2 tip), ``name``, ``x``, ``y`` (m).  ``frames`` instants are taken
+    evenly from each solution's samples.
     """
     rows = []
     for label, sol in as_cases(cases).items():
         idx = np.unique(np.linspace(0, sol.t.size - 1, max(int(frames), 2)).round().astype(int))
         t = sol.t[idx]
-        n = idx.size
-        xs = np.stack([np.zeros(n), sol.elbow[0, idx], sol.tip[0, idx]])
-        ys = np.stack([np.zeros(n), sol.elbow[1, idx], sol.tip[1, idx]])
-        for point, name in enumerate(("base", "elbow", "tip")):
+        ends = _link_ends(sol)[:, :, idx]
+        xs = np.vstack([np.zeros(idx.size), ends[:, 0]])
+        ys = np.vstack([np.zeros(idx.size), ends[:, 1]])
+        for point, name in enumerate(_point_names(ends.shape[0])):
             rows.append(pd.DataFrame({"case": label, "t": t, "point": point, "name": name,
                                       "x": xs[point], "y": ys[point]}))
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(
@@ -344,13 +407,14 @@ def arm_scrubber(cases: Any, frames: int = 101, size: int = 400) -> alt.Chart:
     base = alt.Chart(poses).transform_filter(now)
     links = base.mark_line(strokeWidth=6, opacity=0.9).encode(
         x=x, y=y, order="point:O", color=_color(labels), detail="case:N")
-    joints = base.transform_filter(alt.datum.point < 2).mark_point(
+    n = joints_of(cases)  # point n is the tip
+    joints = base.transform_filter(alt.datum.point < n).mark_point(
         size=110, filled=True, color="#222222", opacity=1).encode(x=x, y=y)
-    payload = base.transform_filter(alt.datum.point == 2).mark_square(
+    payload = base.transform_filter(alt.datum.point == n).mark_square(
         size=220, color="#222222", opacity=1).encode(
         x=x, y=y, tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)", format=".3f"),
                            alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f")])
-    clock = (base.transform_filter(alt.datum.point == 2)
+    clock = (base.transform_filter(alt.datum.point == n)
              .transform_aggregate(t="min(t)")
              .transform_calculate(label="'t = ' + format(datum.t, '.2f') + ' s'")
              .mark_text(align="left", baseline="top", fontSize=18, fontWeight="bold")
@@ -364,18 +428,22 @@ def arm_scrubber(cases: Any, frames: int = 101, size: int = 400) -> alt.Chart:
 
 
 def costates(sol: Any, columns: int = 2, width: int = 330) -> alt.Chart:
-    """The eight costates x9 … x16 (ψ' = −∂H/∂x, exact eq. 33), one small panel each.
+    """The 4n costates (x9 … x16 for the paper's two joints; ψ' = −∂H/∂x, exact eq. 33), one small
+    panel each.
 
     Each panel has its own y scale: the costates differ by orders of magnitude.
     """
-    title = "Costates x9 … x16 (ψ = ∂J/∂x: the price of each state)"
+    joints = joints_of(sol) if sol is not None else 2
+    lay = layout.layout(joints)
+    title = (f"Costates x{4 * joints + 1} … x{8 * joints} "
+             "(ψ = ∂J/∂x: the price of each state)")
     if sol is None or np.size(sol.t) == 0:
         return _empty(title)
     n = sol.costate.shape[0]
-    if n == 8:
-        names = [f"x{i + 9} (costate of x{i + 1}: {layout.STATE_LABELS[i]})" for i in range(8)]
+    if getattr(sol, "model", "flexible" if n == lay.n_states else "rigid") == "flexible":
+        names = [f"{lay.costate_names[i]} (costate of x{i + 1}: {lay.state_labels[i]})" for i in range(n)]
     else:
-        names = [f"costate of {layout.RIGID_STATE_LABELS[i]}" for i in range(n)]
+        names = [f"costate of {lay.rigid_state_labels[i]}" for i in range(n)]
     data = pd.concat([pd.DataFrame({"t": sol.t, "value": sol.costate[i], "costate": names[i],
                                     "order": i}) for i in range(n)], ignore_index=True)
     chart = (alt.Chart(data)
@@ -442,18 +510,29 @@ def search_history(result: Any, paper: Mapping[str, float] | None = None) -> alt
     return style(chart)
 
 
+def _study_joints(study: Any) -> int:
+    """The number of joints of a stiffness study (the length of its points' peak deflections)."""
+    for p in getattr(study, "points", None) or []:
+        if np.isfinite(p.stiffness):
+            return max(len(tuple(p.peak_deflection)), 1)
+    return 2
+
+
 def _study_frame(study: Any) -> pd.DataFrame:
+    n = _study_joints(study)
+    deflections = [f"deflection_{i}" for i in range(1, n + 1)]
     rows = []
     for p in getattr(study, "points", None) or []:
         if not np.isfinite(p.stiffness):
             continue  # the rigid arm, shown as a reference line
-        d5, d7 = (tuple(p.peak_deflection) + (np.nan, np.nan))[:2]
+        peaks = (tuple(p.peak_deflection) + (np.nan,) * n)[:n]
         rows.append({"stiffness": float(p.stiffness), "max_payload": float(p.max_payload),
-                     "success": bool(p.success), "deflection_1": float(d5) * _DEG,
-                     "deflection_2": float(d7) * _DEG, "vibration_rms": float(p.vibration_rms),
+                     "success": bool(p.success),
+                     **{name: float(d) * _DEG for name, d in zip(deflections, peaks)},
+                     "vibration_rms": float(p.vibration_rms),
                      "message": str(getattr(p, "message", ""))})
-    return pd.DataFrame(rows, columns=["stiffness", "max_payload", "success", "deflection_1",
-                                       "deflection_2", "vibration_rms", "message"])
+    return pd.DataFrame(rows, columns=["stiffness", "max_payload", "success", *deflections,
+                                       "vibration_rms", "message"])
 
 
 _K_AXIS = dict(title="joint stiffness k (N·m/rad, log scale)")
@@ -508,7 +587,7 @@ def _study_log_line(long: pd.DataFrame, data: pd.DataFrame, field: str, y_title:
                     tooltip=tooltip)
     if series:
         encoding["color"] = alt.Color(f"{series}:N", title=series,
-                                      scale=alt.Scale(range=list(CASE_COLORS[:2])))
+                                      scale=alt.Scale(range=list(CASE_COLORS[:max(2, long[series].nunique())])))
         mark = dict(point=alt.OverlayMarkDef(size=90, filled=True))
     else:
         mark = dict(color=CASE_COLORS[1],
@@ -526,18 +605,23 @@ def deflection_vs_stiffness(study: Any) -> alt.Chart:
     data = _study_frame(study)
     if data.empty:
         return _empty(title)
-    long = data.melt(id_vars=["stiffness", "success"], value_vars=["deflection_1", "deflection_2"],
+    n = _study_joints(study)
+    rows = layout.layout(n).deflection
+    long = data.melt(id_vars=["stiffness", "success"],
+                     value_vars=[f"deflection_{i}" for i in range(1, n + 1)],
                      var_name="joint", value_name="deflection")
-    long["joint"] = long["joint"].map({"deflection_1": "joint 1: max |x5|",
-                                       "deflection_2": "joint 2: max |x7|"})
+    long["joint"] = long["joint"].map({f"deflection_{i + 1}": f"joint {i + 1}: max |x{r + 1}|"
+                                       for i, r in enumerate(rows)})
     long = long[np.isfinite(long["deflection"])]
     return _study_log_line(long, data, "deflection", "peak deflection (deg)", "joint",
                            alt.Title(title, subtitle=subtitle))
 
 
 def vibration_vs_stiffness(study: Any) -> alt.Chart:
-    """RMS vibration (x5..x8 together, as in the cost) against stiffness."""
+    """RMS vibration (the deflections and their rates together, x5..x8 for two joints, as in the cost)
+    against stiffness."""
     payload = getattr(study, "payload", None)
+    lay = layout.layout(_study_joints(study))
     title = "RMS vibration against stiffness"
     at = f"at the fixed payload {payload:g} kg; " if payload is not None else ""
     data = _study_frame(study)
@@ -545,8 +629,13 @@ def vibration_vs_stiffness(study: Any) -> alt.Chart:
     if data.empty:
         return _empty(title)
     return _study_log_line(data, data, "vibration_rms", "RMS vibration", None, alt.Title(
-        title, subtitle=[f"{at}RMS over time of x5, x7 (rad)",
-                         "and of their rates x6, x8 (rad/s) together"]))
+        title, subtitle=[f"{at}RMS over time of {_names(lay.deflection)} (rad)",
+                         f"and of their rates {_names(lay.deflection_rate)} (rad/s) together"]))
+
+
+def _names(rows: Any) -> str:
+    """The paper's names of state rows, e.g. "x5, x7"."""
+    return ", ".join(f"x{r + 1}" for r in rows)
 
 
 # ------------------------------------------------------------------ sweeps and the workspace map
@@ -559,6 +648,17 @@ _SWEEP_LABELS = {
     "vibration_rms": "RMS vibration of x5..x8",
     "peak_torque": "peak motor torque max |u| (N·m)",
 }
+
+
+def _sweep_labels(result: Any) -> dict[str, str]:
+    """Axis titles of the sweep's columns, with the state names of its arm of n joints."""
+    n = getattr(getattr(result, "scenario", None), "n", 2)
+    if n == 2:
+        return _SWEEP_LABELS
+    lay = layout.layout(n)
+    peaks = ", ".join(f"|x{r + 1}|" for r in lay.deflection)
+    return {**_SWEEP_LABELS, "peak_deflection": f"peak deflection max({peaks}) (rad)",
+            "vibration_rms": f"RMS vibration of x{2 * n + 1}..x{4 * n}"}
 
 
 def _sweep_frame(result: Any, column: str) -> pd.DataFrame:
@@ -583,8 +683,9 @@ def sweep_line(result: Any, column: str | None = None) -> alt.Chart:
     """A 1-D sweep: ``column`` (default the sweep's metric) against the swept key; points that did not
     converge are left out (they are in the table)."""
     column = column or result.column
+    labels = _sweep_labels(result)
     key = result.keys[0]
-    title = f"{_SWEEP_LABELS.get(column, column)} against {key}"
+    title = f"{labels.get(column, column)} against {key}"
     data = _sweep_frame(result, column)
     data = data[np.isfinite(data["value"])] if not data.empty else data
     if data.empty:
@@ -594,7 +695,7 @@ def sweep_line(result: Any, column: str | None = None) -> alt.Chart:
     chart = (alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=80, filled=True, color=CASE_COLORS[0]),
                                        strokeWidth=2.5, color=CASE_COLORS[0])
              .encode(x=alt.X(f"{field}:Q", title=key, scale=_axis_scale(result.axes[0])),
-                     y=alt.Y("value:Q", title=_SWEEP_LABELS.get(column, column), scale=alt.Scale(zero=False)),
+                     y=alt.Y("value:Q", title=labels.get(column, column), scale=alt.Scale(zero=False)),
                      tooltip=[alt.Tooltip(f"{field}:Q", title=key, format=".4g"),
                               alt.Tooltip("value:Q", title=column, format=".4f"), "status:N", "message:N"])
              .properties(title=alt.Title(title, subtitle="points: converged grid points"),
@@ -605,8 +706,9 @@ def sweep_line(result: Any, column: str | None = None) -> alt.Chart:
 def sweep_heatmap(result: Any, column: str | None = None) -> alt.Chart:
     """A 2-D sweep: ``column`` over the grid of the two keys, one cell per point (grey: no answer)."""
     column = column or result.column
+    labels = _sweep_labels(result)
     k1, k2 = result.keys
-    title = f"{_SWEEP_LABELS.get(column, column)} over {k1} × {k2}"
+    title = f"{labels.get(column, column)} over {k1} × {k2}"
     data = _sweep_frame(result, column)
     if data.empty:
         return _empty(title)
@@ -621,7 +723,7 @@ def sweep_heatmap(result: Any, column: str | None = None) -> alt.Chart:
     ok = data[np.isfinite(data["value"])]
     bad = data[~np.isfinite(data["value"])]
     layers = [base.mark_rect().encode(
-        color=alt.Color("value:Q", title=_SWEEP_LABELS.get(column, column), scale=alt.Scale(scheme="viridis")),
+        color=alt.Color("value:Q", title=labels.get(column, column), scale=alt.Scale(scheme="viridis")),
         tooltip=[alt.Tooltip(f"{f1}:Q", title=k1, format=".4g"), alt.Tooltip(f"{f2}:Q", title=k2, format=".4g"),
                  alt.Tooltip("value:Q", title=column, format=".4f"), "status:N"]).transform_filter(
         "isFinite(datum.value)")]

@@ -199,7 +199,8 @@ _TEX_ESCAPES = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "
 # characters of the titles that plain pdflatex cannot typeset from UTF-8 input
 _TEX_UNICODE = {"−": "-", "∂": r"$\partial$", "→": r"$\to$", "∞": r"$\infty$", "ψ": r"$\psi$",
                 "θ": r"$\theta$", "≤": r"$\le$", "≥": r"$\ge$", "–": "--", "—": "---",
-                "·": r"$\cdot$", "’": "'", "²": r"$^2$"}
+                "·": r"$\cdot$", "’": "'", "²": r"$^2$", "Δ": r"$\Delta$", "δ": r"$\delta$",
+                "ν": r"$\nu$", "⁻": r"$^{-}$", "¹": r"$^{1}$"}
 
 
 def tex_text(text: str) -> str:
@@ -250,7 +251,7 @@ _SECTION_NAMES = {
 
 
 def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bounds: str,
-                   differs: Mapping[int, bool] | None = None) -> str:
+                   differs: Mapping[int, bool] | None = None, n: int = 2) -> str:
     """A complete LaTeX document of the derivation rows ``(eq, title, latex)``.
 
     Parameters
@@ -258,6 +259,8 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
     rows : from :meth:`flexjoint.model.derivation.Derivation.equations`.
     gravity, bounds : the options the rows were made with (named in the introduction).
     differs : costate index 9..16 -> whether the exact line differs from the printed eq. 33.
+    n : the number of joints of the arm the rows are of (the paper's two by default; eq. 33 is
+        printed, and compared, for two joints only).
 
     Long expressions are broken at top-level ``+``/``-`` into the lines of a ``gather*``
     and every line is scaled down to the page width if it is still wider, so that the
@@ -265,13 +268,15 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
     nothing runs off the page.
     """
     differs = dict(differs or {})
+    arm = "two-link" if n == 2 else f"{n}-link"
+    speeds = ", ".join(f"$x_{2 * i + 2}$" for i in range(n))  # x2 … x8: one digit
     intro = tex_text(
-        "Symbolic derivation (sympy) of the two-link flexible-joint arm and of the "
+        f"Symbolic derivation (sympy) of the {arm} flexible-joint arm and of the "
         "necessary conditions of the optimal-control problem, numbered as in M. Salehi, "
         "A. Nikoobin, \"Optimal trajectory planning of flexible joint manipulator: maximum "
         "load carrying capacity - minimum vibration\". ") + (
         "Gravity included. " if gravity else "Horizontal plane: $g = 0$. ") + (
-        "Speed-dependent torque bounds (eq.~36, on the motor speeds $x_2$, $x_4$)."
+        f"Speed-dependent torque bounds (eq.~36, on the motor speeds {speeds})."
         if bounds == "speed" else r"Constant torque bounds $\pm\tau_s$ (eq.~22).")
     out = [_TEX_PREAMBLE % {"title": "Flexjoint: model derivation", "intro": intro}]
     section = None
@@ -279,6 +284,8 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
 
     for eq, title, latex in tex_rows(rows):
         name = _SECTION_NAMES.get("33-exact" if eq.startswith("33") else eq, f"Equation {eq}")
+        if eq.startswith("33") and n != 2:
+            name = "Costate equations: exact"  # eq. 33 is printed for two joints only
         if name != section:
             out.append(f"\\section*{{{tex_text(name)}}}\n")
             section = name
