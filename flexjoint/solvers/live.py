@@ -1,0 +1,141 @@
+"""Live re-solves: each slider change solved at once, warm-started from the nearest solved neighbour.
+
+A lecturer drags the payload, the stiffness or the final time; every position is a new scenario of
+the same *family* — the scenarios that differ only in the live keys (:data:`LIVE_KEYS`).
+:class:`LiveSolver` remembers the last solved scenarios of each family and starts each new solve
+from the nearest of them (:func:`distance`): its mesh and all unknowns as the guess, and, with the
+eq. 24 ramps, its converged ramp end values as the start of the re-solves (so one or two
+re-solves instead of four).  :meth:`LiveSolver.expected_time` says how long the nearest
+neighbour's solve took, so the app can decide to solve in its own process (quick) or hand the
+solve to a worker and show "solving …" meanwhile.
+"""
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+
+from flexjoint.solvers.solve import Solution, solve
+
+__all__ = ["LIVE_KEYS", "LiveResult", "LiveSolver", "distance", "family_key"]
+
+#: The dotted keys a live change may touch; every other key defines the family.
+LIVE_KEYS = ("payload.mass", "arm.k", "motion.tf", "weights.W1", "weights.W2")
+_META = "meta"
+
+
+def family_key(scenario) -> str:
+    """The scenario without its live keys (and without its name and title), as a canonical text."""
+    tables = scenario.to_toml_dict()
+    out = {}
+    for table, values in tables.items():
+        if table == _META:
+            continue
+        kept = {k: v for k, v in values.items() if f"{table}.{k}" not in LIVE_KEYS}
+        out[table] = kept
+    return json.dumps(out, sort_keys=True, default=str)
+
+
+def distance(a, b) -> float:
+    """How far apart two scenarios of one family are: relative payload change, log stiffness
+    change per joint, relative final-time change, and 1 for another weighting."""
+    d = abs(a.payload - b.payload) / max(1.0, abs(a.payload), abs(b.payload))
+    d += sum(abs(math.log(x / y)) for x, y in zip(a.k, b.k))
+    d += abs(a.tf - b.tf) / max(a.tf, b.tf)
+    d += 0.0 if (a.W1, a.W2) == (b.W1, b.W2) else 1.0
+    return d
+
+
+@dataclass(frozen=True)
+class LiveResult:
+    """A live solve: the ``solution``, the ``neighbour`` scenario it was warm-started from (None:
+    cold), the ``distance`` to it, and the wall time of the whole call (s)."""
+
+    solution: Solution
+    neighbour: object | None
+    distance: float
+    wall_time: float
+
+    @property
+    def warm(self) -> bool:
+        return self.neighbour is not None
+
+
+class LiveSolver:
+    """Warm-started solves of nearby scenarios; thread-safe (one per app server, or per session).
+
+    ``capacity``: solved scenarios remembered (least recently used dropped first).
+    """
+
+    def __init__(self, capacity: int = 48):
+        self.capacity = int(capacity)
+        self._memory: OrderedDict[str, tuple[object, Solution]] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._memory)
+
+    def nearest(self, scenario) -> tuple[object, Solution, float] | None:
+        """The remembered converged scenario of the same family nearest to ``scenario``."""
+        fam = family_key(scenario)
+        best = None
+        with self._lock:
+            items = list(self._memory.values())
+        for sc, sol in items:
+            if family_key(sc) != fam:
+                continue
+            d = distance(sc, scenario)
+            if best is None or d < best[2]:
+                best = (sc, sol, d)
+        return best
+
+    def expected_time(self, scenario) -> float | None:
+        """The nearest neighbour's solve time (s), or None without one (a cold solve)."""
+        near = self.nearest(scenario)
+        return None if near is None else float(near[1].wall_time)
+
+    def cached(self, scenario) -> Solution | None:
+        """The solution of exactly ``scenario`` if it was solved before."""
+        with self._lock:
+            hit = self._memory.get(scenario.canonical_toml)
+            if hit is not None:
+                self._memory.move_to_end(scenario.canonical_toml)
+            return None if hit is None else hit[1]
+
+    def solve(self, scenario, *, time_budget: float | None = None) -> LiveResult:
+        """Solve ``scenario``, warm from the nearest neighbour; a converged result is remembered."""
+        t0 = time.perf_counter()
+        hit = self.cached(scenario)
+        if hit is not None:
+            return LiveResult(hit, scenario, 0.0, time.perf_counter() - t0)
+        near = self.nearest(scenario)
+        if near is None:
+            sol = solve(scenario, time_budget=time_budget)
+            neighbour, d = None, math.inf
+        else:
+            neighbour, guess, d = near
+            start = guess.ramp_values if (scenario.ramp > 0 and guess.ramp_values is not None
+                                          and neighbour.ramp == scenario.ramp) else None
+            sol = solve(scenario, guess=guess, ramp_start=start, time_budget=time_budget)
+            if not sol.success:  # a far neighbour can mislead: try cold before giving up
+                left = None if time_budget is None else time_budget - (time.perf_counter() - t0)
+                if left is None or left > 0:
+                    cold = solve(scenario, time_budget=left)
+                    if cold.success:
+                        sol, neighbour, d = cold, None, math.inf
+        if sol.success:
+            self.remember(scenario, sol)
+        return LiveResult(sol, neighbour, d, time.perf_counter() - t0)
+
+    def remember(self, scenario, solution: Solution) -> None:
+        """Keep a converged ``solution`` of ``scenario`` as a future neighbour."""
+        if not solution.success:
+            return
+        with self._lock:
+            self._memory[scenario.canonical_toml] = (scenario, solution)
+            self._memory.move_to_end(scenario.canonical_toml)
+            while len(self._memory) > self.capacity:
+                self._memory.popitem(last=False)

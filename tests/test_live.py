@@ -1,0 +1,63 @@
+"""Live re-solves (flexjoint.solvers.live): families, nearest neighbours, warm starts, the cache."""
+import math
+
+import numpy as np
+import pytest
+
+from flexjoint.model.scenario import with_weighting
+from flexjoint.solvers.live import LiveSolver, distance, family_key
+from flexjoint.solvers.solve import solve
+
+
+def test_family_ignores_only_the_live_keys(preset):
+    sc = preset("case41b_least_vibration")
+    same = sc.replace(payload=3.0, k=(8000.0, 6000.0), tf=1.2, title="another title")
+    assert family_key(same) == family_key(sc) == family_key(with_weighting(sc, "least effort"))
+    for other in (sc.replace(ramp=0.04), sc.replace(tau_s=(90.0, 90.0)), sc.replace(bounds="constant")):
+        assert family_key(other) != family_key(sc)
+
+
+def test_distance_orders_neighbours(preset):
+    sc = preset("table1_base")
+    assert distance(sc, sc) == 0.0
+    near, far = sc.replace(payload=2.5), sc.replace(payload=6.0)
+    assert 0 < distance(sc, near) < distance(sc, far)
+    assert distance(sc, sc.replace(k=(5000.0, 10000.0))) == pytest.approx(math.log(2))
+    assert distance(sc, with_weighting(sc, "least vibration")) == pytest.approx(1.0)
+
+
+def test_live_solves_match_cold_solves_and_are_remembered(preset):
+    sc = preset("case41b_least_vibration")
+    live = LiveSolver(capacity=3)
+    first = live.solve(sc)
+    assert first.solution.success and not first.warm and len(live) == 1
+    nsc = sc.replace(payload=2.4)
+    warm = live.solve(nsc)
+    assert warm.warm and warm.neighbour == sc and warm.distance == pytest.approx(0.4 / 2.4)
+    cold = solve(nsc)
+    assert warm.solution.success and cold.success
+    # the same optimum (to the solver's tolerance), whichever start
+    assert np.allclose(warm.solution.peak_deflection, cold.peak_deflection, rtol=1e-3)
+    assert abs(warm.solution.cost["total"] - cold.cost["total"]) <= 1e-3 * cold.cost["total"]
+    assert warm.solution.ramp_jump <= 1e-3 * min(nsc.tau_s)
+    again = live.solve(nsc)
+    assert again.solution is warm.solution and again.distance == 0.0      # the cache
+    assert live.expected_time(sc.replace(payload=2.3)) is not None
+    for m in (2.6, 2.8):
+        live.solve(sc.replace(payload=m))
+    assert len(live) == 3 and live.cached(sc) is None                   # least recently used dropped
+
+
+def test_another_family_is_solved_cold(preset):
+    live = LiveSolver()
+    live.solve(preset("table1_base"))
+    other = preset("table1_base").replace(bounds="constant")
+    assert live.nearest(other) is None and live.expected_time(other) is None
+    r = live.solve(other)
+    assert r.solution.success and not r.warm
+
+
+def test_a_failed_solve_is_not_remembered(preset):
+    live = LiveSolver()
+    r = live.solve(preset("table1_base").replace(payload=15.0))
+    assert not r.solution.success and len(live) == 0
