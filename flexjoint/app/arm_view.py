@@ -1,0 +1,61 @@
+"""The moving arm on a page: controls, the Plotly animation, the GIF download.
+
+The animation itself (:mod:`flexjoint.files.animation`) plays, loops and scrubs in the browser;
+the controls here (exaggeration, side by side or ghost) only change what is drawn.  The figure is
+built once per result and set of controls (``st.cache_data`` keyed by the result's token), so a
+rerun of the page does not rebuild it.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import streamlit as st
+
+from flexjoint.app import figures
+from flexjoint.files import animation
+
+__all__ = ["show_arm"]
+
+_K = "fj.arm."
+_MODES = ("ghost", "side by side")
+
+
+@st.cache_resource(max_entries=16, show_spinner=False)
+def _figure(token: str, labels: tuple[str, ...], exaggeration: float, font_size: int,
+            _cases: Mapping[str, Any]) -> Any:
+    return animation.arm_figure(dict(_cases), exaggeration=exaggeration, font_size=font_size)
+
+
+def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int = 14) -> None:
+    """The arm, moving, for the converged ``cases`` ({label: Solution}); ``token`` names the result."""
+    cases = {label: sol for label, sol in cases.items() if sol is not None and sol.t.size}
+    if not cases:
+        return
+    c1, c2 = st.columns([2, 1])
+    with c1:
+        exaggeration = st.slider(
+            "deflection drawn × (exaggeration)", min_value=1, max_value=100, value=20, step=1,
+            key=f"{_K}exaggeration",
+            help="the joint deflections are a fraction of a degree: drawn this many times larger, so "
+                 "that the springs can be seen. The motor colours always show the true |deflection|.")
+    mode = "ghost"
+    if len(cases) > 1:
+        with c2:
+            mode = st.radio("two weightings", _MODES, horizontal=True, key=f"{_K}mode",
+                            help="ghost: both in one drawing, the second translucent; side by side: "
+                                 "one drawing each")
+    groups = [cases] if mode == "ghost" else [{label: sol} for label, sol in cases.items()]
+    columns = st.columns(len(groups))
+    for i, (col, group) in enumerate(zip(columns, groups)):
+        with col:
+            fig = _figure(token, tuple(group), float(exaggeration), int(font_size), group)
+            st.plotly_chart(fig, use_container_width=True, key=f"{_K}chart.{i}",
+                            config={"displaylogo": False})
+    figures.download(
+        "GIF of the motion (for slides)",
+        lambda: animation.arm_gif(cases, exaggeration=float(exaggeration), size=560),
+        file_name="flexjoint-arm.gif", mime="image/gif", key=f"{_K}gif", icon=":material/animation:")
+    st.caption("Play at 0.25×–2× real time, loop, pause or drag the time slider: all in the browser. "
+               "Circles are the motors (colour: |deflection| of their joint), the square is the payload, "
+               "the dashed line the tip's true path; x and y are drawn at one scale.")
