@@ -1,5 +1,6 @@
-"""Arms of one and three flexible joints, solved: the shipped presets ``one_link_flexible`` and
-``three_link_flexible`` through the same solve, eq. 24 and robust search as the paper's arm."""
+"""Arms of one, three and four flexible joints, solved: the shipped presets ``one_link_flexible``,
+``three_link_flexible`` and ``four_link_flexible`` through the same solve, eq. 24 and robust search as
+the paper's arm (the direct method for these arms: tests/test_nlink_direct.py)."""
 from __future__ import annotations
 
 import pytest
@@ -11,7 +12,7 @@ from flexjoint.solvers.solve import solve
 from flexjoint.status import Status
 from flexjoint.studies.payload import robust_max_payload
 
-PRESETS = {1: "one_link_flexible", 3: "three_link_flexible"}
+PRESETS = {1: "one_link_flexible", 3: "three_link_flexible", 4: "four_link_flexible"}
 
 pytestmark = pytest.mark.slow
 
@@ -47,6 +48,10 @@ def test_robust_maximum_and_the_rigid_limit(arm):
     r = robust_max_payload(sc)
     assert r.status is Status.CONVERGED, r.message
     assert r.details["lower_bound"] <= r.payload <= r.details["upper_bound"] <= 1.002 * r.payload
+    if n == 4:
+        # the indirect search with k = 1e6 on four joints takes ~150 s (stiff BVP, fine meshes): the rigid
+        # limit of four joints is checked by the direct method (tests/test_nlink_direct.py)
+        return
     rigid = robust_max_payload(sc, model="rigid")
     stiff = robust_max_payload(sc.replace(k=(1e6,) * n))
     assert rigid.success and stiff.success
@@ -65,9 +70,3 @@ def test_lists_must_fit_the_number_of_joints():
         sc.with_values({"motion.end.joints_deg": [100.0, -20.0]})
     assert e.value.field == "motion.end.joints_deg"
 
-
-def test_the_direct_method_says_it_is_written_for_two_joints():
-    from flexjoint.solvers import direct
-    with pytest.raises(ScenarioError, match="written for the paper's two joints") as e:
-        direct.max_payload_direct(load_preset("three_link_flexible"))
-    assert e.value.field == "arm.n"

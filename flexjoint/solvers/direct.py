@@ -3,26 +3,33 @@
 The paper (section 2-5, Fig. 3) finds the maximum payload with the *indirect* method: it
 raises the payload while the Pontryagin BVP still converges.  This module answers the same
 question independently: the largest tip mass ``mp`` for which *some* torque history inside the
-bounds (eq. 11, eq. 36) moves the two-link flexible-joint arm (eqs. 1–4, 27–29) between the two
-rest states in ``tf`` is one nonlinear program,
+bounds (eq. 11, eq. 36) moves the planar arm of n flexible joints (eqs. 1–4, 27–29 for n = 2)
+between the two rest states in ``tf`` is one nonlinear program,
 
     maximise  mp
-    over      mp ≥ 0, states x(t) (x1..x8), torques u(t)
+    over      mp ≥ 0, states x(t) (4n of them), torques u(t) (n)
     subject   x' = F(x, u, mp)                          (eq. 29, transcribed on a uniform mesh)
               x(0) = rest state at start, x(tf) = rest state at end     (eq. 37)
-              U⁻(x) ≤ u ≤ U⁺(x)                         (±τs, or eq. 36 on the motor speeds x2, x4)
+              U⁻(x) ≤ u ≤ U⁺(x)                         (±τs, or eq. 36 on the motor speeds)
 
 solved by IPOPT (the copy bundled with casadi).  Feasibility does not depend on the weights
 ``W1``, ``W2``, ``R``, ``Wp``, ``Wv`` of the paper's cost (eq. 9): the NLP ignores them, so both
 case 4-2 presets (least effort, least vibration) have one and the same maximum payload.
 
-The dynamics are written here by hand from METHOD.md §1–3, deliberately apart from the
-symbolic derivation in ``flexjoint.model.derivation``, so that the two can be cross-checked.
+The dynamics are written here by hand, deliberately apart from the symbolic derivation in
+``flexjoint.model.derivation``, so that the two can be cross-checked (``tests/test_direct.py``,
+``tests/test_nlink_direct.py``).  One formula serves every n (see :func:`link_terms`): in the
+absolute link angles φ_j = θ_1 + … + θ_j the inertia of a planar chain is
+M_jk = A_jk cos(φ_j − φ_k), with A_jj = I_j + m_j Lc_j² + (mass beyond link j)·L_j² and
+A_jk = L_j B_k (j < k), B_k = m_k Lc_k + (mass beyond link k)·L_k; the velocity terms are
+Σ_k A_jk sin(φ_j − φ_k) φ_k'² and gravity g B_j cos φ_j.  The relative joints (the paper's θ3)
+see these through φ = S θ (S lower triangular of ones): D = Sᵀ M S, C + G = Sᵀ (c + g).  For n = 2
+A11, A22, A12, B1, B2 are the paper's a1 … a5 (eqs. 27–28).  M is symmetric positive definite
+(a kinetic energy), so M φ'' = rhs is solved by LDLᵀ without pivoting, written out.
 
-State layout (the paper's numbering, as in ``flexjoint.model.layout``):
-    x1 = θ2 motor-1 angle, x2 = x1', x3 = θ4 motor-2 angle, x4 = x3',
-    x5 = θ1 − θ2 joint-1 deflection, x6 = x5', x7 = θ3 − θ4 joint-2 deflection, x8 = x7'.
-Link angles θ1 = x1 + x5 (absolute), θ3 = x3 + x7 (link 2 relative to link 1).
+State layout (``flexjoint.model.layout``; for n = 2 the paper's x1 … x8): motor i angle at row
+2i, its speed at 2i + 1, joint i deflection (link − motor) at 2n + 2i, its rate at 2n + 2i + 1.
+Link angles θ_i = motor angle + deflection, each relative to the link before.
 
 Transcription schemes (uniform mesh, ``N = intervals``, ``h = tf/N``):
     "trapezoidal"      x_{k+1} − x_k = h/2 (f_k + f_{k+1}); torque piecewise linear.
@@ -33,16 +40,16 @@ Transcription schemes (uniform mesh, ``N = intervals``, ``h = tf/N``):
 
 Flat vector of unknowns (all scaled, see ``_scales``), in this order:
     z = [ mp/s_mp,
-          X/s_x  (8, N+1) node states, column by column,
-          U/s_u  (2, N+1) node torques,
-          Xc/s_x (8, N)   midpoint states   (hermite-simpson only),
-          Uc/s_u (2, N)   midpoint torques  (hermite-simpson only) ]
+          X/s_x  (4n, N+1) node states, column by column,
+          U/s_u  (n, N+1)  node torques,
+          Xc/s_x (4n, N)   midpoint states   (hermite-simpson only),
+          Uc/s_u (n, N)    midpoint torques  (hermite-simpson only) ]
 Scales: s_u = τs per joint, so a constant bound is |z_u| ≤ 1; deflection s = max τs/k (the
 largest static deflection a stall torque can hold); deflection rate s·√(k/J); motor angles 1 rad;
 motor rates 2·|Δθ|/tf; payload max(1 kg, guess).  Defect rows are divided by the same state
 scales, so every constraint row is O(1).
 
-The NLP is built once per (scheme, intervals, bound type) and cached; everything else
+The NLP is built once per (n, scheme, intervals, bound type) and cached; everything else
 (arm parameters, end points, tf, scales, payload) enters as NLP parameters, so a sweep over
 stiffness or tf reuses the compiled problem.
 
@@ -70,7 +77,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from flexjoint.model import bounds
-from flexjoint.model.errors import ScenarioError
+from flexjoint.model.layout import layout
 from flexjoint.status import Status, message
 
 __all__ = [
@@ -81,7 +88,7 @@ __all__ = [
     "running_cost",
     "trajectory_difference",
     "SCHEMES",
-    "arm_terms",
+    "link_terms",
     "dynamics_expr",
     "torque_bounds",
     "interval_defects",
@@ -95,10 +102,6 @@ SCHEMES = ("hermite-simpson", "trapezoidal")
 _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: IPOPT return statuses that mean "no point satisfies the constraints".
 _INFEASIBLE = ("Infeasible_Problem_Detected",)
-
-# Order of the arm parameters in the NLP parameter vector (flattened once, see _arm_vector).
-_ARM_FIELDS = ("L1", "L2", "m1", "m2", "I1", "I2", "Lc1", "Lc2", "J1", "J2", "k1", "k2", "g")
-_N_ARM = len(_ARM_FIELDS)
 
 #: Weight of the effort term beside −mp/s_mp in the maximum-payload NLP: a tie-breaker where the
 #: torque is not saturated (it halves IPOPT's iterations on fine meshes); it moves the payload
@@ -119,88 +122,157 @@ def _casadi():
 
 
 # ----------------------------------------------------------------------------------------
-# Dynamics, by hand (eqs. 1–4, 27–29)
+# Dynamics, by hand (eqs. 1–4, 27–29, for n joints; see the module docstring)
 # ----------------------------------------------------------------------------------------
-def arm_terms(fn, th1, th3, w1, w3, mp, arm):
-    """Inertia, Coriolis/centrifugal and gravity terms of eqs. 27–28 at the link motion.
+def _arm_lists(arm, n):
+    """(L, m, I, Lc, J, k) lists of n entries and g from the flat arm vector (``_arm_vector``)."""
+    groups = tuple([arm[j * n + i] for i in range(n)] for j in range(6))
+    return (*groups, arm[6 * n])
+
+
+def _angle_between(q, j, k):
+    """φ_j − φ_k = θ_{k+1} + … + θ_j (j > k) from the relative joint angles q (0-based)."""
+    out = q[k + 1]
+    for i in range(k + 2, j + 1):
+        out = out + q[i]
+    return out
+
+
+def link_terms(fn, q, w, mp, arm):
+    """Inertia, velocity and gravity terms of the links in the absolute link angles.
 
     Parameters
     ----------
     fn : module
         Provides ``cos`` and ``sin``: casadi for the NLP, numpy for arrays.
-    th1, th3 : scalar or array
-        Link angles θ1 (absolute) and θ3 (link 2 relative to link 1), rad.
-    w1, w3 : scalar or array
-        Their rates θ1', θ3', rad/s.
+    q, w : sequences of n scalars or arrays
+        Joint angles θ (each relative to the link before, θ1 absolute), rad, and their rates.
     mp : scalar
         Tip payload, kg.
-    arm : sequence of 13
-        (L1, L2, m1, m2, I1, I2, Lc1, Lc2, J1, J2, k1, k2, g), see ``_arm_vector``.
+    arm : sequence of 6n + 1
+        (L…, m…, I…, Lc…, J…, k… per joint, g), see ``_arm_vector``.
 
     Returns
     -------
-    (d11, d12, d22, C1, C2, G1, G2)
-        D(θ3) (symmetric), C(θ, θ') and G(θ) with the payload in a1..a5.
+    (M, c, grav)
+        ``M`` (n × n nested lists, symmetric): M_jk = A_jk cos(φ_j − φ_k); ``c``: velocity terms
+        Σ_k A_jk sin(φ_j − φ_k) φ_k'²; ``grav``: g B_j cos φ_j — the link equations are
+        Sᵀ (M φ'' + c + grav) = the joint torques, φ = S θ.  For n = 2, A11 = a1, A22 = a2,
+        A12 = a3, B1 = a4, B2 = a5 (eqs. 27–28).
     """
-    L1, L2, m1, m2, I1, I2, Lc1, Lc2 = (arm[i] for i in range(8))
-    g = arm[12]
-    a1 = I1 + m1 * Lc1**2 + (m2 + mp) * L1**2
-    a2 = I2 + m2 * Lc2**2 + mp * L2**2
-    a3 = L1 * (m2 * Lc2 + mp * L2)
-    a4 = m1 * Lc1 + (m2 + mp) * L1
-    a5 = m2 * Lc2 + mp * L2
-    c3, s3 = fn.cos(th3), fn.sin(th3)
-    d11 = a1 + a2 + 2 * a3 * c3
-    d12 = a2 + a3 * c3
-    d22 = a2
-    C1 = -a3 * s3 * (2 * w1 * w3 + w3**2)
-    C2 = a3 * s3 * w1**2
-    G1 = g * (a4 * fn.cos(th1) + a5 * fn.cos(th1 + th3))
-    G2 = g * a5 * fn.cos(th1 + th3)
-    return d11, d12, d22, C1, C2, G1, G2
+    n = len(q)
+    L, m, I, Lc, _, _, g = _arm_lists(arm, n)
+    beyond = [mp] * n                      # mass beyond link j: later links and the payload
+    for j in range(n - 2, -1, -1):
+        beyond[j] = beyond[j + 1] + m[j + 1]
+    B = [m[j] * Lc[j] + beyond[j] * L[j] for j in range(n)]
+    A_diag = [I[j] + m[j] * Lc[j] ** 2 + beyond[j] * L[j] ** 2 for j in range(n)]
+    M = [[None] * n for _ in range(n)]
+    S = [[None] * n for _ in range(n)]     # S[j][k] = A_jk sin(φ_j − φ_k), k < j
+    for j in range(n):
+        M[j][j] = A_diag[j]
+        for k in range(j):
+            between = _angle_between(q, j, k)
+            A_jk = L[k] * B[j]             # A_kj = L_k B_j for k < j
+            M[j][k] = M[k][j] = A_jk * fn.cos(between)
+            S[j][k] = A_jk * fn.sin(between)
+    phi, rate = [q[0]], [w[0]]
+    for j in range(1, n):
+        phi.append(phi[-1] + q[j])
+        rate.append(rate[-1] + w[j])
+    c = []
+    for j in range(n):
+        terms = [S[j][k] * rate[k] ** 2 for k in range(j)] + [-S[k][j] * rate[k] ** 2 for k in range(j + 1, n)]
+        c.append(sum(terms[1:], terms[0]) if terms else 0 * rate[j])
+    grav = [g * B[j] * fn.cos(phi[j]) for j in range(n)]
+    return M, c, grav
+
+
+def _spd_solve(M, b):
+    """x with M x = b for a symmetric positive definite M (nested lists), by LDLᵀ written out
+    (no pivoting: M is an inertia).  Works on casadi and numpy scalars alike."""
+    n = len(b)
+    Lo = [[None] * n for _ in range(n)]
+    d = [None] * n
+    for j in range(n):
+        d[j] = M[j][j]
+        for k in range(j):
+            d[j] = d[j] - Lo[j][k] ** 2 * d[k]
+        for i in range(j + 1, n):
+            v = M[i][j]
+            for k in range(j):
+                v = v - Lo[i][k] * Lo[j][k] * d[k]
+            Lo[i][j] = v / d[j]
+    y = list(b)
+    for i in range(n):
+        for k in range(i):
+            y[i] = y[i] - Lo[i][k] * y[k]
+    x = [y[i] / d[i] for i in range(n)]
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            x[i] = x[i] - Lo[k][i] * x[k]
+    return x
+
+
+def _to_joints(v):
+    """Sᵀ v: the joint torques of absolute-angle torques v (joint i carries links i … n)."""
+    out = list(v)
+    for i in range(len(v) - 2, -1, -1):
+        out[i] = out[i] + out[i + 1]
+    return out
+
+
+def static_link_torques(fn, q, mp, arm):
+    """Gravity torques G at the joints at rest at joint angles q (n entries): Sᵀ grav."""
+    n = len(q)
+    _, _, grav = link_terms(fn, q, [0 * q[0]] * n, mp, arm)
+    return _to_joints(grav)
 
 
 def dynamics_expr(ca, x, u, mp, arm):
-    """State derivative F(x, u, mp) of eq. 29, as a casadi expression.
+    """State derivative F(x, u, mp) of eq. 29 (n joints), as a casadi expression.
 
     Parameters
     ----------
     ca : module
         casadi.
-    x : casadi (8, 1)
-        States x1..x8 (layout in the module docstring).
-    u : casadi (2, 1)
-        Motor torques u1, u2, N m.
+    x : casadi (4n, 1)
+        States (layout in the module docstring).
+    u : casadi (n, 1)
+        Motor torques, N m.
     mp : casadi scalar
         Tip payload, kg.
-    arm : casadi (13, 1) or sequence of 13
-        (L1, L2, m1, m2, I1, I2, Lc1, Lc2, J1, J2, k1, k2, g), see ``_arm_vector``.
+    arm : casadi (6n + 1, 1) or sequence of 6n + 1
+        (L…, m…, I…, Lc…, J…, k… per joint, g), see ``_arm_vector``.
 
     Returns
     -------
-    casadi (8, 1)
-        x' with x2' = (u1 + k1 x5)/J1, x4' = (u2 + k2 x7)/J2, [x6', x8'] = q1'' − [x2', x4'],
-        q1'' = −D⁻¹ (C + G + K [x5, x7]).
+    casadi (4n, 1)
+        x' with motor accelerations (u_i + k_i δ_i)/J_i and deflection accelerations θ'' − (motor
+        acceleration): the links obey Sᵀ (M φ'' + c + grav) + K δ = 0, so M φ'' = −(c + grav) −
+        S⁻ᵀ K δ, with (S⁻ᵀ v)_j = v_j − v_{j+1}, and θ''_j = φ''_j − φ''_{j−1}.
     """
-    J1, J2, k1, k2 = arm[8], arm[9], arm[10], arm[11]
-    # link angles θ1 = x1 + x5, θ3 = x3 + x7 and their rates
-    d11, d12, d22, C1, C2, G1, G2 = arm_terms(ca, x[0] + x[4], x[2] + x[6],
-                                              x[1] + x[5], x[3] + x[7], mp, arm)
-    # q1'' = −D⁻¹ (C + G + K [x5, x7]), D symmetric 2×2 inverted in closed form
-    r1 = -(C1 + G1 + k1 * x[4])
-    r2 = -(C2 + G2 + k2 * x[6])
-    det = d11 * d22 - d12**2
-    q1dd_1 = (d22 * r1 - d12 * r2) / det
-    q1dd_2 = (d11 * r2 - d12 * r1) / det
-
-    x2dot = (u[0] + k1 * x[4]) / J1
-    x4dot = (u[1] + k2 * x[6]) / J2
-    return ca.vertcat(x[1], x2dot, x[3], x4dot, x[5], q1dd_1 - x2dot, x[7], q1dd_2 - x4dot)
+    n = u.shape[0]
+    lay = layout(n)
+    _, _, _, _, J, k, _ = _arm_lists(arm, n)
+    q = [x[lay.motor_angle[i]] + x[lay.deflection[i]] for i in range(n)]
+    w = [x[lay.motor_speed[i]] + x[lay.deflection_rate[i]] for i in range(n)]
+    M, c, grav = link_terms(ca, q, w, mp, arm)
+    spring = [k[i] * x[lay.deflection[i]] for i in range(n)]
+    rhs = [-(c[j] + grav[j]) - (spring[j] - spring[j + 1] if j + 1 < n else spring[j]) for j in range(n)]
+    phidd = _spd_solve(M, rhs)
+    rows = [None] * (4 * n)
+    for i in range(n):
+        motor = (u[i] + spring[i]) / J[i]
+        link = phidd[i] - phidd[i - 1] if i else phidd[0]
+        rows[lay.motor_angle[i]], rows[lay.motor_speed[i]] = x[lay.motor_speed[i]], motor
+        rows[lay.deflection[i]], rows[lay.deflection_rate[i]] = x[lay.deflection_rate[i]], link - motor
+    return ca.vertcat(*rows)
 
 
 def running_cost(X, U, r, w):
-    """The paper's running cost L = ½ (uᵀ R u + xᵀ W x) (eq. 31) at every column of X (8, m),
-    U (2, m); r = (r1, r2), w = (w1 … w8) in state order.  Casadi columns give a (1, m) row,
+    """The paper's running cost L = ½ (uᵀ R u + xᵀ W x) (eq. 31) at every column of X (4n, m),
+    U (n, m); r = (r1 … rn), w = (w1 … w4n) in state order.  Casadi columns give a (1, m) row,
     NumPy vectors an (m,) array."""
     return 0.5 * (r.T @ U ** 2 + w.T @ X ** 2)
 
@@ -215,12 +287,12 @@ def _quadrature(total, h, L, Lc=None):
     return h / 6 * (2 * total(L) - ends + 4 * total(Lc))
 
 
-@functools.lru_cache(maxsize=1)
-def _dynamics_function():
-    """casadi Function f(x (8), u (2), mp, arm (13)) -> x' (8)."""
+@functools.lru_cache(maxsize=None)
+def _dynamics_function(n=2):
+    """casadi Function f(x (4n), u (n), mp, arm (6n + 1)) -> x' (4n)."""
     ca = _casadi()
-    x, u = ca.SX.sym("x", 8), ca.SX.sym("u", 2)
-    mp, arm = ca.SX.sym("mp"), ca.SX.sym("arm", _N_ARM)
+    x, u = ca.SX.sym("x", 4 * n), ca.SX.sym("u", n)
+    mp, arm = ca.SX.sym("mp"), ca.SX.sym("arm", 6 * n + 1)
     return ca.Function("flexjoint_f", [x, u, mp, arm], [dynamics_expr(ca, x, u, mp, arm)],
                        ["x", "u", "mp", "arm"], ["xdot"])
 
@@ -229,35 +301,45 @@ def _dynamics_function():
 # Scenario -> flat numbers
 # ----------------------------------------------------------------------------------------
 def _arm_vector(scenario):
-    """(13,) array in the order of ``_ARM_FIELDS``."""
+    """(6n + 1,) array: L, m, I, Lc, J, k per joint (joint 1 … n in each group), then g."""
     s = scenario
     return np.array([*s.L, *s.m, *s.I, *s.Lc, *s.J, *s.k, s.g], dtype=float)
 
 
 def _scales(scenario, mp_guess):
-    """Variable scales: s_x (8,), s_u (2,), s_mp (float). See the module docstring."""
+    """Variable scales: s_x (4n,), s_u (n,), s_mp (float). See the module docstring."""
     s = scenario
     q0, qf = np.asarray(s.start_joints(), float), np.asarray(s.end_joints(), float)
     tau, k, J = np.asarray(s.tau_s, float), np.asarray(s.k, float), np.asarray(s.J, float)
     defl = float(np.max(tau / k))
     defl_rate = defl * float(np.sqrt(np.max(k / J)))
     rate = max(2.0 * float(np.max(np.abs(qf - q0))) / s.tf, 0.1)
-    s_x = np.array([1.0, rate, 1.0, rate, defl, defl_rate, defl, defl_rate])
+    s_x = np.array([1.0, rate] * s.n + [defl, defl_rate] * s.n)
     return s_x, tau.copy(), max(1.0, float(mp_guess))
 
 
 # ----------------------------------------------------------------------------------------
 # NLP (built once per structure, cached)
 # ----------------------------------------------------------------------------------------
-# Parameter vector p of the cached NLP:
-#   p[0:13]  arm (see _ARM_FIELDS)
-#   p[13:15] τs (joint 1, 2)           p[15:17] ωs (joint 1, 2)
-#   p[17]    tf                        p[18:20] start link angles (θ1, θ3)   p[20:22] end
-#   p[22:30] s_x                       p[30:32] s_u                          p[32]    s_mp
-#   p[33]    weight of −mp/s_mp        p[34]    weight of the effort ∫(u/τs)² dt / tf
-#   p[35]    weight of the paper's cost ½∫(uᵀRu + xᵀWx) dt (eq. 31)
-#   p[36:38] R = (r1, r2)              p[38:46] W = (w1 … w8) in state order x1..x8
-_NP = 46
+# Parameter vector p of the cached NLP, in this order (sizes for n joints):
+#   arm (6n + 1, see _arm_vector)    τs (n)    ωs (n)    tf (1)
+#   start joint angles (n)   end joint angles (n)   s_x (4n)   s_u (n)   s_mp (1)
+#   weights (3): of −mp/s_mp, of the effort ∫(u/τs)² dt / tf, of the paper's cost ½∫(uᵀRu + xᵀWx) dt
+#   R (n)    W (4n) in state order
+# (n = 2: 46 entries.)
+_PARAMS = (("arm", lambda n: 6 * n + 1), ("tau", lambda n: n), ("om", lambda n: n), ("tf", lambda n: 1),
+           ("q_start", lambda n: n), ("q_end", lambda n: n), ("s_x", lambda n: 4 * n),
+           ("s_u", lambda n: n), ("s_mp", lambda n: 1), ("weights", lambda n: 3),
+           ("R", lambda n: n), ("W", lambda n: 4 * n))
+
+
+def _param_slices(n):
+    """Name -> slice of the NLP parameter vector (order of ``_PARAMS``), and its length."""
+    out, i = {}, 0
+    for name, size in _PARAMS:
+        out[name] = slice(i, i + size(n))
+        i += size(n)
+    return out, i
 
 
 @dataclass(frozen=True)
@@ -271,31 +353,34 @@ class _Transcription:
     lock: object            # one solve at a time per cached solver (Streamlit runs threads)
 
 
-def _unknown_sizes(scheme, N):
+def _unknown_sizes(n, scheme, N):
     n_mid = N if scheme == "hermite-simpson" else 0
-    return 1 + 10 * (N + 1) + 10 * n_mid, n_mid
+    return 1 + 5 * n * (N + 1) + 5 * n * n_mid, n_mid
 
 
 @functools.lru_cache(maxsize=16)
-def _transcription(scheme, N, bounds_kind, tol, max_iter):
-    """Build (once) the NLP for one scheme, mesh size and bound type."""
+def _transcription(n, scheme, N, bounds_kind, tol, max_iter):
+    """Build (once) the NLP for n joints, one scheme, mesh size and bound type."""
     ca = _casadi()
-    f = _dynamics_function()
-    n_z, n_mid = _unknown_sizes(scheme, N)
+    lay = layout(n)
+    ns = lay.n_states
+    f = _dynamics_function(n)
+    n_z, n_mid = _unknown_sizes(n, scheme, N)
     z = ca.MX.sym("z", n_z)
-    p = ca.MX.sym("p", _NP)
-    arm, tau, om, tf = p[0:13], p[13:15], p[15:17], p[17]
-    q_start, q_end = p[18:20], p[20:22]
-    s_x, s_u, s_mp = p[22:30], p[30:32], p[32]
-    w_payload, w_effort, w_paper = p[33], p[34], p[35]
-    r_w, x_w = p[36:38], p[38:46]
+    sl, n_p = _param_slices(n)
+    p = ca.MX.sym("p", n_p)
+    arm, tau, om, tf = p[sl["arm"]], p[sl["tau"]], p[sl["om"]], p[sl["tf"]]
+    q_start, q_end = p[sl["q_start"]], p[sl["q_end"]]
+    s_x, s_u, s_mp = p[sl["s_x"]], p[sl["s_u"]], p[sl["s_mp"]]
+    w_payload, w_effort, w_paper = (p[sl["weights"]][j] for j in range(3))
+    r_w, x_w = p[sl["R"]], p[sl["W"]]
 
     # unpack the flat vector (layout in the module docstring)
     i = 1
-    Xs = ca.reshape(z[i:i + 8 * (N + 1)], 8, N + 1); i += 8 * (N + 1)
-    Us = ca.reshape(z[i:i + 2 * (N + 1)], 2, N + 1); i += 2 * (N + 1)
-    Xcs = ca.reshape(z[i:i + 8 * n_mid], 8, n_mid); i += 8 * n_mid
-    Ucs = ca.reshape(z[i:i + 2 * n_mid], 2, n_mid); i += 2 * n_mid
+    Xs = ca.reshape(z[i:i + ns * (N + 1)], ns, N + 1); i += ns * (N + 1)
+    Us = ca.reshape(z[i:i + n * (N + 1)], n, N + 1); i += n * (N + 1)
+    Xcs = ca.reshape(z[i:i + ns * n_mid], ns, n_mid); i += ns * n_mid
+    Ucs = ca.reshape(z[i:i + n * n_mid], n, n_mid); i += n * n_mid
     unpack = ca.Function("unpack", [z], [z[0], Xs, Us, Xcs, Ucs])
 
     mp = s_mp * z[0]
@@ -329,22 +414,25 @@ def _transcription(scheme, N, bounds_kind, tol, max_iter):
         paper = _quadrature(ca.sum2, h, running_cost(X, U, r_w, x_w), running_cost(Xc, Uc, r_w, x_w))
 
     # rest states at both ends (eq. 37); with g > 0 the spring holds the static deflection
-    # x5 = −G1/k1, x7 = −G2/k2 at this payload, so the motor angle = link angle − deflection
-    k1, k2 = arm[10], arm[11]
+    # δ_i = −G_i/k_i at this payload (x5 = −G1/k1, x7 = −G2/k2 for n = 2), so the motor
+    # angle = link angle − deflection
+    k = _arm_lists(arm, n)[5]
+    MA, DE = lay.motor_angle, lay.deflection
+    rates = sorted(lay.motor_speed + lay.deflection_rate)
     for node, q in ((X[:, 0], q_start), (X[:, N], q_end)):
-        G1, G2 = arm_terms(ca, q[0], q[1], 0.0, 0.0, mp, arm)[5:]
-        add((node[0] + node[4] - q[0]) / s_x[0], 0.0, 0.0)
-        add((node[2] + node[6] - q[1]) / s_x[2], 0.0, 0.0)
-        add((node[4] + G1 / k1) / s_x[4], 0.0, 0.0)
-        add((node[6] + G2 / k2) / s_x[6], 0.0, 0.0)
-        add(ca.vertcat(node[1], node[3], node[5], node[7]) / s_x[[1, 3, 5, 7]], 0.0, 0.0)
+        G = static_link_torques(ca, [q[i] for i in range(n)], mp, arm)
+        for i in range(n):
+            add((node[MA[i]] + node[DE[i]] - q[i]) / s_x[MA[i]], 0.0, 0.0)
+        for i in range(n):
+            add((node[DE[i]] + G[i] / k[i]) / s_x[DE[i]], 0.0, 0.0)
+        add(node[rates] / s_x[rates], 0.0, 0.0)
 
-    # speed-dependent bounds (eq. 36, on the motor speeds x2, x4), scaled by τs:
+    # speed-dependent bounds (eq. 36, on the motor speeds x2, x4, …), scaled by τs:
     #   −1 ≤ (u − c)/τs ≤ 1 around the band's centre c = −(τs/ωs)·ω
     if bounds_kind == "speed":
         pairs = [(U, X)] + ([(Uc, Xc)] if scheme == "hermite-simpson" else [])
         for Uk, Xk in pairs:
-            for i, speed_row in enumerate((1, 3)):
+            for i, speed_row in enumerate(lay.motor_speed):
                 centre = bounds.band_centre("speed", tau[i], om[i], Xk[speed_row, :])
                 add((Uk[i, :] - centre) / tau[i], -1.0, 1.0)
 
@@ -385,9 +473,9 @@ class DirectResult:
         Maximum payload (``max_payload_direct``) or the fixed payload (``feasible_direct``), kg.
     t : ndarray, shape (N+1,)
         Mesh nodes, s.
-    x : ndarray, shape (8, N+1)
-        States x1..x8 at the nodes.
-    u : ndarray, shape (2, N+1)
+    x : ndarray, shape (4n, N+1)
+        States at the nodes (``flexjoint.model.layout``; x1..x8 for n = 2).
+    u : ndarray, shape (n, N+1)
         Motor torques at the nodes, N m.
     intervals, scheme
         Mesh size N and transcription scheme.
@@ -398,11 +486,11 @@ class DirectResult:
     max_defect : float
         Max |x_RK45(t_{k+1}) − x_{k+1}| over all intervals and states (rad, rad/s), integrating
         each interval from the NLP node with the NLP torque interpolant (RK45, rtol 1e-10).
-    defect_by_state : ndarray, shape (8,)
-        The same maximum per state x1..x8.
-    u_lower, u_upper : ndarray, shape (2, N+1)
+    defect_by_state : ndarray, shape (4n,)
+        The same maximum per state.
+    u_lower, u_upper : ndarray, shape (n, N+1)
         Torque bounds at the nodes (eq. 11 / eq. 36).
-    x_mid, u_mid : ndarray, shape (8, N) and (2, N), or None
+    x_mid, u_mid : ndarray, shape (4n, N) and (n, N), or None
         Hermite–Simpson midpoint states and torques (None for the trapezoidal scheme).
     cost : float
         The paper's running cost ½∫(uᵀRu + xᵀWx) dt (eq. 31) of the trajectory, by the
@@ -438,31 +526,33 @@ class DirectResult:
 
     @property
     def link_angles(self):
-        """(2, N+1) link angles θ1 = x1 + x5, θ3 = x3 + x7, rad."""
-        return np.vstack([self.x[0] + self.x[4], self.x[2] + self.x[6]])
+        """(n, N+1) link angles (motor angle + deflection; θ1 = x1 + x5, θ3 = x3 + x7 for n = 2), rad."""
+        lay = layout(self.u.shape[0])
+        return np.vstack([self.x[a] + self.x[d] for a, d in zip(lay.motor_angle, lay.deflection)])
 
 
 def torque_bounds(scenario, x):
-    """Torque bounds (U⁻, U⁺), each shape (2, m), at states x of shape (8, m).
+    """Torque bounds (U⁻, U⁺), each shape (n, m), at states x of shape (4n, m).
 
-    "constant": ±τs;  "speed" (eq. 36 with the motor speeds x2, x4):
+    "constant": ±τs;  "speed" (eq. 36 with the motor speeds x2, x4, …):
     U± = ±τs − (τs/ωs)·ω_motor.
     """
     tau = np.asarray(scenario.tau_s, float)[:, None]
     omega_s = np.asarray(scenario.omega_s, float)[:, None]
-    return bounds.torque_bounds(scenario.bounds, tau, omega_s, np.vstack([x[1], x[3]]))
+    speeds = np.vstack([x[r] for r in layout(scenario.n).motor_speed])
+    return bounds.torque_bounds(scenario.bounds, tau, omega_s, speeds)
 
 
 def vibration_steps(scenario, payload, intervals):
     """Mesh intervals per radian of the fastest joint vibration, 1/(ω h).
 
-    ω² ≈ k_i (1/J_i + 1/a) with a = I2 + m2 Lc2² + mp L2², the inertia of the distal link about
-    its joint (the smallest link inertia): the motor and the link swing against the spring.
-    Below about 1 the transcription does not follow the vibration (case 4-2: ω ≈ 54 rad/s,
-    1.9 at N = 100; k = 1e6: ω ≈ 760 rad/s, 0.13 at N = 100).
+    ω² ≈ k_i (1/J_i + 1/a) with a = I_n + m_n Lc_n² + mp L_n², the inertia of the last link
+    about its joint (the smallest link inertia; I2 + m2 Lc2² + mp L2² for n = 2): the motor and
+    the link swing against the spring.  Below about 1 the transcription does not follow the
+    vibration (case 4-2: ω ≈ 54 rad/s, 1.9 at N = 100; k = 1e6: ω ≈ 760 rad/s, 0.13 at N = 100).
     """
     s = scenario
-    a = s.I[1] + s.m[1] * s.Lc[1] ** 2 + payload * s.L[1] ** 2
+    a = s.I[-1] + s.m[-1] * s.Lc[-1] ** 2 + payload * s.L[-1] ** 2
     omega = max(math.sqrt(k * (1.0 / J + 1.0 / a)) for k, J in zip(s.k, s.J))
     return intervals / (omega * s.tf)
 
@@ -471,7 +561,7 @@ def vibration_steps(scenario, payload, intervals):
 # Independent defect check
 # ----------------------------------------------------------------------------------------
 def _torque_interpolant(scheme, U, Uc):
-    """u(s) on every interval, s ∈ [0, 1]: returns a function s -> (2, N)."""
+    """u(s) on every interval, s ∈ [0, 1]: returns a function s -> (n, N)."""
     u0, u1 = U[:, :-1], U[:, 1:]
     if scheme == "trapezoidal":
         return lambda s: (1 - s) * u0 + s * u1
@@ -480,25 +570,25 @@ def _torque_interpolant(scheme, U, Uc):
 
 
 def interval_defects(scenario, scheme, t, X, U, Uc, payload):
-    """Per-interval state mismatch, shape (8, N), from RK45 integration (rtol 1e-10).
+    """Per-interval state mismatch, shape (4n, N), from RK45 integration (rtol 1e-10).
 
     Each interval k is integrated from the node state X[:, k] with the scheme's torque
     interpolant; the result minus X[:, k+1] is returned.  All intervals are integrated as one
     stacked system in the interval-local time s = (t − t_k)/h (uniform mesh).
     """
-    N = X.shape[1] - 1
+    ns, N = X.shape[0], X.shape[1] - 1
     h = float(t[1] - t[0])
-    f = _dynamics_function().map(N)
+    f = _dynamics_function(U.shape[0]).map(N)
     arm = _arm_vector(scenario)
     u_of = _torque_interpolant(scheme, U, Uc)
 
     def rhs(s, y):
-        xdot = f(y.reshape(8, N, order="F"), u_of(s), payload, arm)
+        xdot = f(y.reshape(ns, N, order="F"), u_of(s), payload, arm)
         return h * np.asarray(xdot).ravel(order="F")
 
     sol = solve_ivp(rhs, (0.0, 1.0), X[:, :-1].ravel(order="F"), method="RK45",
                     rtol=1e-10, atol=1e-12)
-    end = sol.y[:, -1].reshape(8, N, order="F")
+    end = sol.y[:, -1].reshape(ns, N, order="F")
     return end - X[:, 1:]
 
 
@@ -535,8 +625,9 @@ def _initial_guess(scenario, scheme, N, s_x, s_u, s_mp, mp_guess, warm):
             q = q0[:, None] + (qf - q0)[:, None] * pos
             qd = (qf - q0)[:, None] * vel
             qdd = (qf - q0)[:, None] * acc
-            x = np.zeros((8, tt.size))
-            x[0], x[1], x[2], x[3] = q[0], qd[0], q[1], qd[1]
+            lay = layout(scenario.n)
+            x = np.zeros((lay.n_states, tt.size))
+            x[list(lay.motor_angle)], x[list(lay.motor_speed)] = q, qd
             u = _rigid_torque(scenario, q, qd, qdd, mp_guess)
             tau = np.asarray(scenario.tau_s, float)[:, None]
             return x, np.clip(u, -tau, tau)
@@ -550,33 +641,31 @@ def _initial_guess(scenario, scheme, N, s_x, s_u, s_mp, mp_guess, warm):
 
 
 def _rigid_torque(scenario, q, qd, qdd, mp):
-    """Inverse dynamics of the rigid arm (motor inertia added): u = (D + J) q'' + C + G.
+    """Inverse dynamics of the rigid arm (motor inertia added): u = (D + J) q'' + C + G,
+    i.e. Sᵀ (M φ'' + c + grav) + J q'' (see :func:`link_terms`).
 
-    q, qd, qdd : (2, m) link angles θ1, θ3 and their derivatives.  Used only for the guess.
+    q, qd, qdd : (n, m) joint angles and their derivatives.  Used only for the guess.
     """
+    n = q.shape[0]
     arm = _arm_vector(scenario)
-    d11, d12, d22, C1, C2, G1, G2 = arm_terms(np, q[0], q[1], qd[0], qd[1], mp, arm)
-    J1, J2 = arm[8], arm[9]
-    u1 = (d11 + J1) * qdd[0] + d12 * qdd[1] + C1 + G1
-    u2 = d12 * qdd[0] + (d22 + J2) * qdd[1] + C2 + G2
-    return np.vstack([u1, u2])
+    J = _arm_lists(arm, n)[4]
+    M, c, grav = link_terms(np, list(q), list(qd), mp, arm)
+    phidd = np.cumsum(qdd, axis=0)
+    absolute = [sum(M[j][k] * phidd[k] for k in range(n)) + c[j] + grav[j] for j in range(n)]
+    return np.vstack([tj + J[j] * qdd[j] for j, tj in enumerate(_to_joints(absolute))])
 
 
 def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, max_iter, tol):
     """One NLP solve. mode "max": maximise mp; "feasible": mp fixed, min effort ∫(u/τs)²;
     "paper": mp fixed, min the paper's cost ½∫(uᵀRu + xᵀWx) dt."""
     _check_options(scheme, intervals)
-    if scenario.n != 2:
-        # the transcription's dynamics are the two-link arm's (arm_terms); more joints are not written yet
-        raise ScenarioError("arm.n", scenario.n, "the direct method is written for two joints",
-                            message=f"arm.n = {scenario.n} is not allowed for the direct method: its transcription "
-                                    "is written for the paper's two joints; use the robust or the paper's method")
     if scenario.bounds not in ("constant", "speed"):
         raise ValueError(f"scenario.bounds = {scenario.bounds!r} is not allowed: "
                          "'constant' or 'speed'")
     start = time.perf_counter()
     N = int(intervals)
-    tr = _transcription(scheme, N, scenario.bounds, float(tol), int(max_iter))
+    n = scenario.n
+    tr = _transcription(n, scheme, N, scenario.bounds, float(tol), int(max_iter))
 
     if mode in ("feasible", "paper"):
         mp_guess = float(payload)
@@ -596,11 +685,11 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     z0 = _initial_guess(scenario, scheme, N, s_x, s_u, s_mp, mp_guess, warm)
     lbz = np.full(tr.n_z, -np.inf)
     ubz = np.full(tr.n_z, np.inf)
-    n_u0 = 1 + 8 * (N + 1)
-    u_slices = [slice(n_u0, n_u0 + 2 * (N + 1))]
+    n_u0 = 1 + 4 * n * (N + 1)
+    u_slices = [slice(n_u0, n_u0 + n * (N + 1))]
     if scheme == "hermite-simpson":
-        n_uc = n_u0 + 2 * (N + 1) + 8 * N
-        u_slices.append(slice(n_uc, n_uc + 2 * N))
+        n_uc = n_u0 + n * (N + 1) + 4 * n * N
+        u_slices.append(slice(n_uc, n_uc + n * N))
     if scenario.bounds == "constant":  # eq. 11 with ±τs: |u/τs| ≤ 1
         for sl in u_slices:
             lbz[sl], ubz[sl] = -1.0, 1.0
@@ -729,9 +818,10 @@ def max_payload_direct(scenario, *, intervals=100, scheme="hermite-simpson", pay
     """Maximum payload of a point-to-point motion by direct transcription (paper §2-5).
 
     Maximises the tip mass mp ≥ 0 subject to the flexible-joint dynamics (eq. 29), the rest
-    states at both ends (eq. 37; with g > 0 the static deflections x5 = −G1/k1, x7 = −G2/k2 at
-    that payload), and the torque bounds (``scenario.bounds``: "constant" ±τs, or "speed",
-    eq. 36 on the motor speeds x2, x4).  The weights of the paper's cost (W1, W2, R, Wp, Wv) do
+    states at both ends (eq. 37; with g > 0 the static deflections δ_i = −G_i/k_i at that
+    payload, x5 = −G1/k1, x7 = −G2/k2 for n = 2), and the torque bounds (``scenario.bounds``:
+    "constant" ±τs, or "speed", eq. 36 on the motor speeds x2, x4, …).  Any number of joints
+    (``scenario.n`` = 1 … 4) takes the same transcription.  The weights of the paper's cost (W1, W2, R, Wp, Wv) do
     not enter: feasibility does not depend on the weights, so every choice of weights has the
     same maximum payload.
 
