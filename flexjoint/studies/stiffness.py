@@ -85,6 +85,9 @@ class StiffnessStudy:
     def table(self) -> dict[str, list]:
         """One row per stiffness (CSV export)."""
         P = self.points
+        # per joint (x5, x7 and x6, x8 for two): n from a flexible point (the rigid arm's are NaN)
+        n = next((len(p.peak_deflection) for p in P if np.isfinite(p.stiffness)), 2)
+        joint = lambda values, j: (tuple(values) + (np.nan,) * n)[j]  # noqa: E731
         return {
             "stiffness": [p.stiffness for p in P],
             "max_payload": [p.max_payload for p in P],
@@ -93,10 +96,8 @@ class StiffnessStudy:
             "payload_ratio_to_rigid": [p.max_payload / self.rigid_max_payload if self.rigid_max_payload else np.nan
                                        for p in P],
             "study_payload": [self.payload for _ in P],
-            "peak_deflection_x5": [p.peak_deflection[0] for p in P],
-            "peak_deflection_x7": [p.peak_deflection[1] for p in P],
-            "peak_rate_x6": [p.peak_deflection_rate[0] for p in P],
-            "peak_rate_x8": [p.peak_deflection_rate[1] for p in P],
+            **{f"peak_deflection_x{2 * n + 2 * j + 1}": [joint(p.peak_deflection, j) for p in P] for j in range(n)},
+            **{f"peak_rate_x{2 * n + 2 * j + 2}": [joint(p.peak_deflection_rate, j) for p in P] for j in range(n)},
             "vibration_rms": [p.vibration_rms for p in P],
             "converged": [p.success and p.solve_status is Status.CONVERGED for p in P],
             "message": [p.message for p in P],
