@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import pyarrow as pa
+import pytest
 
 from flexjoint.files.presets import load_preset
 from app_helpers import button, charts, has_metric, open_page, run_until, texts
@@ -26,3 +27,20 @@ def test_small_study_shows_payload_deflection_and_vibration_against_stiffness():
     rigid = shown[shown["stiffness (N·m/rad)"] == "rigid arm"].iloc[0]
     assert rigid["peak |x5| (deg)"] == rigid["peak |x7| (deg)"] == rigid["RMS vibration"] == "—"
     assert shown["max payload (kg)"].str.fullmatch(r"\d+\.\d{4}").all()
+
+
+@pytest.mark.slow
+def test_study_of_one_joint_shows_one_deflection_column_and_its_csv():
+    sc = load_preset("one_link_flexible").replace(study_k_min=2000.0, study_k_max=20000.0, study_n=2)
+    at = open_page("stiffness", sc)
+    assert "every joint alike" in texts(at.markdown)
+    button(at, "Run the study").click().run()
+    run_until(at, has_metric("rigid arm: maximum payload"))
+    assert not at.exception, [e.value for e in at.exception]
+    assert len(charts(at)) == 3
+    log = at.dataframe[0].value
+    assert [c for c in log.columns if c.startswith("peak")] == ["peak |x3| (deg)"]
+    from flexjoint.files import export
+    study = at.session_state["fj.job.study"].result(0).value
+    header = export.table_csv(study.table()).decode().splitlines()[0].split(",")  # the CSV button's bytes
+    assert "peak_deflection_x3" in header and "peak_rate_x4" in header

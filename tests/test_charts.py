@@ -2,6 +2,7 @@
 where angles, with units on the axes, one colour per case."""
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -164,3 +165,87 @@ def test_deflection_and_vibration_vs_stiffness_in_degrees():
     assert "2 kg" in spec["title"]["subtitle"]
     spec = charts.vibration_vs_stiffness(s).to_dict()
     assert spec["encoding"]["y"]["scale"]["type"] == "log"
+
+
+# ------------------------------------------------------------------ arms of one and three joints
+@pytest.fixture(scope="module", params=[1, 3], ids=["one joint", "three joints"])
+def arm(request, solved):
+    """A converged least-effort solve of the one- or three-joint preset."""
+    sol = solved({1: "one_link_flexible", 3: "three_link_flexible"}[request.param])
+    assert sol.success and sol.scenario.n == request.param
+    return sol
+
+
+def test_paper_arm_keeps_its_symbols_and_figures():
+    q = charts.quantities(2)
+    assert q["deflection"]["symbols"] == ("x5 = θ1 − θ2", "x7 = θ3 − θ4")
+    assert q["deflection_rate"]["symbols"] == ("x6 = dx5/dt", "x8 = dx7/dt")
+    assert q["motor_speed"]["symbols"] == ("x2 = dθ2/dt", "x4 = dθ4/dt")
+    assert q["link_angle"]["symbols"] == ("θ1 = x1 + x5 (link 1)", "θ3 = x3 + x7 (link 2 relative to link 1)")
+    assert [q[k]["figure"] for k in ("deflection", "deflection_rate", "motor_speed")] == ["Fig. 5", "Fig. 6", "Fig. 7"]
+    assert charts.QUANTITIES == q
+
+
+def test_one_panel_per_joint_with_the_layouts_rows(arm):
+    n = arm.scenario.n
+    for j in range(1, n + 1):
+        spec = charts.time_series(arm, "deflection", j).to_dict()
+        values = np.array([d["value"] for d in data_of(spec)])
+        row = 2 * n + 2 * (j - 1)  # joint j's deflection (flexjoint.model.layout)
+        np.testing.assert_allclose(values, np.degrees(arm.x[row]), rtol=1e-12)
+        assert spec["title"]["text"] == f"joint {j}: deflection"  # no paper figure number
+        assert spec["encoding"]["y"]["title"] == f"x{row + 1} = θ{2 * j - 1} − θ{2 * j} (deg)"
+        link = charts.time_series(arm, "link_angle", j).to_dict()
+        np.testing.assert_allclose([d["value"] for d in data_of(link)], np.degrees(arm.link_angles[j - 1]),
+                                   atol=1e-9)
+        torque = charts.torque(arm, j).to_dict()
+        assert torque["title"]["text"] == f"joint {j}: torque u{j} and its bounds"
+        assert encodings(torque, "y")[0]["title"] == f"u{j} (N·m)"
+    with pytest.raises(ValueError, match="joint"):
+        charts.time_series(arm, "deflection", n + 1)
+    with pytest.raises(ValueError, match="joint"):
+        charts.torque(arm, n + 1)
+
+
+def test_arm_of_n_links_and_its_workspace_at_equal_scales(arm):
+    n = arm.scenario.n
+    poses = charts.pose_table(arm, frames=21)
+    names = ["base", *(f"joint {i}" for i in range(2, n + 1)), "tip"]
+    assert len(poses) == 21 * (n + 1) and list(dict.fromkeys(poses["name"])) == names
+    # every link keeps its length (1 m) in every frame
+    xy = np.stack([poses[poses["point"] == p][["x", "y"]].to_numpy() for p in range(n + 1)])
+    np.testing.assert_allclose(np.hypot(*np.moveaxis(np.diff(xy, axis=0), 2, 0)), 1.0, rtol=1e-9)
+    np.testing.assert_allclose(xy[-1, -1], arm.tip[:, -1])
+    scrubber = charts.arm_scrubber(arm, frames=21).to_dict()
+    filters = json.dumps(scrubber)
+    assert f"(datum.point === {n})" in filters and f"(datum.point < {n})" in filters
+    for spec in (scrubber, charts.workspace(arm).to_dict()):
+        assert spec["width"] == spec["height"]
+        x, y = encodings(spec, "x")[0]["scale"]["domain"], encodings(spec, "y")[0]["scale"]["domain"]
+        assert x == y == pytest.approx([-1.05 * n, 1.05 * n])  # reach L1 + … + Ln, equal scales
+    subtitle = charts.workspace(arm).to_dict()["title"]["subtitle"][0]
+    assert subtitle == "dashed circle: reach " + " + ".join(f"L{i}" for i in range(1, n + 1))
+
+
+def test_costates_of_n_joints(arm):
+    n = arm.scenario.n
+    spec = charts.costates(arm).to_dict()
+    names = spec["facet"]["sort"]
+    assert len(names) == 4 * n
+    assert names[0] == f"x{4 * n + 1} (costate of x1: motor 1 angle)"
+    assert names[-1] == f"x{8 * n} (costate of x{4 * n}: joint {n} deflection rate)"
+    assert spec["title"]["text"].startswith(f"Costates x{4 * n + 1} … x{8 * n}")
+
+
+def test_study_of_three_joints_has_three_deflection_lines():
+    pts = [StiffnessPoint(stiffness=k, max_payload=12 - 1000 / k, status=Status.CONVERGED,
+                          peak_deflection=(0.1 / k ** 0.5, 0.05 / k ** 0.5, 0.02 / k ** 0.5),
+                          vibration_rms=1 / k ** 0.5, message="ok", solve_status=Status.CONVERGED)
+           for k in (500.0, 5000.0)]
+    s = StiffnessStudy(stiffness=np.array([500.0, 5000.0]), points=pts, rigid_max_payload=12.0, payload=2.0,
+                       status=Status.CONVERGED, message="converged")
+    spec = charts.deflection_vs_stiffness(s).to_dict()
+    assert {d["joint"] for d in data_of(spec)} == {"joint 1: max |x7|", "joint 2: max |x9|", "joint 3: max |x11|"}
+    assert len(spec["encoding"]["color"]["scale"]["range"]) == 3
+    subtitle = charts.vibration_vs_stiffness(s).to_dict()["title"]["subtitle"]
+    assert "x7, x9, x11" in subtitle[0] and "x8, x10, x12" in subtitle[1]

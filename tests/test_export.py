@@ -128,3 +128,47 @@ def test_derivation_tex_compiles(tmp_path, derivation):
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout[-3000:]
     assert "Overfull \\hbox" not in (tmp_path / "d.log").read_text(errors="replace")
+
+
+def test_solution_csv_columns_of_the_papers_arm_are_unchanged(base):
+    header = export.solution_csv(base).decode("utf-8").splitlines()[0].split(",")
+    states = [f"x{i}" for i in range(1, 9)]
+    assert header == (["t"] + states + [f"costate_{x}" for x in states]
+                      + ["u1", "u1_lower", "u1_upper", "u2", "u2_lower", "u2_upper",
+                         "theta1", "theta3", "tip_x", "tip_y", "elbow_x", "elbow_y"])
+
+
+@pytest.mark.parametrize("name, n", [("one_link_flexible", 1), ("three_link_flexible", 3)])
+def test_solution_csv_has_columns_per_joint(solved, name, n):
+    sol = solved(name)
+    rows = list(csv.reader(io.StringIO(export.solution_csv(sol).decode("utf-8"))))
+    header = rows[0]
+    states = [f"x{i}" for i in range(1, 4 * n + 1)]
+    torques = [c for j in range(1, n + 1) for c in (f"u{j}", f"u{j}_lower", f"u{j}_upper")]
+    links = [f"theta{2 * j + 1}" for j in range(n)]
+    ends = [c for j in range(2, n + 1) for c in (f"joint{j}_x", f"joint{j}_y")]
+    assert header == ["t"] + states + [f"costate_{x}" for x in states] + torques + links + ["tip_x", "tip_y"] + ends
+    assert len(rows) == 1 + sol.t.size
+    column = lambda name: np.array([float(r[header.index(name)]) for r in rows[1:]])  # noqa: E731
+    np.testing.assert_array_equal(column(f"x{2 * n + 1}"), sol.x[2 * n])  # joint 1's deflection
+    np.testing.assert_array_equal(column(f"u{n}"), sol.u[n - 1])
+    np.testing.assert_allclose(column(f"theta{2 * n - 1}"), sol.x[2 * n - 2] + sol.x[4 * n - 2])  # last link
+    if n > 1:  # the end of link 1 is 1 m from the base
+        np.testing.assert_allclose(np.hypot(column("joint2_x"), column("joint2_y")), 1.0, rtol=1e-9)
+
+
+def test_charts_of_three_joints_render_to_files(solved):
+    sol = solved("three_link_flexible")
+    svg = export.chart_svg(charts.time_series(sol, "deflection", 3)).decode("utf-8")
+    assert "x11 = θ5 − θ6 (deg)" in svg
+    assert export.chart_png(charts.arm_scrubber(sol))[:8] == b"\x89PNG\r\n\x1a\n"
+    assert export.chart_png(charts.costates(sol))[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_derivation_tex_of_one_joint_names_the_arm():
+    from flexjoint.app.derivation_cache import joint_rows
+    from flexjoint.model.derivation import derive
+    tex = export.derivation_tex(joint_rows(derive(1), False, "speed"), gravity=False, bounds="speed", n=1)
+    assert "1-link flexible-joint arm" in tex and "motor speeds $x_2$)" in tex
+    assert "Costate equations: exact}" in tex and "as printed" not in tex
+    assert "?" not in tex.split(r"\begin{document}")[1]  # every symbol of the titles typeset

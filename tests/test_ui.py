@@ -94,3 +94,24 @@ def test_background_derivation_fills_the_pages_caches(monkeypatch):
     rows = derivation_cache.derivation_rows(False, "speed")
     assert rows and all(len(r) == 3 for r in rows)
     assert sum(derivation_cache.costate_differences(False).values()) == 6  # 6 of the 8 printed eq. 33 lines differ
+
+
+def test_rows_of_one_joint_follow_the_papers_steps_and_are_kept_on_disk(tmp_path, monkeypatch):
+    """The derivation of an arm of n != 2 joints (here one, seconds of sympy) in the row kinds of the
+    paper's steps, without the printed eq. 33; derived once, then read from the disk cache."""
+    from flexjoint.app import derivation_cache
+
+    monkeypatch.setattr(derivation_cache, "rows_cache_dir", lambda: tmp_path)
+    first = derivation_cache._derive_rows(1, False, "speed")
+    kinds = {eq for eq, _, _ in first.rows}
+    assert {"energies", "2", "26", "29-named", "29", "31", "32", "33-named", "33-exact", "34", "36", "35",
+            "rigid", "rigid-named"} <= kinds
+    assert not kinds & {"33-printed", "33-omitted"}  # the comparison is of two joints
+    exact = [latex for eq, _, latex in first.rows if eq == "33-exact"]
+    assert len(exact) == 4 and exact[0].startswith(r"\dot x_{5} =")
+    assert not first.from_disk and len(list(tmp_path.glob("derivation-rows-n1-*.json"))) == 1
+    again = derivation_cache._derive_rows(1, False, "speed")
+    assert again.from_disk and again.rows == first.rows
+    # a damaged file is derived again, never shown
+    next(tmp_path.glob("derivation-rows-n1-*.json")).write_text("[1, 2")
+    assert not derivation_cache._derive_rows(1, False, "speed").from_disk
