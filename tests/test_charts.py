@@ -249,3 +249,19 @@ def test_study_of_three_joints_has_three_deflection_lines():
     assert len(spec["encoding"]["color"]["scale"]["range"]) == 3
     subtitle = charts.vibration_vs_stiffness(s).to_dict()["title"]["subtitle"]
     assert "x7, x9, x11" in subtitle[0] and "x8, x10, x12" in subtitle[1]
+
+
+def test_charts_with_many_rows_stay_within_what_altair_embeds(base):
+    """16 costates of four joints, or a torque overlay of six cases, would pass Altair's 5000 rows:
+    every k-th sample (and the last) is drawn instead; the paper's charts keep every sample."""
+    from types import SimpleNamespace
+    m = base.t.size
+    four = SimpleNamespace(t=base.t, costate=np.ones((16, m)), model="flexible", u=np.zeros((4, m)),
+                           scenario=SimpleNamespace(n=4, L=(1.0,) * 4))
+    rows = data_of(charts.costates(four).to_dict())
+    assert len({d["costate"] for d in rows}) == 16 and len(rows) <= 5000
+    assert max(d["t"] for d in rows) == base.t[-1]
+    six = {f"case {i}": base for i in range(6)}
+    rows = data_of(charts.torque(six, 1).to_dict())
+    assert len(rows) <= 5000 and {d["case"] for d in rows} == set(six)
+    assert len(data_of(charts.costates(base).to_dict())) == 8 * m  # two joints: every sample

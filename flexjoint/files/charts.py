@@ -60,6 +60,8 @@ __all__ = [
 #: Colours of up to six overlaid cases, in order (colour-blind safe, Tableau 10 subset).
 CASE_COLORS = ("#1f5fa8", "#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#666666")
 _HEIGHT = 360
+#: Rows a chart may embed (Altair's default limit of its data transformer).
+_MAX_ROWS = 5000
 _TIME_TITLE = "time t (s)"
 _DEG = 180.0 / math.pi
 
@@ -140,6 +142,14 @@ def _color(labels: list[str], title: str | None = None) -> alt.Color:
     return alt.Color("case:N", title=title,
                      scale=alt.Scale(domain=labels, range=list(CASE_COLORS[:len(labels)])),
                      legend=alt.Legend(title=title))
+
+
+def _samples(m: int, rows_per_sample: int) -> np.ndarray:
+    """Indices of the samples of an ``m``-sample series to draw when each sample gives
+    ``rows_per_sample`` rows of a chart: all of them, or every k-th (and the last) so that the chart
+    stays within the rows Altair embeds (:data:`_MAX_ROWS`)."""
+    step = max(1, math.ceil(m * rows_per_sample / _MAX_ROWS))
+    return np.unique(np.r_[np.arange(0, m, step), m - 1])
 
 
 def _empty(title: str) -> alt.Chart:
@@ -240,9 +250,10 @@ def torque(cases: Any, joint: int, figure: str | None = None) -> alt.Chart:
         return _empty(title)
     frames = []
     for label, sol in cases.items():
+        idx = _samples(sol.t.size, 3 * len(cases))  # an overlay of many cases: fewer samples each
         for series, values in (("torque", sol.u[j]), ("upper bound", sol.u_upper[j]),
                                ("lower bound", sol.u_lower[j])):
-            frames.append(pd.DataFrame({"t": sol.t, "value": values, "case": label,
+            frames.append(pd.DataFrame({"t": sol.t[idx], "value": values[idx], "case": label,
                                         "series": series}))
     data = pd.concat(frames, ignore_index=True)
     labels = list(cases)
@@ -444,7 +455,8 @@ def costates(sol: Any, columns: int = 2, width: int = 330) -> alt.Chart:
         names = [f"{lay.costate_names[i]} (costate of x{i + 1}: {lay.state_labels[i]})" for i in range(n)]
     else:
         names = [f"costate of {lay.rigid_state_labels[i]}" for i in range(n)]
-    data = pd.concat([pd.DataFrame({"t": sol.t, "value": sol.costate[i], "costate": names[i],
+    idx = _samples(sol.t.size, n)  # 16 costates of four joints: every second sample
+    data = pd.concat([pd.DataFrame({"t": sol.t[idx], "value": sol.costate[i][idx], "costate": names[i],
                                     "order": i}) for i in range(n)], ignore_index=True)
     chart = (alt.Chart(data)
              .mark_line(strokeWidth=2, color=CASE_COLORS[0])
