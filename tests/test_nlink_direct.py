@@ -7,7 +7,7 @@
   robust bracket, and with stiff joints (k = 1e6 N·m/rad) it carries what the rigid arm does (0.5 %).
 
 Presets: ``one_link_flexible``, ``three_link_flexible``, ``four_link_flexible`` (measured, 100
-Hermite–Simpson intervals: 13.8371, 3.4197, 5.0283 kg; robust −0.010 %, −0.001 %, −0.020 %).
+Hermite–Simpson intervals: 13.8371, 3.4197, 5.0283 kg; robust −0.010 %, +0.011 %, −0.028 %).
 """
 from __future__ import annotations
 

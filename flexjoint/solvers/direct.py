@@ -59,7 +59,10 @@ Hermite–Simpson 12.0436, 12.0403, 12.0407, 12.0408 kg; trapezoidal 12.0642, 12
 defects fall ~8× (not 16×) per mesh doubling.  On fine meshes (N ≳ 400 with Hermite–Simpson)
 IPOPT may need hundreds of iterations to move the torque switches across many nodes; the
 payload is already converged to ~1e-5 relative at N = 100–200.  The mesh must also follow the
-joint vibration (``vibration_steps``): a stiff joint (k = 1e6) needs N ≳ tf·ω ≈ 760.
+joint vibration (``vibration_steps``): a stiff joint (k = 1e6) needs N ≳ tf·ω ≈ 760.  The NLP is
+not convex, so IPOPT returns a local maximum: from the quintic guess ``four_link_flexible`` at
+N = 200 ends at 4.885 kg, against 5.028 kg at N = 50, 100 and when N = 200 is warm-started from
+the N = 100 result (``warm=``); the robust bracket is [5.027, 5.031] kg.
 
 ``max_defect`` is recomputed apart from the NLP: every interval is integrated with scipy
 ``solve_ivp`` (RK45, rtol 1e-10, atol 1e-12) from the NLP's node state under the NLP's own
