@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_bvp
-from scipy.integrate._bvp import BVPResult, TERMINATION_MESSAGES, create_spline, modify_mesh
+from scipy.integrate._bvp import BVPResult, TERMINATION_MESSAGES, create_spline
 from scipy.linalg import get_lapack_funcs
 
-__all__ = ["solve_banded_bvp", "separated_rows"]
+__all__ = ["solve_banded_bvp", "separated_rows", "nodes_to_insert", "insert_nodes"]
 
 _GBTRF, _GBTRS = get_lapack_funcs(("gbtrf", "gbtrs"), (np.empty((1, 1)),))
 
@@ -236,13 +236,46 @@ def _rms_residuals(S: _System, sol, col, F_mid):
     return (0.5 * (32 / 45 * r_mid + 49 / 90 * (r1 + r2))) ** 0.5
 
 
-def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_nodes=1000, bc_tol=None):
+def nodes_to_insert(rms, tol, extra_node_at=(100.0,)):
+    """How many nodes mesh refinement puts into each interval, from its rms residual ``rms`` (shape
+    (N − 1,)): none where ``rms ≤ tol``, else one plus one for every ``c`` in ``extra_node_at`` with
+    ``rms ≥ c·tol``. ``(100,)`` is scipy's rule (one node, two from 100 tol up)."""
+    counts = (rms > tol).astype(int)
+    for c in extra_node_at:
+        counts += rms >= c * tol
+    return counts
+
+
+def insert_nodes(x, counts):
+    """The mesh ``x`` with ``counts[i]`` nodes spread evenly inside interval i. One and two nodes
+    are placed by scipy's ``modify_mesh`` formulas (the midpoint; the thirds), so with scipy's rule
+    the mesh is exactly ``solve_bvp``'s."""
+    parts = [x]
+    for c in np.unique(counts[counts > 0]):
+        i = np.flatnonzero(counts == c)
+        a, b = x[i], x[i + 1]
+        if c == 1:
+            parts.append(0.5 * (a + b))
+        elif c == 2:
+            parts += [(2 * a + b) / 3, (a + 2 * b) / 3]
+        else:
+            parts += [a + (b - a) * (j / (c + 1)) for j in range(1, c + 1)]
+    return np.sort(np.concatenate(parts))
+
+
+def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_nodes=1000, bc_tol=None,
+                     extra_node_at=(100.0,)):
     """Drop-in for :func:`scipy.integrate.solve_bvp` (``S = None``, analytic Jacobians required).
 
     ``fun(x, y[, p])``, ``bc(ya, yb[, p])``, ``fun_jac`` and ``bc_jac`` have ``solve_bvp``'s
     signatures and return conventions; so does the result (``sol``, ``p``, ``x``, ``y``, ``yp``,
     ``rms_residuals``, ``niter``, ``status`` 0–3, ``message``, ``success``). Exceptions raised by
     the callables propagate, as in ``solve_bvp``.
+
+    ``extra_node_at`` sets how many nodes an interval gets in mesh refinement
+    (:func:`nodes_to_insert`); the default is scipy's rule. Inserting more nodes at once where the
+    residual is far above ``tol`` (e.g. ``(4, 30)``) saves refinement rounds on a solution with sharp
+    features; problems handed to ``solve_bvp`` always refine by scipy's rule.
     """
     x = np.asarray(x, float)
     y = np.array(y, float)
@@ -277,14 +310,13 @@ def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_no
         if singular:
             status = 2
             break
-        insert_1 = np.flatnonzero((rms > tol) & (rms < 100 * tol))
-        insert_2 = np.flatnonzero(rms >= 100 * tol)
-        added = insert_1.size + 2 * insert_2.size
+        counts = nodes_to_insert(rms, tol, extra_node_at)
+        added = int(counts.sum())
         if x.size + added > max_nodes:
             status = 1
             break
         if added > 0:
-            x = modify_mesh(x, insert_1, insert_2)
+            x = insert_nodes(x, counts)
             z = sol(x)
         elif max_bc <= bc_tol:
             break
