@@ -203,8 +203,9 @@ def test_payload_parameter_with_gravity_matches_solve_bvp(monkeypatch):
     from flexjoint.files.presets import load_preset
 
     sc = load_preset("vertical_plane_demo").replace(bounds="constant")
+    monkeypatch.setattr(P, "EXTRA_NODE_AT", (100.0,))  # scipy's refinement rule, so both meshes grow alike
     got = P.robust_max_payload(sc, max_steps=3)
-    monkeypatch.setattr(P, "solve_banded_bvp", solve_bvp)
+    monkeypatch.setattr(P, "solve_banded_bvp", lambda *a, extra_node_at, **kw: solve_bvp(*a, **kw))
     ref = P.robust_max_payload(sc, max_steps=3)
     assert [h.converged for h in got.history] == [h.converged for h in ref.history]
     assert any(h.converged for h in got.history)

@@ -125,6 +125,40 @@ def test_robust_maximum_agrees_with_the_direct_bound(robust, direct_bound, name)
     assert max(PAPER_RESULTS.values()) < r.payload
 
 
+@pytest.mark.parametrize("name", [CASE_A, CASE_B])
+def test_robust_answer_is_solved_to_the_full_tolerance(robust, name):
+    """Only the steps that carry the continuation are solved to a looser tolerance: the step whose
+    bracket ends the search meets robust mode's collocation tolerance (3e-2) on every interval."""
+    r = robust(name)
+    assert r.success, r.message
+    assert 0 < r.solution.collocation_residual <= 3e-2
+    assert r.history[-1].eps == r.details["eps"]
+
+
+def test_refinement_rule_of_robust_mode():
+    """Mesh refinement (flexjoint.solvers.collocation): scipy's rule, (100,), gives exactly
+    ``modify_mesh``'s mesh; robust mode's (4, 30) gives 1, 2 and 3 evenly spaced nodes below 4 tol,
+    from 4 tol and from 30 tol, and none at or below tol."""
+    from scipy.integrate._bvp import modify_mesh
+
+    from flexjoint.solvers.collocation import insert_nodes, nodes_to_insert
+    from flexjoint.studies.payload import EXTRA_NODE_AT
+
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        x = np.unique(rng.random(rng.integers(3, 40)))
+        rms = 10 ** rng.uniform(-5, 0, x.size - 1)
+        tol = 1e-3
+        scipy_mesh = modify_mesh(x, np.flatnonzero((rms > tol) & (rms < 100 * tol)), np.flatnonzero(rms >= 100 * tol))
+        assert np.array_equal(insert_nodes(x, nodes_to_insert(rms, tol)), scipy_mesh)
+    x = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+    rms = np.array([1.0, 1.5, 4.0, 29.0, 30.0]) * 1e-2
+    counts = nodes_to_insert(rms, 1e-2, EXTRA_NODE_AT)
+    assert list(counts) == [0, 1, 2, 2, 3]
+    np.testing.assert_allclose(insert_nodes(x, counts), [0, 1, 1.5, 2, 2 + 1 / 3, 2 + 2 / 3, 3, 3 + 1 / 3, 3 + 2 / 3,
+                                                         4, 4.25, 4.5, 4.75, 5])
+
+
 def test_robust_both_weightings_reach_the_same_limit(robust):
     """Feasibility does not depend on the weights: (a) and (b) agree to 0.1 % (measured 0.02 %)."""
     a, b = robust(CASE_A), robust(CASE_B)

@@ -18,7 +18,9 @@ Three methods, one result type (:class:`PayloadResult`):
     and since the barrier ``φ ≤ ln 2``, ``p_max ≤ p(ε) + ε B`` with
     ``p_max ≤ p(ε) + ε ∫ Σ r_i τ_i² (ln 2 − φ(s_i)) dt`` (certified for W = 0; with state weights
     their part is estimated from the current trajectory). The continuation, adaptive in ``log ε``
-    with a secant predictor, stops once that bracket is narrower than ``rel_gap`` of the payload.
+    with a secant predictor in ``ε``, stops once that bracket is narrower than ``rel_gap`` of the
+    payload; only that last step is solved to the full tolerance (the others, which only carry the
+    path, to a looser one), and its mesh is refined in fewer rounds (:data:`EXTRA_NODE_AT`).
     The first step starts from a least-effort solution at the start payload: its costates, scaled by
     ``ε0 = 1 / ∫ ψᵀ ∂f/∂mp dt`` (the payload sensitivity of the least-effort cost), solve the
     regularised conditions almost exactly (``s = tanh(u/τ) ≈ u/τ``).
@@ -59,6 +61,12 @@ METHODS = ("paper", "robust", "direct")
 #: solve of about 2 s near the limit: 21 trials took 30–45 s on case 4-2).
 PAPER_MAX_TRIALS = 500
 _SECONDS_PER_TRIAL = 2.0
+#: Robust mode's mesh refinement: an interval whose residual exceeds tol gets one node, one more from
+#: 4 tol and one more from 30 tol (scipy's rule, (100,), needs several rounds at the sharp torque
+#: switches of small ε, each a Newton solve on the whole mesh).
+EXTRA_NODE_AT = (4.0, 30.0)
+
+
 def _rows(n):
     """Where the payload and the no-load speeds sit in the parameter tuple of an n-joint arm."""
     names = param_names(n)
@@ -228,9 +236,10 @@ class _MaxLoad:
     Unknowns at a node: ``Y = [x (h), ψ (h), z]`` (n = 2h + 1); parameter ``[mp]``.  The problem is
     the scenario's; the method's own continuation parameters are ε (``eps``) and the ω-scale of the
     speed-bound homotopy (``speed_scale``), applied on top of the scenario's parameter vector.
+    ``extra_node_at``: the mesh refinement's rule (:func:`flexjoint.solvers.collocation.nodes_to_insert`).
     """
 
-    def __init__(self, scenario, model, eps, deadline):
+    def __init__(self, scenario, model, eps, deadline, extra_node_at=None):
         self.K = kernels(scenario.n)["flex" if model == "flexible" else "rigid"]
         self._mp, self._om = _rows(scenario.n)
         # motor speeds: the rows the speed–torque line reads (flexible x2, x4, …; rigid θ1', θ3', …)
@@ -244,6 +253,7 @@ class _MaxLoad:
         self.eps = float(eps)
         self.speed_scale = 1.0
         self.deadline = deadline
+        self.extra_node_at = tuple(EXTRA_NODE_AT if extra_node_at is None else extra_node_at)
         # The rest states depend on the payload only through the static deflection −G/k (g > 0), and
         # G is affine in mp (a4, a5 of eq. 27 are), so two evaluations give them exactly for every mp.
         self._ends_move = model == "flexible" and float(scenario.g) != 0.0
@@ -259,7 +269,8 @@ class _MaxLoad:
         try:
             with np.errstate(all="ignore"):
                 sol = solve_banded_bvp(self.fun, self.bc, mesh, Y, p=p, fun_jac=self.fun_jac, bc_jac=self.bc_jac,
-                                       tol=tol, max_nodes=max_nodes, bc_tol=float(self.scenario.bc_tol))
+                                       tol=tol, max_nodes=max_nodes, bc_tol=float(self.scenario.bc_tol),
+                                       extra_node_at=self.extra_node_at)
             ok = sol.status == 0 and bool(np.all(np.isfinite(sol.p)))
             return (0 if ok else (sol.status or 4)), sol
         except _Abort as exc:
@@ -445,9 +456,23 @@ class _Walk:
     detail: str
 
 
+def _predicted_gap(gap, eps, new_eps, rise):
+    """The bracket width expected at ``new_eps`` from the step at ``eps`` (bracket width ``gap``):
+    the certified part scales with ε (:func:`_gap`; it shrinks faster, as more of the torque rides
+    its bounds), the rise guard of :func:`_continuation` is taken from the predicted ``rise`` of the
+    payload."""
+    return max(gap * new_eps / eps, 2.0 * max(rise, 0.0) * new_eps / (eps - new_eps))
+
+
 def _continuation(ml, start: _Start, mesh, Y, p, *, tol, max_nodes, rel_gap, shrink, max_steps, predictor,
-                  remesh, history, progress, cancel) -> _Walk:
-    """The ε → 0 continuation, adaptive in log ε with a secant predictor (see the module docstring)."""
+                  remesh, history, progress, cancel, loose=3.0) -> _Walk:
+    """The ε → 0 continuation, adaptive in log ε with a secant predictor in ε (see the module docstring).
+
+    A step that is not expected to end the search only carries the continuation to the next one, so
+    it is solved to ``loose × tol``; the one whose bracket is expected to be narrow enough is solved
+    to ``tol``, and a loose step that turns out narrow enough is solved again at ``tol`` from its own
+    mesh before it is taken (only steps at ``tol`` end the search).
+    """
     tf = float(ml.scenario.tf)
     eps = start.eps
     starts = list(start.fallbacks)
@@ -455,6 +480,7 @@ def _continuation(ml, start: _Start, mesh, Y, p, *, tol, max_nodes, rel_gap, shr
     prev = None          # (sol, eps) of the one before, for the secant predictor
     log_step = -math.log(shrink)
     failures = 0
+    step_tol = loose * tol
     for k in range(max_steps):
         if _cancelled(cancel):
             return _Walk(best, Status.CANCELLED, "")
@@ -462,7 +488,7 @@ def _continuation(ml, start: _Start, mesh, Y, p, *, tol, max_nodes, rel_gap, shr
         t0 = time.perf_counter()
         # a failing step should fail fast: cap its mesh growth
         cap = min(max_nodes, max(3 * mesh.size, 3000)) if best is None else min(max_nodes, max(2 * best[0].x.size, 1000))
-        code, sol = ml.solve(mesh, Y, p, tol, cap)
+        code, sol = ml.solve(mesh, Y, p, step_tol, cap)
         ok = code == 0
         mp = float(sol.p[0]) if sol is not None else float("nan")
         gap = _gap(ml, sol) if ok else float("nan")
@@ -477,12 +503,17 @@ def _continuation(ml, start: _Start, mesh, Y, p, *, tol, max_nodes, rel_gap, shr
         _report(progress, rec, len(history))
         if code == 5:
             return _Walk(best, Status.BUDGET, "")
+        narrow = ok and k > 0 and gap <= rel_gap * max(abs(mp), 1e-3)
+        if narrow and step_tol > tol:
+            # narrow enough already at the loose tolerance: solve this ε again at tol, from here
+            mesh, Y, p, step_tol = sol.x, sol.y, sol.p, tol
+            continue
         if ok:
             if best is not None:
                 prev = (best[0], best[1])
             best = (sol, eps, gap)
             failures = 0
-            if k > 0 and gap <= rel_gap * max(abs(mp), 1e-3):
+            if narrow:
                 return _Walk(best, Status.CONVERGED,
                              f"the maximum lies in [{mp:.4f}, {mp + gap:.4f}] kg "
                              f"(certified gap {gap / max(abs(mp), 1e-9):.3%} ≤ {rel_gap:.3%})")
@@ -492,14 +523,20 @@ def _continuation(ml, start: _Start, mesh, Y, p, *, tol, max_nodes, rel_gap, shr
             # a fresh coarse mesh each step (solve_bvp only ever adds nodes): it refines where needed
             mesh = sol.x if remesh is None else np.linspace(0.0, tf, int(remesh))
             Y, p = sol.sol(mesh), sol.p
+            rise = 0.0
             if predictor and prev is not None:
-                # secant predictor in log ε: Y(ε') ≈ Y + (Y − Y_prev)·Δlog ε' / Δlog ε
-                a = math.log(new_eps / eps) / math.log(eps / prev[1])
+                # secant predictor in ε (the path is smooth in ε as ε → 0, where p(ε) → p_max − c·ε):
+                # Y(ε') ≈ Y + (Y − Y_prev)·Δε' / Δε
+                a = (new_eps - eps) / (eps - prev[1])
                 Y = Y + a * (Y - prev[0].sol(mesh))
                 p = sol.p + a * (sol.p - prev[0].p)
+                rise = float(p[0]) - mp
+            final = _predicted_gap(gap, eps, new_eps, rise) <= rel_gap * max(abs(mp), 1e-3)
+            step_tol = tol if final else loose * tol
             eps = new_eps
         else:
             failures += 1
+            step_tol = loose * tol
             if best is None and starts:
                 mesh, Y, eps = starts.pop(0)
                 p = np.array([start.payload])
