@@ -5,6 +5,7 @@
 * its rest states under gravity carry the derivation's static deflection;
 * the robust maximum payload is within 0.3 % of it, the paper's algorithm is consistent with the
   robust bracket, and with stiff joints (k = 1e6 N·m/rad) it carries what the rigid arm does (0.5 %).
+* the paper's cost minimised by it (``optimal_direct``) gives the indirect solve's motion.
 
 Presets: ``one_link_flexible``, ``three_link_flexible``, ``four_link_flexible`` (measured, 100
 Hermite–Simpson intervals: 13.8371, 3.4197, 5.0283 kg; robust −0.010 %, +0.011 %, −0.028 %).
@@ -174,3 +175,19 @@ def test_stiff_joints_carry_what_the_rigid_arm_does(n):
     assert stiff.success and rigid.success, (stiff.message, rigid.message)
     assert abs(stiff.payload / rigid.payload - 1) <= 5e-3, (stiff.payload, rigid.payload)
     assert "use more intervals" in stiff.message
+
+
+# -- the second method for the single solve ----------------------------------------------------------
+@pytest.mark.parametrize("n", NS)
+def test_optimal_direct_reproduces_the_indirect_solution(n):
+    """The paper's cost minimised by IPOPT on 200 intervals gives the motion of the indirect solve
+    (without eq. 24's ramps): torques and states within 1 % of their peaks, the cost within 0.1 %
+    (measured n = 1, 3, 4: torques 0.005 %, 0.05 %, 0.07 %; states ≤ 0.3 %; cost ≤ 0.003 %)."""
+    from flexjoint.solvers.solve import solve
+
+    sc = load_preset(PRESETS[n]).replace(ramp=0.0)
+    s, d = solve(sc), direct.optimal_direct(sc, intervals=200)
+    assert s.success and d.success, (s.message, d.message)
+    diff = direct.trajectory_difference(s, d)
+    assert diff["torque_rel"] <= 0.01 and diff["state_rel"] <= 0.01, diff
+    assert abs(diff["cost_rel"]) <= 1e-3, diff
