@@ -243,3 +243,25 @@ def test_derivation_page_derives_three_joints_in_the_background(tmp_path, monkey
     assert not at.exception
     assert any(r"\dot x_{12} =" in e.value for e in at.latex)
     assert any(r"\ddot\theta_{5}" in e.value for e in at.latex)
+
+
+@pytest.mark.slow
+def test_a_resized_arm_is_restored_from_the_pages_link():
+    """After n is changed in the editor, the page's link carries every resized list, so that a new
+    session (a reload, a shared link) gets the same arm of three joints."""
+    from streamlit.testing.v1 import AppTest
+
+    from app_helpers import APP
+    at = full_editor(open_page())
+    joints_box(at).set_value(3).run()
+    button(at, "Change to 3 joints").click().run()
+    sc = at.session_state["fj.scenario"]
+    params = {k: (v[0] if isinstance(v, list) else v) for k, v in at.query_params.items()}
+    assert params["arm.n"] == "3" and params["preset"] == "table1_base"
+    fresh = AppTest.from_file(APP, default_timeout=TIMEOUT)
+    for k, v in params.items():
+        fresh.query_params[k] = v
+    fresh.switch_page("app_pages/single_solve.py")
+    fresh.run()
+    assert not fresh.exception, [e.value for e in fresh.exception]
+    assert fresh.session_state["fj.scenario"] == sc

@@ -290,8 +290,8 @@ def _resize_text(sc: Scenario, n: int) -> str:
         how = f"cut to {n} entr{'y' if n == 1 else 'ies'}: the values of {gone} are dropped"
     return (f"Every per-joint list (L, m, I, Lc, J, k, τs, ωs, R and the start and end joint angles) "
             f"is {how}; W1 and W2 become {2 * n} long the same way (the angle half and the rate half "
-            f"each)." + ("" if n == 2 else " A tip point becomes its joint angles (tip points are "
-                                             "for two joints only)."))
+            f"each)." + (" A tip point becomes its joint angles (tip points are for two joints only)."
+                         if "point" in (sc.start.kind, sc.end.kind) else ""))
 
 
 def _on_resize(n: int) -> None:
@@ -445,8 +445,9 @@ def scenario_panel(expanded: bool = False) -> None:
     panel's place and the page goes on.
     """
     sc = scenario()
+    # keyed: the panel stays open when a notice above it (e.g. "restored from the link") goes away
     with st.expander("Scenario and presets: edit every field, save, download, upload",
-                     expanded=expanded):
+                     expanded=expanded, key=f"{_K}panel.open"):
         tool = st.radio("Tool", PANEL_TOOLS, index=None, horizontal=True, key=f"{_K}panel.tool",
                         label_visibility="collapsed")
         if tool == PANEL_TOOLS[0]:
