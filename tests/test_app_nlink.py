@@ -265,3 +265,21 @@ def test_a_resized_arm_is_restored_from_the_pages_link():
     fresh.run()
     assert not fresh.exception, [e.value for e in fresh.exception]
     assert fresh.session_state["fj.scenario"] == sc
+
+
+@pytest.mark.slow
+def test_a_sweep_of_the_stiffness_of_three_joints():
+    """A per-joint key is swept alike on every joint of a three-joint arm; the peak deflection's
+    axis names the arm's deflections."""
+    at = open_page("sweeps", load_preset("three_link_flexible"))
+    at.selectbox(key="fj.sweeps.first.key").set_value("arm.k").run()
+    assert "(every joint alike)" in texts(at.caption)
+    at.number_input(key="fj.sweeps.first.n.arm.k").set_value(2).run()
+    at.selectbox(key="fj.sweeps.metric").set_value("peak-deflection").run()
+    button(at, "Run").click().run()
+    run_until(at, lambda a: any(h.value == "Results" for h in a.header))
+    assert not at.exception, [e.value for e in at.exception]
+    table = at.dataframe[-1].value
+    assert list(table["status"]) == ["converged", "converged"]
+    spec = json.loads(charts(at)[0].proto.spec)
+    assert spec["encoding"]["y"]["title"] == "peak deflection max(|x7|, |x9|, |x11|) (rad)"
