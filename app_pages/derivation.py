@@ -92,7 +92,9 @@ figures.download("Download the whole derivation (.tex)",
             f"flexjoint_derivation_{'' if paper else f'n{n}_'}{'gravity' if gravity else 'horizontal'}_{bounds}.tex",
             "application/x-tex", key="derivation.tex")
 st.caption("A complete LaTeX document (amsmath) with the compact and the expanded forms; "
-           "compile it with pdflatex.")
+           "compile it with pdflatex." if n <= 2 else
+           "A complete LaTeX document (amsmath) in the named quantities (beyond two joints the "
+           "inverse of D is not written out); compile it with pdflatex.")
 
 
 def x_names(rows_):

@@ -164,11 +164,3 @@ def test_charts_of_three_joints_render_to_files(solved):
     assert export.chart_png(charts.arm_scrubber(sol))[:8] == b"\x89PNG\r\n\x1a\n"
     assert export.chart_png(charts.costates(sol))[:8] == b"\x89PNG\r\n\x1a\n"
 
-
-def test_derivation_tex_of_one_joint_names_the_arm():
-    from flexjoint.app.derivation_cache import joint_rows
-    from flexjoint.model.derivation import derive
-    tex = export.derivation_tex(joint_rows(derive(1), False, "speed"), gravity=False, bounds="speed", n=1)
-    assert "1-link flexible-joint arm" in tex and "motor speeds $x_2$)" in tex
-    assert "Costate equations: exact}" in tex and "as printed" not in tex
-    assert "?" not in tex.split(r"\begin{document}")[1]  # every symbol of the titles typeset

@@ -115,3 +115,14 @@ def test_rows_of_one_joint_follow_the_papers_steps_and_are_kept_on_disk(tmp_path
     # a damaged file is derived again, never shown
     next(tmp_path.glob("derivation-rows-n1-*.json")).write_text("[1, 2")
     assert not derivation_cache._derive_rows(1, False, "speed").from_disk
+
+
+def test_derivation_tex_of_one_joint_names_the_arm():
+    from flexjoint.app.derivation_cache import joint_rows
+    from flexjoint.model.derivation import derive
+    from flexjoint.files import export
+
+    tex = export.derivation_tex(joint_rows(derive(1), False, "speed"), gravity=False, bounds="speed", n=1)
+    assert "1-link flexible-joint arm" in tex and "motor speeds $x_2$)" in tex
+    assert "Costate equations: exact}" in tex and "as printed" not in tex
+    assert "?" not in tex.split(r"\begin{document}")[1]  # every symbol of the titles typeset
