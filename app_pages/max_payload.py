@@ -6,7 +6,7 @@ import pandas as pd
 import streamlit as st
 
 from flexjoint.app import editors, figures, i18n, job_widgets, router, state, text
-from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
+from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.status import Status
@@ -36,10 +36,11 @@ sc = state.scenario()
 bounds = (_("constant bounds {tau}").format(tau=ltr(f"±{sc.tau_s[0]:g} N·m")) if sc.bounds == "constant"
           else _("speed–torque bounds (eq. 36)"))
 st.markdown(_(
-    "**This search:** {title} — stiffness {k}; {bounds}; {tf}; weights: {weighting}. Paper's "
+    "**This search:** {title} — {joints}, stiffness {k}; {bounds}; {tf}; weights: {weighting}. Paper's "
     "algorithm: start {start}, step {step}, accuracy {accuracy}, BVP tolerance {tol} (change them "
     "in the Scenario panel).").format(
-    title=text.md(_(sc.title)), k=ltr(f"{sc.k[0]:g}, {sc.k[1]:g} N·m/rad"), bounds=bounds,
+    title=text.md(_(sc.title)), joints=ngettext("{n} joint", "{n} joints", sc.n).format(n=sc.n),
+    k=ltr(f"{', '.join(f'{k:g}' for k in sc.k)} N·m/rad"), bounds=bounds,
     tf=ltr(f"tf = {sc.tf:g} s"), weighting=_(weighting_of(sc)), start=ltr(f"{sc.search_start:g} kg"),
     step=ltr(f"{sc.search_step:g} kg"), accuracy=ltr(f"e = {sc.search_accuracy:g} kg"),
     tol=ltr(f"ε = {sc.tol:g}")))
@@ -121,11 +122,12 @@ if job is not None:
     m1.metric(_("maximum payload found"), f"{found:.2f} kg" if result.success else _("none"),
               help=_("method: {method}; {seconds}").format(method=_(result.method),
                                                          seconds=ltr(f"{result.wall_time:.1f} s")))
+    paper_arm = result.success and job_sc.n == 2  # the paper's numbers are of two joints
     m2.metric(_("paper, least effort"), f"{PAPER['least effort']} kg",
-              delta=f"{found - PAPER['least effort']:+.2f} kg" if result.success else None,
+              delta=f"{found - PAPER['least effort']:+.2f} kg" if paper_arm else None,
               delta_color="off")
     m3.metric(_("paper, least vibration"), f"{PAPER['least vibration']} kg",
-              delta=f"{found - PAPER['least vibration']:+.2f} kg" if result.success else None,
+              delta=f"{found - PAPER['least vibration']:+.2f} kg" if paper_arm else None,
               delta_color="off")
     m4.metric(_("search time"), f"{result.wall_time:.1f} s",
               help=_("{n} steps").format(n=len(result.history)))
@@ -134,7 +136,13 @@ if job is not None:
                if isinstance(v, (int, float)) and not isinstance(v, bool)}
     if numbers:
         st.caption(_("Details: ") + i18n.ltr(text.md(", ".join(f"{k} = {v:.6g}" for k, v in numbers.items()))))
-    if job_sc.k != (5000.0, 5000.0) or job_sc.bounds != "constant":
+    if job_sc.n != 2:
+        st.caption(ngettext("Your arm has {n} joint; the paper's case 4-2 is of two joints (k = 5000 "
+                            "N·m/rad, constant bounds), so its numbers are not directly comparable.",
+                            "Your arm has {n} joints; the paper's case 4-2 is of two joints (k = 5000 "
+                            "N·m/rad, constant bounds), so its numbers are not directly comparable.",
+                            job_sc.n).format(n=job_sc.n))
+    elif job_sc.k != (5000.0, 5000.0) or job_sc.bounds != "constant":
         st.caption(_("Your scenario is not the paper's case 4-2 (k = 5000 N·m/rad, constant "
                      "bounds), so its numbers are not directly comparable."))
     st.info(_(
@@ -192,9 +200,11 @@ if job is not None:
             method=_(result.method), payload=ltr(f"{result.solution.payload:.2f} kg"))): result.solution}
         token = f"search|{job.key}"
     if cases:
+        n = charts.joints_of(cases)
+
         def build():
             out = {}
-            for j in (1, 2):
+            for j in range(1, n + 1):
                 out[f"deflection_{j}"] = charts.time_series(cases, "deflection", j, figure="", tr=chart_text)
                 out[f"torque_{j}"] = charts.torque(cases, j, figure="", tr=chart_text)
                 out[f"motor_speed_{j}"] = charts.time_series(cases, "motor_speed", j, figure="",
@@ -204,7 +214,7 @@ if job is not None:
         specs = figures.chart_specs(token, build)
         for name, title in (("torque", N_("Torques and bounds")), ("deflection", N_("Joint deflections")),
                             ("motor_speed", N_("Motor speeds"))):
-            figures.chart_pair(specs, name, "max_payload_", _(title))
+            figures.chart_pair(specs, name, "max_payload_", _(title), joints=n)
         cols = st.columns(len(cases))
         for i, (label, sol) in enumerate(cases.items()):
             with cols[i]:

@@ -8,17 +8,19 @@ import streamlit as st
 from flexjoint.app import editors, figures, i18n, job_widgets, router, state, text
 from flexjoint.app.i18n import _, chart_text, ltr, ngettext
 from flexjoint.files import charts, export
+from flexjoint.model.layout import layout
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers import direct
 
 router.require_router()
 
 st.title(_("Single solve"))
+n_states = 4 * state.scenario().n
 st.markdown(_(
-    "One optimal point-to-point motion: Pontryagin's conditions (8 states, 8 costates, "
+    "One optimal point-to-point motion: Pontryagin's conditions ({n} states, {n} costates, "
     "eqs. 29–36) solved as a boundary value problem by collocation. Change the values, then "
     "press **Solve** — nothing is computed while you type. Identical scenarios are solved "
-    "once and shared by everyone using the app."))
+    "once and shared by everyone using the app.").format(n=n_states))
 
 editors.scenario_panel()
 editors.weighting_buttons()
@@ -26,7 +28,8 @@ overlay = st.checkbox(
     _("Overlay least effort and least vibration (solves the same scenario with both weightings)"),
     key="fj.overlay",
     help=_("least effort: W1 = W2 = 0; least vibration: W1 = diag(1), W2 = diag(1, 1, 100, 100) "
-           "(case 4-1 of the paper). Takes effect on the next Solve."))
+           "(case 4-1 of the paper; for n joints W2 = 1 on the motor speeds and 100 on the deflection "
+           "rates). Takes effect on the next Solve."))
 submitted, sc = editors.quick_editor("Solve")
 
 def cases_for(sc, overlay):
@@ -73,43 +76,59 @@ def deg(x):
     return math.degrees(x)
 
 
+def deflection_names(n):
+    """The paper's names of the joint deflections of an arm of n joints (x5, x7 for two)."""
+    return [f"x{r + 1}" for r in layout(n).deflection]
+
+
 def metrics_table(solutions):
     rows = {}
     for label, sol in solutions.items():
-        d5, d7 = sol.peak_deflection if sol.t.size else (math.nan, math.nan)
-        rows[_(label)] = {
+        n = sol.scenario.n
+        peaks = sol.peak_deflection if sol.t.size else (math.nan,) * n
+        effort = " + ".join(f"r{i} u{i}²" for i in range(1, n + 1))
+        row = {
             _("converged"): _("yes") if sol.success else _("no ({status})").format(status=_(str(sol.status))),
             _("cost: total"): sol.cost["total"],
-            _("cost: effort ½∫(r1 u1² + r2 u2²) dt"): sol.cost["effort"],
-            _("cost: states ½∫Σ wi xi² dt"): sol.cost["state"],
-            _("peak deflection |x5| (deg)"): deg(d5),
-            _("peak deflection |x7| (deg)"): deg(d7),
-            _("RMS vibration (x5 … x8)"): sol.vibration_rms if sol.t.size else math.nan,
-            _("peak torque |u1|, |u2| (N·m)"): ", ".join(f"{v:.1f}" for v in sol.peak_torque)
-            if sol.t.size else "",
+            _("cost: effort {integral}").format(integral=ltr(f"½∫({effort}) dt")): sol.cost["effort"],
+            _("cost: states {integral}").format(integral=ltr("½∫Σ wi xi² dt")): sol.cost["state"],
+        }
+        for name, peak in zip(deflection_names(n), peaks):
+            row[_("peak deflection {x} (deg)").format(x=ltr(f"|{name}|"))] = deg(peak)
+        row.update({
+            _("RMS vibration ({states})").format(states=ltr(f"x{2 * n + 1} … x{4 * n}")):
+                sol.vibration_rms if sol.t.size else math.nan,
+            _("peak torque {torques} (N·m)").format(torques=ltr(", ".join(f"|u{i}|" for i in range(1, n + 1)))):
+                ", ".join(f"{v:.1f}" for v in sol.peak_torque) if sol.t.size else "",
             _("boundary-condition residual"): sol.bc_residual,
             _("collocation residual (max RMS)"): sol.collocation_residual,
             _("mesh nodes"): sol.nodes,
             _("solve time (s, when first computed)"): sol.wall_time,
-        }
+        })
+        rows[_(label)] = row
     frame = pd.DataFrame(rows)
     return frame.map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
 
 
 first_label, first = next(iter(solutions.items()))
-cols = st.columns(6)
+n = first.scenario.n
+# the paper's arm: one row of six; more joints: the peak deflections in a row of their own
+cols = st.columns(4 + n) if n <= 2 else st.columns(4) + st.columns(n)
+deflection_cols, rest = (cols[1:1 + n], cols[1 + n:]) if n <= 2 else (cols[4:], cols[1:4])
 cols[0].metric(_("converged"), _("yes") if first.success else _("no"),
                help=text.message_text(first.message))
 if first.t.size:
-    d5, d7 = first.peak_deflection
-    cols[1].metric(_("peak deflection |x5|"), f"{deg(d5):.3f}°", help=_("joint 1"))
-    cols[2].metric(_("peak deflection |x7|"), f"{deg(d7):.3f}°", help=_("joint 2"))
-    cols[3].metric(_("RMS vibration"), f"{first.vibration_rms:.3g}",
-                   help=_("RMS over time of x5 … x8 together (rad and rad/s, as in the cost)"))
-    cols[4].metric(_("cost (total)"), f"{first.cost['total']:.4g}",
+    for i, (column, name, peak) in enumerate(zip(deflection_cols, deflection_names(n),
+                                                 first.peak_deflection)):
+        column.metric(_("peak deflection {x}").format(x=ltr(f"|{name}|")), f"{deg(peak):.3f}°",
+                      help=_("joint {i}").format(i=i + 1))
+    rest[0].metric(_("RMS vibration"), f"{first.vibration_rms:.3g}",
+                   help=_("RMS over time of {states} together (rad and rad/s, as in the cost)").format(
+                       states=ltr(f"x{2 * n + 1} … x{4 * n}")))
+    rest[1].metric(_("cost (total)"), f"{first.cost['total']:.4g}",
                    help=_("effort {effort} + states {states}").format(
                        effort=f"{first.cost['effort']:.4g}", states=f"{first.cost['state']:.4g}"))
-cols[5].metric(_("solve time"), f"{first.wall_time:.2f} s",
+rest[2].metric(_("solve time"), f"{first.wall_time:.2f} s",
                help=_("{n} mesh nodes").format(n=first.nodes))
 st.caption(_("Metrics above: **{label}**. All cases:").format(label=_(first_label)))
 st.table(metrics_table(solutions))
@@ -165,12 +184,16 @@ shown_cases = {chart_text(label): sol for label, sol in shown.items()}
 token = result["token"] + ("|first" if with_first_pass else "")
 
 
+n = charts.joints_of(shown)
+joints = range(1, n + 1)
+
+
 def build():
     out = {}
     for q in ("deflection", "deflection_rate", "motor_speed", "link_angle"):
-        for j in (1, 2):
+        for j in joints:
             out[f"{q}_{j}"] = charts.time_series(plot_cases, q, j, tr=chart_text)
-    for j in (1, 2):
+    for j in joints:
         out[f"torque_{j}"] = charts.torque(plot_cases, j, tr=chart_text)
     out["workspace"] = charts.workspace(shown_cases, tr=chart_text)
     out["arm"] = charts.arm_scrubber(shown_cases, tr=chart_text)
@@ -182,16 +205,26 @@ specs = figures.chart_specs(token, build)
 
 
 def pair(name, title, caption=""):
-    figures.chart_pair(specs, name, "", title, caption)
+    figures.chart_pair(specs, name, "", title, caption, joints=n)
 
 
-pair("deflection", _("Joint deflections x5, x7 (Fig. 5)"),
+def names(rows):
+    """The paper's names of state rows (x5, x7 for the deflections of two joints)."""
+    return ", ".join(f"x{r + 1}" for r in rows)
+
+
+lay = layout(n)
+# the paper's figure numbers belong to its two-joint arm
+fig = ((lambda number: " " + _("(Fig. {number})").format(number=number)) if n == 2 else
+       (lambda number: " " + _("(as Fig. {number} for two joints)").format(number=number)))
+pair("deflection", _("Joint deflections {states}").format(states=ltr(names(lay.deflection))) + fig(5),
      _("The spring twist between motor and link: what least-vibration weights reduce."))
-pair("deflection_rate", _("Deflection rates x6, x8 (Fig. 6)"))
-pair("motor_speed", _("Motor speeds x2, x4 (Fig. 7)"),
+pair("deflection_rate", _("Deflection rates {states}").format(states=ltr(names(lay.deflection_rate))) + fig(6))
+pair("motor_speed", _("Motor speeds {states}").format(states=ltr(names(lay.motor_speed))) + fig(7),
      _("With speed-dependent bounds the torque limit falls as the motor speeds up (eq. 36)."))
-pair("torque", _("Motor torques with their bounds (Fig. 8)"))
-pair("link_angle", _("Link angles θ1 = x1 + x5, θ3 = x3 + x7"))
+pair("torque", _("Motor torques with their bounds") + fig(8))
+pair("link_angle", _("Link angles {angles}").format(angles=ltr(", ".join(
+    f"θ{2 * i + 1} = x{a + 1} + x{d + 1}" for i, (a, d) in enumerate(zip(lay.motor_angle, lay.deflection))))))
 
 st.subheader(_("The arm and its tip path"))
 left, right = st.columns(2)
@@ -200,10 +233,11 @@ with left:
 with right:
     figures.show_chart(specs["workspace"], "tip_path", "fig.workspace")
 
-st.subheader(_("Costates x9 … x16"))
-st.caption(_("Of **{label}**. The costate of a state is the sensitivity of the "
-             "optimal cost to it; the torques follow from x10, x12, x14, x16 (eq. 34).").format(
-    label=_(next(iter(shown)))))
+st.subheader(_("Costates {states}").format(states=ltr(f"x{4 * n + 1} … x{8 * n}")))
+st.caption(_("Of **{label}**. The costate of a state is the sensitivity of the optimal cost to it; the "
+             "torques follow from {costates} (eq. 34).").format(
+    label=_(next(iter(shown))),
+    costates=ltr(names(4 * n + r for r in sorted(lay.motor_speed + lay.deflection_rate)))))
 figures.show_chart(specs["costates"], "costates", "fig.costates")
 
 st.subheader(_("Downloads"))
@@ -215,5 +249,9 @@ for i, (label, sol) in enumerate(shown.items()):
 with cols[-1]:
     figures.download(_("Scenario (TOML)"), lambda: export.scenario_toml(result["scenario"]),
                 f"{result['scenario'].name}.toml", "application/toml", key="toml.solved")
-st.caption(_("CSV columns: t (s); x1 … x8 and their costates; u1, u2 with their bounds (N·m); "
-             "link angles theta1, theta3; tip and elbow positions (m). Angles in radians."))
+st.caption(_("CSV columns: {t}; {states} and their costates; {torques} with their bounds (N·m); "
+             "link angles {angles}; {positions}. Angles in radians.").format(
+    t=ltr("t (s)"), states=ltr(f"x1 … x{4 * n}"), torques=ltr(", ".join(f"u{i}" for i in joints)),
+    angles=ltr(", ".join(lay.link_angle_names)),
+    positions=(_("tip and elbow positions (m)") if n == 2 else
+               _("tip position (m)") if n == 1 else _("tip and joint positions (m)"))))

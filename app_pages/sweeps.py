@@ -5,7 +5,7 @@ import pandas as pd
 import streamlit as st
 
 from flexjoint.app import editors, figures, job_widgets, router, state, text
-from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
+from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import FIELD_SPECS
 from flexjoint.status import Status
@@ -35,7 +35,9 @@ keys = sweep_keys()
 
 def _spec_help(key):
     spec = FIELD_SPECS[key]
-    what = _("{what} (both joints alike)").format(what=_(spec.what)) if spec.size else _(spec.what)
+    what = _(spec.what)
+    if spec.size:
+        what = (_("{what} (both joints alike)") if sc.n == 2 else _("{what} (every joint alike)")).format(what=what)
     return f"{what}: {text.allowed_text(spec.range_text())}"
 
 
@@ -89,6 +91,13 @@ if mode.startswith("Sweep"):
             ltr(f"{k} = {', '.join(f'{v:.4g}' for v in a)}") for k, a in zip([key, key2], axes)))
         options = dict(mode="sweep", key=key, values=values, key2=key2, values2=values2, metric=metric,
                        log=log, check_direct=bool(direct and metric == "max-payload"))
+elif sc.n != 2:
+    st.info(ngettext("The workspace map needs the end points as tip points, which are solved by inverse "
+                     "kinematics for two joints only; this arm has {n} joint. Sweep a key instead (e.g. "
+                     "motion.tf or arm.k), or pick a two-joint preset.",
+                     "The workspace map needs the end points as tip points, which are solved by inverse "
+                     "kinematics for two joints only; this arm has {n} joints. Sweep a key instead (e.g. "
+                     "motion.tf or arm.k), or pick a two-joint preset.", sc.n).format(n=sc.n))
 else:
     c1, c2 = st.columns(2)
     grid = c1.slider(_("grid points per side"), 3, min(MAX_GRID, 41), 15, key=K + "grid")

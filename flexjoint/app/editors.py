@@ -14,7 +14,7 @@ import streamlit as st
 
 from flexjoint.app import state
 from flexjoint.app.guard import guarded
-from flexjoint.app.i18n import N_, _, labelled, ltr
+from flexjoint.app.i18n import N_, _, labelled, ltr, ngettext
 from flexjoint.app.figures import download
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import flash, scenario, set_scenario, show_flash
@@ -22,10 +22,11 @@ from flexjoint.app.text import allowed_text, error_text, md, show_error
 from flexjoint.files import export
 from flexjoint.files.presets import (MAX_PRESET_BYTES, PresetExistsError, save_preset,
                                      scenario_from_toml_bytes)
+from flexjoint.model.layout import MAX_JOINTS
 from flexjoint.model.scenario import (FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError,
                                       weighting_of, with_weighting)
 
-__all__ = ["field_inputs", "endpoint_inputs", "quick_editor", "weighting_buttons",
+__all__ = ["field_inputs", "endpoint_inputs", "resized", "TIP_TWO_JOINTS", "quick_editor", "weighting_buttons",
            "apply_upload", "upload_too_large", "scenario_panel", "PANEL_TOOLS"]
 
 #: Scenario attribute of each dotted key (``"arm.k"`` -> ``"k"``).
@@ -42,11 +43,16 @@ _STEPS = {
     "study.n": 1, "study.payload": 0.5,
 }
 
-_WEIGHT_LABELS = {
-    "weights.W1": ["w1 on x1", "w3 on x3", "w5 on x5", "w7 on x7"],
-    "weights.W2": ["w2 on x2", "w4 on x4", "w6 on x6", "w8 on x8"],
-    "weights.R": ["r1 on u1", "r2 on u2"],
-}
+def _weight_labels(key: str, n: int) -> list[str] | None:
+    """Labels of the weights of an ``n``-joint arm: W1 on the odd states x1, x3, …, W2 on the even
+    ones, R on the torques (for two joints: "w1 on x1" … "w7 on x7", "r1 on u1", "r2 on u2")."""
+    if key == "weights.W1":
+        return [f"w{i} on x{i}" for i in range(1, 4 * n, 2)]
+    if key == "weights.W2":
+        return [f"w{i} on x{i}" for i in range(2, 4 * n + 1, 2)]
+    if key == "weights.R":
+        return [f"r{i} on u{i}" for i in range(1, n + 1)]
+    return None
 
 
 def _weight_label(key: str, label: str) -> str:
@@ -56,10 +62,11 @@ def _weight_label(key: str, label: str) -> str:
                                                                           state=ltr(state))
 
 
-def _element_labels(key: str) -> list[str]:
-    if key in _WEIGHT_LABELS:
-        return _WEIGHT_LABELS[key]
-    spec = FIELD_SPECS[key]
+def _element_labels(key: str, n: int = 2) -> list[str]:
+    weights = _weight_labels(key, n)
+    if weights is not None:
+        return weights
+    spec = FIELD_SPECS[key].sized(n)
     if not spec.size:
         return [""]
     inner = spec.labels.strip("()").split(", ")
@@ -84,7 +91,7 @@ def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str 
     limits are set on the widgets: the scenario's validation judges every value, so that a
     wrong one is refused with a message that names the field and its range.
     """
-    spec = FIELD_SPECS[key]
+    spec = FIELD_SPECS[key].sized(sc.n)
     value = getattr(sc, _ATTR_OF_KEY[key])
     unit = " " + ltr(f"({spec.unit})") if spec.unit else ""
     what = _(spec.what)
@@ -93,57 +100,85 @@ def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str 
     base = f"{_K}w{state.version()}.{scope}.{key}"
     if not spec.size:
         return _number_widget(f"{what}{unit}", value, key, spec, help_text, base)
-    labels = _element_labels(key)
+    labels = _element_labels(key, sc.n)
+    weights = _weight_labels(key, sc.n) is not None
     cols = st.columns(columns or spec.size)
     out = []
     for i, (label, v) in enumerate(zip(labels, value)):
         with cols[i % len(cols)]:
-            text = (_weight_label(key, label) if key in _WEIGHT_LABELS
+            text = (_weight_label(key, label) if weights
                     else _("{what}, {label}").format(what=what, label=_(label)) + unit)
             out.append(_number_widget(text, v, key, spec, f"{help_text}{ltr(f'[{i}]')}", f"{base}[{i}]"))
     return out
 
 
+def _angle_names(n: int) -> list[str]:
+    """The paper's names of the joint angles of an ``n``-joint arm: θ1, θ3, θ5, … (link angles)."""
+    return [f"θ{2 * i + 1}" for i in range(n)]
+
+
+#: Why the tip inputs are off for an arm of other than two joints (the scenario refuses a tip point).
+TIP_TWO_JOINTS = N_("A tip point is solved by inverse kinematics for two joints only: for this arm "
+                     "give the joint angles.")
+
+
 def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str, Any]:
-    """Start or end pose: given as joint angles (deg) or as a tip point (m) with an elbow branch."""
+    """Start or end pose: given as joint angles (deg, one per joint) or, for two joints, as a tip
+    point (m) with an elbow branch."""
     ep = getattr(sc, which)
     joints = getattr(sc, f"{which}_joints")()
+    n = sc.n
+    tip_ok = n == 2
     prefix = f"{_K}w{state.version()}.{scope}.motion.{which}"
+    names = _angle_names(n)
     st.markdown(_("**Start pose** (at rest, eq. 37)") if which == "start"
                 else _("**End pose** (at rest, eq. 37)"))
+    relative = (_("{first} (link 1 from the x axis) and {rest}").format(
+                    first=names[0], rest=(_("{second} (link 2 relative to link 1)").format(second=names[1])
+                                          if n == 2 else
+                                          _("{others} (each link relative to the one before)").format(
+                                              others=ltr(", ".join(names[1:])))))
+                if n > 1 else _("{first} (the link from the x axis)").format(first=names[0]))
     kind = st.radio(_("given as"), ["joints", "point"], index=0 if ep.kind == "joints" else 1,
-                    key=prefix + ".kind", horizontal=True,
+                    key=prefix + ".kind", horizontal=True, disabled=not tip_ok,
                     format_func=labelled(["joints", "point"],
                                          lambda k: _("joint angles") if k == "joints" else _("tip point"),
                                          key=prefix + ".kind"),
-                    help=_("Joint angles θ1 (link 1 from the x axis) and θ3 (link 2 relative to "
-                           "link 1), or a tip position solved by inverse kinematics."))
-    c1, c2 = st.columns(2)
+                    help=(_("Joint angles {relative}, or a tip position solved by inverse kinematics.")
+                          .format(relative=relative) if tip_ok else
+                          _("Joint angles {relative}, or a tip position solved by inverse kinematics "
+                            "(two joints only). {why}").format(relative=relative, why=_(TIP_TWO_JOINTS))))
     deg = ep.joints_deg if ep.joints_deg is not None else tuple(math.degrees(a) for a in joints)
     if ep.point is not None:
         point = ep.point
     else:
-        from flexjoint.model.kinematics import tip_position
-        tip = tip_position(joints[0], joints[1], sc.L)
+        from flexjoint.model.kinematics import joint_positions
+        tip = joint_positions(joints, sc.L)[-1]
         point = (round(float(tip[0]), 4), round(float(tip[1]), 4))
     help_j = _("joint angle in degrees, allowed −360 … 360. Used when 'given as' is joint angles.")
-    help_p = _("tip position in m, must be reachable. Used when 'given as' is tip point.")
-    with c1:
-        th1 = st.number_input(_("θ1 (deg)"), value=float(deg[0]), step=5.0, format="%g",
-                              key=prefix + ".th1", help=help_j)
-        px = st.number_input(_("tip x (m)"), value=float(point[0]), step=0.05, format="%g",
-                             key=prefix + ".px", help=help_p)
-    with c2:
-        th3 = st.number_input(_("θ3 (deg)"), value=float(deg[1]), step=5.0, format="%g",
-                              key=prefix + ".th3", help=help_j)
-        py = st.number_input(_("tip y (m)"), value=float(point[1]), step=0.05, format="%g",
-                             key=prefix + ".py", help=help_p)
+    help_p = (_("tip position in m, must be reachable. Used when 'given as' is tip point.") if tip_ok
+              else _("the tip of the start values, m. {why}").format(why=_(TIP_TWO_JOINTS)))
+    angle_cols = st.columns(2)
+    angles = []
+    for i, (name, value) in enumerate(zip(names, deg)):
+        with angle_cols[i % 2]:
+            angles.append(st.number_input(_("{angle} (deg)").format(angle=name), value=float(value),
+                                          step=5.0, format="%g",
+                                          key=f"{prefix}.th{2 * i + 1}", help=help_j))
+    c1, c2 = st.columns(2)
+    px = c1.number_input(_("tip x (m)"), value=float(point[0]), step=0.05, format="%g",
+                         key=prefix + ".px", help=help_p, disabled=not tip_ok)
+    py = c2.number_input(_("tip y (m)"), value=float(point[1]), step=0.05, format="%g",
+                         key=prefix + ".py", help=help_p, disabled=not tip_ok)
     elbow = st.radio(_("elbow branch (for a tip point)"), ["down", "up"],
                      index=0 if ep.elbow == "down" else 1, key=prefix + ".elbow", horizontal=True,
-                     format_func=labelled(["down", "up"], key=prefix + ".elbow"),
-                     help=_("down: θ3 ≤ 0 as in the paper's case; up: θ3 ≥ 0"))
-    if kind == "joints":
-        return {"kind": "joints", "joints_deg": [th1, th3], "elbow": elbow}
+                     disabled=not tip_ok, format_func=labelled(["down", "up"], key=prefix + ".elbow"),
+                     help=_("down: θ3 ≤ 0 as in the paper's case; up: θ3 ≥ 0")
+                          + ("" if tip_ok else ". " + _(TIP_TWO_JOINTS)))
+    if not tip_ok:
+        st.caption(_(TIP_TWO_JOINTS))
+    if kind == "joints" or not tip_ok:
+        return {"kind": "joints", "joints_deg": angles, "elbow": elbow}
     return {"kind": "point", "point": [px, py], "elbow": elbow}
 
 
@@ -171,9 +206,10 @@ def quick_editor(submit_label: str = N_("Solve")) -> tuple[bool, Scenario | None
         values: dict[str, Any] = {}
         with c1:
             values["payload.mass"] = field_inputs("payload.mass", sc)
-            values["arm.k"] = field_inputs("arm.k", sc)
+            values["arm.k"] = field_inputs("arm.k", sc, columns=2 if sc.n > 2 else None)
             values["motion.tf"] = field_inputs("motion.tf", sc)
             values["motion.ramp"] = field_inputs("motion.ramp", sc)
+            values["motion.ramp_passes"] = field_inputs("motion.ramp_passes", sc)
             values["bounds.kind"] = st.selectbox(
                 _("torque bounds"), ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
                 key=f"{_K}w{state.version()}.bounds.kind",
@@ -214,8 +250,12 @@ def weighting_buttons() -> None:
               help=_("W1 = W2 = 0, R = diag(0.00961): the smallest torques (case 4-1 a)"))
     c2.button(_("Least-vibration weights"), on_click=_set_weighting, args=("least vibration",),
               key=f"{_K}wt.vibration",
-              help=_("W1 = diag(1, 1, 1, 1), W2 = diag(1, 1, 100, 100): penalise the joint "
-                     "deflections and, strongly, their rates; R = diag(0.00961) (case 4-1 b)"))
+              help=(_("W1 = diag(1, 1, 1, 1), W2 = diag(1, 1, 100, 100): penalise the joint "
+                      "deflections and, strongly, their rates; R = diag(0.00961) (case 4-1 b)")
+                    if scenario().n == 2 else
+                    _("W1 = 1 on every angle and deflection, W2 = 1 on the motor speeds and 100 on "
+                      "the deflection rates: penalise the joint deflections and, strongly, their "
+                      "rates; R = 0.00961 on every torque (case 4-1 b for n joints)")))
     c3.caption(_("Current weighting: {weighting}").format(weighting=_(weighting_of(scenario()))))
 
 
@@ -225,7 +265,7 @@ _FULL_GROUPS = (
     (N_("Torque bounds (eqs. 11, 22, 36)"), ("bounds.tau_s", "bounds.omega_s")),
     (N_("Cost weights (eq. 9 / 31)"), ("weights.W1", "weights.W2", "weights.R", "weights.Wp",
                                    "weights.Wv")),
-    (N_("Motion"), ("motion.tf", "motion.ramp")),
+    (N_("Motion"), ("motion.tf", "motion.ramp", "motion.ramp_passes")),
     (N_("Solver (solve_bvp, like MATLAB's bvp4c)"), ("solver.tol", "solver.bc_tol",
                                                 "solver.max_nodes", "solver.nodes")),
     (N_("Maximum-payload search (Fig. 3)"), ("search.start", "search.step", "search.accuracy")),
@@ -233,8 +273,83 @@ _FULL_GROUPS = (
 )
 
 
+def resized(sc: Scenario, n: int) -> Scenario:
+    """``sc`` as an arm of ``n`` joints: every per-joint list (L, m, I, Lc, J, k, τs, ωs, R, the start
+    and end joint angles) is cut to ``n`` entries or extended by repeating its last joint's value;
+    W1 and W2 (the angle half and the rate half, see :mod:`flexjoint.model.layout`) likewise, half by
+    half.  A tip point becomes its joint angles.  Raises ScenarioError if the result is refused
+    (e.g. start and end poses that become equal)."""
+    def fit(values: Any) -> list[float]:
+        values = list(values)
+        return values[:n] + [values[-1]] * (n - len(values))
+
+    def halves(values: Any) -> list[float]:
+        half = len(values) // 2
+        return fit(values[:half]) + fit(values[half:])
+
+    out: dict[str, Any] = {"arm.n": n}
+    for key, spec in FIELD_SPECS.items():
+        if spec.per:
+            value = getattr(sc, _ATTR_OF_KEY[key])
+            out[key] = fit(value) if spec.per == "joint" else halves(value)
+    for which in ("start", "end"):
+        ep = getattr(sc, which)
+        deg = (list(ep.joints_deg) if ep.kind == "joints" else
+               [math.degrees(a) for a in getattr(sc, f"{which}_joints")()])
+        out[f"motion.{which}"] = {"kind": "joints", "joints_deg": fit(deg), "elbow": ep.elbow}
+    return sc.with_values(out)
+
+
+def _resize_text(sc: Scenario, n: int) -> str:
+    """What changing the number of joints of ``sc`` to ``n`` does, in words (Markdown)."""
+    if n > sc.n:
+        how = (_("extended to {n} entries by repeating joint {last}'s values") if n > sc.n + 1 else
+               _("extended to {n} entries: joint {n} repeats joint {last}'s values")).format(n=n, last=sc.n)
+    else:
+        gone = (_("joint {first}") if n + 1 == sc.n else _("joints {first} … {last}")).format(
+            first=n + 1, last=sc.n)
+        how = ngettext("cut to {n} entry: the values of {gone} are dropped",
+                       "cut to {n} entries: the values of {gone} are dropped", n).format(n=n, gone=gone)
+    return (_("Every per-joint list (L, m, I, Lc, J, k, τs, ωs, R and the start and end joint angles) "
+              "is {how}; W1 and W2 become {length} long the same way (the angle half and the rate half "
+              "each).").format(how=how, length=2 * n)
+            + (" " + _("A tip point becomes its joint angles (tip points are for two joints only).")
+               if "point" in (sc.start.kind, sc.end.kind) else ""))
+
+
+def _on_resize(n: int) -> None:
+    sc = scenario()
+    try:
+        new = resized(sc, n)
+    except ScenarioError as exc:
+        flash("error", _("Not changed to {n} joints.").format(n=n) + " " + error_text(exc))
+        return
+    text = md(_resize_text(sc, n))
+    set_scenario(new, edited=True)
+    flash("success", ngettext("The arm has {n} joint now.", "The arm has {n} joints now.", n).format(n=n)
+          + f" {text} " + _("Check the values below and Apply, or save the scenario as a preset."))
+
+
+def _joints_control(sc: Scenario) -> None:
+    """The number of joints, outside the form: changing it offers to resize every per-joint list."""
+    what = FIELD_SPECS["arm.n"].what
+    n = st.selectbox(_("number of joints n"), list(range(1, MAX_JOINTS + 1)), index=sc.n - 1,
+                     key=f"{_K}w{state.version()}.full.arm.n",
+                     help=_("{what}: allowed {range}. Preset key: {key}").format(
+                         what=_(what), range=ltr(f"1 … {MAX_JOINTS}"), key=ltr("arm.n"))
+                          + " " + _("Every per-joint list has n entries, the state weights W1, W2 have 2n."))
+    if n == sc.n:
+        return
+    st.info(ngettext("This arm has {n} joint.", "This arm has {n} joints.", sc.n).format(n=sc.n) + " "
+            + _("Changing to {n}: {what} Edits in the form below that were not applied are "
+                "discarded.").format(n=n, what=md(_resize_text(sc, n))))
+    st.button(ngettext("Change to {n} joint", "Change to {n} joints", n).format(n=n), on_click=_on_resize, args=(n,),
+              key=f"{_K}resize.{state.version()}", type="primary")
+
+
 def _full_editor() -> None:
     sc = scenario()
+    _joints_control(sc)
     with st.form(f"{_K}full.{state.version()}", border=False):
         values: dict[str, Any] = {}
         values["meta.title"] = st.text_input(_("title"), value=sc.title, max_chars=200,
@@ -245,9 +360,9 @@ def _full_editor() -> None:
         for title, keys in _FULL_GROUPS:
             st.markdown(f"**{_(title)}**")
             for key in keys:
-                size = FIELD_SPECS[key].size
-                values[key] = field_inputs(key, sc, columns=2 if size == 4 else None,
-                                           scope="full")
+                state_weights = FIELD_SPECS[key].per == "joint2"
+                values[key] = field_inputs(key, sc, columns=sc.n if state_weights and sc.n > 1
+                                           else None, scope="full")
             if title.startswith("Torque bounds"):
                 values["bounds.kind"] = st.selectbox(
                     _("bound type"), ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
@@ -361,8 +476,9 @@ def scenario_panel(expanded: bool = False) -> None:
     panel's place and the page goes on.
     """
     sc = scenario()
+    # keyed: the panel stays open when a notice above it (e.g. "restored from the link") goes away
     with st.expander(_("Scenario and presets: edit every field, save, download, upload"),
-                     expanded=expanded):
+                     expanded=expanded, key=f"{_K}panel.open"):
         tool = st.radio(_("Tool"), PANEL_TOOLS, index=None, horizontal=True, key=f"{_K}panel.tool",
                         label_visibility="collapsed", format_func=labelled(PANEL_TOOLS, key=f"{_K}panel.tool"))
         if tool == PANEL_TOOLS[0]:

@@ -12,7 +12,7 @@ from typing import Any
 import streamlit as st
 
 from flexjoint.app import i18n, state
-from flexjoint.app.i18n import _, ltr
+from flexjoint.app.i18n import _, ltr, ngettext
 from flexjoint.app.state import KEY
 from flexjoint.app.text import md
 from flexjoint.files.presets import list_presets, preset_problems
@@ -27,7 +27,7 @@ def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
 
 def _on_pick() -> None:
     if not state.load(st.session_state.get(KEY + "preset_picker")):
-        # refused (unreadable, or an arm the app cannot draw): the picker shows the scenario kept
+        # refused (unreadable): the picker shows the scenario kept
         st.session_state[KEY + "preset_picker"] = st.session_state.get(KEY + "preset")
 
 
@@ -39,7 +39,7 @@ def _pair(v: Sequence[float]) -> str:
     return ", ".join(_fmt(a) for a in v)
 
 
-def _endpoint_text(ep: Any, joints: tuple[float, float]) -> str:
+def _endpoint_text(ep: Any, joints: tuple[float, ...]) -> str:
     deg = ", ".join(f"{math.degrees(a):.1f}°" for a in joints)
     if ep.kind == "point":
         return _("tip {point}, elbow {elbow} → {angles}").format(
@@ -59,9 +59,11 @@ def key_values(sc: Scenario) -> list[tuple[str, str]]:
                   tau=ltr(f"τs = {_pair(sc.tau_s)} N·m", nowrap=True), omega=ltr(f"ωs = {_pair(sc.omega_s)} rad/s", nowrap=True))
               if sc.bounds == "speed"
               else _("constant {values}").format(values=ltr(f"±τs = ±{_pair(sc.tau_s)} N·m", nowrap=True)))
+    stiffness = _("stiffness {keys}").format(keys=ltr(", ".join(f"k{i}" for i in range(1, sc.n + 1))))
     return [
+        (_("joints"), ngettext("{n} flexible joint", "{n} flexible joints", sc.n).format(n=sc.n)),
         (_("payload"), ltr(f"{_fmt(sc.payload)} kg", nowrap=True)),
-        (_("stiffness k1, k2"), ltr(f"{_pair(sc.k)} N·m/rad", nowrap=True)),
+        (stiffness, ltr(f"{_pair(sc.k)} N·m/rad", nowrap=True)),
         (_("torque bounds"), bounds),
         (_("weights"), _("{weights}; {r}").format(weights=weights, r=ltr(f"R = ({_pair(sc.R)})", nowrap=True))),
         (_("final time tf"), ltr(f"{_fmt(sc.tf)} s", nowrap=True)),

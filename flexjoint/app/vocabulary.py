@@ -28,7 +28,7 @@ CORE_TEXTS = (
     N_("state weights W1 on the odd states (x1, x3, x5, x7 for two joints)"),
     N_("state weights W2 on the even states (x2, x4, x6, x8 for two joints)"),
     N_("control weights R"), N_("end-position error weight Wp"), N_("end-velocity error weight Wv"),
-    N_("final time"), N_("ramp length"), N_("collocation tolerance"),
+    N_("final time"), N_("ramp length"), N_("most re-solves of eq. 24 (1 = as printed)"), N_("collocation tolerance"),
     N_("boundary-condition tolerance"), N_("maximum number of mesh nodes"),
     N_("initial number of mesh nodes"), N_("search start payload"), N_("search initial step"),
     N_("search accuracy e"), N_("smallest stiffness of the study"),
@@ -76,6 +76,7 @@ PRESET_TITLES = (
     N_("Stiffness study: flexible against rigid arm"), N_("Table 1 base case (least effort)"),
     N_("Three flexible joints (Table 1 links and motors, k = 5000)"),
     N_("Demo: vertical plane with gravity"),
+    N_("Four flexible joints (Table 1 links and motors, k = 5000)"),
 )
 
 #: Words of the charts (:mod:`flexjoint.files.charts`) that come from tables of the core: the
@@ -112,6 +113,15 @@ DERIVATION_TITLES = (
     N_("Velocity and gravity torques, h = C + G"),
     N_("The speed costates y6, y8 through the inverse of M"),
     N_("Rigid optimal control, ∂H/∂u = 0"), N_("Rigid arm"), N_("Rigid optimal control"),
+    # the rows of an arm of n != 2 joints (flexjoint/app/derivation_cache.py joint_rows)
+    N_("Potential energy: gravity"), N_("Potential energy: joint springs"),
+    N_("Entries of the link inertia matrix D (eq. 2)"), N_("Determinant Δ = det D"),
+    N_("Entries of D⁻¹ = adj D / Δ"), N_("ν = D⁻¹ (costates of the deflection rates)"),
+    N_("Link accelerations −D⁻¹ (C + G + K δ)"),
+    N_("Entries of M = D + J (motor inertias added to the links)"), N_("Determinant Δ_M = det M"),
+    N_("Entries of M⁻¹ = adj M / Δ_M"), N_("ν = M⁻¹ (costates of the link speeds)"),
+    N_("Link accelerations M⁻¹ (U − C − G)"), N_("Link torques h = C + G + K δ"),
+    N_("Velocity and gravity torques h = C + G (no deflection)"),
 )
 
 #: Numbered titles: pattern, and the catalog's template with the pattern's groups as parameters.
@@ -121,6 +131,7 @@ _NUMBERED = (
     (re.compile(r"^Costate (x\d+) as printed in eq\. 33$"), N_("Costate {a} as printed in eq. 33")),
     (re.compile(r"^Costate (x\d+)$"), N_("Costate {a}")),
     (re.compile(r"^Rigid state equation (y\d+)$"), N_("Rigid state equation {a}")),
+    (re.compile(r"^Torque bounds \(motor speeds (.+)\)$"), N_("Torque bounds (motor speeds {a})")),
 )
 
 

@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_bvp
-from scipy.integrate._bvp import BVPResult, TERMINATION_MESSAGES, create_spline, modify_mesh
+from scipy.integrate._bvp import BVPResult, TERMINATION_MESSAGES, create_spline
 from scipy.linalg import get_lapack_funcs
 
-__all__ = ["solve_banded_bvp", "separated_rows"]
+__all__ = ["solve_banded_bvp", "separated_rows", "nodes_to_insert", "insert_nodes"]
 
 _GBTRF, _GBTRS = get_lapack_funcs(("gbtrf", "gbtrs"), (np.empty((1, 1)),))
 
@@ -66,26 +66,31 @@ class _System:
         self.l = na + m - 1
         self.u = max(2 * m - 1 - na, m - 1)
         self.M = self.N * m
-        self._index()
+        self.width = 2 * self.l + self.u + 1
 
-    def _index(self):
-        """Flat indices into the band storage for every block entry (computed once per mesh).
+    def _band_views(self, abT):
+        """Writable views of the three kinds of block inside the band storage ``abT`` (shape (M, W)).
 
-        LAPACK's band storage holds ``A[i, j]`` at ``ab[l + u + i − j, j]``; ``ab`` is kept in
-        Fortran order (so ``gbtrf`` factorises it in place), i.e. flat index ``j·W + (l + u + i − j)``.
+        LAPACK's band storage holds ``A[i, j]`` at ``ab[l + u + i − j, j]``; ``ab`` is kept in Fortran
+        order (so ``gbtrf`` factorises it in place), i.e. flat index ``j·W + (l + u + i − j)``. Each
+        block is then a strided array in that flat buffer — entry (ii, jj) of interval i's block (rows
+        na + m·i + ii, columns m·i + jj) sits at ``m·W·i + jj·(W − 1) + ii + na + l + u`` — so it is
+        written with one strided copy, without index arrays:
+
+        - ``col``: (N − 1, m, 2m), the collocation block of each interval;
+        - ``a``: (na, m), the conditions at ``a`` on the columns of node 0;
+        - ``b``: (m − na, m), the conditions at ``b`` on the columns of node N − 1.
         """
-        m, N, na, l, u, M = self.m, self.N, self.na, self.l, self.u, self.M
-        W = 2 * l + u + 1
-        # interval i's block: rows na + m·i + ii, columns m·i + jj  →  flat m·W·i + jj·(W − 1) + ii + na + l + u
-        ii, jj = np.meshgrid(np.arange(m), np.arange(2 * m), indexing="ij")
-        base = (jj * (W - 1) + ii + na + l + u).ravel()
-        self.idx_col = ((m * W) * np.arange(N - 1)[:, None] + base[None, :]).ravel()
-        ia, ja = np.meshgrid(np.arange(na), np.arange(m), indexing="ij")
-        self.idx_a = (ja * W + l + u + ia - ja).ravel()
-        nb = m - na
-        ib, jb = np.meshgrid(M - nb + np.arange(nb), M - m + np.arange(m), indexing="ij")
-        self.idx_b = (jb * W + l + u + ib - jb).ravel()
-        self.width = W
+        m, na, l, u, M, W = self.m, self.na, self.l, self.u, self.M, self.width
+        flat = abT.reshape(-1)
+        e = flat.itemsize
+        view = np.lib.stride_tricks.as_strided
+        col = view(flat[na + l + u:], shape=(self.N - 1, m, 2 * m), strides=(m * W * e, e, (W - 1) * e),
+                   writeable=True)
+        a = view(flat[l + u:], shape=(na, m), strides=(e, (W - 1) * e), writeable=True)
+        b = view(flat[(M - m) * (W - 1) + M - (m - na) + l + u:], shape=(m - na, m), strides=(e, (W - 1) * e),
+                 writeable=True)
+        return col, a, b
 
     def split(self, z):
         return z[: self.n], z[self.n:, 0]
@@ -140,7 +145,8 @@ class _System:
         eye = np.eye(m)
         T0 = Jm @ Jn[:-1]
         T1 = Jm @ Jn[1:]
-        blocks = np.empty((N - 1, m, 2 * m))
+        abT = np.zeros((self.M, self.width))  # C order: its transpose is the Fortran-ordered band
+        blocks, band_a, band_b = self._band_views(abT)
         blocks[:, :, :m] = -eye - h / 6 * (Jn[:-1] + 2 * Jm) - h ** 2 / 12 * T0
         blocks[:, :, m:] = eye - h / 6 * (Jn[1:] + 2 * Jm) + h ** 2 / 12 * T1
         ya, pa = self.split(z[:, :1])
@@ -158,11 +164,8 @@ class _System:
             dp = np.asarray(out[2], float)
             Ba[self.rows_a, n:] = dp[self.rows_a]
             Bb[self.rows_b, n:] = dp[self.rows_b]
-        abT = np.zeros((self.M, self.width))  # C order: its transpose is the Fortran-ordered band
-        flat = abT.reshape(-1)
-        flat[self.idx_col] = blocks.ravel()
-        flat[self.idx_a] = Ba[self.rows_a].ravel()
-        flat[self.idx_b] = Bb[self.rows_b].ravel()
+        band_a[...] = Ba[self.rows_a]
+        band_b[...] = Bb[self.rows_b]
         return abT.T
 
     def factor(self, ab):
@@ -175,10 +178,15 @@ class _System:
 
 
 def _newton(S: _System, z, bvp_tol, bc_tol):
-    """scipy's ``solve_newton`` with the banded system (same constants, same acceptance rules)."""
+    """scipy's ``solve_newton`` with the banded system (same constants, same acceptance rules).
+
+    Returns ``(z, singular, parts)``: ``parts`` is :meth:`_System.residual` at the returned ``z``
+    (the last one evaluated), so the caller need not evaluate it again.
+    """
     tol_r = 2 / 3 * S.h * 5e-2 * bvp_tol
     max_njev, max_iter, sigma, tau, n_trial = 4, 8, 0.2, 0.5, 4
-    res, col, bc, z_mid, _, F_mid = S.residual(z)
+    parts = S.residual(z)
+    res, col, bc, z_mid, _, F_mid = parts
     njev, singular, recompute = 0, False, True
     LU = step = cost = None
     for _ in range(max_iter):
@@ -193,7 +201,8 @@ def _newton(S: _System, z, bvp_tol, bc_tol):
         alpha = 1.0
         for trial in range(n_trial + 1):
             z_new = z - alpha * step
-            res, col, bc, z_mid, _, F_mid = S.residual(z_new)
+            parts = S.residual(z_new)
+            res, col, bc, z_mid, _, F_mid = parts
             step_new = S.step(LU, res)
             cost_new = float(np.vdot(step_new, step_new))
             if cost_new < (1 - 2 * alpha * sigma) * cost:
@@ -209,7 +218,7 @@ def _newton(S: _System, z, bvp_tol, bc_tol):
             step, cost, recompute = step_new, cost_new, False
         else:
             recompute = True
-    return z, singular
+    return z, singular, parts
 
 
 def _rms_residuals(S: _System, sol, col, F_mid):
@@ -227,13 +236,46 @@ def _rms_residuals(S: _System, sol, col, F_mid):
     return (0.5 * (32 / 45 * r_mid + 49 / 90 * (r1 + r2))) ** 0.5
 
 
-def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_nodes=1000, bc_tol=None):
+def nodes_to_insert(rms, tol, extra_node_at=(100.0,)):
+    """How many nodes mesh refinement puts into each interval, from its rms residual ``rms`` (shape
+    (N − 1,)): none where ``rms ≤ tol``, else one plus one for every ``c`` in ``extra_node_at`` with
+    ``rms ≥ c·tol``. ``(100,)`` is scipy's rule (one node, two from 100 tol up)."""
+    counts = (rms > tol).astype(int)
+    for c in extra_node_at:
+        counts += rms >= c * tol
+    return counts
+
+
+def insert_nodes(x, counts):
+    """The mesh ``x`` with ``counts[i]`` nodes spread evenly inside interval i. One and two nodes
+    are placed by scipy's ``modify_mesh`` formulas (the midpoint; the thirds), so with scipy's rule
+    the mesh is exactly ``solve_bvp``'s."""
+    parts = [x]
+    for c in np.unique(counts[counts > 0]):
+        i = np.flatnonzero(counts == c)
+        a, b = x[i], x[i + 1]
+        if c == 1:
+            parts.append(0.5 * (a + b))
+        elif c == 2:
+            parts += [(2 * a + b) / 3, (a + 2 * b) / 3]
+        else:
+            parts += [a + (b - a) * (j / (c + 1)) for j in range(1, c + 1)]
+    return np.sort(np.concatenate(parts))
+
+
+def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_nodes=1000, bc_tol=None,
+                     extra_node_at=(100.0,)):
     """Drop-in for :func:`scipy.integrate.solve_bvp` (``S = None``, analytic Jacobians required).
 
     ``fun(x, y[, p])``, ``bc(ya, yb[, p])``, ``fun_jac`` and ``bc_jac`` have ``solve_bvp``'s
     signatures and return conventions; so does the result (``sol``, ``p``, ``x``, ``y``, ``yp``,
     ``rms_residuals``, ``niter``, ``status`` 0–3, ``message``, ``success``). Exceptions raised by
     the callables propagate, as in ``solve_bvp``.
+
+    ``extra_node_at`` sets how many nodes an interval gets in mesh refinement
+    (:func:`nodes_to_insert`); the default is scipy's rule. Inserting more nodes at once where the
+    residual is far above ``tol`` (e.g. ``(4, 30)``) saves refinement rounds on a solution with sharp
+    features; problems handed to ``solve_bvp`` always refine by scipy's rule.
     """
     x = np.asarray(x, float)
     y = np.array(y, float)
@@ -260,23 +302,21 @@ def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_no
     status, iteration, max_iteration = 0, 0, 10
     while True:
         S = _System(fun_p, bc_p, jac_p, bcj_p, n, k, rows[0], rows[1], x)
-        z, singular = _newton(S, z, tol, bc_tol)
+        z, singular, (_, col, bcr, _, F, F_mid) = _newton(S, z, tol, bc_tol)
         iteration += 1
-        _, col, bcr, _, F, F_mid = S.residual(z)
         sol = create_spline(z, F, x, S.h)
         rms = _rms_residuals(S, sol, col, F_mid)
         max_bc = float(np.max(np.abs(bcr)))
         if singular:
             status = 2
             break
-        insert_1 = np.flatnonzero((rms > tol) & (rms < 100 * tol))
-        insert_2 = np.flatnonzero(rms >= 100 * tol)
-        added = insert_1.size + 2 * insert_2.size
+        counts = nodes_to_insert(rms, tol, extra_node_at)
+        added = int(counts.sum())
         if x.size + added > max_nodes:
             status = 1
             break
         if added > 0:
-            x = modify_mesh(x, insert_1, insert_2)
+            x = insert_nodes(x, counts)
             z = sol(x)
         elif max_bc <= bc_tol:
             break
