@@ -31,7 +31,7 @@ ALLOWED = {
     # units
     "kg", "rad", "deg", "MiB", "s", "m", "N",
     # symbols of the paper that appear as words in labels
-    "tf", "diag", "theta1", "theta3", "mp", "max",
+    "tf", "diag", "theta1", "theta3", "mp", "max", "dt", "PNG",
 }
 #: A symbol: a letter or two, optionally with digits or an index (x5, W1, tf, d11, J_r1, k1).
 SYMBOL = re.compile(r"^[A-Za-z]{1,2}(_?[A-Za-z]?\d*)?'*$")
@@ -180,5 +180,9 @@ def test_a_persian_solve_draws_charts_with_persian_titles(server, page):  # noqa
     persian = [t for t in titles if re.search("[\u0600-\u06ff]", t[0])]
     assert persian, titles[:10]
     assert all("Vazirmatn" in (family or "") for _text, family in persian), persian[:5]
+    # titles, axis titles and legends in Persian: no Latin word outside symbols, units and keys
+    # (tick labels are numbers; axis symbols such as "x5 = θ1 − θ2 (deg)" are symbols and units)
+    words = sorted({w for text_, _family in titles for w in latin_words(text_)})
+    assert not words, words
     page.locator(".vega-embed").first.scroll_into_view_if_needed()
     page.screenshot(path=str(artifact("fa_single_solve_solved.png")))

@@ -232,7 +232,7 @@ def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None
     y_title = f"{tr(symbol)} ({q['unit']})"
     chart = (alt.Chart(data, title=alt.Title(title))
              .mark_line(strokeWidth=2.5)
-             .encode(x=alt.X("t:Q", title=_TIME_TITLE),
+             .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
                      y=alt.Y("value:Q", title=y_title),
                      color=_color(labels),
                      strokeDash=alt.StrokeDash("case:N", legend=None,
@@ -278,7 +278,7 @@ def torque(cases: Any, joint: int, figure: str | None = None, tr: Translator = _
     labels = list(cases)
     y_title = f"u{joint} (N·m)"
     base = alt.Chart(data).encode(
-        x=alt.X("t:Q", title=_TIME_TITLE),
+        x=alt.X("t:Q", title=tr(_TIME_TITLE)),
         y=alt.Y("value:Q", title=y_title),
         color=_color(labels),
         detail="series:N",
