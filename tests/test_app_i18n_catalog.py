@@ -163,7 +163,7 @@ def persian(monkeypatch):
 def test_an_error_is_translated_around_its_key_and_value(persian):
     exc = ScenarioError("arm.k[1]", -5.0, "> 0 and ≤ 1e+09 N·m/rad")
     assert exc.template == ScenarioError.TEMPLATE and exc.params["value"] == "-5"
-    shown = re.sub(r"\\(.)", r"\1", text.error_text(exc))            # Markdown escapes removed
+    shown = re.sub(r"\\(.)", r"\1", text.error_text(exc)).replace("\u00a0", " ")  # escapes, no-break spaces
     assert "arm.k[1]" in shown and "-5" in shown and "1e+09 N·m/rad" in shown
     assert "مجاز نیست" in shown and " و " in shown                  # "is not allowed", "and"
     assert "not allowed" not in shown and " and " not in shown
@@ -181,7 +181,7 @@ def test_a_result_message_is_translated_by_its_status(persian):
     shown = text.message_text(code_message(1), markdown=False)
     assert shown.startswith("همگرا نشد") and "solver.max" in shown and "mesh cap" not in shown
     assert "پیش از آن‌که" in shown
-    odd = text.message_text("converged: 412 nodes, residual 3e-4", markdown=False)
+    odd = text.message_text("converged: 412 nodes, residual 3e-4", markdown=False).replace("\u00a0", " ")
     assert odd.startswith("همگرا شد") and "412 nodes" in odd          # an unknown detail as it is
 
 

@@ -158,14 +158,21 @@ def tr_for(lang: str) -> Callable[[str], str]:
     return translations(lang).gettext
 
 
-def ltr(text: Any, nowrap: bool = False) -> str:
+#: Islands up to this many characters do not break over two lines (:func:`ltr`).
+_NOWRAP = 24
+
+
+def ltr(text: Any, nowrap: bool | None = None) -> str:
     """``text`` as a left-to-right island of a Persian sentence (a key, a number with its unit, a
     file name): wrapped in Unicode isolates when the session is right to left, as it is otherwise.
-    ``nowrap``: its spaces do not break (a short island in a narrow column, e.g. the sidebar,
-    would otherwise be split over two lines, each read in the other's place)."""
+    ``nowrap``: its spaces do not break (an island split over two lines is read with its halves in
+    each other's place, e.g. "tf = 1" at the end of a line and "s" at the start of the next);
+    default: for islands of up to 24 characters."""
     text = str(text)
     if not text or not is_rtl():
         return text
+    if nowrap is None:
+        nowrap = len(text) <= _NOWRAP
     if nowrap:
         text = text.replace(" ", "\u00a0")
     return f"{_LRI}{text}{_PDI}"
