@@ -214,3 +214,15 @@ def test_a_chart_title_of_parameters_only_reads_right_to_left(persian):
     title = charts.time_series({}, "deflection", 1, tr=i18n.chart_text).to_dict()["title"]
     title = title if isinstance(title, str) else title["text"]
     assert title.startswith("\u2067\u200f\u2067شکل 5")        # the whole title is one RTL isolate
+
+
+def test_a_search_message_with_numbers_is_translated_around_them(persian):
+    from flexjoint.solvers.solve import code_message
+    detail = (f"the step fell below e = 0.01 kg: the solver converges at 10.617 kg; the last failure was "
+              f"at 10.625 kg ({code_message(1)})")
+    shown = text.message_text(f"converged: {detail}", markdown=False).replace("\u00a0", " ")
+    assert shown.startswith("همگرا شد: گام از") and "\u206610.617 kg\u2069" in shown
+    assert "mesh cap" not in shown and "پیش از آن‌که" in shown          # the nested message too
+    robust = text.message_text("converged: the maximum lies in [12.0397, 12.0441] kg (certified gap "
+                               "0.036% ≤ 0.100%)", markdown=False).replace("\u00a0", " ")
+    assert "\u2066[12.0397, 12.0441] kg\u2069" in robust and "maximum lies" not in robust

@@ -111,7 +111,15 @@ def message_text(message: str, markdown: bool = True) -> str:
             detail = message[len(lead) + 2:]
             if not detail:
                 return esc(_(lead))
-            known = _known(detail)
-            return f"{esc(_(lead))}: {esc(known) if known is not None else ltr(esc(detail))}"
-    known = _known(message)
-    return esc(known) if known is not None else ltr(esc(message))
+            return f"{esc(_(lead))}: {_detail_text(detail, esc)}"
+    return _detail_text(message, esc)
+
+
+def _detail_text(detail: str, esc: Any) -> str:
+    """A message's detail: from the catalog, by a pattern of the vocabulary, or as it is (LTR)."""
+    known = _known(detail)
+    if known is not None:
+        return esc(known)
+    from flexjoint.app.vocabulary import message_detail  # the vocabulary is the app's, imported late
+    shown = message_detail(detail, lambda nested: message_text(nested, markdown=False))
+    return esc(shown) if shown is not None else ltr(esc(detail))

@@ -12,10 +12,12 @@ message of the core cannot reach a Persian page in English unnoticed.
 from __future__ import annotations
 
 import re
+from typing import Any
 
 from flexjoint.app.i18n import N_, _, ltr
 
-__all__ = ["CORE_TEXTS", "PRESET_TITLES", "CHART_TEXTS", "DERIVATION_TITLES", "derivation_title"]
+__all__ = ["CORE_TEXTS", "PRESET_TITLES", "CHART_TEXTS", "DERIVATION_TITLES", "derivation_title",
+           "MESSAGE_PATTERNS", "message_detail"]
 
 CORE_TEXTS = (
     # the message of a refused value (flexjoint/model/errors.py ScenarioError.TEMPLATE)
@@ -133,6 +135,39 @@ _NUMBERED = (
     (re.compile(r"^Rigid state equation (y\d+)$"), N_("Rigid state equation {a}")),
     (re.compile(r"^Torque bounds \(motor speeds (.+)\)$"), N_("Torque bounds (motor speeds {a})")),
 )
+
+
+#: The details of the studies' messages that carry numbers (flexjoint/studies/payload.py,
+#: stiffness.py): pattern, the catalog's template, and which groups are messages themselves
+#: (translated in turn).  The numbers and units stay as they are, as left-to-right islands.
+MESSAGE_PATTERNS = (
+    (re.compile(r"^the step fell below e = (\S+ kg): the solver converges at (\S+ kg); the last failure "
+                r"was at (\S+ kg) \((.*)\)$"),
+     N_("the step fell below e = {a}: the solver converges at {b}; the last failure was at {c} ({d})"), "d"),
+    (re.compile(r"^the maximum lies in (\[\S+, \S+\] kg) \(certified gap (\S+ ≤ \S+)\)$"),
+     N_("the maximum lies in {a} (certified gap {b})"), ""),
+    (re.compile(r"^the solver did not converge even at the start payload (\S+ kg) \((.*)\)$"),
+     N_("the solver did not converge even at the start payload {a} ({b})"), "b"),
+    (re.compile(r"^the search stopped after (\d+) trials at (\S+ kg)$"),
+     N_("the search stopped after {a} trials at {b}"), ""),
+    (re.compile(r"^the continuation stopped after (\d+) steps$"), N_("the continuation stopped after {a} steps"), ""),
+    (re.compile(r"^at (\S+ kg) \(step (\S+ kg)\)$"), N_("at {a} (step {b})"), ""),
+    (re.compile(r"^(\d+) stiffness values finished$"), N_("{a} stiffness values finished"), ""),
+    (re.compile(r"^(\d+) stiffness values, (\d+) with a converged maximum payload; rigid arm: (.*)$"),
+     N_("{a} stiffness values, {b} with a converged maximum payload; rigid arm: {c}"), "c"),
+)
+
+
+def message_detail(detail: str, translate_message: Any) -> str | None:
+    """``detail`` in the session's language by :data:`MESSAGE_PATTERNS` (plain text), or None;
+    ``translate_message`` translates a nested message."""
+    for pattern, template, nested in MESSAGE_PATTERNS:
+        m = pattern.match(detail)
+        if m:
+            names = dict(zip("abcd", m.groups()))
+            values = {k: (translate_message(v) if k in nested else ltr(v)) for k, v in names.items()}
+            return _(template).format(**values)
+    return None
 
 
 def derivation_title(title: str) -> str:
