@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import editors, figures, job_widgets, router, state
+from flexjoint.app import arm_view, editors, figures, job_widgets, router, state
 from flexjoint.files import charts, export
 from flexjoint.model.layout import layout
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
@@ -48,10 +48,14 @@ if submitted and sc is not None:
     with st.spinner(f"Solving {len(scenarios)} problem(s) … a first solve takes from under a "
                     "second to about half a minute"):
         solutions = job_widgets.solve_many(scenarios)
+    explanations = {}
+    if any(not (s.solution is not None and s.solution.success) for s in solutions.values()):
+        with st.spinner("The solve did not converge: finding how much this arm can carry on this motion …"):
+            explanations = job_widgets.explain_failures(scenarios, solutions)
     token = hashlib.sha256("\n".join(label + "\n" + s.canonical_toml
                                      for label, s in scenarios.items()).encode()).hexdigest()
-    st.session_state["fj.solve.result"] = {"cases": solutions, "token": token,
-                                           "scenario": sc, "scenarios": scenarios}
+    st.session_state["fj.solve.result"] = {"cases": solutions, "token": token, "scenario": sc,
+                                           "scenarios": scenarios, "explanations": explanations}
 
 result = st.session_state.get("fj.solve.result")
 if result is None:
@@ -64,7 +68,11 @@ if result["scenario"] != state.scenario():
 st.header("Result")
 for label, solved in result["cases"].items():
     job_widgets.show_status(label, solved)
-solutions = {label: s.solution for label, s in result["cases"].items() if s.solution is not None}
+    if label in result.get("explanations", {}):
+        job_widgets.show_explanation(label, result["explanations"][label])
+# a failed solve without a trajectory has no figures to show (and no table of NaN)
+solutions = {label: s.solution for label, s in result["cases"].items()
+             if s.solution is not None and s.solution.t.size}
 if not solutions:
     st.stop()
 
@@ -212,6 +220,9 @@ pair("motor_speed", f"Motor speeds {names(lay.motor_speed)}{fig(7)}",
 pair("torque", f"Motor torques with their bounds{fig(8)}")
 pair("link_angle", "Link angles " + ", ".join(
     f"θ{2 * i + 1} = x{a + 1} + x{d + 1}" for i, (a, d) in enumerate(zip(lay.motor_angle, lay.deflection))))
+
+st.subheader("The arm, moving")
+arm_view.show_arm(shown, token)
 
 st.subheader("The arm and its tip path")
 left, right = st.columns(2)

@@ -77,3 +77,19 @@ def test_second_method_check_agrees_with_the_solution():
     assert abs(cost) < 0.1, column["cost, direct method"]
     at.run()  # a rerun keeps the check (same solve)
     assert at.table[-1].value.equals(table)
+
+
+def test_too_heavy_a_payload_is_explained_with_the_maximum_and_no_nan_table():
+    at = open_page("single_solve")
+    number_input(at, "payload (kg)").set_value(15.0)
+    button(at, "Solve").click().run()
+    assert not at.exception
+    info = texts(at.info)
+    assert "with these bounds this arm can carry at most 10.74 kg" in info and "you asked for 15 kg" in info
+    assert not at.table and not charts(at) and not at.get("plotly_chart")
+    # the session stays usable: a payload within reach solves and the moving arm is drawn
+    number_input(at, "payload (kg)").set_value(2.0)
+    button(at, "Solve").click().run()
+    assert "converged" in texts(at.success) and "at most" not in texts(at.info)
+    figs = at.get("plotly_chart")
+    assert len(figs) == 1 and '"scaleanchor":"x"' in figs[0].proto.spec.replace(" ", "")

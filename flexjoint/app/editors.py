@@ -176,6 +176,10 @@ def _apply(values: Mapping[str, Any], where: Any = None) -> Scenario | None:
     return sc
 
 
+#: Set when a Solve changed the scenario: the rerun that redraws the form solves (see quick_editor).
+_PENDING_SOLVE = f"{_K}quick.pending_solve"
+
+
 def quick_editor(submit_label: str = "Solve") -> tuple[bool, Scenario | None]:
     """The single-solve editor (a form: nothing runs while typing).
 
@@ -207,13 +211,19 @@ def quick_editor(submit_label: str = "Solve") -> tuple[bool, Scenario | None]:
         b1, b2, _ = st.columns([1, 1, 3])
         solve_now = b1.form_submit_button(submit_label, type="primary")
         apply_only = b2.form_submit_button("Apply without solving")
+    if st.session_state.pop(_PENDING_SOLVE, False):
+        return True, scenario()   # the Solve of the run before, whose edits were applied
     if not (solve_now or apply_only):
         return False, None
     before = state.version()
     new = _apply(values)
-    if apply_only and state.version() != before:
-        # redraw at once, so that the sidebar, the editors' keys and the page's link agree
-        # (after a server restart, the open tab's first click then finds its widgets)
+    if state.version() != before:
+        # redraw at once, so that the sidebar, the editors' keys and the page's link agree: the
+        # form's keys carry the scenario's version, and a form drawn with the old keys would
+        # swallow the next click (its widgets no longer exist on the run after).  A Solve is
+        # carried over to that run.
+        if solve_now:
+            st.session_state[_PENDING_SOLVE] = True
         st.rerun()
     return bool(solve_now and new is not None), new
 

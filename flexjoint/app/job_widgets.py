@@ -78,6 +78,31 @@ def direct_check(sc: Scenario) -> Solved:
     return Solved(res.value, res.status, res.message)
 
 
+def explain_failures(scenarios: Mapping[str, Scenario], solved: Mapping[str, Solved]) -> dict[str, Any]:
+    """For every solve that failed (not stopped by a budget or the user): why, in words and
+    numbers — the motion's maximum payload against the payload asked for, found on the workers
+    (:func:`flexjoint.studies.explain.explain_failure`); ``{label: Explanation}``."""
+    jobs = {}
+    for label, s in solved.items():
+        sol = s.solution
+        status = sol.status if sol is not None else s.status
+        if (sol is not None and sol.success) or status in (Status.BUDGET, Status.CANCELLED):
+            continue
+        if label in scenarios:
+            jobs[label] = runner().submit("explain", scenarios[label], owner=_session_id())
+    out = {}
+    for label, job in jobs.items():
+        res = job.result()
+        if res.value is not None:
+            out[label] = res.value
+    return out
+
+
+def show_explanation(label: str, explanation: Any) -> None:
+    """The explanation of a failed solve, under its status line."""
+    st.info(f"**{md(label)}**: {md(explanation.text)}", icon=":material/lightbulb:")
+
+
 #: What to try when a solve does not converge, by its collocation code (``Solution.code``,
 #: :data:`flexjoint.solvers.solve.CODE_MESSAGES`).
 HINTS = {

@@ -74,10 +74,10 @@ from flexjoint.status import Status  # the standard library only
 __all__ = ["JobRunner", "Job", "JobResult", "Progress", "KINDS", "DEFAULT_BUDGETS", "portable"]
 
 #: Job kinds and the package function each runs.
-KINDS = ("solve", "max_payload", "stiffness", "direct_check", "sweep")
+KINDS = ("solve", "max_payload", "stiffness", "direct_check", "sweep", "explain")
 #: Seconds a job of each kind may take unless ``time_budget`` says otherwise.
 DEFAULT_BUDGETS = {"solve": 60.0, "max_payload": 300.0, "stiffness": 300.0, "direct_check": 120.0,
-                   "sweep": 900.0}
+                   "sweep": 900.0, "explain": 60.0}
 
 
 _MESSAGE_MAX = 300
@@ -351,6 +351,12 @@ def _run_direct_check(sc: Any, options: dict, budget: float, events: Any, stop: 
     return optimal_direct(sc.replace(ramp=0.0), **options)
 
 
+def _run_explain(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
+    """Why a solve failed: the maximum payload of the motion against the payload asked for."""
+    from flexjoint.studies.explain import explain_failure
+    return explain_failure(sc, time_budget=budget, cancel=stop, **options)
+
+
 # -- sweeps and maps (flexjoint.studies.sweep / .workspace; pages/sweeps.py) ------------------------
 def _run_sweep(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     """A sweep (``mode="sweep"``: key, values, key2, values2, metric, log, check_direct) or a workspace
@@ -379,7 +385,7 @@ def _run_sweep(sc: Any, options: dict, budget: float, events: Any, stop: Callabl
 _QUICK = ("solve", "direct_check")
 
 _RUNNERS = {"solve": _run_solve, "max_payload": _run_max_payload, "stiffness": _run_stiffness,
-            "direct_check": _run_direct_check, "sweep": _run_sweep}
+            "direct_check": _run_direct_check, "sweep": _run_sweep, "explain": _run_explain}
 
 
 def _work(kind: str, scenario_toml: str, options: dict, budget: float, events: Any, cancel: Any) -> JobResult:

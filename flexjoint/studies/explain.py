@@ -53,6 +53,11 @@ class Explanation:
     detail: str = ""
 
     @property
+    def message(self) -> str:
+        """The same as :attr:`text` (every result of the package has a ``message``)."""
+        return self.text
+
+    @property
     def text(self) -> str:
         """The explanation as one English sentence (the command line's)."""
         at_most = _two_decimals(self.maximum, self.bracket[1])
