@@ -111,7 +111,7 @@ def robust(memoised):
 
 @pytest.mark.parametrize("name", [CASE_A, CASE_B])
 def test_robust_maximum_agrees_with_the_direct_bound(robust, direct_bound, name):
-    """Within 0.3 % of the direct method (measured 0.005 % for (a), 0.028 % for (b)), with a
+    """Within 0.3 % of the direct method (measured 0.005 % for (a), 0.027 % for (b)), with a
     certified bracket [lower, upper] that is ≤ 0.1 % wide and a trajectory within the bounds."""
     r = robust(name)
     assert r.success and r.method == "robust" and r.status is Status.CONVERGED, r.message
