@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import arm_view, editors, figures, job_widgets, router, state
+from flexjoint.app import arm_view, editors, figures, job_widgets, link, router, state
 from flexjoint.files import charts, export
 from flexjoint.model.layout import layout
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
@@ -43,6 +43,8 @@ def cases_for(sc, overlay):
     return cases
 
 
+if link.take_solve_request() and not submitted and "fj.solve.result" not in st.session_state:
+    submitted, sc = True, state.scenario()   # a page opened from a link shows its scenario solved
 if submitted and sc is not None:
     scenarios = cases_for(sc, overlay)
     with st.spinner(f"Solving {len(scenarios)} problem(s) … a first solve takes from under a "

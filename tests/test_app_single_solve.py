@@ -93,3 +93,21 @@ def test_too_heavy_a_payload_is_explained_with_the_maximum_and_no_nan_table():
     assert "converged" in texts(at.success) and "at most" not in texts(at.info)
     figs = at.get("plotly_chart")
     assert len(figs) == 1 and '"scaleanchor":"x"' in figs[0].proto.spec.replace(" ", "")
+
+
+def test_a_page_opened_from_a_link_is_solved_at_once():
+    from app_helpers import APP, TIMEOUT
+    from streamlit.testing.v1 import AppTest
+
+    at = AppTest.from_file(APP, default_timeout=TIMEOUT)
+    at.query_params["preset"] = "case41b_least_vibration"
+    at.query_params["payload.mass"] = "3"
+    at.switch_page("app_pages/single_solve.py")
+    at.run()
+    assert not at.exception
+    assert at.session_state["fj.scenario"].payload == 3.0
+    assert "converged" in texts(at.success) and at.get("plotly_chart")
+    # once: the next run does not solve again, and a reload of the result keeps it
+    token = at.session_state["fj.solve.result"]["token"]
+    at.run()
+    assert at.session_state["fj.solve.result"]["token"] == token

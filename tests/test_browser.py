@@ -128,3 +128,33 @@ def test_single_solve_draws_charts_and_downloads_csv(server, page):
     assert len(text.splitlines()) > 100
     page.locator(".vega-embed").first.scroll_into_view_if_needed()
     page.screenshot(path=str(artifact("browser_single_solve_solved.png")))
+
+
+@pytest.mark.slow
+def test_a_shared_link_opens_solved_and_the_arm_plays_in_the_browser(server, page):
+    page.goto(f"{server}/single_solve?preset=case41b_least_vibration&payload.mass=3&arm.k=8000,8000")
+    page.wait_for_selector("h1:has-text('Single solve')", timeout=60_000)
+    # solved without a click: the page was opened from a link
+    page.wait_for_selector(".js-plotly-plot", timeout=180_000)
+    assert page.locator("[data-testid=stException]").count() == 0
+    assert page.get_by_text("converged: the collocation residual").count() >= 1
+    # the sidebar's copy-link box carries the changed keys
+    page.get_by_text("Copy link to this scenario").click()
+    code = page.locator("[data-testid=stSidebar] code").first
+    code.wait_for(timeout=10_000)
+    url = code.inner_text()
+    assert "preset=case41b_least_vibration" in url and "payload.mass=3.0" in url and "arm.k=8000.0,8000.0" in url
+    assert url.startswith(server + "/single_solve?")
+    # the moving arm: equal scales, and Play moves it in the browser (no rerun of the app)
+    plot = page.locator(".js-plotly-plot").first
+    plot.scroll_into_view_if_needed()
+    ratio = plot.evaluate("el => { const l = el._fullLayout; "
+                          "return (l.xaxis._length / (l.xaxis.range[1] - l.xaxis.range[0])) / "
+                          "(l.yaxis._length / (l.yaxis.range[1] - l.yaxis.range[0])); }")
+    assert abs(ratio - 1) < 0.02
+    tip = "el => { const d = el.data.find(t => t.mode === 'markers' && t.marker.symbol === 'square'); return d.x[0]; }"
+    before = plot.evaluate(tip)
+    plot.get_by_text("▶ 2×").click()
+    page.wait_for_timeout(700)
+    assert plot.evaluate(tip) != before
+    plot.screenshot(path=str(artifact("browser_arm_playing.png")))

@@ -28,7 +28,8 @@ from flexjoint.app.text import md
 from flexjoint.files.presets import DEFAULT_PRESET, load_preset
 from flexjoint.model.scenario import FIELD_KEYS, Endpoint, Scenario, ScenarioError, parse_set_option
 
-__all__ = ["LINK_KEYS", "changed_values", "link_params", "sync", "restore", "RESTORED"]
+__all__ = ["LINK_KEYS", "changed_values", "link_params", "sync", "restore", "RESTORED", "share_url",
+           "take_solve_request"]
 
 #: The dotted keys a link may carry (every field but the ``[meta]`` texts), by scenario attribute.
 LINK_KEYS = {attr: key for attr, key in FIELD_KEYS.items() if not key.startswith("meta.")}
@@ -103,6 +104,23 @@ def link_params() -> dict[str, str]:
     if state.version():
         out[_VERSION] = str(state.version())
     return out
+
+
+def share_url() -> str | None:
+    """The page's address with the scenario's parameters (without the edit count ``v``, which
+    only matters to this tab): what "Copy link" offers.  None outside a browser session."""
+    from urllib.parse import urlencode
+    base = st.context.url
+    if not base:
+        return None
+    params = {k: v for k, v in link_params().items() if k != _VERSION}
+    return base + ("?" + urlencode(params, safe=",{}=") if params else "")
+
+
+def take_solve_request() -> bool:
+    """Whether this session's scenario came from its link and has not been solved since (the
+    single-solve page then solves it at once); asking clears the request."""
+    return bool(st.session_state.pop(KEY + "link.solve", False))
 
 
 def sync() -> None:
@@ -190,6 +208,7 @@ def restore() -> bool:
     edited = sc != base
     state.set_scenario(sc, preset=name, edited=edited)
     ss[KEY + "version"] = version if 0 <= version < 10**9 else 0
+    ss[KEY + "link.solve"] = True
     ss[KEY + "preset_picker"] = name
     for field, message in refused:
         state.flash("error", f"{RESTORED}; a value of its link was not applied (the preset's own "

@@ -11,7 +11,7 @@ from typing import Any
 
 import streamlit as st
 
-from flexjoint.app import state
+from flexjoint.app import link, state
 from flexjoint.app.state import KEY
 from flexjoint.app.text import md
 from flexjoint.files.presets import list_presets, preset_problems
@@ -90,6 +90,17 @@ def unreadable_presets() -> None:
     st.caption(f"Preset files in your folder that cannot be used:  \n{lines}{more}")
 
 
+def share_link() -> None:
+    """"Copy link": the page's address with the scenario in it, in a code box (its copy button
+    works over plain http too, and the text can be selected by hand)."""
+    url = link.share_url()
+    if url is None:
+        return
+    with st.expander("Copy link to this scenario", icon=":material/link:"):
+        st.code(url, language=None, wrap_lines=True)
+        st.caption("Opening it shows this scenario (on Single solve, solved); nothing is saved.")
+
+
 def sidebar() -> None:
     """Preset picker and the current scenario's key values (every page), drawn in the current
     container (the router puts it in ``st.sidebar``)."""
@@ -115,5 +126,6 @@ def sidebar() -> None:
     st.markdown(f"**Current scenario** ({status})  \n{md(sc.title)}")
     lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
     st.markdown(lines)
+    share_link()
     st.caption("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
                "Angles in degrees on screen, radians in CSV files.")
