@@ -135,6 +135,19 @@ def test_robust_answer_is_solved_to_the_full_tolerance(robust, name):
     assert r.history[-1].eps == r.details["eps"]
 
 
+def test_a_loose_step_narrow_enough_is_solved_again_at_the_full_tolerance(preset):
+    """rel_gap = 10 (a bracket ten times the payload is wide enough): the second step, solved loosely
+    as it was not expected to end the search, is narrow enough, so the same ε is solved again at the
+    full tolerance from its mesh, and that solve is the answer."""
+    r = robust_max_payload(preset(CASE_A), rel_gap=10.0)
+    assert r.success, r.message
+    *_, loose, strict = r.history
+    assert len(r.history) == 3 and loose.converged and strict.converged
+    assert loose.eps == strict.eps == r.details["eps"]
+    assert strict.nodes >= loose.nodes and r.payload == strict.payload
+    assert r.solution.collocation_residual <= 3e-2
+
+
 def test_refinement_rule_of_robust_mode():
     """Mesh refinement (flexjoint.solvers.collocation): scipy's rule, (100,), gives exactly
     ``modify_mesh``'s mesh; robust mode's (4, 30) gives 1, 2 and 3 evenly spaced nodes below 4 tol,
