@@ -19,6 +19,9 @@ METHODS = {
     "direct": "Check with a second method: direct transcription solved by IPOPT",
 }
 
+#: Short names of the methods for the comparison table.
+METHOD_NAMES = {"paper": "paper's algorithm", "robust": "robust", "direct": "direct (IPOPT)"}
+
 st.title("Maximum payload")
 st.markdown(
     "The **maximum payload** is the largest tip mass the arm can carry from the start to the "
@@ -99,6 +102,29 @@ def progress_of(job, p):
     return frac, text
 
 
+def compare_methods(sc, result, status):
+    """The results of every method this session ran on ``sc``, side by side with their times."""
+    runs = st.session_state.setdefault("fj.payload.compare", {})
+    mine = runs.setdefault(sc.canonical_toml, {})
+    lo = result.details.get("lower_bound") if result.details else None
+    hi = result.details.get("upper_bound") if result.details else None
+    mine[result.method] = {
+        "maximum payload (kg)": f"{result.payload:.4f}" if math.isfinite(result.payload) else "—",
+        "certified bracket (kg)": f"[{lo:.4f}, {hi:.4f}]" if lo is not None and hi is not None else "—",
+        "time (s)": f"{result.wall_time:.2f}",
+        "steps": str(len(result.history)) if result.history else "—",
+        "status": str(status.value if hasattr(status, "value") else status),
+    }
+    order = [m for m in METHODS if m in mine]
+    st.subheader("The methods side by side")
+    table = pd.DataFrame({m: mine[m] for m in order})
+    table.columns = [METHOD_NAMES[m] for m in order]
+    st.table(table)
+    missing = [METHOD_NAMES[m] for m in METHODS if m not in mine]
+    if missing:
+        st.caption("Choose another Method above and run it to add it here: " + ", ".join(missing) + ".")
+
+
 if job is not None:
     st.header("Search")
     st.caption(f"Method: {METHODS.get(job.options.get('method'), '')}")
@@ -111,17 +137,21 @@ if job is not None:
         st.warning(f"The time budget ran out. Best payload so far: **{found:.3f} kg**.")
     st.header("Result")
     m1, m2, m3, m4 = st.columns(4)
-    m1.metric("maximum payload found", f"{found:.2f} kg" if result.success else "none",
-              help=f"method: {result.method}; {result.wall_time:.1f} s")
+    stopped = outcome.status in (Status.CANCELLED, Status.BUDGET)
+    have = result.success or (stopped and math.isfinite(found) and found > 0)
     paper_arm = result.success and job_sc.n == 2  # the paper's numbers are of two joints
-    m2.metric("paper, least effort", f"{PAPER['least effort']} kg",
-              delta=f"{found - PAPER['least effort']:+.2f} kg" if paper_arm else None,
-              delta_color="off")
-    m3.metric("paper, least vibration", f"{PAPER['least vibration']} kg",
-              delta=f"{found - PAPER['least vibration']:+.2f} kg" if paper_arm else None,
-              delta_color="off")
+    weighting = weighting_of(job_sc)
+    m1.metric("best payload so far" if stopped else "maximum payload found",
+              f"{found:.2f} kg" if have else "none",
+              # the difference to the paper's value of this weighting sits under our number
+              delta=(f"{found - PAPER[weighting]:+.2f} kg against the paper"
+                     if paper_arm and weighting in PAPER else None),
+              delta_color="off", help=f"method: {result.method}; {result.wall_time:.1f} s")
+    m2.metric("paper, least effort", f"{PAPER['least effort']} kg")
+    m3.metric("paper, least vibration", f"{PAPER['least vibration']} kg")
     m4.metric("search time", f"{result.wall_time:.1f} s",
               help=f"{len(result.history)} steps")
+    compare_methods(job_sc, result, outcome.status)
     st.markdown(f"**Why it stopped:** {text.md(result.message)}")
     numbers = {k: v for k, v in (result.details or {}).items()
                if isinstance(v, (int, float)) and not isinstance(v, bool)}

@@ -28,11 +28,17 @@ def test_robust_search_and_both_weightings_at_the_maximum():
         assert button(at, "Find the maximum payload").disabled
     run_until(at, has_metric("maximum payload found"))
     assert "finished after" in at.get("progress")[0].proto.text
-    metrics = {m.label: m.value for m in at.metric}
-    found = float(metrics["maximum payload found"].split()[0])
+    metrics = {m.label: m for m in at.metric}
+    found = float(metrics["maximum payload found"].value.split()[0])
     assert 10.0 < found < 14.0  # paper: 11.3 / 11.1 kg (case 4-2)
-    assert metrics["paper, least effort"] == "11.3 kg"
-    assert metrics["paper, least vibration"] == "11.1 kg"
+    assert metrics["paper, least effort"].value == "11.3 kg"
+    assert metrics["paper, least vibration"].value == "11.1 kg"
+    # the difference to the paper sits under our number, not under the paper's
+    assert metrics["maximum payload found"].delta == f"{found - 11.3:+.2f} kg against the paper"
+    assert not metrics["paper, least effort"].delta and not metrics["paper, least vibration"].delta
+    table = at.table[0].value
+    assert list(table.columns) == ["robust"] and table.loc["status", "robust"] == "converged"
+    assert table.loc["certified bracket (kg)", "robust"].startswith("[12.03")
     assert "One number for both weightings" in texts(at.info)
     assert at.dataframe, "the step log is shown"
     assert any(d.label == "CSV: search steps" for d in at.get("download_button"))
@@ -43,6 +49,14 @@ def test_robust_search_and_both_weightings_at_the_maximum():
     assert not at.exception
     assert "least effort" in texts(at.success) and "least vibration" in texts(at.success)
     assert len(charts(at)) == 1 + 6  # history + torques, deflections, motor speeds × 2 joints
+    # the direct method joins the table beside the robust result, with its time
+    at.radio(key="fj.payload.method").set_value("direct").run()
+    button(at, "Find the maximum payload").click().run()
+    run_until(at, lambda at: at.table and "direct (IPOPT)" in at.table[0].value.columns)
+    table = at.table[0].value
+    assert list(table.columns) == ["robust", "direct (IPOPT)"]
+    r, d = (float(table.loc["maximum payload (kg)", c]) for c in table.columns)
+    assert abs(r - d) <= 3e-4 * d and float(table.loc["time (s)", "direct (IPOPT)"]) > 0
 
 
 def test_stop_cancels_a_running_search():
@@ -54,7 +68,10 @@ def test_stop_cancels_a_running_search():
     stop = button(at, "Stop")
     assert not stop.disabled
     stop.click().run()
-    run_until(at, has_metric("maximum payload found"))
+    run_until(at, has_metric("best payload so far"))
     warning = texts(at.warning)
     assert "Stopped" in warning and "Best payload so far" in warning
+    assert not has_metric("maximum payload found")(at)      # a stopped search found no maximum
     assert not button(at, "Find the maximum payload").disabled
+    table = at.table[0].value
+    assert list(table.columns) == ["paper's algorithm"] and table.loc["status"].iloc[0] == "cancelled"
