@@ -10,6 +10,7 @@ from flexjoint.files import charts, export
 from flexjoint.model.layout import layout
 from flexjoint.model.scenario import weighting_of
 from flexjoint.status import Status
+from flexjoint.studies.stiffness import spring_exchange
 
 router.require_router()
 
@@ -105,3 +106,48 @@ with right:
 figures.download("CSV: the study (one row per stiffness)", lambda: export.table_csv(study.table()),
             "stiffness_study.csv", "text/csv", key="csv.study")
 st.caption("CSV: stiffness in N·m/rad, payloads in kg, deflections in rad, rates in rad/s.")
+
+st.header("Why the curve is not monotone")
+st.markdown(
+    "A joint spring is an energy store between motor and link. The optimal motion winds the soft "
+    "springs up while it accelerates and lets them give the energy back to the link later, so a "
+    "soft arm can carry *more* than the rigid one. As k grows the springs hold less and less and "
+    "the arm becomes the rigid one. In between, where the curve dips, the springs store little "
+    "but still twist enough that their vibration has to be kept inside the torque bounds. The "
+    "button below solves the softest, the dip and the stiffest k of the study at one payload "
+    "near their common limit, and shows the energy the springs hold.")
+finished = sorted((p for p in study.points if math.isfinite(p.stiffness) and math.isfinite(p.max_payload)),
+                  key=lambda p: p.stiffness)
+if len(finished) >= 3:
+    interior = finished[1:-1]
+    dip = min(interior, key=lambda p: p.max_payload)
+    chosen = [finished[0], dip, finished[-1]]
+    common = 0.98 * min(p.max_payload for p in chosen)
+    if st.button(f"Show the springs' energy at k = {', '.join(f'{p.stiffness:,.0f}' for p in chosen)} "
+                 f"(payload {common:.2f} kg)", key="fj.study.energy"):
+        base = job_sc.replace(payload=round(common, 2))
+        scen = {f"k = {p.stiffness:,.0f}": base.replace(k=(p.stiffness,) * base.n) for p in chosen}
+        with st.spinner("Solving three stiffnesses …"):
+            sols = job_widgets.solve_many(scen)
+        st.session_state["fj.study.energy_result"] = {"key": job.key, "cases": sols,
+                                                      "points": chosen, "payload": round(common, 2)}
+    energy = st.session_state.get("fj.study.energy_result")
+    if energy is not None and energy["key"] == job.key:
+        for label, solved in energy["cases"].items():
+            if not (solved.solution is not None and solved.solution.success):
+                job_widgets.show_status(label, solved)
+        exchanges = {label: spring_exchange(s.solution) for label, s in energy["cases"].items()
+                     if s.solution is not None and s.solution.success}
+        if exchanges:
+            especs = figures.chart_specs(f"energy|{job.key}|{energy['payload']}",
+                                         lambda: {"energy": charts.spring_energy(exchanges)})
+            figures.show_chart(especs["energy"], "spring_energy", "fig.study.energy")
+            rows = {label: {"maximum payload (kg)": f"{p.max_payload:.3f}",
+                            "most energy held (J)": f"{e.peak_energy:.3g}",
+                            "energy given back over the motion (J)": f"{e.returned:.3g}"}
+                    for (label, e), p in zip(exchanges.items(), energy["points"])}
+            st.table(pd.DataFrame(rows))
+            st.caption(f"At {energy['payload']:g} kg. Energy given back: the sum of every decrease of "
+                       "the springs' energy during the motion.")
+else:
+    st.caption("Needs at least three finished stiffness values.")

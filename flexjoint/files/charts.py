@@ -673,6 +673,27 @@ def _sweep_labels(result: Any) -> dict[str, str]:
             "vibration_rms": f"RMS vibration of x{2 * n + 1}..x{4 * n}"}
 
 
+def spring_energy(exchanges: Mapping[str, Any]) -> alt.Chart:
+    """Energy held by the joint springs over the motion, ½ Σ k_i δ_i² (J), one line per case
+    (``{label: SpringExchange}``, :func:`flexjoint.studies.stiffness.spring_exchange`)."""
+    title = "Energy stored in the joint springs"
+    if not exchanges:
+        return _empty(title)
+    data = pd.concat([pd.DataFrame({"t": e.t, "energy": e.energy, "case": label})
+                      for label, e in exchanges.items()], ignore_index=True)
+    labels = list(exchanges)
+    chart = (alt.Chart(data).mark_line(strokeWidth=2.5)
+             .encode(x=alt.X("t:Q", title=_TIME_TITLE),
+                     y=alt.Y("energy:Q", title="½ Σ kᵢ δᵢ² (J)"),
+                     color=_color(labels, "stiffness"),
+                     tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)", format=".3f"),
+                              alt.Tooltip("energy:Q", title="J", format=".4g")])
+             .properties(title=alt.Title(title, subtitle="what the springs take up and give back "
+                                                          "during the motion"),
+                         width="container", height=_HEIGHT))
+    return style(chart)
+
+
 def _sweep_frame(result: Any, column: str) -> pd.DataFrame:
     rows = []
     for p in result.points:

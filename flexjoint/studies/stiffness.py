@@ -29,7 +29,8 @@ from flexjoint.status import ProgressEvent, Status, message
 from flexjoint.studies.payload import robust_max_payload
 from flexjoint.studies.sweep import run_tasks
 
-__all__ = ["StiffnessPoint", "StiffnessStudy", "stiffness_study", "stiffness_values", "study_point"]
+__all__ = ["StiffnessPoint", "StiffnessStudy", "stiffness_study", "stiffness_values", "study_point",
+           "SpringExchange", "spring_exchange"]
 
 
 @dataclass
@@ -210,3 +211,53 @@ def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None
                           wall_time=time.perf_counter() - t0,
                           rigid_message=rigid.message if rigid is not None else "not computed",
                           details={"rigid": rigid})
+
+
+@dataclass(frozen=True)
+class SpringExchange:
+    """What the joint springs store and hand on during one motion (why stiffness is not monotone).
+
+    ``t`` (m,) s; ``energy`` (m,) J, the energy the springs hold, ½ Σ k_i δ_i²; ``spring_torque``
+    (n, m) N·m, the torque each spring applies to its link, k_i δ_i (δ = link − motor angle);
+    ``bound`` the stall torques τs (N·m); ``returned`` J, all the energy the springs gave back over
+    the motion (the sum of every decrease of ``energy``); ``lent`` (n,) N·m, how far each spring
+    torque went beyond the stall torque (0 if never): the motor's own inertia, winding its spring up
+    and then braking, pushes the link harder than the motor alone could.
+    """
+
+    stiffness: tuple
+    t: np.ndarray
+    energy: np.ndarray
+    spring_torque: np.ndarray
+    bound: tuple
+
+    @property
+    def peak_energy(self) -> float:
+        return float(np.max(self.energy))
+
+    @property
+    def returned(self) -> float:
+        return float(np.sum(np.clip(-np.diff(self.energy), 0.0, None)))
+
+    @property
+    def peak_spring_torque(self) -> tuple:
+        return tuple(float(np.max(np.abs(row))) for row in self.spring_torque)
+
+    @property
+    def lent(self) -> tuple:
+        return tuple(max(p - b, 0.0) for p, b in zip(self.peak_spring_torque, self.bound))
+
+
+def spring_exchange(sol) -> SpringExchange:
+    """The springs' energy and torques along a flexible solution (see :class:`SpringExchange`)."""
+    from flexjoint.model.layout import layout
+
+    if sol is None or sol.model != "flexible" or not np.size(sol.t):
+        raise ValueError("the springs' energy needs a solved motion of the flexible arm")
+    sc = sol.scenario
+    k = np.asarray(sc.k, float)[:, None]
+    defl = np.asarray(sol.x[list(layout(sc.n).deflection)], float)
+    torque = k * defl
+    return SpringExchange(stiffness=tuple(sc.k), t=np.asarray(sol.t, float),
+                          energy=0.5 * np.sum(k * defl ** 2, axis=0), spring_torque=torque,
+                          bound=tuple(float(b) for b in sc.tau_s))
