@@ -110,15 +110,17 @@ def main(argv=None):
           f"(min {min(tb) * 1e3:.1f}, max {max(tb) * 1e3:.1f}), converged={okb}, nodes={nb}")
     print(f"ratio B/A (pairwise): median {statistics.median(ratios):.2f}  "
           f"(min {min(ratios):.2f}, max {max(ratios):.2f});  B/A': median {statistics.median(ratios_s):.2f}")
-    # eq. 24 (the paper's case 4-1 uses it): two solves, the second a three-phase BVP
-    tm = []
-    for _ in range(max(3, args.repeats // 3)):
-        t = time.perf_counter()
-        s = S.solve(sc, modified_law=True, ramp=0.05)
-        tm.append(time.perf_counter() - t)
-    print(f"A with the modified law of eq. 24 (0.05 s ramps, two solves): median {statistics.median(tm) * 1e3:.1f} ms, "
-          f"converged={s.success}, nodes={s.nodes}")
-
+    # eq. 24 (the paper's case 4-1 uses it): as printed, the unmodified solve and one re-solve (a
+    # three-phase BVP); by default, re-solves until the torque is continuous (Anderson-mixed)
+    for label, passes in (("as printed: two solves", 1), ("continuous: re-solved to the fixed point", None)):
+        tm = []
+        for _ in range(max(3, args.repeats // 3)):
+            t = time.perf_counter()
+            s = S.solve(sc, modified_law=True, ramp=0.05, **({} if passes is None else {"ramp_passes": passes}))
+            tm.append(time.perf_counter() - t)
+        print(f"A with the modified law of eq. 24 (0.05 s ramps, {label}): median "
+              f"{statistics.median(tm) * 1e3:.1f} ms, converged={s.success}, nodes={s.nodes}, "
+              f"re-solves={getattr(s, 'ramp_passes_done', 1)}")
 
 if __name__ == "__main__":
     main()
