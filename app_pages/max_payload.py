@@ -20,6 +20,9 @@ METHODS = {
     "direct": N_("Check with a second method: direct transcription solved by IPOPT"),
 }
 
+#: Short names of the methods for the comparison table.
+METHOD_NAMES = {"paper": N_("paper's algorithm"), "robust": N_("robust"), "direct": N_("direct (IPOPT)")}
+
 st.title(_("Maximum payload"))
 st.markdown(_(
     "The **maximum payload** is the largest tip mass the arm can carry from the start to the "
@@ -106,6 +109,31 @@ def progress_of(job, p):
     return frac, text
 
 
+def compare_methods(sc, result, status):
+    """The results of every method this session ran on ``sc``, side by side with their times."""
+    runs = st.session_state.setdefault("fj.payload.compare", {})
+    mine = runs.setdefault(sc.canonical_toml, {})
+    lo = result.details.get("lower_bound") if result.details else None
+    hi = result.details.get("upper_bound") if result.details else None
+    mine[result.method] = {
+        N_("maximum payload (kg)"): f"{result.payload:.4f}" if math.isfinite(result.payload) else "—",
+        N_("certified bracket (kg)"): f"[{lo:.4f}, {hi:.4f}]" if lo is not None and hi is not None else "—",
+        N_("time (s)"): f"{result.wall_time:.2f}",
+        N_("steps"): str(len(result.history)) if result.history else "—",
+        N_("status"): str(status.value if hasattr(status, "value") else status),
+    }
+    order = [m for m in METHODS if m in mine]
+    st.subheader(_("The methods side by side"))
+    # kept in English in the session, shown in the session's language
+    table = pd.DataFrame({_(METHOD_NAMES[m]): {_(k): (_(v) if k == "status" else v) for k, v in mine[m].items()}
+                          for m in order})
+    st.table(table)
+    missing = [_(METHOD_NAMES[m]) for m in METHODS if m not in mine]
+    if missing:
+        st.caption(_("Choose another Method above and run it to add it here: {methods}.").format(
+            methods=("، " if i18n.is_rtl() else ", ").join(missing)))
+
+
 if job is not None:
     st.header(_("Search"))
     st.caption(_("Method: {method}").format(method=_(METHODS.get(job.options.get("method"), ""))))
@@ -119,18 +147,22 @@ if job is not None:
             payload=ltr(f"{found:.3f} kg")))
     st.header(_("Result"))
     m1, m2, m3, m4 = st.columns(4)
-    m1.metric(_("maximum payload found"), f"{found:.2f} kg" if result.success else _("none"),
-              help=_("method: {method}; {seconds}").format(method=_(result.method),
-                                                         seconds=ltr(f"{result.wall_time:.1f} s")))
+    stopped = outcome.status in (Status.CANCELLED, Status.BUDGET)
+    have = result.success or (stopped and math.isfinite(found) and found > 0)
     paper_arm = result.success and job_sc.n == 2  # the paper's numbers are of two joints
-    m2.metric(_("paper, least effort"), f"{PAPER['least effort']} kg",
-              delta=f"{found - PAPER['least effort']:+.2f} kg" if paper_arm else None,
-              delta_color="off")
-    m3.metric(_("paper, least vibration"), f"{PAPER['least vibration']} kg",
-              delta=f"{found - PAPER['least vibration']:+.2f} kg" if paper_arm else None,
-              delta_color="off")
+    weighting = weighting_of(job_sc)
+    m1.metric(_("best payload so far") if stopped else _("maximum payload found"),
+              f"{found:.2f} kg" if have else _("none"),
+              # the difference to the paper's value of this weighting sits under our number
+              delta=(_("{difference} against the paper").format(difference=f"{found - PAPER[weighting]:+.2f} kg")
+                     if paper_arm and weighting in PAPER else None),
+              delta_color="off", help=_("method: {method}; {seconds}").format(
+                  method=_(result.method), seconds=ltr(f"{result.wall_time:.1f} s")))
+    m2.metric(_("paper, least effort"), f"{PAPER['least effort']} kg")
+    m3.metric(_("paper, least vibration"), f"{PAPER['least vibration']} kg")
     m4.metric(_("search time"), f"{result.wall_time:.1f} s",
               help=_("{n} steps").format(n=len(result.history)))
+    compare_methods(job_sc, result, outcome.status)
     st.markdown(_("**Why it stopped:** {message}").format(message=text.message_text(result.message)))
     numbers = {k: v for k, v in (result.details or {}).items()
                if isinstance(v, (int, float)) and not isinstance(v, bool)}

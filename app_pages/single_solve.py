@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import editors, figures, i18n, job_widgets, router, state, text
+from flexjoint.app import arm_view, editors, figures, i18n, job_widgets, link, router, state, text
 from flexjoint.app.i18n import _, chart_text, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.layout import layout
@@ -44,6 +44,8 @@ def cases_for(sc, overlay):
     return cases
 
 
+if link.take_solve_request() and not submitted and "fj.solve.result" not in st.session_state:
+    submitted, sc = True, state.scenario()   # a page opened from a link shows its scenario solved
 if submitted and sc is not None:
     scenarios = cases_for(sc, overlay)
     with st.spinner(ngettext("Solving {n} problem … a first solve takes from under a "
@@ -51,10 +53,14 @@ if submitted and sc is not None:
                              "Solving {n} problems … a first solve takes from under a "
                              "second to about half a minute", len(scenarios)).format(n=len(scenarios))):
         solutions = job_widgets.solve_many(scenarios)
+    explanations = {}
+    if any(not (s.solution is not None and s.solution.success) for s in solutions.values()):
+        with st.spinner(_("The solve did not converge: finding how much this arm can carry on this motion …")):
+            explanations = job_widgets.explain_failures(scenarios, solutions)
     token = hashlib.sha256("\n".join(label + "\n" + s.canonical_toml
                                      for label, s in scenarios.items()).encode()).hexdigest()
-    st.session_state["fj.solve.result"] = {"cases": solutions, "token": token,
-                                           "scenario": sc, "scenarios": scenarios}
+    st.session_state["fj.solve.result"] = {"cases": solutions, "token": token, "scenario": sc,
+                                           "scenarios": scenarios, "explanations": explanations}
 
 result = st.session_state.get("fj.solve.result")
 if result is None:
@@ -67,7 +73,11 @@ if result["scenario"] != state.scenario():
 st.header(_("Result"))
 for label, solved in result["cases"].items():
     job_widgets.show_status(_(label), solved)
-solutions = {label: s.solution for label, s in result["cases"].items() if s.solution is not None}
+    if label in result.get("explanations", {}):
+        job_widgets.show_explanation(_(label), result["explanations"][label])
+# a failed solve without a trajectory has no figures to show (and no table of NaN)
+solutions = {label: s.solution for label, s in result["cases"].items()
+             if s.solution is not None and s.solution.t.size}
 if not solutions:
     st.stop()
 
@@ -225,6 +235,9 @@ pair("motor_speed", _("Motor speeds {states}").format(states=ltr(names(lay.motor
 pair("torque", _("Motor torques with their bounds") + fig(8))
 pair("link_angle", _("Link angles {angles}").format(angles=ltr(", ".join(
     f"θ{2 * i + 1} = x{a + 1} + x{d + 1}" for i, (a, d) in enumerate(zip(lay.motor_angle, lay.deflection))))))
+
+st.subheader(_("The arm, moving"))
+arm_view.show_arm(shown_cases, token)
 
 st.subheader(_("The arm and its tip path"))
 left, right = st.columns(2)

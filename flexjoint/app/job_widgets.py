@@ -79,6 +79,59 @@ def direct_check(sc: Scenario) -> Solved:
     return Solved(res.value, res.status, res.message)
 
 
+def explain_failures(scenarios: Mapping[str, Scenario], solved: Mapping[str, Solved]) -> dict[str, Any]:
+    """For every solve that failed (not stopped by a budget or the user): why, in words and
+    numbers — the motion's maximum payload against the payload asked for, found on the workers
+    (:func:`flexjoint.studies.explain.explain_failure`); ``{label: Explanation}``."""
+    jobs = {}
+    for label, s in solved.items():
+        sol = s.solution
+        status = sol.status if sol is not None else s.status
+        if (sol is not None and sol.success) or status in (Status.BUDGET, Status.CANCELLED):
+            continue
+        if label in scenarios:
+            jobs[label] = runner().submit("explain", scenarios[label], owner=_session_id())
+    out = {}
+    for label, job in jobs.items():
+        res = job.result()
+        if res.value is not None:
+            out[label] = res.value
+    return out
+
+
+def show_explanation(label: str, explanation: Any) -> None:
+    """The explanation of a failed solve, under its status line."""
+    st.info(f"**{md(label)}**: {explanation_text(explanation)}", icon=":material/lightbulb:")
+
+
+#: The explanation of a failed solve by its reason (:class:`flexjoint.studies.explain.Explanation`):
+#: the catalog's template; the numbers are filled in as the core writes them.
+_EXPLANATIONS = {
+    "too_heavy": N_("with these bounds this arm can carry at most {most} from start to end in {tf}; you "
+                    "asked for {asked} ({method} search)"),
+    "at_limit": N_("{asked} is at the limit of what this arm can carry from start to end in {tf} (the "
+                   "maximum lies between {low} and {high}): no motion stays inside the bounds with any "
+                   "margin; try a slightly lighter payload"),
+    "not_payload": N_("this arm can carry up to {most} from start to end in {tf}, so {asked} is within "
+                      "reach: the solver failed for another reason (try a looser tolerance, more mesh "
+                      "nodes, or the least-effort weighting first)"),
+    "no_motion": N_("not even the arm without a payload can move from start to end in {tf} within these "
+                    "torque and speed bounds: allow more time or larger bounds"),
+}
+
+
+def explanation_text(e: Any) -> str:
+    """An explanation in the session's language (Markdown-safe); its English is ``e.text``."""
+    template = _EXPLANATIONS.get(getattr(e, "reason", None))
+    if template is None or _(template) == template:
+        return md(e.text)
+    from flexjoint.studies.explain import _two_decimals
+    lo, hi = e.bracket
+    return md(_(template).format(most=ltr(f"{_two_decimals(e.maximum, hi):.2f} kg"), tf=ltr(f"{e.tf:g} s"),
+                                 asked=ltr(f"{e.asked:g} kg"), method=_(str(e.method)),
+                                 low=ltr(f"{lo:.4f} kg"), high=ltr(f"{hi:.4f} kg")))
+
+
 #: What to try when a solve does not converge, by its collocation code (``Solution.code``,
 #: :data:`flexjoint.solvers.solve.CODE_MESSAGES`).
 HINTS = {

@@ -11,7 +11,7 @@ from typing import Any
 
 import streamlit as st
 
-from flexjoint.app import i18n, state
+from flexjoint.app import i18n, link, state
 from flexjoint.app.i18n import _, ltr, ngettext
 from flexjoint.app.state import KEY
 from flexjoint.app.text import md
@@ -96,6 +96,17 @@ def unreadable_presets() -> None:
     st.caption(_("Preset files in your folder that cannot be used:") + f"  \n{lines}{more}")
 
 
+def share_link() -> None:
+    """"Copy link": the page's address with the scenario in it, in a code box (its copy button
+    works over plain http too, and the text can be selected by hand)."""
+    url = link.share_url()
+    if url is None:
+        return
+    with st.expander(_("Copy link to this scenario"), icon=":material/link:"):
+        st.code(url, language=None, wrap_lines=True)
+        st.caption(_("Opening it shows this scenario (on Single solve, solved); nothing is saved."))
+
+
 def sidebar() -> None:
     """Preset picker and the current scenario's key values (every page), drawn in the current
     container (the router puts it in ``st.sidebar``)."""
@@ -122,5 +133,6 @@ def sidebar() -> None:
     st.markdown(_("**Current scenario** ({status})").format(status=status) + f"  \n{md(_(sc.title))}")
     lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
     st.markdown(lines)
+    share_link()
     st.caption(_("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
                  "Angles in degrees on screen, radians in CSV files."))
