@@ -48,6 +48,7 @@ TEXT_JS = """() => {
     while ((n = w.nextNode())) {
       const el = n.parentElement;
       if (!el || el.closest(skip) || !el.getClientRects().length) continue;
+      if (getComputedStyle(el).fontFamily.includes('Material')) continue;  // an icon's ligature name
       out.push(n.data);
     }
   }
