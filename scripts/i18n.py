@@ -55,12 +55,27 @@ def update(lang: str) -> None:
     """Merge the template into ``lang``'s catalog; its header comment (the glossary) is kept."""
     template = write_pot()
     path = po_path(lang)
+    header = _header_comment(path)
     with path.open("rb") as f:
         catalog = read_po(f, locale=lang)
     catalog.update(template, no_fuzzy_matching=True)
     catalog.obsolete.clear()
     with path.open("wb") as f:
         write_po(f, catalog, width=100, sort_output=False, ignore_obsolete=True)
+    # Babel rewrites the header comment without its indentation: put the glossary back as it was
+    text = path.read_text(encoding="utf-8")
+    path.write_text(header + text[len(_header_comment(path)):], encoding="utf-8")
+
+
+def _header_comment(path: Path) -> str:
+    """The comment lines at the top of a catalog (its glossary), as written."""
+    lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+    head = []
+    for line in lines:
+        if not line.startswith("#"):
+            break
+        head.append(line)
+    return "".join(head)
 
 
 def missing(lang: str) -> list[str]:
