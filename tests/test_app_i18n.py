@@ -3,6 +3,8 @@ link's ``?lang=fa`` read when a session starts, the sidebar's switch changing ev
 going into the link, and the language kept across pages."""
 from __future__ import annotations
 
+import re
+
 import pytest
 from app_helpers import APP, TIMEOUT, open_page, texts
 from streamlit.testing.v1 import AppTest
@@ -74,3 +76,48 @@ def test_a_refused_value_is_named_by_its_key_in_persian():
     assert not at.exception
     shown = texts(at.error)
     assert "payload.mass" in shown and "مجاز نیست" in shown and "not allowed" not in shown
+
+
+def _widget_texts(at: AppTest) -> list[str]:
+    """The labels, help texts and choices of every widget, and every text element, of a run
+    (the citation, a quote of the paper's English title, left out)."""
+    out = []
+    for kind in ("button", "checkbox", "radio", "selectbox", "number_input", "text_input", "text_area",
+                 "slider", "expander", "metric"):
+        for e in at.get(kind):
+            label = getattr(e.proto, "label", "")
+            if label and label != "Language / زبان":          # the switch's hidden label: both languages
+                out.append(label)
+            if getattr(e.proto, "help", ""):
+                out.append(e.proto.help)
+            if kind == "radio" or (kind == "selectbox" and not e.proto.label.endswith(("کلید نخست", "کلید دوم"))):
+                out += list(getattr(e.proto, "options", []))       # (a sweep's choices are dotted keys)
+    for kind in ("markdown", "caption", "info", "warning", "error", "success", "header", "subheader", "title"):
+        out += [str(e.value) for e in at.get(kind) if not str(e.value).startswith(">")]
+    return out
+
+
+@pytest.mark.slow  # 24 runs of the app: about 20 s
+def test_every_widget_and_text_of_every_page_and_panel_tool_is_persian():
+    from test_browser_fa import latin_words
+    from flexjoint.app.editors import PANEL_TOOLS
+    leftovers = {}
+    for page in (None, "derivation", "single_solve", "max_payload", "stiffness", "sweeps"):
+        for tool in (None, *PANEL_TOOLS):
+            at = AppTest.from_file(APP, default_timeout=TIMEOUT)
+            at.query_params["lang"] = "fa"
+            if page:
+                at.switch_page(f"app_pages/{page}.py")
+            at.run()
+            if tool:
+                at.session_state["fj.panel.tool"] = tool
+                at.run()
+            assert not at.exception, [e.value for e in at.exception]
+            words = set()
+            for text in _widget_texts(at):
+                text = re.sub(r"\$[^$]*\$|`[^`]*`", " ", text)     # equations and code stay as they are
+                words |= set(latin_words(re.sub(r"\\(.)", r"\1", text)))
+            words -= {"my_case_5kg"}                                  # the name field's example
+            if words:
+                leftovers[f"{page}/{tool}"] = sorted(words)
+    assert not leftovers, leftovers
