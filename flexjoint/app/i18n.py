@@ -273,5 +273,6 @@ code, pre, kbd, .katex, .katex-display, [data-testid="stCode"], [data-testid="st
 [data-testid="stVegaLiteChart"], [data-testid="stArrowVegaLiteChart"], .vega-embed,
 [data-testid="stDataFrame"], input[type="number"] { direction: ltr; unicode-bidi: isolate; }
 [data-testid="stCode"] pre, [data-testid="stCodeBlock"] pre { text-align: left; }
+p code, li code, td code { white-space: nowrap !important; }
 .katex-display { text-align: center; }
 </style>""")
