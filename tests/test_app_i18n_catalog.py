@@ -226,3 +226,10 @@ def test_a_search_message_with_numbers_is_translated_around_them(persian):
     robust = text.message_text("converged: the maximum lies in [12.0397, 12.0441] kg (certified gap "
                                "0.036% ≤ 0.100%)", markdown=False).replace("\u00a0", " ")
     assert "\u2066[12.0397, 12.0441] kg\u2069" in robust and "maximum lies" not in robust
+
+
+def test_a_persian_chart_title_keeps_its_numbers_and_units_left_to_right(persian):
+    label = i18n.chart_text("found: {payload}").format(payload="1.50 kg")
+    assert label == "\u2067یافته‌شده: \u20661.50 kg\u2069\u2069"
+    nested = i18n.chart_text("joint {joint}: {what}").format(joint=1, what=i18n.chart_text("deflection"))
+    assert "\u20661\u2069" in nested and "\u2067انحراف\u2069" in nested   # a translated word stays RTL

@@ -187,10 +187,24 @@ def rtl(text: Any) -> str:
     return f"{_RLI}{text}{_PDI}"
 
 
+class _ChartTemplate(str):
+    """A chart's translated template whose ``format`` puts each Latin parameter (a number with its
+    unit, a symbol, a key) in a left-to-right isolate, so that "5 kg" reads "5 kg" inside a Persian
+    title; parameters with Persian letters (translated words) are left as they are."""
+
+    def format(self, *args: Any, **kwargs: Any) -> str:  # noqa: A003 - str.format's name
+        def island(value: Any) -> Any:
+            text = str(value)
+            return value if _ARABIC.search(text) or not text else f"{_LRI}{text}{_PDI}"
+        return str.format(self, *map(island, args), **{k: island(v) for k, v in kwargs.items()})
+
+
 def chart_text(message: str) -> str:
     """The translator the charts get (:mod:`flexjoint.files.charts` ``tr=``): the translation,
-    as a right-to-left isolate when Persian (the charts' own direction stays left to right)."""
-    return rtl(gettext(message))
+    as a right-to-left isolate when Persian (the charts' own direction stays left to right), whose
+    Latin parameters become left-to-right isolates when it is formatted."""
+    shown = rtl(gettext(message))
+    return _ChartTemplate(shown) if is_rtl() and shown != message else shown
 
 
 def set_language(lang: str) -> None:
