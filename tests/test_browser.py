@@ -158,3 +158,23 @@ def test_a_shared_link_opens_solved_and_the_arm_plays_in_the_browser(server, pag
     page.wait_for_timeout(700)
     assert plot.evaluate(tip) != before
     plot.screenshot(path=str(artifact("browser_arm_playing.png")))
+
+
+@pytest.mark.slow
+def test_on_a_phone_the_sidebar_starts_closed_and_the_page_fits(server, page):
+    phone = page.context.browser.new_context(viewport={"width": 390, "height": 844}, is_mobile=True,
+                                             has_touch=True)
+    try:
+        small = phone.new_page()
+        small.goto(f"{server}/single_solve?preset=case41a_least_effort")
+        small.wait_for_selector(".vega-embed", timeout=180_000)   # opened from a link: solved at once
+        box = small.locator("[data-testid=stSidebar]").bounding_box()
+        assert small.locator("[data-testid=stSidebar]").get_attribute("aria-expanded") != "true"
+        assert box is None or box["x"] + box["width"] <= 1          # closed: off the screen
+        assert small.evaluate("document.documentElement.scrollWidth") <= 390
+        # the time-series charts fit the screen (the costates' two-column grid is the exception)
+        rights = small.evaluate("[...document.querySelectorAll('.vega-embed')].map(e => e.getBoundingClientRect().right)")
+        assert sum(r <= 390 for r in rights) >= 10
+        small.screenshot(path=str(artifact("browser_phone_single_solve.png")))
+    finally:
+        phone.close()

@@ -53,7 +53,7 @@ def run_router() -> None:
     """
     i18n.init()
     st.set_page_config(page_title=_("Flexjoint — flexible-joint arm"), page_icon="🦾", layout="wide",
-                       initial_sidebar_state="expanded")
+                       initial_sidebar_state="auto")  # closed on a phone, open on wider screens
     pages = [st.Page(str(APP_ROOT / path), title=_(title), default=url is None,
                      **({"url_path": url} if url else {})) for path, title, url in PAGES]
     page = st.navigation(pages, position="sidebar")
