@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import arm_view, editors, figures, i18n, job_widgets, link, router, state, text
+from flexjoint.app import arm_view, editors, figures, i18n, job_widgets, link, live_view, router, state, text
 from flexjoint.app.i18n import _, chart_text, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.layout import layout
@@ -22,6 +22,12 @@ st.markdown(_(
     "press **Solve** — nothing is computed while you type. Identical scenarios are solved "
     "once and shared by everyone using the app.").format(n=n_states))
 
+if st.toggle(_("Live mode: sliders for payload, stiffness, final time and weighting re-solve at once"),
+             key="fj.live",
+             help=_("For a lecture: drag a slider and the figures follow. The full figures, the "
+                    "moving arm, the downloads and the editor of every field are in the normal mode.")):
+    live_view.show_live()
+    st.stop()
 editors.scenario_panel()
 editors.weighting_buttons()
 overlay = st.checkbox(

@@ -58,9 +58,16 @@ def prepare_chart(chart: Any) -> ChartSpec:
     if i18n.is_rtl():
         spec.setdefault("config", {})["font"] = RTL_CHART_FONT
         text = json.dumps(spec)
-    datasets = {name: dataframe_util.convert_anything_to_arrow_bytes(values)
-                for name, values in spec.pop("datasets", {}).items()}
-    return ChartSpec(text=text, light=json.dumps(spec), datasets=datasets)
+    raw = spec.pop("datasets", {})
+    light = json.dumps(spec)
+    # Altair names a data set by the hash of its rows; the browser keeps a drawn chart and only
+    # swaps its data when the spec without the data is the same as before (a live slider step),
+    # so the names become the data sets' places: "data-0", "data-1", …
+    stable = {}
+    for i, (name, values) in enumerate(raw.items()):
+        light = light.replace(json.dumps(name), json.dumps(f"data-{i}"))
+        stable[f"data-{i}"] = dataframe_util.convert_anything_to_arrow_bytes(values)
+    return ChartSpec(text=text, light=light, datasets=stable)
 
 
 def show_chart(chart: Any, name: str, key: str) -> None:

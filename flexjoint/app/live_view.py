@@ -1,0 +1,158 @@
+"""Live mode of the single-solve page: sliders for payload, stiffness, final time and weighting,
+each change solved at once and the main figures redrawn.
+
+A change is solved in the server's own process when its nearest solved neighbour took under
+:data:`IN_PROCESS_BELOW` seconds (no worker round trip), warm-started from that neighbour
+(:class:`flexjoint.solvers.live.LiveSolver`, one per server, shared by the sessions); otherwise on
+a worker.  The previous figures stay on screen, faded by the browser, while the page says
+"solving …"; a change that does not converge keeps the last converged figures and says why.
+Every change also becomes the session's scenario, so the sidebar and the page's link follow the
+sliders.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import streamlit as st
+
+from flexjoint.app import figures, job_widgets, state, text
+from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
+from flexjoint.files import charts
+from flexjoint.model.errors import ScenarioError
+from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
+from flexjoint.solvers.live import LiveSolver
+
+__all__ = ["show_live", "live_solver", "stiffness_steps", "IN_PROCESS_BELOW"]
+
+_K = "fj.live."
+#: Solve in the server process when the nearest neighbour took less than this (s).
+IN_PROCESS_BELOW = 1.0
+#: Time budget of one live solve (s).
+LIVE_BUDGET = 30.0
+#: Where a live solution came from.
+_WHERE = {"cache": N_("solved before"), "warm": N_("warm start"), "cold": N_("cold start"),
+          "worker": N_("on a worker")}
+
+
+@st.cache_resource(show_spinner=False)
+def live_solver() -> LiveSolver:
+    """The server's live solver (its memory of solved scenarios is shared by every session)."""
+    return LiveSolver(capacity=96)
+
+
+def stiffness_steps(current) -> list[float]:
+    """The stiffness slider's positions: 4 per decade from 100 to 1e6 N·m/rad, and the scenario's."""
+    steps = {float(f"{v:.3g}") for v in np.geomspace(100.0, 1e6, 17)}
+    steps.update(float(k) for k in current)
+    return sorted(steps)
+
+
+def _epoch(sc) -> int:
+    """A number that changes when the scenario was replaced from outside live mode (a preset, the
+    editor, a link), so that the sliders start again from it; live changes keep it."""
+    ss = st.session_state
+    if ss.get(_K + "set") != sc:
+        ss[_K + "epoch"] = ss.get(_K + "epoch", 0) + 1
+        ss[_K + "set"] = sc
+    return ss[_K + "epoch"]
+
+
+def _sliders(base):
+    """The live controls; returns the scenario they describe (or None: a value was refused)."""
+    e = _epoch(base)
+    c1, c2, c3, c4 = st.columns([3, 3, 3, 2])
+    payload = c1.slider(_("payload (kg)"), 0.0, float(max(20.0, math.ceil(2 * base.payload))),
+                        float(base.payload), 0.1, key=f"{_K}{e}.payload")
+    tf = c3.slider(_("final time tf (s)"), 0.3, float(max(3.0, base.tf)), float(base.tf), 0.05,
+                   key=f"{_K}{e}.tf", format="%.2f")
+    steps = stiffness_steps(base.k)
+    each = base.n > 1 and c2.checkbox(_("each joint separately"), key=f"{_K}{e}.each")
+    fmt = labelled(steps, lambda v: f"{v:,.0f}")
+    if each:
+        k = tuple(c2.select_slider(_("stiffness k{i} (N·m/rad, log scale)").format(i=i + 1), steps,
+                                   value=float(base.k[i]), key=f"{_K}{e}.k{i}", format_func=fmt)
+                  for i in range(base.n))
+    else:
+        k = (c2.select_slider(_("stiffness k, every joint (N·m/rad, log scale)"), steps,
+                              value=float(base.k[0]), key=f"{_K}{e}.k", format_func=fmt),) * base.n
+    current = weighting_of(base)
+    options = list(WEIGHTINGS) + (["custom"] if current == "custom" else [])
+    weighting = c4.radio(_("weighting"), options, index=options.index(current), key=f"{_K}{e}.w",
+                         format_func=labelled(options, lambda w: _(w), key=f"{_K}{e}.w"))
+    try:
+        sc = base.replace(payload=float(payload), k=k, tf=float(tf))
+        if weighting != "custom":
+            sc = with_weighting(sc, weighting)
+    except ScenarioError as exc:
+        text.show_error(exc, prefix=_("Not applied (nothing was solved or saved). "))
+        return None
+    return sc
+
+
+def _solve(sc):
+    """Solve ``sc`` in this process when quick, else on a worker: (Solution or None, where, s)."""
+    solver = live_solver()
+    hit = solver.cached(sc)
+    if hit is not None:
+        return hit, "cache", 0.0
+    expected = solver.expected_time(sc)
+    t0 = time.perf_counter()
+    if expected is None or expected < IN_PROCESS_BELOW:
+        r = solver.solve(sc, time_budget=LIVE_BUDGET)
+        return r.solution, ("warm" if r.warm else "cold"), time.perf_counter() - t0
+    solved = job_widgets.solve_many({"live": sc})["live"]
+    if solved.solution is not None:
+        solver.remember(sc, solved.solution)
+    return solved.solution, "worker", time.perf_counter() - t0
+
+
+def _figures(sol, token):
+    n = sol.scenario.n
+    cases = {chart_text(_(weighting_of(sol.scenario))): sol}
+
+    def build():
+        out = {}
+        for j in range(1, n + 1):
+            out[f"deflection_{j}"] = charts.time_series(cases, "deflection", j, tr=chart_text)
+            out[f"torque_{j}"] = charts.torque(cases, j, tr=chart_text)
+        return out
+
+    specs = figures.chart_specs(f"live|{token}", build)
+    figures.chart_pair(specs, "deflection", "live_", _("Joint deflections"), joints=n)
+    figures.chart_pair(specs, "torque", "live_", _("Motor torques with their bounds"), joints=n)
+
+
+def show_live() -> None:
+    """The live panel (the page stops after it)."""
+    base = state.scenario()
+    st.caption(_("Each change is solved at once, warm-started from the nearest scenario solved "
+                 "before; the sidebar and the page's link follow the sliders."))
+    sc = _sliders(base)
+    if sc is None:
+        return
+    if sc != base:
+        state.set_scenario(sc, edited=True)
+        st.session_state[_K + "set"] = sc           # a live change: the sliders keep their place
+    status = st.empty()
+    status.info(_("solving …"), icon=":material/hourglass_top:")
+    sol, where, seconds = _solve(sc)
+    ss = st.session_state
+    if sol is not None and sol.success:
+        ss[_K + "last"] = sol
+        status.success(_("converged in {s} ({where})").format(s=ltr(f"{seconds:.2f} s"), where=_(_WHERE[where])))
+    else:
+        reason = sol.message if sol is not None else _("the solve failed")
+        status.warning(_("Not converged: {reason}. The figures below are of the last converged "
+                         "position.").format(reason=text.md(reason)))
+    last = ss.get(_K + "last")
+    if last is None:
+        return
+    n = last.scenario.n
+    cols = st.columns(n + 2)
+    for i, (col, peak) in enumerate(zip(cols, last.peak_deflection)):
+        col.metric(_("peak deflection, joint {i}").format(i=i + 1), f"{math.degrees(peak):.3f}°")
+    cols[n].metric(_("RMS vibration"), f"{last.vibration_rms:.3g}")
+    cols[n + 1].metric(_("peak torque"), f"{max(last.peak_torque):.1f} N·m")
+    _figures(last, last.scenario.canonical_toml)

@@ -1,0 +1,61 @@
+"""AppTest: live mode of the single-solve page — sliders re-solve at once, warm from a neighbour."""
+from __future__ import annotations
+
+import pytest
+
+from app_helpers import charts, open_page, texts
+from flexjoint.files.presets import load_preset
+
+
+def _live(at):
+    at.toggle(key="fj.live").set_value(True).run()
+    assert not at.exception, [e.value for e in at.exception]
+    return at
+
+
+def _slider(at, suffix):
+    return next(s for s in at.slider if s.key.endswith(suffix))
+
+
+def test_live_mode_solves_at_once_and_follows_the_sliders():
+    at = _live(open_page("single_solve", load_preset("table1_base")))
+    assert "converged in" in texts(at.success)
+    assert len(charts(at)) == 4                          # deflection and torque, both joints
+    first = {m.label: m.value for m in at.metric}
+    _slider(at, ".payload").set_value(4.0).run()
+    assert not at.exception
+    assert at.session_state["fj.scenario"].payload == 4.0   # the sidebar and the link follow
+    assert "warm start" in texts(at.success)
+    after = {m.label: m.value for m in at.metric}
+    assert after["peak deflection, joint 1"] != first["peak deflection, joint 1"]
+    # the stiffness slider is logarithmic: its positions are 4 per decade
+    k = next(s for s in at.select_slider if s.key.endswith(".k"))
+    assert 1000.0 in k.options or "1,000" in k.options
+    k.set_value(1000.0).run()
+    assert at.session_state["fj.scenario"].k == (1000.0, 1000.0)
+    # a position solved before comes from the memory
+    _slider(at, ".payload").set_value(2.0).run()
+    k = next(s for s in at.select_slider if s.key.endswith(".k"))
+    k.set_value(10000.0).run()
+    assert "solved before" in texts(at.success)
+
+
+def test_a_change_that_does_not_converge_keeps_the_last_figures():
+    at = _live(open_page("single_solve", load_preset("table1_base")))
+    _slider(at, ".payload").set_value(15.0).run()
+    assert not at.exception
+    assert "Not converged" in texts(at.warning)
+    assert len(charts(at)) == 4                          # the last converged position stays
+    assert at.session_state["fj.live.last"].payload == 2.0
+
+
+@pytest.mark.slow
+def test_weighting_and_each_joint_in_live_mode():
+    at = _live(open_page("single_solve", load_preset("table1_base")))
+    at.radio(key=next(r.key for r in at.radio if r.key.endswith(".w"))).set_value("least vibration").run()
+    assert at.session_state["fj.scenario"].W2 == (1.0, 1.0, 100.0, 100.0)
+    at.checkbox(key=next(c.key for c in at.checkbox if c.key.endswith(".each"))).check().run()
+    k2 = next(s for s in at.select_slider if s.key.endswith(".k1"))
+    k2.set_value(5620.0).run()
+    assert at.session_state["fj.scenario"].k == (10000.0, 5620.0)
+    assert "converged in" in texts(at.success)
