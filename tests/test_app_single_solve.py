@@ -111,3 +111,18 @@ def test_a_page_opened_from_a_link_is_solved_at_once():
     token = at.session_state["fj.solve.result"]["token"]
     at.run()
     assert at.session_state["fj.solve.result"]["token"] == token
+
+
+def test_projector_mode_enlarges_every_chart():
+    import json
+
+    at = open_page("single_solve")
+    button(at, "Solve").click().run()
+    small = json.loads(at.get("vega_lite_chart")[0].proto.spec)
+    at.toggle(key="fj.projector").set_value(True).run()
+    assert not at.exception
+    big = json.loads(at.get("vega_lite_chart")[0].proto.spec)
+    assert small["config"]["axis"]["labelFontSize"] < 16 <= big["config"]["axis"]["labelFontSize"]
+    assert big["config"]["title"]["fontSize"] >= 20
+    arm = json.loads(at.get("plotly_chart")[0].proto.spec)
+    assert arm["layout"]["font"]["size"] >= 20

@@ -265,3 +265,25 @@ def test_charts_with_many_rows_stay_within_what_altair_embeds(base):
     rows = data_of(charts.torque(six, 1).to_dict())
     assert len(rows) <= 5000 and {d["case"] for d in rows} == set(six)
     assert len(data_of(charts.costates(base).to_dict())) == 8 * m  # two joints: every sample
+
+
+def test_projector_spec_has_large_text_and_thicker_lines(base):
+    from flexjoint.files.charts import PROJECTOR_FONTS, projector, time_series
+
+    spec = time_series(base, "deflection", 1).to_dict()
+    big = projector(spec)
+    assert big["config"]["axis"]["labelFontSize"] >= 16 and big["config"]["axis"]["titleFontSize"] >= 16
+    assert big["config"]["legend"]["labelFontSize"] >= 16
+    assert big["config"]["title"]["fontSize"] == PROJECTOR_FONTS["title"][0] >= 16
+
+    def widths(node):
+        if isinstance(node, dict):
+            return [v for k, v in node.items() if k == "strokeWidth" and isinstance(v, (int, float))] + \
+                [w for k, v in node.items() if k != "config" for w in widths(v)]
+        if isinstance(node, list):
+            return [w for v in node for w in widths(v)]
+        return []
+
+    before, after = widths(spec), widths(big)
+    assert before and len(before) == len(after) and all(a >= 1.5 * b for a, b in zip(after, before))
+    assert spec["config"]["axis"]["labelFontSize"] == 14          # the original is kept

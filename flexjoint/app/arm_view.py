@@ -29,8 +29,10 @@ def _figure(token: str, labels: tuple[str, ...], exaggeration: float, font_size:
                                 tr=lambda s: i18n.rtl(i18n.tr_for(lang)(s)))
 
 
-def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int = 14) -> None:
+def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = None) -> None:
     """The arm, moving, for the converged ``cases`` ({label: Solution}); ``token`` names the result."""
+    if font_size is None:  # projector mode: larger text
+        font_size = 20 if figures.projector_on() else 14
     cases = {label: sol for label, sol in cases.items() if sol is not None and sol.t.size}
     if not cases:
         return

@@ -50,11 +50,27 @@ class ChartSpec:
     datasets: dict
 
 
+#: Session key of projector mode (the sidebar's switch): larger chart text, thicker lines.
+PROJECTOR_KEY = "fj.projector"
+
+
+def projector_on() -> bool:
+    """Whether this session shows charts for a projector."""
+    try:
+        return bool(st.session_state.get(PROJECTOR_KEY, False))
+    except Exception:  # noqa: BLE001 - outside a Streamlit run (tests of the package)
+        return False
+
+
 def prepare_chart(chart: Any) -> ChartSpec:
     """Serialise a chart once: later reruns only copy bytes (no Altair validation)."""
     from streamlit import dataframe_util
     text = _spec_json(chart)
     spec = json.loads(text)
+    if projector_on():
+        from flexjoint.files.charts import projector
+        spec = projector(spec)
+        text = json.dumps(spec)
     if i18n.is_rtl():
         spec.setdefault("config", {})["font"] = RTL_CHART_FONT
         text = json.dumps(spec)
@@ -134,4 +150,4 @@ def chart_specs(token: str, build: Callable[[], dict[str, Any]]) -> dict[str, Ch
     rerun cheap.  ``token`` must identify the data (e.g. the solve keys); the session's language
     is added to it (a chart's titles and legends are in that language).
     """
-    return _specs(f"{token}|{i18n.current()}", build)
+    return _specs(f"{token}|{i18n.current()}|{'projector' if projector_on() else 'screen'}", build)

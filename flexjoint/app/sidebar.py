@@ -11,7 +11,7 @@ from typing import Any
 
 import streamlit as st
 
-from flexjoint.app import i18n, link, state
+from flexjoint.app import figures, i18n, link, state
 from flexjoint.app.i18n import _, ltr, ngettext
 from flexjoint.app.state import KEY
 from flexjoint.app.text import md
@@ -134,5 +134,8 @@ def sidebar() -> None:
     lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
     st.markdown(lines)
     share_link()
+    st.toggle(_("Projector: large chart text, thick lines"), key=figures.PROJECTOR_KEY,
+              help=_("For a lecture hall: chart text at 18–22 px and lines 1.6× as thick, on every "
+                     "page of this session."))
     st.caption(_("Salehi & Nikoobin, optimal trajectories of a flexible-joint arm. "
                  "Angles in degrees on screen, radians in CSV files."))

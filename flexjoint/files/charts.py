@@ -44,6 +44,8 @@ import pandas as pd
 from flexjoint.model import layout
 
 __all__ = [
+    "projector",
+    "PROJECTOR_FONTS",
     "QUANTITIES",
     "quantities",
     "joints_of",
@@ -137,6 +139,40 @@ def style(chart: alt.TopLevelMixin) -> alt.TopLevelMixin:
             .configure_title(fontSize=17, anchor="start", subtitleFontSize=14,
                              subtitleColor="#444444")
             .configure_view(strokeWidth=0))
+
+
+#: Projector mode: text sizes (px) and how much thicker every line and point outline gets.
+PROJECTOR_FONTS = {"axis": (18, 20), "legend": (18, 18), "title": (22, 18)}
+PROJECTOR_STROKE = 1.6
+
+
+def projector(spec: dict) -> dict:
+    """A chart's Vega-Lite spec (a dict, as :meth:`to_dict` gives) for a projector: axis and legend
+    text at 18–20 px, titles at 22 px, every line 1.6× as thick (a new dict; ``spec`` is kept)."""
+    import copy
+
+    out = copy.deepcopy(spec)
+
+    def thicker(node):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if key == "strokeWidth" and isinstance(value, (int, float)) and value > 0:
+                    node[key] = round(value * PROJECTOR_STROKE, 2)
+                elif key != "config":
+                    thicker(value)
+        elif isinstance(node, list):
+            for item in node:
+                thicker(item)
+
+    thicker(out)
+    config = out.setdefault("config", {})
+    (al, at), (ll, lt), (tt, ts) = (PROJECTOR_FONTS[k] for k in ("axis", "legend", "title"))
+    config.setdefault("axis", {}).update(labelFontSize=al, titleFontSize=at)
+    config.setdefault("legend", {}).update(labelFontSize=ll, titleFontSize=lt, symbolSize=160)
+    config.setdefault("title", {}).update(fontSize=tt, subtitleFontSize=ts)
+    config.setdefault("header", {}).update(labelFontSize=al, titleFontSize=at)
+    config.setdefault("line", {})["strokeWidth"] = round(2.5 * PROJECTOR_STROKE, 2)
+    return out
 
 
 def as_cases(cases: Any) -> dict[str, Any]:
