@@ -287,3 +287,18 @@ def test_projector_spec_has_large_text_and_thicker_lines(base):
     before, after = widths(spec), widths(big)
     assert before and len(before) == len(after) and all(a >= 1.5 * b for a, b in zip(after, before))
     assert spec["config"]["axis"]["labelFontSize"] == 14          # the original is kept
+
+
+def test_the_single_solve_charts_validate_against_the_vega_lite_schema(base):
+    """The app serialises charts without schema validation (figures._spec_json): here they are."""
+    from flexjoint.files import charts as C
+    from flexjoint.studies.stiffness import spring_exchange
+
+    cases = {"least effort": base}
+    built = [C.time_series(cases, q, j) for q in ("deflection", "deflection_rate", "motor_speed", "link_angle")
+             for j in (1, 2)]
+    built += [C.torque(cases, j) for j in (1, 2)]
+    built += [C.workspace(cases), C.arm_scrubber(cases), C.costates(base),
+              C.spring_energy({"k = 10,000": spring_exchange(base)})]
+    for chart in built:
+        chart.to_dict(validate=True)        # raises on a spec the schema refuses

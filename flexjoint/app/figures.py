@@ -37,7 +37,9 @@ def download(label: str, data: Callable[[], bytes] | bytes, file_name: str, mime
 def _spec_json(chart: Any) -> str:
     if isinstance(chart, str):
         return chart
-    return json.dumps(chart if isinstance(chart, dict) else chart.to_dict())
+    # no schema validation here (half the serialising time of a chart): the charts' tests
+    # validate every chart function's output (tests/test_charts.py)
+    return json.dumps(chart if isinstance(chart, dict) else chart.to_dict(validate=False))
 
 
 @dataclass(frozen=True)
