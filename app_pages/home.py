@@ -32,6 +32,40 @@ and 11.1 kg with least-vibration weights.
 """
 ))
 
+@st.cache_resource(show_spinner=False)
+def home_picture() -> bytes | None:
+    """Five instants of case 4-1 (a), the paper's arm, drawn once per server (None if it fails)."""
+    from flexjoint.files.animation import arm_picture
+    from flexjoint.files.presets import load_preset
+    from flexjoint.solvers.solve import solve
+
+    sol = solve(load_preset("case41a_least_effort"), modified_law=False, time_budget=20)
+    return arm_picture(sol, instants=5, size=420) if sol.success else None
+
+
+st.subheader(_("Start here"))
+left, right = st.columns([1, 2])
+with left:
+    picture = home_picture()
+    if picture is not None:
+        st.image(picture, caption=_("The paper's arm moving its tip from (1, 0) m to (0, 1.73) m in "
+                                    "1 s: five instants of the least-effort motion, light to dark."))
+with right:
+    st.markdown(_(
+        """
+1. **Model derivation** — how the equations come out of the energies, and where the printed
+   eq. 33 differs.
+2. **Single solve** — press *Solve* on the default preset; watch *The arm, moving* and the
+   deflections (Fig. 5); switch to least-vibration weights and compare; turn on *Live mode* and
+   drag the payload.
+3. **Maximum payload** — the heaviest payload for this motion, by the paper's search, the robust
+   search and the direct method side by side.
+4. **Stiffness study** — what joint stiffness does against the rigid arm, and why the curve is not
+   monotone.
+5. **Sweeps and maps** — any parameter over a grid, and the load capacity over the workspace.
+"""
+    ))
+
 st.subheader(_("The pages"))
 st.markdown(_(
     """

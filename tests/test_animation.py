@@ -160,3 +160,13 @@ def test_cli_animate_bad_input_is_one_line(argv, words, capsys):
     code = cli.main(argv)
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and all(w in err for w in words), err
+
+
+def test_still_picture_of_the_motion(two):
+    data = A.arm_picture(two["least effort"], instants=5, size=300)
+    im = Image.open(io.BytesIO(data))
+    assert im.format == "PNG" and im.size == (300, 300)
+    px = np.asarray(im.convert("RGB"))
+    assert (px < 128).any() and (px == 255).all(axis=2).mean() > 0.5   # an arm drawn on white
+    with pytest.raises(ValueError, match="frames"):
+        A.arm_picture(two["least effort"], instants=1)

@@ -26,7 +26,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-__all__ = ["ArmFrames", "arm_frames", "arm_figure", "arm_gif", "EXAGGERATION_RANGE", "SPEED_RANGE",
+__all__ = ["ArmFrames", "arm_frames", "arm_figure", "arm_gif", "arm_picture", "EXAGGERATION_RANGE", "SPEED_RANGE",
            "FRAMES_RANGE", "SPEEDS", "DEFLECTION_COLOURS", "check_options"]
 
 #: Allowed exaggeration factors of the deflection, playback speeds (× real time) and frame counts.
@@ -338,4 +338,39 @@ def arm_gif(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, frames
     buf = io.BytesIO()
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], loop=0,
                    duration=max(int(round(delay * 1000 / 10)) * 10, 20), disposal=2)
+    return buf.getvalue()
+
+
+def arm_picture(sol: Any, *, instants: int = 5, exaggeration: float = 1.0, size: int = 420) -> bytes:
+    """A still picture (PNG bytes) of the motion: the arm at ``instants`` evenly spaced times, from
+    light (start) to dark (end), over the tip's path and the reach circle, at one scale."""
+    from PIL import Image, ImageDraw
+
+    exaggeration, instants, _ = check_options(exaggeration, instants)
+    size = int(_check("size", size, 120, 2000))
+    arm = arm_frames(sol, instants, exaggeration)
+    scale = size * 0.84 / (2.2 * arm.reach)
+    cx, cy = size / 2, size / 2
+
+    def px(x, y):
+        return cx + x * scale, cy - y * scale
+
+    im = Image.new("RGB", (size, size), "white")
+    d = ImageDraw.Draw(im)
+    r = arm.reach * scale
+    d.ellipse([cx - r, cy - r, cx + r, cy + r], outline=(200, 200, 200), width=1)
+    d.line([px(*p) for p in arm.tip_path], fill=(150, 150, 150), width=2)
+    blue = _rgb(CASE_COLOURS[0])
+    for k in range(instants):
+        shade = 0.25 + 0.75 * k / max(instants - 1, 1)
+        pts = [px(*p) for p in arm.points[k]]
+        d.line(pts, fill=_blend(blue, shade), width=max(4, size // 70), joint="curve")
+        rm = max(5, size // 55)
+        for x, y in pts[:-1]:
+            d.ellipse([x - rm, y - rm, x + rm, y + rm], fill=_blend((34, 34, 34), shade))
+        x, y = pts[-1]
+        half = _payload_size(arm.payload) * size / 960
+        d.rectangle([x - half, y - half, x + half, y + half], fill=_blend((51, 51, 51), shade))
+    buf = io.BytesIO()
+    im.save(buf, format="PNG")
     return buf.getvalue()
