@@ -126,3 +126,14 @@ def test_projector_mode_enlarges_every_chart():
     assert big["config"]["title"]["fontSize"] >= 20
     arm = json.loads(at.get("plotly_chart")[0].proto.spec)
     assert arm["layout"]["font"]["size"] >= 20
+
+
+def test_a_notice_survives_the_rerun_of_a_solve_that_changed_the_scenario():
+    at = open_page("single_solve")
+    at.session_state["fj.flash"] = [("info", "a one-time notice")]
+    number_input(at, "payload (kg)").set_value(2.5)
+    button(at, "Solve").click().run()          # the scenario changes: the page reruns, then solves
+    assert not at.exception
+    assert "a one-time notice" in texts(at.info) and "converged" in texts(at.success)
+    at.run()
+    assert "a one-time notice" not in texts(at.info)   # once

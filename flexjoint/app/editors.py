@@ -244,7 +244,7 @@ def quick_editor(submit_label: str = N_("Solve")) -> tuple[bool, Scenario | None
         # carried over to that run.
         if solve_now:
             st.session_state[_PENDING_SOLVE] = True
-        st.rerun()
+        state.rerun_keeping_flash()
     return bool(solve_now and new is not None), new
 
 

@@ -102,7 +102,19 @@ def flash(kind: str, text: str) -> None:
 
 
 def show_flash() -> None:
-    """Show and forget the queued messages."""
-    for kind, text in st.session_state.get(KEY + "flash", []):
+    """Show and forget the queued messages (kept for this run: :func:`rerun_keeping_flash`)."""
+    shown = st.session_state.get(KEY + "flash", [])
+    for kind, text in shown:
         getattr(st, kind, st.info)(text)
     st.session_state[KEY + "flash"] = []
+    st.session_state[KEY + "flash.shown"] = list(shown)
+
+
+def rerun_keeping_flash() -> None:
+    """``st.rerun()``, with the messages this run showed queued again: a rerun in the middle of a
+    run (an editor redrawing its form) must not swallow a one-time notice, e.g. "restored from the
+    link" after a server restart."""
+    ss = st.session_state
+    ss[KEY + "flash"] = list(ss.get(KEY + "flash.shown", [])) + list(ss.get(KEY + "flash", []))
+    ss[KEY + "flash.shown"] = []
+    st.rerun()
