@@ -26,6 +26,9 @@ from flexjoint.model.kernels import kernels
 from flexjoint.solvers.solve import solve
 from flexjoint.studies.payload import max_payload, robust_max_payload
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from payload_speed import timed  # noqa: E402 - one timer for the benchmarks of the searches
+
 PRESETS = {1: "one_link_flexible", 2: "case42a_max_payload_least_effort", 3: "three_link_flexible",
            4: "four_link_flexible"}
 
@@ -36,12 +39,6 @@ def cold(n: int) -> float:
         subprocess.run([sys.executable, "-c", f"from flexjoint.model.kernels import kernels; kernels({n})"],
                        check=True, env={**os.environ, "FLEXJOINT_CACHE": folder})
         return time.perf_counter() - t
-
-
-def timed(fn):
-    t = time.perf_counter()
-    r = fn()
-    return time.perf_counter() - t, r
 
 
 def main(argv=None):

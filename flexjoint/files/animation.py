@@ -296,8 +296,10 @@ def arm_gif(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, frames
 
     exaggeration, frames, speed = check_options(exaggeration, frames, speed)
     size = int(_check("size", size, 120, 2000))
-    arms0 = _as_frames(cases, 2, exaggeration)
-    tf = float(arms0[0].t[-1] - arms0[0].t[0])
+    first = next(iter(cases.values()), None) if isinstance(cases, Mapping) else cases
+    if first is None or not np.size(first.t):
+        raise ValueError("there is no motion to draw: the solve produced no trajectory")
+    tf = float(first.t[-1] - first.t[0])
     frames = max(2, min(frames, int(tf / speed / _MIN_GIF_DELAY) + 1))
     arms = _as_frames(cases, frames, exaggeration)
     peak = math.radians(_peak_deg(arms))

@@ -72,7 +72,9 @@ class LiveSolver:
 
     def __init__(self, capacity: int = 48):
         self.capacity = int(capacity)
-        self._memory: OrderedDict[str, tuple[object, Solution]] = OrderedDict()
+        # canonical TOML -> (family key, scenario, solution): the family is worked out once, when
+        # a solution is remembered, not for every entry on every slider step
+        self._memory: OrderedDict[str, tuple[str, object, Solution]] = OrderedDict()
         self._lock = threading.Lock()
 
     def __len__(self) -> int:
@@ -84,8 +86,8 @@ class LiveSolver:
         best = None
         with self._lock:
             items = list(self._memory.values())
-        for sc, sol in items:
-            if family_key(sc) != fam:
+        for family, sc, sol in items:
+            if family != fam:
                 continue
             d = distance(sc, scenario)
             if best is None or d < best[2]:
@@ -103,7 +105,7 @@ class LiveSolver:
             hit = self._memory.get(scenario.canonical_toml)
             if hit is not None:
                 self._memory.move_to_end(scenario.canonical_toml)
-            return None if hit is None else hit[1]
+            return None if hit is None else hit[2]
 
     def solve(self, scenario, *, time_budget: float | None = None) -> LiveResult:
         """Solve ``scenario``, warm from the nearest neighbour; a converged result is remembered."""
@@ -135,7 +137,7 @@ class LiveSolver:
         if not solution.success:
             return
         with self._lock:
-            self._memory[scenario.canonical_toml] = (scenario, solution)
+            self._memory[scenario.canonical_toml] = (family_key(scenario), scenario, solution)
             self._memory.move_to_end(scenario.canonical_toml)
             while len(self._memory) > self.capacity:
                 self._memory.popitem(last=False)
