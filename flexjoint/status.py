@@ -29,16 +29,28 @@ Time budget
     passes, a whole search, a whole study).  When it runs out the call returns — never raises —
     with status ``BUDGET`` and what it has.
 
+Cancel
+    Every long computation takes ``cancel``: an Event-like object (``cancel.is_set()``) or a
+    ``callable() -> bool``; once it says stop, the call returns — never raises — with status
+    ``CANCELLED`` and what it has.  It is asked inside the running step too (every right-hand-side
+    evaluation of a collocation solve, every IPOPT iteration), through a :class:`CancelProbe` that
+    asks at most once per :data:`CANCEL_INTERVAL` seconds: a multiprocessing manager's Event costs
+    an inter-process round trip per question.
+
 Only the standard library is imported here: the app's job runner passes statuses and progress
 records between processes, and a process that only relays them must not import numpy or scipy.
 """
 from __future__ import annotations
 
 import enum
+import time
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Status", "ProgressEvent", "message"]
+__all__ = ["Status", "ProgressEvent", "message", "cancelled", "CancelProbe", "CANCEL_INTERVAL"]
+
+#: Least wall time, in seconds, between two questions of a :class:`CancelProbe` to its ``cancel``.
+CANCEL_INTERVAL = 0.05
 
 
 class Status(str, enum.Enum):
@@ -110,3 +122,51 @@ class ProgressEvent:
     def fraction(self) -> float | None:
         """``done / total`` when the total is known, else None."""
         return self.done / self.total if self.total else None
+
+
+def cancelled(cancel: Any) -> bool:
+    """Whether ``cancel`` (None, an Event-like with ``is_set()``, or a ``callable() -> bool``) says stop."""
+    if cancel is None:
+        return False
+    if hasattr(cancel, "is_set"):
+        return bool(cancel.is_set())
+    return bool(cancel())
+
+
+class CancelProbe:
+    """``cancel`` asked at most once per ``interval`` seconds of wall time (default
+    :data:`CANCEL_INTERVAL`, read when the probe is made); once it said stop, the probe says stop
+    for good without asking again.
+
+    ``probe()`` is cheap enough for every right-hand-side evaluation of a solve: between two
+    questions it costs one ``time.perf_counter()``.  The first call asks at once.  A probe made
+    from a probe shares it (one rate limit, one answer for a whole computation); ``CancelProbe(None)``
+    never says stop and ``bool(probe.cancel)`` tells whether there is anything to ask.
+    """
+
+    __slots__ = ("cancel", "interval", "hit", "_next")
+
+    def __new__(cls, cancel: Any = None, interval: float | None = None):
+        if isinstance(cancel, CancelProbe) and interval is None:
+            return cancel
+        return super().__new__(cls)
+
+    def __init__(self, cancel: Any = None, interval: float | None = None):
+        if cancel is self:
+            return
+        self.cancel = cancel
+        self.interval = float(CANCEL_INTERVAL if interval is None else interval)
+        self.hit = False
+        self._next = 0.0
+
+    def __call__(self) -> bool:
+        if self.hit:
+            return True
+        if self.cancel is None:
+            return False
+        now = time.perf_counter()
+        if now < self._next:
+            return False
+        self._next = now + self.interval
+        self.hit = cancelled(self.cancel)
+        return self.hit

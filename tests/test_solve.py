@@ -466,10 +466,10 @@ def test_time_budget_exhausted_is_code_5(compiled, preset, kw):
 
 
 def test_code_vocabulary_is_complete():
-    """Every collocation code has words and a status; only code 0 is CONVERGED, 5 is BUDGET."""
-    assert set(CODE_MESSAGES) == set(CODE_STATUS) == set(range(7))
+    """Every collocation code has words and a status; only code 0 is CONVERGED, 5 is BUDGET, 7 CANCELLED."""
+    assert set(CODE_MESSAGES) == set(CODE_STATUS) == set(range(8))
     assert [c for c, st in CODE_STATUS.items() if st is Status.CONVERGED] == [0]
-    assert CODE_STATUS[5] is Status.BUDGET
+    assert CODE_STATUS[5] is Status.BUDGET and CODE_STATUS[7] is Status.CANCELLED
     for code, st in CODE_STATUS.items():
         assert code_message(code).startswith(st.lead + ": ") and CODE_MESSAGES[code] in code_message(code)
 

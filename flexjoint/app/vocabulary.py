@@ -62,6 +62,7 @@ CORE_TEXTS = (
     N_("the integration produced NaN or infinite values (the iteration diverged)"),
     N_("the solve had not converged yet"),
     N_("the boundary conditions are not met to solver.bc_tol"),
+    N_("the solve was stopped before it converged"),
     # a sweep's metrics (flexjoint/studies/sweep.py METRIC_LABELS)
     N_("maximum payload (kg)"), N_("maximum payload, direct method (kg)"), N_("total cost J"),
     N_("peak deflection max(|x5|, |x7|) (rad)"), N_("RMS vibration of x5..x8"),

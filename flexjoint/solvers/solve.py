@@ -12,7 +12,7 @@ paper's arm): ``Y = [x1 … x4n, x4n+1 … x8n]``, states in :mod:`flexjoint.mod
 their costates.
 
 A solve never raises on non-convergence: :class:`Solution` carries a :class:`~flexjoint.status.Status`
-(``status``), the collocation solver's detailed ``code`` (0–6, :data:`CODE_MESSAGES`) and a message
+(``status``), the collocation solver's detailed ``code`` (0–7, :data:`CODE_MESSAGES`) and a message
 made from both. Only invalid arguments raise ``ValueError``.  What is solved is the scenario given:
 to change the payload or the stiffness, solve ``scenario.replace(payload=…)`` (one way to vary a
 scenario, so that the scenario is always the cache key of its result).
@@ -32,13 +32,13 @@ from flexjoint.model.kernels import kernels, param_vector, saturate, total_jacob
 from flexjoint.model.layout import layout
 from flexjoint.solvers.fixed_point import Anderson
 from flexjoint.solvers.collocation import solve_banded_bvp
-from flexjoint.status import Status, message
+from flexjoint.status import CancelProbe, Status, message
 
 __all__ = ["Solution", "solve", "solve_rigid", "boundary_states", "static_torque", "ControlLaw",
            "CODE_MESSAGES", "CODE_STATUS", "code_message", "build_solution", "check_mesh_memory",
            "BYTES_PER_NODE"]
 
-#: The detail of each collocation code: 0–3 are the collocation solver's (solve_bvp's); 4–6 are ours.
+#: The detail of each collocation code: 0–3 are the collocation solver's (solve_bvp's); 4–7 are ours.
 CODE_MESSAGES = {
     0: "the collocation residual and all boundary conditions meet the requested tolerances",
     1: ("the mesh cap was reached before the residual met the tolerance. Near the "
@@ -51,10 +51,11 @@ CODE_MESSAGES = {
     4: "the integration produced NaN or infinite values (the iteration diverged)",
     5: "the solve had not converged yet",
     6: "the boundary conditions are not met to solver.bc_tol",
+    7: "the solve was stopped before it converged",
 }
 #: The status of each collocation code.
 CODE_STATUS = {0: Status.CONVERGED, 1: Status.STALLED, 2: Status.STALLED, 3: Status.STALLED,
-               4: Status.FAILED, 5: Status.BUDGET, 6: Status.STALLED}
+               4: Status.FAILED, 5: Status.BUDGET, 6: Status.STALLED, 7: Status.CANCELLED}
 
 
 #: Memory one mesh node takes in a solve at its peak: the banded Newton matrix and its LU (16
@@ -323,7 +324,7 @@ def _initial_guess(x0, xf, t, n, joints):
     return Y
 
 
-def _rigid_guess(scenario, x0, xf, nodes, time_budget):
+def _rigid_guess(scenario, x0, xf, nodes, time_budget, cancel=None):
     """Initial guess for the flexible BVP from the rigid arm's solution (cheap: 8 unknowns).
 
     States: link angles and speeds of the rigid optimum; the deflection is the quasi-static one of
@@ -332,7 +333,7 @@ def _rigid_guess(scenario, x0, xf, nodes, time_budget):
     fixes the deflection-rate costates and ``ψ5 ≈ −ψ6'`` (the x6 line of ψ' = −∂H/∂x without
     the small velocity-coupling terms). Returns ``(mesh, Y)`` or ``None`` if the rigid solve fails.
     """
-    rigid = _run("rigid", scenario, guess=None, law=ControlLaw(), time_budget=time_budget, samples=3)
+    rigid = _run("rigid", scenario, guess=None, law=ControlLaw(), time_budget=time_budget, samples=3, cancel=cancel)
     if not rigid.success:
         return None
     t = np.linspace(0.0, float(scenario.tf), max(int(nodes), 2 * rigid.nodes))
@@ -369,9 +370,11 @@ class _Problem:
     interval is ``[t1, t2]``: on the ramps the torque is prescribed, so the states there follow
     from initial-value problems (:func:`_ramp_states`) and become this BVP's end states — the
     torque's jumps at ``t1``, ``t2`` then fall on the ends of the collocation mesh, never inside it.
+    ``cancel`` (see :mod:`flexjoint.status`) is asked, at most every ``CANCEL_INTERVAL`` seconds, on
+    every right-hand-side evaluation: when it says stop the solve ends with code 7 (CANCELLED).
     """
 
-    def __init__(self, model, kind, p, x0, xf, law: ControlLaw, tf, deadline, interval=None):
+    def __init__(self, model, kind, p, x0, xf, law: ControlLaw, tf, deadline, interval=None, cancel=None):
         self.joints = _joints_of(p)
         self.K = kernels(self.joints)["flex" if model == "flexible" else "rigid"]
         self.control = self.K.control[kind]
@@ -379,6 +382,7 @@ class _Problem:
         self.n = self.K.n
         self.half = self.n // 2
         self.deadline = deadline
+        self.cancel = None if cancel is None else CancelProbe(cancel)
         self.interval = (0.0, tf) if interval is None else interval
         self.state_bounds = kind == "speed"  # bounds that depend on the state (eq. 36)
 
@@ -408,6 +412,8 @@ class _Problem:
             raise _Abort(4)
         if self.deadline is not None and time.perf_counter() > self.deadline:
             raise _Abort(5)
+        if self.cancel is not None and self.cancel():
+            raise _Abort(7)
 
     def _bound_terms(self, Y):
         """Saturation state of the optimal law: ``(u, du_dY, on_state_bound (2,m), bound gradient (2,n,m))``."""
@@ -581,13 +587,13 @@ def build_solution(model, scenario, t, Y, torques, *, code, bc_residual, colloca
                     nodes=int(nodes), mesh=mesh, wall_time=float(wall_time), scenario=scenario, sol=sol, law=law)
 
 
-def _run(model, scenario, *, guess, law, time_budget, samples, tol=None, max_nodes=None):
+def _run(model, scenario, *, guess, law, time_budget, samples, tol=None, max_nodes=None, cancel=None):
     start = time.perf_counter()
     p = param_vector(scenario)
     x0, xf = boundary_states(scenario, model=model)
     tf = float(scenario.tf)
     deadline = None if time_budget is None else start + float(time_budget)
-    prob = _Problem(model, scenario.bounds, p, x0, xf, law, tf, deadline)
+    prob = _Problem(model, scenario.bounds, p, x0, xf, law, tf, deadline, cancel=cancel)
     n = prob.n
     if law.ramp > 0:
         prob.interval = (law.ramp, tf - law.ramp)
@@ -601,7 +607,7 @@ def _run(model, scenario, *, guess, law, time_budget, samples, tol=None, max_nod
     else:
         g = None
         if model == "flexible":
-            g = _rigid_guess(scenario, x0, xf, scenario.nodes, time_budget)
+            g = _rigid_guess(scenario, x0, xf, scenario.nodes, time_budget, cancel)
         if g is None:
             m0 = np.linspace(0.0, tf, int(scenario.nodes))
             g = (m0, _initial_guess(x0, xf, m0, n, scenario.n))
@@ -675,7 +681,7 @@ def _law_values(sol: Solution, t1, t2):
 def solve(scenario, *, guess: Solution | None = None,
           modified_law: bool | None = None, ramp: float | None = None, time_budget: float | None = None,
           samples: int = 401, tol=None, max_nodes=None, ramp_passes: int | None = None,
-          ramp_tol: float | None = None, ramp_start=None) -> Solution:
+          ramp_tol: float | None = None, ramp_start=None, cancel=None) -> Solution:
     """Solve the flexible-joint optimal-control problem of ``scenario``.
 
     Parameters
@@ -699,6 +705,9 @@ def solve(scenario, *, guess: Solution | None = None,
     time_budget : seconds for the whole solve, its eq. 24 passes included; then it stops with status
         BUDGET (code 5).
     samples : points of the uniform output grid.
+    cancel : an Event-like (``is_set()``) or ``callable() -> bool``, asked inside the collocation loop
+        (at most every :data:`flexjoint.status.CANCEL_INTERVAL` s) and by every eq. 24 pass; when it
+        says stop the solve returns at once with status CANCELLED (code 7).
 
     Returns
     -------
@@ -715,7 +724,8 @@ def solve(scenario, *, guess: Solution | None = None,
         raise ValueError(f"motion.ramp = {ramp} is not allowed: the ramp must be > 0 and < tf/2 = {scenario.tf / 2} s")
     if int(ramp_passes) < 1:
         raise ValueError(f"ramp_passes = {ramp_passes} is not allowed: at least 1 re-solve")
-    kw = dict(time_budget=time_budget, samples=samples, tol=tol, max_nodes=max_nodes)
+    kw = dict(time_budget=time_budget, samples=samples, tol=tol, max_nodes=max_nodes,
+              cancel=None if cancel is None else CancelProbe(cancel))  # one probe for every pass
     t_start = time.perf_counter()
     first = _run("flexible", scenario, guess=guess, law=ControlLaw(), **kw)
     if not modified_law or not first.success:
@@ -753,7 +763,7 @@ def solve(scenario, *, guess: Solution | None = None,
 
 
 def solve_rigid(scenario, *, guess: Solution | None = None, time_budget=None,
-                samples: int = 401, tol=None, max_nodes=None) -> Solution:
+                samples: int = 401, tol=None, max_nodes=None, cancel=None) -> Solution:
     """Solve the same problem for the rigid arm (stiffness → ∞, motor inertia added to the links).
 
     States ``[θ1, θ1', θ3, θ3']``, weights ``w1..w4`` on them, the same torque bounds on the motor
@@ -761,4 +771,4 @@ def solve_rigid(scenario, *, guess: Solution | None = None, time_budget=None,
     """
     check_mesh_memory(scenario, max_nodes)
     return _run("rigid", scenario, guess=guess, law=ControlLaw(), time_budget=time_budget, samples=samples,
-                tol=tol, max_nodes=max_nodes)
+                tol=tol, max_nodes=max_nodes, cancel=cancel)
