@@ -276,3 +276,204 @@ def test_readme_toml_example_is_a_valid_preset():
     block = re.search(r"```toml\n(.*?)```", readme, re.S).group(1)
     s = scenario_from_toml_bytes(block.encode())
     assert s.name == "my_case" and s.end.kind == "point"
+
+
+# ------------------------------------------------------------------ rename, delete (to the trash), restore
+def _mine(name="mine", payload=3.5):
+    return save_preset(Scenario().replace(payload=payload, title=f"Mine at {payload} kg"), name)
+
+
+def test_rename_moves_the_file_as_it_is(user_dir):
+    old = _mine()
+    before = old.read_bytes()
+    path = presets.rename_user_preset("mine", "renamed")
+    assert path == user_dir / "renamed.toml" and not old.exists()
+    assert path.read_bytes() == before  # one os.replace: the same bytes
+    assert load_preset("renamed") == load_preset("renamed").replace(name="renamed")
+    assert load_preset("renamed").payload == 3.5
+    assert [r[0] for r in list_presets() if not r[2]] == ["renamed"]
+
+
+@pytest.mark.parametrize("new", ["../x", "Upper", "", "x" * 65, "a b", "a.toml", "<b>"])
+def test_rename_refuses_a_bad_new_name_naming_the_field_and_the_rule(user_dir, new):
+    _mine()
+    with pytest.raises(ScenarioError) as e:
+        presets.rename_user_preset("mine", new)
+    assert e.value.field == "meta.name" and "1 to 64 characters from a-z, 0-9" in str(e.value)
+    assert sorted(p.name for p in user_dir.iterdir()) == [".lock", "mine.toml"]
+
+
+def test_rename_to_its_own_name_is_refused(user_dir):
+    _mine()
+    with pytest.raises(ScenarioError, match="must differ"):
+        presets.rename_user_preset("mine", "mine")
+
+
+def test_rename_onto_an_existing_preset_asks_and_keeps_the_replaced_one_in_the_trash(user_dir):
+    _mine("mine", 3.5)
+    _mine("other", 7.0)
+    with pytest.raises(presets.PresetExistsError) as e:
+        presets.rename_user_preset("mine", "other")
+    assert e.value.field == "meta.name" and "exists already" in str(e.value)
+    assert load_preset("other").payload == 7.0 and load_preset("mine").payload == 3.5
+    presets.rename_user_preset("mine", "other", overwrite=True)
+    assert load_preset("other").payload == 3.5
+    (replaced,) = presets.trashed_presets()
+    assert replaced.name == "other"
+    with pytest.raises(presets.PresetExistsError):
+        presets.restore_user_preset(replaced)
+    presets.rename_user_preset("other", "mine")
+    presets.restore_user_preset(replaced)
+    assert load_preset("other").payload == 7.0 and load_preset("mine").payload == 3.5
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_presets_cannot_be_renamed_deleted_or_taken_by_a_rename(user_dir, name):
+    path = shipped_preset_dir() / f"{name}.toml"
+    before = path.read_bytes()
+    for call in (lambda: presets.rename_user_preset(name, "my_copy"), lambda: delete_user_preset(name)):
+        with pytest.raises(presets.ShippedPresetError) as e:
+            call()
+        assert e.value.field == "meta.name"
+        assert "shipped preset" in str(e.value) and "save a copy" in str(e.value)
+    _mine()
+    with pytest.raises(presets.ShippedPresetError, match="shipped preset"):
+        presets.rename_user_preset("mine", name, overwrite=True)
+    assert path.read_bytes() == before and (user_dir / "mine.toml").is_file()
+
+
+def test_delete_moves_the_file_to_the_trash_and_restore_undoes_it(user_dir):
+    path = _mine()
+    before = path.read_bytes()
+    entry = delete_user_preset("mine")
+    assert not path.exists() and entry.name == "mine"
+    assert entry.path.parent == presets.trash_dir() == user_dir / ".trash"
+    assert entry.path.read_bytes() == before
+    assert "mine" not in [r[0] for r in list_presets()] and presets.preset_problems() == []
+    assert presets.trashed_presets() == [entry] == presets.trashed_presets("mine")
+    assert presets.restore_user_preset(entry) == path
+    assert path.read_bytes() == before and presets.trashed_presets() == []
+    # undo twice (a second tab, a second click): the entry is gone, said plainly
+    with pytest.raises(presets.PresetMissingError) as e:
+        presets.restore_user_preset(entry)
+    assert e.value.field == "meta.name" and "another session" in str(e.value)
+
+
+def test_restore_by_name_takes_the_newest_copy_and_asks_before_replacing(user_dir):
+    _mine("mine", 1.0)
+    first = delete_user_preset("mine")
+    _mine("mine", 2.0)
+    second = delete_user_preset("mine")
+    assert presets.trashed_presets("mine") == [second, first]
+    _mine("mine", 3.0)  # saved again since
+    with pytest.raises(presets.PresetExistsError, match="saved since"):
+        presets.restore_user_preset("mine")
+    assert load_preset("mine").payload == 3.0
+    presets.restore_user_preset("mine", overwrite=True)
+    assert load_preset("mine").payload == 2.0
+    # the one it replaced is in the trash, beside the first
+    assert sorted(load_preset_from(e.path) for e in presets.trashed_presets("mine")) == [1.0, 3.0]
+    with pytest.raises(presets.PresetMissingError):
+        presets.restore_user_preset("never_deleted")
+
+
+def load_preset_from(path):
+    return scenario_from_toml_bytes(path.read_bytes()).payload
+
+
+def test_rename_or_delete_of_a_preset_another_session_removed_says_so(user_dir):
+    _mine()
+    entry = delete_user_preset("mine")  # "another session"
+    for call in (lambda: presets.rename_user_preset("mine", "x"), lambda: delete_user_preset("mine")):
+        with pytest.raises(presets.PresetMissingError) as e:
+            call()
+        assert e.value.field == "meta.name" and "no user preset named 'mine'" in str(e.value)
+    assert presets.trashed_presets() == [entry]
+
+
+def test_the_file_vanishing_between_the_check_and_the_move_is_a_clear_error(user_dir, monkeypatch):
+    real = os.replace
+
+    def vanished(src, dst):
+        os.unlink(src)  # another process that does not take the lock
+        return real(src, dst)
+
+    for call in (lambda: presets.rename_user_preset("mine", "x"), lambda: delete_user_preset("mine")):
+        _mine()
+        monkeypatch.setattr(presets.os, "replace", vanished)
+        with pytest.raises(presets.PresetMissingError):
+            call()
+        monkeypatch.setattr(presets.os, "replace", real)
+        assert [r[0] for r in list_presets() if not r[2]] == []
+
+
+def test_a_crash_between_the_two_moves_of_an_overwriting_rename_loses_nothing(user_dir, monkeypatch):
+    _mine("mine", 3.5)
+    _mine("other", 7.0)
+    real, calls = os.replace, []
+
+    def die_second(src, dst):
+        calls.append(dst)
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # the server killed between the moves
+        return real(src, dst)
+
+    monkeypatch.setattr(presets.os, "replace", die_second)
+    with pytest.raises(KeyboardInterrupt):
+        presets.rename_user_preset("mine", "other", overwrite=True)
+    monkeypatch.setattr(presets.os, "replace", real)
+    assert load_preset("mine").payload == 3.5
+    (kept,) = presets.trashed_presets("other")
+    assert load_preset_from(kept.path) == 7.0
+
+
+def test_a_failed_delete_leaves_the_preset_in_place(user_dir, monkeypatch):
+    path = _mine()
+    before = path.read_bytes()
+
+    def fail(src, dst):
+        raise OSError("read-only file system (simulated)")
+
+    monkeypatch.setattr(presets.os, "replace", fail)
+    with pytest.raises(OSError, match="simulated"):
+        delete_user_preset("mine")
+    assert path.read_bytes() == before and presets.trashed_presets() == []
+
+
+def _race(folder, action, count, barrier, results):
+    os.environ["FLEXJOINT_USER_PRESETS"] = str(folder)
+    barrier.wait()
+    for i in range(count):
+        try:
+            if action == "delete":
+                delete_user_preset(f"race{i}")
+            else:
+                presets.rename_user_preset(f"race{i}", f"moved{i}")
+            results.put((action, i, "ok"))
+        except presets.PresetMissingError:
+            results.put((action, i, "missing"))
+
+
+def test_two_processes_deleting_and_renaming_the_same_presets_never_crash_or_lose_a_file(user_dir):
+    count = 30
+    for i in range(count):
+        _mine(f"race{i}", float(i))
+    ctx = multiprocessing.get_context("fork")
+    barrier, results = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_race, args=(user_dir, a, count, barrier, results)) for a in ("delete", "rename")]
+    for p in procs:
+        p.start()
+    outcomes = [results.get(timeout=60) for _ in range(2 * count)]
+    for p in procs:
+        p.join(60)
+    assert [p.exitcode for p in procs] == [0, 0]
+    for i in range(count):
+        got = {a: r for a, j, r in outcomes if j == i}
+        renamed = got["rename"] == "ok"
+        # exactly one of the two acted; the other was told that the preset was gone
+        assert sorted(got.values()) == ["missing", "ok"], (i, got)
+        assert (user_dir / f"moved{i}.toml").is_file() == renamed
+        assert bool(presets.trashed_presets(f"race{i}")) == (not renamed)
+        assert not (user_dir / f"race{i}.toml").exists()
+        survivor = user_dir / f"moved{i}.toml" if renamed else presets.trashed_presets(f"race{i}")[0].path
+        assert load_preset_from(survivor) == float(i)

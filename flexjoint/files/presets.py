@@ -1,4 +1,4 @@
-"""Preset files: list, load, save and delete scenarios stored as TOML.
+"""Preset files: list, load, save, rename, delete and restore scenarios stored as TOML.
 
 Shipped presets live in the repository folder ``presets/`` and are read-only: no function
 here writes or deletes them, and a user preset may not take a shipped name.  User presets
@@ -18,6 +18,15 @@ leaves the old one untouched.  A save never replaces an existing preset unless a
 next time the folder is read (:func:`sweep_interrupted_saves`); saved files get the mode the
 user's umask allows.
 
+Renaming and deleting are moves, never rewrites, and never lose a file: :func:`rename_user_preset`
+is one ``os.replace`` in the folder; :func:`delete_user_preset` moves the file into the folder's
+trash, ``<folder>/.trash/<name>.<ns>.toml`` (the suffix is the time of deletion in nanoseconds),
+from where :func:`restore_user_preset` moves it back ("Undo").  A rename that replaces another
+user preset (``overwrite=True``) first moves that one to the trash too, so a crash between the two
+moves leaves both files.  Both run under the folder's lock; a preset that another process renamed
+or deleted first gives a :class:`PresetMissingError`, and the shipped presets give a
+:class:`ShippedPresetError`.  The trash is never emptied by this package.
+
 Reading is bounded and isolated: a file is checked against :data:`READ_LIMITS` (size, nesting
 depth, number of values, digits of an integer, length of a string) before and while it is
 parsed, and *any* failure of the parser becomes a :class:`~flexjoint.model.errors.ScenarioError`
@@ -33,8 +42,10 @@ import fcntl
 import os
 import re
 import tempfile
+import time
 import tomllib
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -47,6 +58,9 @@ __all__ = [
     "MAX_PRESET_BYTES",
     "READ_LIMITS",
     "PresetExistsError",
+    "PresetMissingError",
+    "ShippedPresetError",
+    "TrashedPreset",
     "preset_problems",
     "sweep_interrupted_saves",
     "plain_text",
@@ -57,6 +71,10 @@ __all__ = [
     "load_preset",
     "save_preset",
     "delete_user_preset",
+    "rename_user_preset",
+    "restore_user_preset",
+    "trashed_presets",
+    "trash_dir",
     "scenario_from_toml_bytes",
     "scenario_to_toml",
 ]
@@ -121,6 +139,15 @@ def _user_path(name: str) -> Path:
 
 class PresetExistsError(ScenarioError):
     """A user preset of that name exists already (save with ``overwrite=True`` to replace it)."""
+
+
+class PresetMissingError(ScenarioError):
+    """No user preset (or trashed preset) of that name: never saved, or renamed, deleted or restored
+    by another process (another session of the app) a moment before."""
+
+
+class ShippedPresetError(ScenarioError):
+    """The name is a shipped (read-only) preset's: it cannot be saved over, renamed or deleted."""
 
 
 def _names_in(folder: Path) -> list[str]:
@@ -270,6 +297,15 @@ def _write_text(handle: IO[str], text: str) -> None:
     handle.write(text)
 
 
+def _fsync_dir(folder: Path) -> None:
+    """Make renames in ``folder`` durable."""
+    dir_fd = os.open(folder, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
 def _atomic_write(path: Path, text: str) -> None:
     """Replace ``path`` by ``text`` atomically; on any error the old file stays."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".tmp")
@@ -284,11 +320,7 @@ def _atomic_write(path: Path, text: str) -> None:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
-    dir_fd = os.open(path.parent, os.O_RDONLY)
-    try:
-        os.fsync(dir_fd)  # make the rename itself durable
-    finally:
-        os.close(dir_fd)
+    _fsync_dir(path.parent)  # make the rename itself durable
 
 
 def _umask() -> int:
@@ -298,11 +330,13 @@ def _umask() -> int:
     return mask
 
 
-def _refuse_shipped(name: str, action: str) -> None:
+def _refuse_shipped(name: str, action: str, instead: str = "choose another name") -> None:
     if _shipped_path(name).exists():
-        raise ScenarioError("meta.name", name,
-                            f"{name!r} is a shipped preset and cannot be {action}; "
-                            f"choose another name")
+        raise ShippedPresetError("meta.name", name,
+                                 f"{name!r} is a shipped preset and cannot be {action}; {instead}")
+
+
+_SAVE_A_COPY = "save a copy under a new name instead"
 
 
 def save_preset(scenario: Scenario, name: str | None = None, *, overwrite: bool = False) -> Path:
@@ -343,23 +377,197 @@ def save_preset(scenario: Scenario, name: str | None = None, *, overwrite: bool 
     return path
 
 
-def delete_user_preset(name: str) -> None:
-    """Delete a user preset.
+def trash_dir() -> Path:
+    """Folder of deleted user presets, ``<user presets>/.trash`` (on the same file system, so a
+    delete and an undo are single renames)."""
+    return user_preset_dir() / ".trash"
 
-    Raises
-    ------
-    ScenarioError
-        Invalid name, a shipped preset, or no user preset of that name.
+
+@dataclass(frozen=True)
+class TrashedPreset:
+    """A deleted user preset, kept in :func:`trash_dir`.
+
+    Attributes
+    ----------
+    name : str
+        The preset's name when it was deleted.
+    path : Path
+        Its file in the trash, ``<name>.<ns>.toml``.
+    deleted_ns : int
+        When it was deleted (``time.time_ns()``).
     """
+
+    name: str
+    path: Path
+    deleted_ns: int
+
+
+def _trashed(path: Path) -> TrashedPreset | None:
+    """The trash entry of ``path``, or None if the file name is not one this module writes."""
+    stem, _dot, ns = path.name[: -len(_SUFFIX)].rpartition(".")
+    try:
+        return TrashedPreset(validate_name(stem), path, int(ns))
+    except (ScenarioError, ValueError):
+        return None
+
+
+def trashed_presets(name: str | None = None) -> list[TrashedPreset]:
+    """The deleted user presets (all, or those of ``name``), newest first; never raises."""
+    folder = trash_dir()
+    if not folder.is_dir():
+        return []
+    entries = [e for e in map(_trashed, folder.glob(f"*{_SUFFIX}")) if e is not None]
+    return sorted((e for e in entries if name is None or e.name == name),
+                  key=lambda e: (e.deleted_ns, e.path.name), reverse=True)
+
+
+def _vanished(name: str, what: str = "user preset") -> PresetMissingError:
+    return PresetMissingError("meta.name", name, f"no {what} has this name",
+                              message=f"there is no {what} named {name!r} (any more): it was never saved, "
+                                      "or another session renamed, deleted or restored it a moment ago")
+
+
+def _move_to_trash(path: Path, name: str) -> TrashedPreset:
+    """Move the user preset file ``path`` into the trash (caller holds the lock)."""
+    folder = trash_dir()
+    folder.mkdir(exist_ok=True)
+    ns = time.time_ns()
+    while (folder / f"{name}.{ns}{_SUFFIX}").exists():
+        ns += 1
+    target = folder / f"{name}.{ns}{_SUFFIX}"
+    try:
+        os.replace(path, target)
+    except FileNotFoundError:
+        raise _vanished(name) from None
+    _fsync_dir(folder)
+    _fsync_dir(path.parent)
+    return TrashedPreset(name, target, ns)
+
+
+def _user_file(name: str, action: str) -> tuple[Path, Path]:
+    """``(folder, file)`` of the user preset ``name``, checked for ``action`` (not under the lock:
+    callers check again once they hold it)."""
     validate_name(name)
-    _refuse_shipped(name, "deleted")
+    _refuse_shipped(name, action, _SAVE_A_COPY)
     folder = user_preset_dir()
     path = folder / f"{name}{_SUFFIX}"
     if not path.is_file():
-        raise ScenarioError("meta.name", name, "no user preset has this name")
+        raise _vanished(name)
+    return folder, path
+
+
+def delete_user_preset(name: str) -> TrashedPreset:
+    """Delete a user preset: move its file to the trash (:func:`trash_dir`); return the entry that
+    :func:`restore_user_preset` takes to undo it.
+
+    Raises
+    ------
+    ShippedPresetError
+        ``name`` is a shipped preset (field ``meta.name``).
+    PresetMissingError
+        No user preset of that name, e.g. deleted or renamed by another session just before.
+    ScenarioError
+        Invalid name (field ``meta.name``).
+    """
+    folder, path = _user_file(name, "renamed or deleted")
     with _locked(folder):
-        with contextlib.suppress(FileNotFoundError):
-            path.unlink()
+        if not path.is_file():
+            raise _vanished(name)
+        return _move_to_trash(path, name)
+
+
+def rename_user_preset(old: str, new: str, *, overwrite: bool = False) -> Path:
+    """Rename the user preset ``old`` to ``new`` (one ``os.replace``); return the new file's path.
+
+    The file is moved as it is: its ``meta.name`` is replaced by the file stem on loading.  With
+    ``overwrite`` a user preset named ``new`` is first moved to the trash (recoverable with
+    :func:`restore_user_preset`).
+
+    Raises
+    ------
+    ShippedPresetError
+        ``old`` or ``new`` is a shipped preset's name (field ``meta.name``).
+    PresetExistsError
+        A user preset named ``new`` exists and ``overwrite`` is false — decided under the lock.
+    PresetMissingError
+        No user preset ``old`` (any more).
+    ScenarioError
+        An invalid name, or ``new == old`` (field ``meta.name``).
+    """
+    validate_name(new)
+    folder, path = _user_file(old, "renamed or deleted")
+    _refuse_shipped(new, "overwritten")
+    if new == old:
+        raise ScenarioError("meta.name", new, "must differ from the preset's current name")
+    target = folder / f"{new}{_SUFFIX}"
+    taken = PresetExistsError("meta.name", new, "a user preset of this name exists",
+                              message=f"a user preset named {new!r} exists already: choose another name, "
+                                      "or confirm to overwrite it")
+    with _locked(folder):
+        _move_in(path, target, overwrite=overwrite, taken=taken, gone=_vanished(old))
+    return target
+
+
+def _move_in(source: Path, target: Path, *, overwrite: bool, taken: ScenarioError,
+             gone: ScenarioError) -> None:
+    """Move ``source`` to the user preset file ``target`` (the caller holds the lock).  A preset at
+    ``target`` is refused (``taken``) or, with ``overwrite``, moved to the trash first; a missing
+    ``source`` raises ``gone``."""
+    if not source.is_file():
+        raise gone
+    if target.exists():
+        if not overwrite:
+            raise taken
+        _move_to_trash(target, target.stem)
+    try:
+        os.replace(source, target)
+    except FileNotFoundError:
+        raise gone from None
+    _fsync_dir(target.parent)
+    if source.parent != target.parent:
+        _fsync_dir(source.parent)
+
+
+def restore_user_preset(entry: TrashedPreset | str, *, overwrite: bool = False) -> Path:
+    """Undo a delete: move a trashed preset back under its name; return the file's path.
+
+    Parameters
+    ----------
+    entry : TrashedPreset or str
+        The entry :func:`delete_user_preset` returned, or a preset name (its newest trashed copy).
+    overwrite : bool
+        If a user preset of that name was saved since, move that one to the trash instead of
+        refusing.
+
+    Raises
+    ------
+    PresetExistsError
+        A user preset of that name exists and ``overwrite`` is false.
+    PresetMissingError
+        Nothing of that name in the trash (restored already, e.g. by another session).
+    ScenarioError
+        Invalid name, or a shipped preset's name (field ``meta.name``).
+    """
+    if isinstance(entry, TrashedPreset):
+        name = validate_name(entry.name)
+        source = trash_dir() / entry.path.name  # always inside this trash, whatever path it carries
+    else:
+        name = validate_name(entry)
+        newest = trashed_presets(name)
+        if not newest:
+            raise _vanished(name, "deleted preset")
+        source = newest[0].path
+    _refuse_shipped(name, "restored", "a shipped preset always exists")
+    if not source.is_file():  # checked again under the lock
+        raise _vanished(name, "deleted preset")
+    folder = user_preset_dir()
+    target = folder / f"{name}{_SUFFIX}"
+    taken = PresetExistsError("meta.name", name, "a user preset of this name exists",
+                              message=f"a user preset named {name!r} was saved since: rename it first, "
+                                      "or confirm to overwrite it (it goes to the trash)")
+    with _locked(folder):
+        _move_in(source, target, overwrite=overwrite, taken=taken, gone=_vanished(name, "deleted preset"))
+    return target
 
 
 def scenario_from_toml_bytes(data: bytes | bytearray | memoryview | str) -> Scenario:
