@@ -125,3 +125,146 @@ def test_edit_every_field_applies_or_names_the_refused_value():
     button(at, "Apply").click().run()
     assert at.session_state["fj.scenario"].J == (2.0, 3.0)
     assert "edited, not saved" in texts(at.sidebar.markdown)
+
+
+# ------------------------------------------------------------------ rename, delete, undo
+def plain(elements):
+    """The texts without bold marks."""
+    return texts(elements).replace("**", "")
+
+
+def manage(at):
+    return tool(at, "Rename or delete")
+
+
+def saved(at, name, payload=3.5):
+    at.session_state["fj.scenario"] = at.session_state["fj.scenario"].replace(payload=payload)
+    save_as(at, name)
+    return manage(at)
+
+
+def user_files(folder):
+    return sorted(p.name for p in folder.glob("*.toml"))
+
+
+def rename_to(at, new):
+    at.text_input(key="fj.rename.new").set_value(new).run()
+    button(at, "Rename").click().run()
+    assert not at.exception
+    return at
+
+
+def test_rename_a_saved_preset_and_the_picker_follows(user_presets):
+    at = saved(open_page("single_solve"), "mine")
+    rename_to(at, "renamed")
+    assert user_files(user_presets) == ["renamed.toml"]
+    assert "Renamed preset mine to renamed" in plain(at.success)
+    assert at.sidebar.selectbox[0].value == "renamed" and at.session_state["fj.preset"] == "renamed"
+    assert at.session_state["fj.scenario"].name == "renamed" and at.session_state["fj.scenario"].payload == 3.5
+    assert "as saved" in plain(at.sidebar.markdown)
+    # Undo gives the old name back
+    button(at, "Undo").click().run()
+    assert user_files(user_presets) == ["mine.toml"] and at.sidebar.selectbox[0].value == "mine"
+    assert "called mine again" in plain(at.success)
+
+
+@pytest.mark.parametrize("new", ["../evil", "Upper Case", "", "x" * 65])
+def test_rename_refuses_a_bad_name_naming_the_field_and_the_allowed_form(user_presets, new):
+    at = rename_to(saved(open_page(), "mine"), new)
+    error = plain(at.error)
+    assert "Not renamed" in error and "New name" in error
+    assert "1 to 64 characters from a–z, 0–9, _ and -" in error
+    assert user_files(user_presets) == ["mine.toml"]
+
+
+def test_rename_onto_another_preset_asks_and_undo_brings_both_back(user_presets):
+    at = saved(open_page(), "other", payload=7.0)
+    at = saved(at, "mine", payload=3.5)
+    at.selectbox(key="fj.manage.target").set_value("mine").run()
+    rename_to(at, "other")
+    assert "exists already" in plain(at.warning) and "Nothing was renamed" in plain(at.warning)
+    assert user_files(user_presets) == ["mine.toml", "other.toml"]
+    button(at, "Overwrite other").click().run()
+    assert user_files(user_presets) == ["other.toml"] and "mass = 3.5" in (user_presets / "other.toml").read_text()
+    assert "replaced is in the trash" in plain(at.success)
+    button(at, "Undo").click().run()
+    assert user_files(user_presets) == ["mine.toml", "other.toml"]
+    assert "mass = 7.0" in (user_presets / "other.toml").read_text()
+
+
+def test_delete_asks_once_more_then_moves_the_file_to_the_trash_and_undo_restores_it(user_presets):
+    at = saved(open_page(), "keeper")
+    at = saved(at, "mine")
+    at.selectbox(key="fj.manage.target").set_value("keeper").run()
+    before = (user_presets / "keeper.toml").read_bytes()
+    button(at, "Delete keeper…").click().run()
+    assert user_files(user_presets) == ["keeper.toml", "mine.toml"]  # the first click only asks
+    assert "Delete preset keeper?" in plain(at.warning)
+    button(at, "Cancel").click().run()
+    assert not [b for b in at.button if b.label.startswith("Yes, delete")]
+    button(at, "Delete keeper…").click().run()
+    button(at, "Yes, delete keeper").click().run()
+    assert user_files(user_presets) == ["mine.toml"]
+    assert "Deleted preset keeper" in plain(at.success) and "Undo" in plain(at.success)
+    assert [p.read_bytes() for p in (user_presets / ".trash").iterdir()] == [before]
+    assert "Deleted preset keeper" in plain(at.sidebar.markdown)  # with Undo beside it
+    assert not any("keeper" in o for o in at.sidebar.selectbox[0].options)
+    button(at, "Undo").click().run()
+    assert (user_presets / "keeper.toml").read_bytes() == before
+    assert "Restored preset keeper" in plain(at.success)
+    assert not [b for b in at.button if b.label == "Undo"]
+
+
+def test_deleting_the_preset_shown_keeps_the_scenario_unsaved_and_the_picker_says_so(user_presets):
+    at = saved(open_page("single_solve"), "mine", payload=4.5)
+    button(at, "Delete mine…").click().run()
+    button(at, "Yes, delete mine").click().run()
+    assert not at.exception
+    assert at.session_state["fj.scenario"].payload == 4.5 and at.session_state["fj.preset"] == "mine"
+    picker = at.sidebar.selectbox[0]
+    assert picker.value == "mine"
+    assert "mine (deleted: the scenario shown is not saved)" in picker.options
+    assert "edited, not saved" in plain(at.sidebar.markdown) and "4.5 kg" in plain(at.sidebar.markdown)
+    assert "now unsaved" in plain(at.success)
+    button(at, "Undo").click().run()
+    assert "as saved" in plain(at.sidebar.markdown)
+    assert not any("deleted" in o for o in at.sidebar.selectbox[0].options)
+
+
+def test_a_shipped_preset_cannot_be_renamed_or_deleted_and_a_copy_is_offered(user_presets):
+    at = manage(open_page())
+    info = plain(at.info)
+    assert "table1_base is a shipped preset" in info and "cannot be renamed or deleted" in info
+    assert "Save a copy" in info
+    assert not [b for b in at.button if b.label in ("Rename",) or b.label.startswith("Delete")]
+    button(at, "Save a copy…").click().run()
+    assert at.radio(key="fj.panel.tool").value == "Save, reset, download"
+    assert at.text_input(key="fj.save_name").value == "table1_base_copy"
+    button(at, "Save as new preset").click().run()
+    assert user_files(user_presets) == ["table1_base_copy.toml"]
+    manage(at)
+    assert [b for b in at.button if b.label == "Delete table1_base_copy…"]
+
+
+def test_a_preset_another_session_deleted_gets_a_clear_message(user_presets):
+    from flexjoint.files.presets import delete_user_preset, restore_user_preset
+    at = saved(open_page(), "mine")
+    at.text_input(key="fj.rename.new").set_value("renamed").run()
+    entry = delete_user_preset("mine")  # another session, between drawing the page and the click
+    button(at, "Rename").click().run()
+    assert "not in your presets folder any more" in plain(at.warning) and "another session" in plain(at.warning)
+    restore_user_preset(entry)
+    at.run()
+    button(at, "Delete mine…").click().run()
+    delete_user_preset("mine")
+    button(at, "Yes, delete mine").click().run()
+    assert not at.exception and "another session" in plain(at.warning)
+    # Undo of a delete that another tab undid already
+    restore_user_preset("mine")
+    at.run()
+    button(at, "Delete mine…").click().run()
+    button(at, "Yes, delete mine").click().run()
+    restore_user_preset("mine")
+    button(at, "Undo").click().run()
+    assert not at.exception and "Nothing to undo" in plain(at.warning)
+    assert user_files(user_presets) == ["mine.toml"]

@@ -286,8 +286,8 @@ def _mine(name="mine", payload=3.5):
 def test_rename_moves_the_file_as_it_is(user_dir):
     old = _mine()
     before = old.read_bytes()
-    path = presets.rename_user_preset("mine", "renamed")
-    assert path == user_dir / "renamed.toml" and not old.exists()
+    path, replaced = presets.rename_user_preset("mine", "renamed")
+    assert replaced is None and path == user_dir / "renamed.toml" and not old.exists()
     assert path.read_bytes() == before  # one os.replace: the same bytes
     assert load_preset("renamed") == load_preset("renamed").replace(name="renamed")
     assert load_preset("renamed").payload == 3.5
@@ -316,10 +316,9 @@ def test_rename_onto_an_existing_preset_asks_and_keeps_the_replaced_one_in_the_t
         presets.rename_user_preset("mine", "other")
     assert e.value.field == "meta.name" and "exists already" in str(e.value)
     assert load_preset("other").payload == 7.0 and load_preset("mine").payload == 3.5
-    presets.rename_user_preset("mine", "other", overwrite=True)
+    _path, replaced = presets.rename_user_preset("mine", "other", overwrite=True)
     assert load_preset("other").payload == 3.5
-    (replaced,) = presets.trashed_presets()
-    assert replaced.name == "other"
+    assert presets.trashed_presets() == [replaced] and replaced.name == "other"
     with pytest.raises(presets.PresetExistsError):
         presets.restore_user_preset(replaced)
     presets.rename_user_preset("other", "mine")

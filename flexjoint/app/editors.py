@@ -1,5 +1,5 @@
 """The scenario editors: the single-solve form, every field, the paper's weightings, and the
-"Scenario and presets" panel (save, reset, download, upload) of every page.
+"Scenario and presets" panel (save, reset, download, upload, rename or delete) of every page.
 
 No limits are set on the number widgets: the scenario's validation judges every value, so
 that a wrong one is refused with a message that names the field and its allowed range.
@@ -15,6 +15,7 @@ import streamlit as st
 from flexjoint.app import state
 from flexjoint.app.guard import guarded
 from flexjoint.app.i18n import N_, _, labelled, ltr, ngettext
+from flexjoint.app.preset_tools import rename_delete_tool
 from flexjoint.app.figures import download
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import flash, scenario, set_scenario, show_flash
@@ -474,12 +475,14 @@ def apply_upload(data: bytes) -> bool:
     return True
 
 
-PANEL_TOOLS = (N_("Edit every field"), N_("Save, reset, download"), N_("Upload a preset file"))
+PANEL_TOOLS = (N_("Edit every field"), N_("Save, reset, download"), N_("Upload a preset file"),
+               N_("Rename or delete"))
 
 
 @guarded(N_("scenario panel"))
 def scenario_panel(expanded: bool = False) -> None:
-    """Expander on every page: edit any field, save / reset / download, upload a preset.
+    """Expander on every page: edit any field, save / reset / download, upload a preset, rename or
+    delete one of the user's presets (:mod:`flexjoint.app.preset_tools`).
 
     Only the chosen tool is drawn (none until one is picked), so the panel costs a page
     almost nothing until it is used.  Guarded: an unexpected error shows a message in the
@@ -487,7 +490,7 @@ def scenario_panel(expanded: bool = False) -> None:
     """
     sc = scenario()
     # keyed: the panel stays open when a notice above it (e.g. "restored from the link") goes away
-    with st.expander(_("Scenario and presets: edit every field, save, download, upload"),
+    with st.expander(_("Scenario and presets: edit every field, save, download, upload, rename, delete"),
                      expanded=expanded, key=f"{_K}panel.open"):
         tool = st.radio(_("Tool"), PANEL_TOOLS, index=None, horizontal=True, key=f"{_K}panel.tool",
                         label_visibility="collapsed", format_func=labelled(PANEL_TOOLS, key=f"{_K}panel.tool"))
@@ -526,3 +529,5 @@ def scenario_panel(expanded: bool = False) -> None:
                 if apply_upload(up.getvalue()):
                     st.rerun()
                 show_flash()
+        elif tool == PANEL_TOOLS[3]:
+            rename_delete_tool(save_tool=PANEL_TOOLS[1])

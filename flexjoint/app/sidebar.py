@@ -1,5 +1,5 @@
-"""The sidebar of every page: the preset picker, the preset files that cannot be read, and the
-current scenario's key values.
+"""The sidebar of every page: the preset picker, the Undo of the last rename or delete, the preset
+files that cannot be read, and the current scenario's key values.
 
 The router draws it inside ``st.sidebar`` under a guard (:mod:`flexjoint.app.guard`).
 """
@@ -11,7 +11,7 @@ from typing import Any
 
 import streamlit as st
 
-from flexjoint.app import figures, i18n, link, state
+from flexjoint.app import figures, i18n, link, preset_tools, state
 from flexjoint.app.i18n import _, ltr, ngettext
 from flexjoint.app.state import KEY
 from flexjoint.app.text import md
@@ -119,7 +119,8 @@ def sidebar() -> None:
     current = ss.get(KEY + "preset")
     if current not in names and current is not None:
         names.append(current)
-        titles[current] = _("{name} (not on disk)").format(name=current)
+        titles[current] = (preset_tools.deleted_label(current)
+                           or _("{name} (not on disk)").format(name=current))
     if ss.get(KEY + "preset_picker") not in names:
         ss[KEY + "preset_picker"] = current if current in names else names[0]
     st.selectbox(_("Preset"), names, key=KEY + "preset_picker",
@@ -127,6 +128,7 @@ def sidebar() -> None:
                  on_change=_on_pick_guarded,
                  help=_("Shipped presets are the paper's cases; yours are saved in your presets "
                         "folder. Edit and save in the 'Scenario and presets' panel of any page."))
+    preset_tools.undo_notice("sidebar")
     unreadable_presets()
     sc = state.scenario()
     status = _("edited, not saved") if ss.get(KEY + "edited") else _("as saved")

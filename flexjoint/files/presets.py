@@ -47,7 +47,7 @@ import tomllib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, NamedTuple
 
 import tomli_w
 
@@ -61,6 +61,7 @@ __all__ = [
     "PresetMissingError",
     "ShippedPresetError",
     "TrashedPreset",
+    "RenamedPreset",
     "preset_problems",
     "sweep_interrupted_saves",
     "plain_text",
@@ -476,8 +477,16 @@ def delete_user_preset(name: str) -> TrashedPreset:
         return _move_to_trash(path, name)
 
 
-def rename_user_preset(old: str, new: str, *, overwrite: bool = False) -> Path:
-    """Rename the user preset ``old`` to ``new`` (one ``os.replace``); return the new file's path.
+class RenamedPreset(NamedTuple):
+    """What :func:`rename_user_preset` did: the new file, and the preset it replaced (in the trash)."""
+
+    path: Path
+    replaced: TrashedPreset | None
+
+
+def rename_user_preset(old: str, new: str, *, overwrite: bool = False) -> RenamedPreset:
+    """Rename the user preset ``old`` to ``new`` (one ``os.replace``); return the new file's path
+    and, with ``overwrite``, the trash entry of the preset it replaced (None if there was none).
 
     The file is moved as it is: its ``meta.name`` is replaced by the file stem on loading.  With
     ``overwrite`` a user preset named ``new`` is first moved to the trash (recoverable with
@@ -504,21 +513,22 @@ def rename_user_preset(old: str, new: str, *, overwrite: bool = False) -> Path:
                               message=f"a user preset named {new!r} exists already: choose another name, "
                                       "or confirm to overwrite it")
     with _locked(folder):
-        _move_in(path, target, overwrite=overwrite, taken=taken, gone=_vanished(old))
-    return target
+        replaced = _move_in(path, target, overwrite=overwrite, taken=taken, gone=_vanished(old))
+    return RenamedPreset(target, replaced)
 
 
 def _move_in(source: Path, target: Path, *, overwrite: bool, taken: ScenarioError,
-             gone: ScenarioError) -> None:
+             gone: ScenarioError) -> TrashedPreset | None:
     """Move ``source`` to the user preset file ``target`` (the caller holds the lock).  A preset at
-    ``target`` is refused (``taken``) or, with ``overwrite``, moved to the trash first; a missing
-    ``source`` raises ``gone``."""
+    ``target`` is refused (``taken``) or, with ``overwrite``, moved to the trash first (its entry is
+    returned); a missing ``source`` raises ``gone``."""
     if not source.is_file():
         raise gone
+    replaced = None
     if target.exists():
         if not overwrite:
             raise taken
-        _move_to_trash(target, target.stem)
+        replaced = _move_to_trash(target, target.stem)
     try:
         os.replace(source, target)
     except FileNotFoundError:
@@ -526,6 +536,7 @@ def _move_in(source: Path, target: Path, *, overwrite: bool, taken: ScenarioErro
     _fsync_dir(target.parent)
     if source.parent != target.parent:
         _fsync_dir(source.parent)
+    return replaced
 
 
 def restore_user_preset(entry: TrashedPreset | str, *, overwrite: bool = False) -> Path:
