@@ -2,8 +2,11 @@
 
 Subcommands
 -----------
-``presets``
-    List the presets: name, shipped or user, title.
+``presets [list | rename OLD NEW [--overwrite] | delete NAME | restore NAME [--overwrite] | trash]``
+    List the presets: name, shipped or user, title (``list``, the default).  Rename or delete one of
+    the user's presets (:mod:`flexjoint.files.presets`; the shipped ones are read-only): a deleted
+    preset goes to the trash of the user presets folder, ``restore`` brings its newest copy back,
+    ``trash`` lists what is there.
 ``solve --preset NAME [--set KEY=VALUE …] [--csv out.csv] [--modified-law | --no-modified-law] [--no-explain]``
     One solve (:func:`flexjoint.solvers.solve.solve`); prints a summary and writes every time series
     (:meth:`flexjoint.solvers.solve.Solution.table`, SI units, angles in rad) to the CSV file.  When it
@@ -75,7 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="{" + ",".join(_COMMANDS) + "}", parser_class=_Parser)
     sub.required = True
 
-    sub.add_parser("presets", help="list the presets (name, shipped/user, title)")
+    _presets_parser(sub)
 
     def scenario_options(p):
         p.add_argument("--preset", default=DEFAULT_PRESET, metavar="NAME",
@@ -275,9 +278,30 @@ def _check_only(args, sc, extra=()):
 # ----------------------------------------------------------------------------------------------
 # subcommands
 # ----------------------------------------------------------------------------------------------
+def _presets_parser(sub) -> None:
+    p = sub.add_parser("presets", help="list the presets (name, shipped/user, title); rename, delete, restore yours")
+    actions = p.add_subparsers(dest="action", metavar="{list,rename,delete,restore,trash}", parser_class=_Parser)
+    actions.add_parser("list", help="list the presets (the default)")
+    a = actions.add_parser("rename", help="rename one of your presets")
+    a.add_argument("old", metavar="OLD", help="your preset's name")
+    a.add_argument("new", metavar="NEW", help="its new name: 1 to 64 characters from a-z, 0-9, _ and -")
+    a.add_argument("--overwrite", action="store_true",
+                   help="replace your preset named NEW (it goes to the trash)")
+    a = actions.add_parser("delete", help="delete one of your presets (it goes to the trash; "
+                                          "`presets restore NAME` brings it back)")
+    a.add_argument("name", metavar="NAME", help="your preset's name")
+    a = actions.add_parser("restore", help="bring back the newest deleted copy of a preset")
+    a.add_argument("name", metavar="NAME", help="the deleted preset's name (see `presets trash`)")
+    a.add_argument("--overwrite", action="store_true",
+                   help="replace a preset of that name saved since (it goes to the trash)")
+    actions.add_parser("trash", help="list the deleted presets, newest first")
+
+
 def _cmd_presets(args) -> int:
     from flexjoint.files.presets import list_presets, plain_text, preset_problems
 
+    if args.action not in (None, "list"):
+        return _preset_file_action(args)
     rows = list_presets()
     problems = preset_problems()
     width = max((len(n) for n, _, _ in rows), default=4)
@@ -286,6 +310,48 @@ def _cmd_presets(args) -> int:
         print(f"{name:<{width}}  {'shipped' if shipped else 'user':<7}  {plain_text(title)}")
     for name, reason in problems:
         print(f"{name:<{width}}  {'user':<7}  {plain_text(reason, 300)}")
+    return EXIT_OK
+
+
+def _preset_file_action(args) -> int:
+    """``presets rename | delete | restore | trash``: one line of what was done, or of why not."""
+    from datetime import datetime, timezone
+
+    from flexjoint.files import presets
+    from flexjoint.model.scenario import ScenarioError, validate_name
+
+    if args.action == "trash":
+        entries = presets.trashed_presets()
+        width = max((len(e.name) for e in entries), default=4)
+        print(f"{'name':<{width}}  {'deleted (UTC)':<19}  file")
+        for e in entries:
+            when = datetime.fromtimestamp(e.deleted_ns / 1e9, timezone.utc).strftime("%Y-%m-%d %H:%M:%S")
+            print(f"{e.name:<{width}}  {when}  {e.path}")
+        return EXIT_OK
+    names = {"rename": (("OLD", "old"), ("NEW", "new"))}.get(args.action, (("NAME", "name"),))
+    try:
+        for flag, attr in names:
+            validate_name(getattr(args, attr), field=flag)
+        if args.action == "rename":
+            path, replaced = presets.rename_user_preset(args.old, args.new, overwrite=args.overwrite)
+            print(f"renamed {args.old} to {args.new}: {path}")
+            if replaced is not None:
+                print(f"the preset it replaced is in the trash: {replaced.path}")
+        elif args.action == "delete":
+            entry = presets.delete_user_preset(args.name)
+            print(f"deleted {args.name}: moved to {entry.path}")
+            print(f"undo: python -m flexjoint presets restore {args.name}")
+        else:
+            path = presets.restore_user_preset(args.name, overwrite=args.overwrite)
+            print(f"restored {args.name}: {path}")
+    except presets.PresetExistsError as exc:
+        raise UsageError(f"presets {args.action}: {exc} (--overwrite)") from None
+    except ScenarioError as exc:
+        raise UsageError(f"presets {args.action}: {exc}") from None
+    except OSError as exc:
+        _err(f"error: presets {args.action}: the presets folder could not be written "
+             f"({exc.strerror or type(exc).__name__}: {exc.filename or presets.user_preset_dir()})")
+        return EXIT_FAILED
     return EXIT_OK
 
 

@@ -69,6 +69,61 @@ def test_presets_lists_shipped_and_user_presets(capsys, preset, user_dir):
     assert rows["case41a_least_effort"][2] == preset("case41a_least_effort").title
 
 
+def test_presets_rename_delete_and_restore_a_user_preset(capsys, preset, user_dir):
+    save_preset(preset("table1_base").replace(title="Mine", payload=3.5), "mine")
+    before = (user_dir / "mine.toml").read_bytes()
+    code, out, err = run(capsys, "presets", "rename", "mine", "renamed")
+    assert (code, err) == (0, "") and "renamed mine to renamed" in out
+    assert (user_dir / "renamed.toml").read_bytes() == before and not (user_dir / "mine.toml").exists()
+    code, out, err = run(capsys, "presets", "delete", "renamed")
+    assert (code, err) == (0, "") and "presets restore renamed" in out
+    assert not (user_dir / "renamed.toml").exists()
+    code, out, _ = run(capsys, "presets", "trash")
+    assert code == 0 and out.splitlines()[1].split()[0] == "renamed" and ".trash" in out
+    code, out, _ = run(capsys, "presets")
+    assert "renamed" not in out
+    code, out, err = run(capsys, "presets", "restore", "renamed")
+    assert (code, err) == (0, "") and (user_dir / "renamed.toml").read_bytes() == before
+    code, out, _ = run(capsys, "presets", "list")
+    assert code == 0 and "renamed" in out and "Mine" in out
+
+
+def test_presets_rename_over_another_asks_for_overwrite_and_keeps_the_old_one(capsys, preset, user_dir):
+    save_preset(preset("table1_base").replace(payload=3.5), "mine")
+    save_preset(preset("table1_base").replace(payload=7.0), "other")
+    code, _, err = run(capsys, "presets", "rename", "mine", "other")
+    assert code == 2
+    _one_error_line(err, "presets rename", "'other' exists already", "--overwrite")
+    code, out, err = run(capsys, "presets", "rename", "mine", "other", "--overwrite")
+    assert code == 0 and "replaced is in the trash" in out
+    assert "mass = 3.5" in (user_dir / "other.toml").read_text()
+    trashed = list((user_dir / ".trash").iterdir())
+    assert len(trashed) == 1 and "mass = 7.0" in trashed[0].read_text()
+
+
+@pytest.mark.parametrize("argv,words", [
+    (["presets", "rename", "table1_base", "mine"], ["shipped preset", "save a copy"]),
+    (["presets", "delete", "case41a_least_effort"], ["shipped preset", "cannot be renamed or deleted"]),
+    (["presets", "rename", "mine", "table1_base"], ["shipped preset"]),
+    (["presets", "rename", "mine", "../x"], ["NEW", "1 to 64 characters"]),
+    (["presets", "rename", "Bad Name", "x"], ["OLD", "1 to 64 characters"]),
+    (["presets", "delete", "../etc"], ["NAME", "1 to 64 characters"]),
+    (["presets", "delete", "never_saved"], ["no user preset named 'never_saved'"]),
+    (["presets", "rename", "never_saved", "x"], ["no user preset named 'never_saved'"]),
+    (["presets", "restore", "never_deleted"], ["no deleted preset named 'never_deleted'"]),
+    (["presets", "rename", "mine"], ["NEW"]),
+])
+def test_presets_refusals_exit_2_with_one_line_and_change_nothing(capsys, preset, user_dir, argv, words):
+    save_preset(preset("table1_base"), "mine")
+    shipped = {p.name: p.read_bytes() for p in shipped_preset_dir().glob("*.toml")}
+    code, _, err = run(capsys, *argv)
+    assert code == 2
+    _one_error_line(err, *words)
+    assert sorted(p.name for p in user_dir.glob("*.toml")) == ["mine.toml"]
+    assert not (user_dir / ".trash").exists() or not any((user_dir / ".trash").iterdir())
+    assert {p.name: p.read_bytes() for p in shipped_preset_dir().glob("*.toml")} == shipped
+
+
 # ----------------------------------------------------------------------------------------------
 # solve
 # ----------------------------------------------------------------------------------------------
