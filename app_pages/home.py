@@ -49,7 +49,7 @@ with left:
     picture = home_picture()
     if picture is not None:
         st.image(picture, caption=_("The paper's arm moving its tip from (1, 0) m to (0, 1.73) m in "
-                                    "1 s: five instants of the least-effort motion, light to dark."))
+                                    "1 s: five instants of the least-effort motion, faint to solid."))
 with right:
     st.markdown(_(
         """

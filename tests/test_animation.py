@@ -162,11 +162,70 @@ def test_cli_animate_bad_input_is_one_line(argv, words, capsys):
     assert code == 2 and len(err.splitlines()) == 1 and all(w in err for w in words), err
 
 
+def _luminance(rgb):
+    """Relative luminance (WCAG) of sRGB values in 0..255, shape (..., 3)."""
+    c = np.asarray(rgb, float) / 255
+    c = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return c @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def _contrast(a, b):
+    hi, lo = np.maximum(a, b), np.minimum(a, b)
+    return (hi + 0.05) / (lo + 0.05)
+
+
+#: The app's light and dark page backgrounds (.streamlit/config.toml).
+PAGES = {"light": (255, 255, 255), "dark": (14, 17, 23)}
+
+
 def test_still_picture_of_the_motion(two):
     data = A.arm_picture(two["least effort"], instants=5, size=300)
     im = Image.open(io.BytesIO(data))
-    assert im.format == "PNG" and im.size == (300, 300)
-    px = np.asarray(im.convert("RGB"))
-    assert (px < 128).any() and (px == 255).all(axis=2).mean() > 0.5   # an arm drawn on white
+    assert im.format == "PNG" and im.size == (300, 300) and im.mode == "RGBA"
+    alpha = np.asarray(im.getchannel("A"))
+    assert (alpha == 0).mean() > 0.5 and alpha[0, 0] == 0         # a transparent background
     with pytest.raises(ValueError, match="frames"):
         A.arm_picture(two["least effort"], instants=1)
+
+
+@pytest.mark.parametrize("page", PAGES)
+def test_still_picture_reads_on_a_light_and_a_dark_page(two, page):
+    """The arm (its last, solid instant) stands out from either theme's background: the picture is
+    laid on it as the browser does, and its drawn pixels reach a contrast of 3:1 (links and motors)."""
+    im = Image.open(io.BytesIO(A.arm_picture(two["least effort"], instants=5, size=300)))
+    on_page = Image.alpha_composite(Image.new("RGBA", im.size, PAGES[page] + (255,)), im).convert("RGB")
+    drawn = np.asarray(im.getchannel("A")) > 200                   # the solid instant, the motors
+    contrast = _contrast(_luminance(np.asarray(on_page)[drawn]), _luminance(PAGES[page]))
+    assert drawn.sum() > 300 and np.median(contrast) >= 3.0, (page, np.median(contrast))
+    # the faint early instants are there too (less opaque than the last)
+    faint = (np.asarray(im.getchannel("A")) > 20) & ~drawn
+    assert faint.sum() > 300
+
+
+def _ink(fig):
+    motors = next(t for t in fig.data if t.name == "motors")
+    payload = next(t for t in fig.data if t.name == "payload")
+    reach = next(t for t in fig.data if t.name == "reach")
+    return motors.marker.line.color, payload.marker.color, reach.line.color
+
+
+def test_the_moving_arm_is_drawn_for_the_pages_theme(two):
+    """Light ink on a dark page (motor rings, payload, reach circle, buttons, time slider), the
+    files' dark ink on a white one; text and background are never fixed (the page's theme fills
+    them: Streamlit's Plotly theme)."""
+    light = A.arm_figure(two, exaggeration=20, frames=5)
+    dark = A.arm_figure(two, exaggeration=20, frames=5, dark=True)
+    bg = _luminance(PAGES["dark"])
+    for colour in _ink(dark):
+        assert _contrast(_luminance(A._rgb(colour)), bg) >= 4.5, colour
+    for colour in _ink(light)[:2]:
+        assert _contrast(_luminance(A._rgb(colour)), _luminance(PAGES["light"])) >= 4.5, colour
+    # every frame carries the same ink as the first drawing
+    frame_motors = [t for t in dark.frames[-1].data if t.name == "motors"]
+    assert frame_motors and all(t.marker.line.color == _ink(dark)[0] for t in frame_motors)
+    menu, slider = dark.layout.updatemenus[0], dark.layout.sliders[0]
+    assert _luminance(A._rgb(menu.bgcolor)) < 0.05 and _luminance(A._rgb(slider.bgcolor)) < 0.05
+    assert light.layout.updatemenus[0].bgcolor is None                # Plotly's own, as before
+    for fig in (light, dark):
+        assert fig.layout.paper_bgcolor is None and fig.layout.plot_bgcolor is None
+        assert fig.layout.font.color is None and fig.layout.title.font.color is None

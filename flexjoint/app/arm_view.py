@@ -3,7 +3,8 @@
 The animation itself (:mod:`flexjoint.files.animation`) plays, loops and scrubs in the browser;
 the controls here (exaggeration, side by side or ghost) only change what is drawn.  The figure is
 built once per result and set of controls (``st.cache_data`` keyed by the result's token), so a
-rerun of the page does not rebuild it.
+rerun of the page does not rebuild it.  Its text and background are the page's theme (Streamlit's
+Plotly theme); its ink is drawn for the session's light or dark page (``arm_figure(dark=...)``).
 """
 from __future__ import annotations
 
@@ -24,9 +25,9 @@ _MODES = (N_("ghost"), N_("side by side"))
 
 @st.cache_resource(max_entries=16, show_spinner=False)
 def _figure(token: str, labels: tuple[str, ...], exaggeration: float, font_size: int,
-            lang: str, _cases: Mapping[str, Any]) -> Any:
+            lang: str, dark: bool, _cases: Mapping[str, Any]) -> Any:
     return animation.arm_figure(dict(_cases), exaggeration=exaggeration, font_size=font_size,
-                                tr=lambda s: i18n.rtl(i18n.tr_for(lang)(s)))
+                                tr=lambda s: i18n.rtl(i18n.tr_for(lang)(s)), dark=dark)
 
 
 def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = None) -> None:
@@ -54,7 +55,8 @@ def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = No
     columns = st.columns(len(groups))
     for i, (col, group) in enumerate(zip(columns, groups)):
         with col:
-            fig = _figure(token, tuple(group), float(exaggeration), int(font_size), i18n.current(), group)
+            fig = _figure(token, tuple(group), float(exaggeration), int(font_size), i18n.current(),
+                          figures.dark_theme(), group)
             st.plotly_chart(fig, use_container_width=True, key=f"{_K}chart.{i}",
                             config={"displaylogo": False})
     figures.download(

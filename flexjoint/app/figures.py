@@ -24,7 +24,7 @@ FONT_DIR = APP_ROOT / "static" / "fonts"
 #: Arabic-script-only cut), Latin ones in the default sans-serif.
 RTL_CHART_FONT = "Vazirmatn, sans-serif"
 
-__all__ = ["ChartSpec", "prepare_chart", "show_chart", "chart_pair", "chart_specs", "download"]
+__all__ = ["ChartSpec", "prepare_chart", "show_chart", "chart_pair", "chart_specs", "download", "dark_theme"]
 
 
 def download(label: str, data: Callable[[], bytes] | bytes, file_name: str, mime: str,
@@ -64,6 +64,20 @@ def projector_on() -> bool:
         return False
 
 
+def dark_theme() -> bool:
+    """Whether this session's page is in the dark theme (``st.context.theme``: the browser's
+    preference or the menu's choice, as the page's last rerun reported it; light when unknown).
+
+    A switch in Streamlit's menu does not rerun the app: until the next rerun, the text of the
+    charts already follows the new theme (Streamlit fills it in, see
+    :func:`flexjoint.files.charts.on_screen`), their ink colours not yet.
+    """
+    try:
+        return st.context.theme.type == "dark"
+    except Exception:  # noqa: BLE001 - outside a Streamlit run (tests of the package)
+        return False
+
+
 def prepare_chart(chart: Any) -> ChartSpec:
     """Serialise a chart once: later reruns only copy bytes (no Altair validation)."""
     from streamlit import dataframe_util
@@ -90,13 +104,16 @@ def prepare_chart(chart: Any) -> ChartSpec:
 
 def show_chart(chart: Any, name: str, key: str) -> None:
     """Render a chart (Altair chart, spec dict/JSON or :class:`ChartSpec`) with PNG / SVG
-    download buttons.
+    download buttons, in the colours of the page's theme (light or dark).
 
     The files are rendered server-side by :mod:`flexjoint.files.export` only when a button is
     clicked.
     """
+    from flexjoint.files.charts import on_screen
     prepared = chart if isinstance(chart, ChartSpec) else prepare_chart(chart)
-    spec = json.loads(prepared.light)
+    # the page's theme (its text, grid and, on a dark page, light ink); the files keep the
+    # colours for a white page (``prepared.text``)
+    spec = on_screen(json.loads(prepared.light), dark=dark_theme())
     if prepared.datasets:
         spec["datasets"] = dict(prepared.datasets)
     stretch = spec.get("width") == "container"

@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 __all__ = ["ArmFrames", "arm_frames", "arm_figure", "arm_gif", "arm_picture", "EXAGGERATION_RANGE", "SPEED_RANGE",
-           "FRAMES_RANGE", "SPEEDS", "DEFLECTION_COLOURS", "check_options"]
+           "FRAMES_RANGE", "SPEEDS", "DEFLECTION_COLOURS", "ARM_INK", "PICTURE_INK", "check_options"]
 
 #: Allowed exaggeration factors of the deflection, playback speeds (× real time) and frame counts.
 EXAGGERATION_RANGE = (1.0, 100.0)
@@ -39,8 +39,18 @@ SPEEDS = (0.25, 0.5, 1.0, 2.0)
 LOOPS = 50
 #: Sequential colour scale of |deflection| (viridis stops): dark = none, yellow = the largest.
 DEFLECTION_COLOURS = ("#440154", "#3b528b", "#21918c", "#5ec962", "#fde725")
-#: Colours of the cases (the first is drawn solid, the others as ghosts).
+#: Colours of the cases (the first is drawn solid, the others as ghosts): mid-tones, seen on a
+#: white and on a dark page alike.
 CASE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd")
+#: The figure's ink on a white page and on a dark one (``arm_figure(dark=True)``, the app's dark
+#: theme): the motors' outline (the low end of the colour scale is a dark purple, so a dark page
+#: needs a light ring), the payload and its edge, the reach circle, the play buttons and the time
+#: slider (Plotly draws those light by default).  Text and background follow the page's theme.
+ARM_INK = {
+    False: dict(outline="#222222", payload="#333333", edge="#ffffff", reach="#aaaaaa"),
+    True: dict(outline="#e6e6e6", payload="#d0d0d0", edge="#0e1117", reach="#8a8f98",
+               button="#262730", border="#6b6f78", rail="#3a3d45", grip="#c8ccd4"),
+}
 _MIN_GIF_DELAY = 0.02  # s: browsers show shorter GIF frame delays as 0.1 s
 
 
@@ -143,8 +153,9 @@ def _payload_size(mass: float) -> float:
 
 
 def _frame_traces(arm: ArmFrames, k: int, colour: str, opacity: float, peak: float,
-                  show_scale: bool, tr: Callable[[str], str]) -> list[dict]:
-    """The moving traces of one case at frame ``k``: links with motors, the payload."""
+                  show_scale: bool, tr: Callable[[str], str], ink: Mapping[str, str] = ARM_INK[False]) -> list[dict]:
+    """The moving traces of one case at frame ``k``: links with motors, the payload (``ink``: the
+    page's, :data:`ARM_INK`)."""
     p = arm.points[k]
     defl = np.degrees(np.abs(arm.deflection[k]))
     name = arm.label or tr("arm")
@@ -156,15 +167,15 @@ def _frame_traces(arm: ArmFrames, k: int, colour: str, opacity: float, peak: flo
                   marker=dict(size=22, color=defl.tolist(), cmin=0.0, cmax=peak,
                               colorscale=[[i / (len(DEFLECTION_COLOURS) - 1), c]
                                           for i, c in enumerate(DEFLECTION_COLOURS)],
-                              showscale=show_scale, line=dict(color="#222222", width=2),
+                              showscale=show_scale, line=dict(color=ink["outline"], width=2),
                               colorbar=dict(title=dict(text=tr("|deflection| (deg)"), side="right"),
                                             thickness=14, len=0.75)),
                   customdata=[[i + 1, d] for i, d in enumerate(defl)],
                   hovertemplate=tr("joint") + " %{customdata[0]}: |δ| = %{customdata[1]:.3f}°<extra></extra>")
     payload = dict(type="scatter", x=[float(p[-1, 0])], y=[float(p[-1, 1])], mode="markers",
                    opacity=opacity, name=tr("payload"), legendgroup=name, showlegend=False,
-                   marker=dict(symbol="square", size=_payload_size(arm.payload), color="#333333",
-                               line=dict(color="#ffffff", width=1)),
+                   marker=dict(symbol="square", size=_payload_size(arm.payload), color=ink["payload"],
+                               line=dict(color=ink["edge"], width=1)),
                    hovertemplate=tr("payload") + f" {arm.payload:g} kg<extra></extra>")
     return [links, motors, payload]
 
@@ -177,11 +188,13 @@ def _play_args(names: list[str], dt: float, speed: float) -> list:
 
 def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, frames: int = 61,
                ghost_opacity: float = 0.35, height: int = 560, font_size: int = 14,
-               tr: Callable[[str], str] = _identity) -> Any:
+               tr: Callable[[str], str] = _identity, dark: bool = False) -> Any:
     """The animated arm (a ``plotly.graph_objects.Figure``); see the module docstring.
 
     ``cases``: a Solution or ``{label: Solution}`` (the first solid, the rest ghosts);
-    ``font_size``: of every text (projectors want ≥ 16); ``tr`` translates the figure's words.
+    ``font_size``: of every text (projectors want ≥ 16); ``tr`` translates the figure's words;
+    ``dark``: drawn for a dark page (light ink, :data:`ARM_INK`; the text and the background are
+    the page's: no colour is set for them).
     """
     import plotly.graph_objects as go
 
@@ -192,11 +205,12 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     lim = 1.08 * reach
     opac = [1.0] + [float(ghost_opacity)] * (len(arms) - 1)
     colours = CASE_COLOURS[:len(arms)]
+    ink = ARM_INK[bool(dark)]
 
     static = []
     a = np.linspace(0.0, 2.0 * math.pi, 181)
     static.append(dict(type="scatter", x=(reach * np.cos(a)).tolist(), y=(reach * np.sin(a)).tolist(),
-                       mode="lines", line=dict(color="#aaaaaa", width=1, dash="dot"),
+                       mode="lines", line=dict(color=ink["reach"], width=1, dash="dot"),
                        name=tr("reach"), hoverinfo="skip", showlegend=False))
     for arm, colour, op in zip(arms, colours, opac):
         static.append(dict(type="scatter", x=arm.tip_path[:, 0].tolist(), y=arm.tip_path[:, 1].tolist(),
@@ -206,7 +220,7 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     moving_index = []
     first = []
     for i, (arm, colour, op) in order:
-        traces = _frame_traces(arm, 0, colour, op, peak, i == 0, tr)
+        traces = _frame_traces(arm, 0, colour, op, peak, i == 0, tr, ink)
         moving_index += list(range(len(static) + len(first), len(static) + len(first) + len(traces)))
         first += traces
 
@@ -216,7 +230,7 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     for k in range(frames):
         data = []
         for i, (arm, colour, op) in order:
-            data += _frame_traces(arm, k, colour, op, peak, i == 0, tr)
+            data += _frame_traces(arm, k, colour, op, peak, i == 0, tr, ink)
         fig_frames.append(go.Frame(data=data, traces=moving_index, name=names[k]))
     dt = float(t[1] - t[0]) if frames > 1 else 0.0
     buttons = [dict(label=f"▶ {s:g}×", method="animate", args=_play_args(names, dt, s)) for s in SPEEDS]
@@ -230,15 +244,20 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
                   steps=[dict(label=f"{t[k]:.2f}", method="animate",
                               args=[[names[k]], dict(frame=dict(duration=0, redraw=False), mode="immediate",
                                                      transition=dict(duration=0))]) for k in range(frames)])
+    menu = dict(type="buttons", direction="left", showactive=False, x=0.0, y=1.0,
+                xanchor="left", yanchor="bottom", pad=dict(t=4, r=4), buttons=buttons,
+                font=dict(size=font_size))
+    if dark:  # Plotly's buttons and slider are drawn light unless told
+        menu.update(bgcolor=ink["button"], bordercolor=ink["border"])
+        slider.update(bgcolor=ink["rail"], bordercolor=ink["border"], activebgcolor=ink["grip"],
+                      tickcolor=ink["border"])
     fig = go.Figure(data=static + first, frames=fig_frames)
     fig.update_layout(
         title=dict(text=_title(arms, tr), font=dict(size=font_size + 2)),
         font=dict(size=font_size), height=height, margin=dict(l=10, r=10, t=90, b=10),
         showlegend=len(arms) > 1, legend=dict(orientation="h", y=1.02, yanchor="bottom", x=1, xanchor="right",
                                               traceorder="reversed"),
-        updatemenus=[dict(type="buttons", direction="left", showactive=False, x=0.0, y=1.0,
-                          xanchor="left", yanchor="bottom", pad=dict(t=4, r=4), buttons=buttons,
-                          font=dict(size=font_size))],
+        updatemenus=[menu],
         sliders=[slider], hovermode="closest")
     fig.update_xaxes(range=[-lim, lim], title=dict(text="x (m)"), zeroline=False, constrain="domain")
     fig.update_yaxes(range=[-lim, lim], title=dict(text="y (m)"), zeroline=False,
@@ -343,9 +362,17 @@ def arm_gif(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, frames
     return buf.getvalue()
 
 
+#: The still picture's ink: mid-tones, seen on a white and on a dark page alike (RGB).
+PICTURE_INK = dict(reach=(150, 150, 150), path=(140, 140, 140), motor=(128, 128, 128), payload=(110, 110, 110))
+
+
 def arm_picture(sol: Any, *, instants: int = 5, exaggeration: float = 1.0, size: int = 420) -> bytes:
     """A still picture (PNG bytes) of the motion: the arm at ``instants`` evenly spaced times, from
-    light (start) to dark (end), over the tip's path and the reach circle, at one scale."""
+    faint (start) to solid (end), over the tip's path and the reach circle, at one scale.
+
+    The background is transparent and the ink mid-tone (:data:`CASE_COLOURS`, :data:`PICTURE_INK`),
+    so that the picture suits the app's light and dark theme alike.
+    """
     from PIL import Image, ImageDraw
 
     exaggeration, instants, _ = check_options(exaggeration, instants)
@@ -357,22 +384,32 @@ def arm_picture(sol: Any, *, instants: int = 5, exaggeration: float = 1.0, size:
     def px(x, y):
         return cx + x * scale, cy - y * scale
 
-    im = Image.new("RGB", (size, size), "white")
+    def rgba(rgb, opacity=1.0):
+        return (*rgb, int(round(255 * opacity)))
+
+    im = Image.new("RGBA", (size, size), (0, 0, 0, 0))
     d = ImageDraw.Draw(im)
     r = arm.reach * scale
-    d.ellipse([cx - r, cy - r, cx + r, cy + r], outline=(200, 200, 200), width=1)
-    d.line([px(*p) for p in arm.tip_path], fill=(150, 150, 150), width=2)
+    d.ellipse([cx - r, cy - r, cx + r, cy + r], outline=rgba(PICTURE_INK["reach"]), width=1)
+    d.line([px(*p) for p in arm.tip_path], fill=rgba(PICTURE_INK["path"]), width=2)
     blue = _rgb(CASE_COLOURS[0])
     for k in range(instants):
-        shade = 0.25 + 0.75 * k / max(instants - 1, 1)
+        # each instant on a layer of its own, laid over the earlier ones (a drawn pixel of a
+        # translucent colour would replace, not cover, what is under it)
+        shade = 0.3 + 0.7 * k / max(instants - 1, 1)
+        layer = Image.new("RGBA", im.size, (0, 0, 0, 0))
+        dl = ImageDraw.Draw(layer)
         pts = [px(*p) for p in arm.points[k]]
-        d.line(pts, fill=_blend(blue, shade), width=max(4, size // 70), joint="curve")
+        dl.line(pts, fill=rgba(blue), width=max(4, size // 70), joint="curve")
         rm = max(5, size // 55)
         for x, y in pts[:-1]:
-            d.ellipse([x - rm, y - rm, x + rm, y + rm], fill=_blend((34, 34, 34), shade))
+            dl.ellipse([x - rm, y - rm, x + rm, y + rm], fill=rgba(PICTURE_INK["motor"]))
         x, y = pts[-1]
         half = _payload_size(arm.payload) * size / 960
-        d.rectangle([x - half, y - half, x + half, y + half], fill=_blend((51, 51, 51), shade))
+        dl.rectangle([x - half, y - half, x + half, y + half], fill=rgba(PICTURE_INK["payload"]))
+        alpha = layer.getchannel("A").point(lambda v: int(round(v * shade)))
+        layer.putalpha(alpha)
+        im = Image.alpha_composite(im, layer)
     buf = io.BytesIO()
     im.save(buf, format="PNG")
     return buf.getvalue()

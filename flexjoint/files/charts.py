@@ -46,6 +46,8 @@ from flexjoint.model import layout
 __all__ = [
     "projector",
     "PROJECTOR_FONTS",
+    "on_screen",
+    "DARK_COLOURS",
     "QUANTITIES",
     "quantities",
     "joints_of",
@@ -172,6 +174,54 @@ def projector(spec: dict) -> dict:
     config.setdefault("title", {}).update(fontSize=tt, subtitleFontSize=ts)
     config.setdefault("header", {}).update(labelFontSize=al, titleFontSize=at)
     config.setdefault("line", {})["strokeWidth"] = round(2.5 * PROJECTOR_STROKE, 2)
+    return out
+
+
+#: On a dark page: the charts' dark ink (the arm, markers, grey notes) and their darker case
+#: colours, each replaced by a lighter one of the same hue (the files keep the colours above).
+DARK_COLOURS = {"#222222": "#e6e6e6", "#333333": "#d0d0d0", "#444444": "#c8c8c8",
+                "#666666": "#a0a0a0", "#1f5fa8": "#4a8fe0", "#c0392b": "#e8604f"}
+#: The grid on a page of either theme: grey at 22 % (on white the files' #e4e4e4, on the dark
+#: theme's #0e1117 a faint #272a30).
+SCREEN_GRID = "rgba(128, 128, 128, 0.22)"
+#: Text marks without a colour of their own (Vega's default is black) on a dark page.
+DARK_TEXT = "#f0f2f6"
+
+
+def on_screen(spec: dict, dark: bool = False) -> dict:
+    """A chart's Vega-Lite spec (a dict) for the app's page in its light or ``dark`` theme (a new
+    dict; ``spec`` is kept).
+
+    The text colours the files fix (the subtitle's grey) are left out, so that the page's theme
+    gives them (Streamlit fills the axis, legend and title colours from the theme shown, also
+    right after a switch in its menu); the grid is a grey that suits either background.  On a
+    dark page the dark ink of :data:`DARK_COLOURS` becomes light.
+    """
+    import copy
+
+    out = copy.deepcopy(spec)
+
+    def lighter(node):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                if isinstance(value, str):
+                    node[key] = DARK_COLOURS.get(value.lower(), value)
+                elif key != "datasets":
+                    lighter(value)
+        elif isinstance(node, list):
+            for i, item in enumerate(node):
+                if isinstance(item, str):
+                    node[i] = DARK_COLOURS.get(item.lower(), item)
+                else:
+                    lighter(item)
+
+    if dark:
+        lighter(out)
+    config = out.setdefault("config", {})
+    config.setdefault("axis", {})["gridColor"] = SCREEN_GRID
+    config.get("title", {}).pop("subtitleColor", None)
+    if dark:
+        config.setdefault("text", {}).setdefault("color", DARK_TEXT)
     return out
 
 
