@@ -5,12 +5,13 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import arm_view, editors, figures, i18n, job_widgets, link, live_view, router, state, text
+from flexjoint.app import arm_view, editors, figures, i18n, job_widgets, link, live_view, pins, router, state, text
 from flexjoint.app.i18n import _, chart_text, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.layout import layout
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers import direct
+from flexjoint.studies import compare
 
 router.require_router()
 
@@ -123,7 +124,9 @@ def metrics_table(solutions):
         })
         rows[_(label)] = row
     frame = pd.DataFrame(rows)
-    return frame.map(lambda v: f"{v:.4g}" if isinstance(v, float) else str(v))
+    # a pin of another number of joints has no value in another arm's rows: "—", not "nan"
+    return frame.map(lambda v: "—" if isinstance(v, float) and math.isnan(v) else
+                     f"{v:.4g}" if isinstance(v, float) else str(v))
 
 
 first_label, first = next(iter(solutions.items()))
@@ -146,8 +149,17 @@ if first.t.size:
                        effort=f"{first.cost['effort']:.4g}", states=f"{first.cost['state']:.4g}"))
 rest[2].metric(_("solve time"), f"{first.wall_time:.2f} s",
                help=_("{n} mesh nodes").format(n=first.nodes))
+
+st.subheader(_("Compare"))
+st.caption(_("Pin a result to keep it: every later solve — other values, the other weighting, live "
+             "mode — is drawn over it on the charts and beside it in the table, under the label you "
+             "give it."))
+shown_labels = [_(label) for label in solutions]
+pins.controls({label: sol for label, sol in solutions.items() if sol.success}, result["scenario"],
+              "fj.solve.pins", taken=[*solutions, *shown_labels])
 st.caption(_("Metrics above: **{label}**. All cases:").format(label=_(first_label)))
-st.table(metrics_table(solutions))
+st.table(metrics_table({**solutions, **{_("{label} (pinned)").format(label=label): sol
+                                        for label, sol in pins.pinned().items()}}))
 
 st.markdown(_(
     "**Second method.** The same problem — the paper's cost, the dynamics, the rest states at "
@@ -196,8 +208,11 @@ if with_first_pass:
         if sol.first_pass is not None and sol.first_pass.t.size:
             plot_cases[i18n.rtl(_("{label}, no ramps").format(label=_(label)))] = sol.first_pass
 shown_cases = {chart_text(label): sol for label, sol in shown.items()}
+# the pins, drawn over by this result (the same number of joints only)
+plot_cases, _skipped = pins.overlay(plot_cases, next(iter(shown.values())), tr=i18n.rtl)
+path_cases, _skipped = pins.overlay(shown_cases, next(iter(shown.values())), tr=i18n.rtl)
 
-token = result["token"] + ("|first" if with_first_pass else "")
+token = result["token"] + ("|first" if with_first_pass else "") + pins.token()
 
 
 n = charts.joints_of(shown)
@@ -211,7 +226,7 @@ def build():
             out[f"{q}_{j}"] = charts.time_series(plot_cases, q, j, tr=chart_text)
     for j in joints:
         out[f"torque_{j}"] = charts.torque(plot_cases, j, tr=chart_text)
-    out["workspace"] = charts.workspace(shown_cases, tr=chart_text)
+    out["workspace"] = charts.workspace(path_cases, tr=chart_text)
     out["arm"] = charts.arm_scrubber(shown_cases, tr=chart_text)
     out["costates"] = charts.costates(next(iter(shown.values())), tr=chart_text)
     return out
@@ -265,6 +280,11 @@ for i, (label, sol) in enumerate(shown.items()):
     with cols[i]:
         figures.download(_("CSV: {label} (all time series)").format(label=_(label)), lambda sol=sol: export.solution_csv(sol),
                     f"solve_{label.replace(' ', '_')}.csv", "text/csv", key=f"csv.{i}")
+if pins.pinned():
+    st.caption(_("With pins:"))
+    figures.download(_("CSV: comparison, every case and pin side by side (one row each)"),
+                     lambda: export.records_csv(compare.comparison_rows({**shown, **pins.pinned()})),
+                     "comparison.csv", "text/csv", key="csv.compare")
 with cols[-1]:
     figures.download(_("Scenario (TOML)"), lambda: export.scenario_toml(result["scenario"]),
                 f"{result['scenario'].name}.toml", "application/toml", key="toml.solved")

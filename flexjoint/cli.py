@@ -23,6 +23,11 @@ Subcommands
     ``START:STOP:N``; the CSV holds one row per point.
 ``map --preset NAME --grid N [--elbow down|up] [--scheduler ADDRESS]``
     The workspace load-capacity map (:func:`flexjoint.studies.workspace.workspace_map`).
+``compare --preset NAME [--preset NAME2 …] [--vary "KEY=VALUE …" …] [--label L …] [--csv out.csv]``
+    Solve several cases and print their figures side by side (:mod:`flexjoint.studies.compare`): each
+    ``--preset`` is a case, and each ``--vary`` a case of the first preset with those values changed;
+    ``--label`` names the cases in order (default: weighting, payload, stiffness, final time).  The
+    CSV holds one row per case.
 ``animate --preset NAME [--gif out.gif] [--html out.html] [--exaggeration F] [--speed S] [--both]``
     The arm, moving (:mod:`flexjoint.files.animation`): a looping GIF for slides, and/or the
     interactive animation as one self-contained HTML file (needs the app extra).
@@ -67,24 +72,27 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see: {self.prog} --help)")
 
 
-_COMMANDS = ("presets", "solve", "max-payload", "stiffness", "sweep", "map")
+_COMMANDS = ("presets", "solve", "compare", "max-payload", "stiffness", "sweep", "map", "animate")
 
 
 def build_parser() -> argparse.ArgumentParser:
     from flexjoint.files.presets import DEFAULT_PRESET
 
     parser = _Parser(prog="python -m flexjoint",
-                     description="Optimal trajectories of a two-link flexible-joint arm (Salehi & Nikoobin).")
+                     description="Optimal trajectories of planar arms of 1 to 4 flexible joints, after Salehi & "
+                                 "Nikoobin (their two-link arm by default).")
     sub = parser.add_subparsers(dest="command", metavar="{" + ",".join(_COMMANDS) + "}", parser_class=_Parser)
     sub.required = True
 
     _presets_parser(sub)
 
-    def scenario_options(p):
-        p.add_argument("--preset", default=DEFAULT_PRESET, metavar="NAME",
-                       help=f"preset name (default {DEFAULT_PRESET}); see `python -m flexjoint presets`")
+    def scenario_options(p, preset=True):
+        if preset:
+            p.add_argument("--preset", default=DEFAULT_PRESET, metavar="NAME",
+                           help=f"preset name (default {DEFAULT_PRESET}); see `python -m flexjoint presets`")
         p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                       help="change one preset value, e.g. --set payload.mass=3 --set arm.k=5000,5000")
+                       help="change one preset value, e.g. --set payload.mass=3 --set arm.k=5000,5000"
+                        + (" (in every case)" if not preset else ""))
         p.add_argument("--csv", metavar="PATH", help="write the results to this CSV file")
         p.add_argument("--check", action="store_true",
                        help="only validate the inputs and the CSV path, print the scenario, do not compute")
@@ -99,6 +107,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
                    help="when the solve does not converge, find the maximum payload of the motion and say "
                         "whether the payload is too heavy (default: on; --no-explain skips it)")
+
+    p = sub.add_parser("compare", help="solve several cases and print their figures side by side")
+    scenario_options(p, preset=False)
+    p.add_argument("--preset", action="append", metavar="NAME", dest="presets", default=[],
+                   help=f"a case: this preset (repeat for more; default {DEFAULT_PRESET})")
+    p.add_argument("--vary", action="append", default=[], metavar='"KEY=VALUE …"',
+                   help='a case: the first preset with these values changed, e.g. --vary "payload.mass=5 '
+                        'arm.k=1000,1000" (repeat for more)')
+    p.add_argument("--label", action="append", default=[], metavar="LABEL",
+                   help="the cases' labels, in order (default: weighting, payload, stiffness, final time)")
 
     p = sub.add_parser("max-payload", help="maximum payload (paper Fig. 3, robust mode or direct method)")
     scenario_options(p)
@@ -407,6 +425,87 @@ def _cmd_solve(args) -> int:
     return EXIT_OK
 
 
+def _compare_cases(args) -> dict:
+    """The cases of ``compare``, label -> scenario (every --preset, then every --vary)."""
+    from flexjoint.files.presets import DEFAULT_PRESET
+    from flexjoint.model.scenario import ScenarioError, parse_set_options
+    from flexjoint.studies.compare import check_label, suggest_label
+
+    scenarios = []
+    for name in args.presets or [DEFAULT_PRESET]:
+        args.preset = name
+        scenarios.append(_scenario(args))
+    for text in args.vary:
+        try:
+            scenarios.append(scenarios[0].with_values(parse_set_options(text.split())))
+        except ScenarioError as exc:
+            raise UsageError(f"--vary {text!r}: {exc}") from None
+    if len(scenarios) < 2:
+        raise UsageError("compare needs at least two cases: give --preset twice or more, or --vary")
+    if len(scenarios) > 12:
+        raise UsageError(f"compare takes at most 12 cases ({len(scenarios)} given)")
+    if len(args.label) > len(scenarios):
+        raise UsageError(f"--label given {len(args.label)} times for {len(scenarios)} cases: at most one per case")
+    cases = {}
+    for i, sc in enumerate(scenarios):
+        try:
+            label = check_label(args.label[i], cases) if i < len(args.label) else suggest_label(sc, cases)
+        except ScenarioError as exc:
+            raise UsageError(f"--label: {exc}") from None
+        cases[label] = sc
+    return cases
+
+
+def _cmd_compare(args) -> int:
+    from flexjoint.files.export import records_csv
+    from flexjoint.solvers.solve import solve
+    from flexjoint.studies.compare import METRICS, comparison, comparison_rows, differences
+
+    cases = _compare_cases(args)
+    path = _csv_path(args)
+    first_label, first = next(iter(cases.items()))
+    if args.check:
+        for label, sc in cases.items():
+            print(f"case {label!r}:")
+            print("\n".join("  " + line for line in _scenario_lines(sc)))
+        return EXIT_OK
+    budget, t0 = _budget(args), time.perf_counter()
+    solved = {}
+    for label, sc in cases.items():
+        left = max(budget - (time.perf_counter() - t0), 1e-3)
+        solved[label] = solve(sc, time_budget=left)
+    for label, sc in list(cases.items())[1:]:
+        diff = differences(first, sc)
+        print(f"{label}: " + ("; ".join(f"{k} {a} -> {b}" for k, (a, b) in diff.items()) if diff else
+                              "the same scenario") + f" (against {first_label})")
+    table = comparison(solved)
+    labels = list(table)
+    names = {key: f"{what} ({unit})" if unit else what for key, (what, unit) in METRICS.items()}
+    width = max(len(v) for v in names.values())
+    cells = {label: {key: _cell_text(v) for key, v in figures.items()} for label, figures in table.items()}
+    col = {label: max(len(label), *(len(c) for c in cells[label].values())) for label in labels}
+    print(f"{'':<{width}}  " + "  ".join(f"{label:>{col[label]}}" for label in labels))
+    for key in METRICS:
+        print(f"{names[key]:<{width}}  " + "  ".join(f"{cells[label][key]:>{col[label]}}" for label in labels))
+    line = _write_csv(path, records_csv(comparison_rows(solved)))
+    if line:
+        print(line)
+    failed = [label for label, s in solved.items() if not s.success]
+    for label in failed:
+        _err(f"{label}: {solved[label].message}")
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def _cell_text(value) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, tuple):
+        return ", ".join(_cell_text(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
 def _law_line(sc, s) -> str:
     """The modified law of a solve: its ramps, re-solves and the torque jump left at t1, t2."""
     how = "as printed" if sc.ramp_passes == 1 else f"until continuous, at most {sc.ramp_passes}"
@@ -689,6 +788,7 @@ def _cmd_map(args) -> int:
     return _run_grid(args, lines, lambda **kw: workspace_map(sc, args.grid, elbow=elbow, **kw))
 
 
-_COMMAND_FUNCTIONS = {"presets": _cmd_presets, "solve": _cmd_solve, "max-payload": _cmd_max_payload,
+_COMMAND_FUNCTIONS = {"presets": _cmd_presets, "solve": _cmd_solve, "compare": _cmd_compare,
+                      "max-payload": _cmd_max_payload,
                       "stiffness": _cmd_stiffness, "sweep": _cmd_sweep, "map": _cmd_map,
                       "animate": _cmd_animate}

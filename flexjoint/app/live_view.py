@@ -17,7 +17,7 @@ import time
 import numpy as np
 import streamlit as st
 
-from flexjoint.app import figures, job_widgets, state, text
+from flexjoint.app import figures, i18n, job_widgets, pins, state, text
 from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
 from flexjoint.files import charts
 from flexjoint.model.errors import ScenarioError
@@ -110,7 +110,8 @@ def _solve(sc):
 
 def _figures(sol, token):
     n = sol.scenario.n
-    cases = {chart_text(_(weighting_of(sol.scenario))): sol}
+    cases, _skipped = pins.overlay({chart_text(_(weighting_of(sol.scenario))): sol}, sol, tr=i18n.rtl)
+    token += pins.token()
 
     def build():
         out = {}
@@ -155,4 +156,7 @@ def show_live() -> None:
         col.metric(_("peak deflection, joint {i}").format(i=i + 1), f"{math.degrees(peak):.3f}°")
     cols[n].metric(_("RMS vibration"), f"{last.vibration_rms:.3g}")
     cols[n + 1].metric(_("peak torque"), f"{max(last.peak_torque):.1f} N·m")
+    with st.expander(_("Compare: pin this position"), expanded=bool(pins.pinned()), icon=":material/push_pin:"):
+        label = weighting_of(last.scenario)
+        pins.controls({label: last}, last.scenario, "fj.live.pins", taken=[label, _(label)])
     _figures(last, last.scenario.canonical_toml)
