@@ -17,18 +17,23 @@ router.require_router()
 
 st.title(_("Single solve"))
 n_states = 4 * state.scenario().n
-st.markdown(_(
-    "One optimal point-to-point motion: Pontryagin's conditions ({n} states, {n} costates, "
-    "eqs. 29–36) solved as a boundary value problem by collocation. Change the values, then "
-    "press **Solve** — nothing is computed while you type. Identical scenarios are solved "
-    "once and shared by everyone using the app.").format(n=n_states))
-
+intro = st.empty()
 if st.toggle(_("Live mode: sliders for payload, stiffness, final time and weighting re-solve at once"),
              key="fj.live",
              help=_("For a lecture: drag a slider and the figures follow. The full figures, the "
                     "moving arm, the downloads and the editor of every field are in the normal mode.")):
+    intro.markdown(_(
+        "One optimal point-to-point motion: Pontryagin's conditions ({n} states, {n} costates, "
+        "eqs. 29–36) solved as a boundary value problem by collocation. In live mode every move of a "
+        "slider solves at once; switch it off for the editor of every field, all the figures and the "
+        "downloads.").format(n=n_states))
     live_view.show_live()
     st.stop()
+intro.markdown(_(
+    "One optimal point-to-point motion: Pontryagin's conditions ({n} states, {n} costates, "
+    "eqs. 29–36) solved as a boundary value problem by collocation. Change the values, then "
+    "press **Solve** — nothing is computed while you type. Identical scenarios are solved "
+    "once and shared by everyone using the app.").format(n=n_states))
 editors.scenario_panel()
 editors.weighting_buttons()
 overlay = st.checkbox(
@@ -161,6 +166,31 @@ st.caption(_("Metrics above: **{label}**. All cases:").format(label=_(first_labe
 st.table(metrics_table({**solutions, **{_("{label} (pinned)").format(label=label): sol
                                         for label, sol in pins.pinned().items()}}))
 
+
+def vibration_note(solutions):
+    """Peak versus RMS, with this result's own numbers when both weightings were solved."""
+    lines = [_(
+        "**Peak deflection** is the largest twist of a joint's spring at any instant: how far the link "
+        "strays from where its motor puts it at the worst moment. **RMS vibration** is the root mean "
+        "square over the whole motion of every deflection and deflection rate together — what the "
+        "least-vibration weights W1, W2 make small, because the cost integrates their squares. The two "
+        "need not fall together: an optimum may accept a few larger swings for calmer motion everywhere "
+        "else, and the printed law of eq. 24 adds a torque jump that kicks the springs (see below the "
+        "figures).")]
+    effort, vibration = solutions.get("least effort"), solutions.get("least vibration")
+    if effort is not None and vibration is not None and effort.success and vibration.success:
+        names = deflection_names(effort.scenario.n)
+        peaks = ", ".join(ltr(f"|{x}| {b / a - 1:+.0%}") for x, a, b in
+                          zip(names, effort.peak_deflection, vibration.peak_deflection))
+        lines.append(_("Here least vibration changes the RMS vibration by {rms} and the peak deflections "
+                       "by {peaks}, against least effort.").format(
+            rms=ltr(f"{vibration.vibration_rms / effort.vibration_rms - 1:+.0%}"), peaks=peaks))
+    return "\n\n".join(lines)
+
+
+with st.expander(_("Peak or RMS: what the vibration numbers say"), icon=":material/help:"):
+    st.markdown(vibration_note(solutions))
+
 st.markdown(_(
     "**Second method.** The same problem — the paper's cost, the dynamics, the rest states at "
     "both ends and the torque bounds — transcribed directly (200 Hermite–Simpson intervals) and "
@@ -207,12 +237,45 @@ if with_first_pass:
     for label, sol in shown.items():
         if sol.first_pass is not None and sol.first_pass.t.size:
             plot_cases[i18n.rtl(_("{label}, no ramps").format(label=_(label)))] = sol.first_pass
+
+# eq. 24: what the printed law (one re-solve) leaves at t1, t2, and the law as printed beside ours
+ramped = {label: sol for label, sol in shown.items() if sol.ramp_passes_done}
+as_printed = False
+if ramped:
+    with st.expander(_("The torque jump of the printed law (eq. 24)"), icon=":material/help:"):
+        st.markdown(_(
+            "Eq. 24 replaces the torque on [0, t1] and [t2, tf] by ramps from zero to the values of the "
+            "optimal law at t1 and t2, and solves the problem again between them. The paper re-solves "
+            "once. But the new solution's torque at t1 and t2 is not the value the ramps were drawn to, "
+            "so the torque **jumps** there — in case 4-1 by 10–24 N·m — and each jump kicks the "
+            "springs: that is why, with the law as printed, least vibration can end with a larger peak "
+            "deflection than least effort. Re-solving until the ramps end where the torque goes on (the "
+            "fixed point, found here with Anderson mixing) removes the jumps; the panel's *most "
+            "re-solves of eq. 24* sets how many passes are allowed (1 = as printed)."))
+        for label, sol in ramped.items():
+            st.markdown(_("**{label}**: {passes} re-solves; the largest torque jump left at t1, t2 is "
+                          "{jump}.").format(label=_(label), passes=sol.ramp_passes_done,
+                                            jump=ltr(f"{sol.ramp_jump:.3g} N·m")))
+        if any(sol.scenario.ramp_passes > 1 for sol in ramped.values()):
+            as_printed = st.checkbox(_("Also draw the law as printed (one re-solve) on the charts"),
+                                     key="fj.as_printed")
+if as_printed:
+    scenarios = {label: sol.scenario.replace(ramp_passes=1) for label, sol in ramped.items()
+                 if sol.scenario.ramp_passes > 1}
+    with st.spinner(_("Solving with the law as printed …")):
+        printed = job_widgets.solve_many(scenarios)
+    for label, solved in printed.items():
+        if solved.solution is not None and solved.solution.t.size:
+            plot_cases[i18n.rtl(_("{label}, as printed").format(label=_(label)))] = solved.solution
+            st.caption(_("**{label}, as printed**: the torque jumps by {jump} at t1, t2.").format(
+                label=_(label), jump=ltr(f"{solved.solution.ramp_jump:.3g} N·m")))
 shown_cases = {chart_text(label): sol for label, sol in shown.items()}
 # the pins, drawn over by this result (the same number of joints only)
 plot_cases, _skipped = pins.overlay(plot_cases, next(iter(shown.values())), tr=i18n.rtl)
 path_cases, _skipped = pins.overlay(shown_cases, next(iter(shown.values())), tr=i18n.rtl)
 
-token = result["token"] + ("|first" if with_first_pass else "") + pins.token()
+token = (result["token"] + ("|first" if with_first_pass else "") + ("|printed" if as_printed else "")
+         + pins.token())
 
 
 n = charts.joints_of(shown)

@@ -21,6 +21,8 @@ def test_live_mode_solves_at_once_and_follows_the_sliders():
     at = _live(open_page("single_solve", load_preset("table1_base")))
     assert "converged in" in texts(at.success)
     assert len(charts(at)) == 4                          # deflection and torque, both joints
+    intro = texts(at.markdown)
+    assert "every move of a slider solves at once" in intro and "press Solve" not in intro
     first = {m.label: m.value for m in at.metric}
     _slider(at, ".payload").set_value(4.0).run()
     assert not at.exception
