@@ -6,7 +6,7 @@ from flexjoint.app.i18n import _
 
 router.require_router()
 
-st.title(_("Flexjoint: optimal motion of a two-link arm with flexible joints"))
+st.title(_("Flexjoint: optimal motion of robot arms with flexible joints"))
 editors.scenario_panel()
 
 st.markdown(_(
@@ -31,6 +31,14 @@ torques at the start and the end (eq. 24) so that they do not jump. Finally it s
 and 11.1 kg with least-vibration weights.
 """
 ))
+
+st.markdown(_(
+    "**Beyond the paper.** The same method for arms of 1 to 4 flexible joints (the presets "
+    "*one_link_flexible*, *three_link_flexible* and *four_link_flexible* beside the paper's cases), "
+    "checked against a second method everywhere; a live mode for lectures; pins that keep a result "
+    "to compare with later ones; sweeps and workspace maps, on a Dask cluster if you have one; and "
+    "the whole app in Persian."))
+
 
 @st.cache_resource(show_spinner=False)
 def home_picture() -> bytes | None:
@@ -65,6 +73,8 @@ with right:
 5. **Sweeps and maps** — any parameter over a grid, and the load capacity over the workspace.
 """
     ))
+    st.caption(_("Anywhere on the single-solve page: *Pin* a result, change a value, solve again — "
+                 "the pin stays on the charts for comparison."))
 
 st.subheader(_("The pages"))
 st.markdown(_(
@@ -123,6 +133,6 @@ citation = st.expander(_("Citation as plain text (copy)"), key="fj.home.citation
 with citation:
     if citation.open:
         st.code(CITATION, language=None)
-st.markdown(_("This software: *Flexjoint — optimal trajectories of a two-link flexible-joint "
-              "arm (a reproduction of Salehi & Nikoobin)*, with the version you used and the "
+st.markdown(_("This software: *Flexjoint — optimal trajectories of flexible-joint arms (a "
+              "reproduction of Salehi & Nikoobin)*, with the version you used and the "
               "scenario file (download it from the *Scenario and presets* panel)."))

@@ -147,7 +147,7 @@ def test_terms_are_the_papers(catalog):
     assert fa("Maximum payload") == "ماکزیمم ظرفیت حمل بار"
     assert "مسئلهٔ مقدار مرزی" in fa("BVP at this payload")
     assert "کنترل بهینه" in fa("Optimal control, ∂H/∂u = 0")
-    assert "مفاصل انعطاف‌پذیر" in fa("Flexjoint: optimal motion of a two-link arm with flexible joints")
+    assert "مفاصل انعطاف‌پذیر" in fa("Flexjoint: optimal motion of robot arms with flexible joints")
     glossary = (ROOT / "docs" / "GLOSSARY-fa.md").read_text(encoding="utf-8")
     for term in ("شبه‌حالت", "کمترین تلاش", "کمترین ارتعاشات", "کنترل بهینه", "مفصل انعطاف‌پذیر",
                  "ماکزیمم ظرفیت حمل بار دینامیکی", "مسئلهٔ مقدار مرزی"):
