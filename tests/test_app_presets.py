@@ -173,6 +173,9 @@ def test_rename_refuses_a_bad_name_naming_the_field_and_the_allowed_form(user_pr
     at = rename_to(saved(open_page(), "mine"), new)
     error = plain(at.error)
     assert "Not renamed" in error and "New name" in error
+    # shown in the tool, beside the button (the top of the page may be scrolled out of sight)
+    panel = next(e for e in at.expander if e.label.startswith("Scenario and presets"))
+    assert "Not renamed" in plain(panel.error)
     assert "1 to 64 characters from a–z, 0–9, _ and -" in error
     assert user_files(user_presets) == ["mine.toml"]
 
@@ -223,7 +226,7 @@ def test_deleting_the_preset_shown_keeps_the_scenario_unsaved_and_the_picker_say
     assert at.session_state["fj.scenario"].payload == 4.5 and at.session_state["fj.preset"] == "mine"
     picker = at.sidebar.selectbox[0]
     assert picker.value == "mine"
-    assert "mine (deleted: the scenario shown is not saved)" in picker.options
+    assert "mine (deleted, not saved)" in picker.options
     assert "edited, not saved" in plain(at.sidebar.markdown) and "4.5 kg" in plain(at.sidebar.markdown)
     assert "now unsaved" in plain(at.success)
     button(at, "Undo").click().run()

@@ -10,7 +10,9 @@ Session state (keys start with ``fj.``): ``fj.manage.target`` the preset chosen 
 ``fj.rename.new`` the new name typed, ``fj.rename.overwrite`` a pending ``(old, new)`` that asks
 to overwrite, ``fj.delete.confirm`` the preset whose delete awaits its second click,
 ``fj.presets.undo`` the last rename or delete (what Undo reverses), ``fj.preset.deleted`` the name
-of the preset shown when it was deleted.
+of the preset shown when it was deleted, ``fj.manage.notes`` the messages of the tool's buttons,
+shown in the tool (a message at the top of the page is out of sight when the panel is scrolled
+to), ``fj.manage.from`` where the last button was pressed.
 """
 from __future__ import annotations
 
@@ -36,6 +38,22 @@ TARGET, NEW_NAME, OVERWRITE, CONFIRM = (KEY + "manage.target", KEY + "rename.new
 UNDO = KEY + "presets.undo"
 #: The name of the preset shown when it was deleted (the scenario stays, unsaved).
 DELETED = KEY + "preset.deleted"
+#: Messages of the tool's buttons, shown in the tool (beside what was clicked) on the next run,
+#: and where the button pressed last was ("panel" or "sidebar": there, messages are flashed).
+_NOTES, _FROM = KEY + "manage.notes", KEY + "manage.from"
+
+
+def _say(kind: str, text: str) -> None:
+    """A message (safe Markdown) of a button: in the tool if it was pressed there, else flashed at
+    the top of the page."""
+    if st.session_state.get(_FROM) == "panel":
+        st.session_state.setdefault(_NOTES, []).append((kind, text))
+    else:
+        flash(kind, text)
+
+
+def _pressed(where: str) -> None:
+    st.session_state[_FROM] = where
 
 
 def _name_rule() -> str:
@@ -61,11 +79,11 @@ def _attempt(call: Any, name: str, failed: str, passes: tuple[type[Exception], .
     except passes:
         raise
     except PresetMissingError:
-        flash("warning", _gone_text(name))
+        _say("warning", _gone_text(name))
     except ScenarioError as exc:
-        flash("error", failed + " " + error_text(exc))
+        _say("error", failed + " " + error_text(exc))
     except OSError as exc:
-        flash("error", _failed_write(failed, exc))
+        _say("error", _failed_write(failed, exc))
     return None
 
 
@@ -82,27 +100,28 @@ def _follow_rename(old: str, new: str) -> None:
 
 def _rename(overwrite: bool = False) -> None:
     ss = st.session_state
+    _pressed("panel")
     old, new = ss.get(TARGET), str(ss.get(NEW_NAME, "")).strip()
     ss.pop(OVERWRITE, None)
     try:
         validate_name(new)
     except ScenarioError:
-        flash("error", _("Not renamed (nothing changed): **New name** = {value} is not allowed: {rule}.").format(
+        _say("error", _("Not renamed (nothing changed): **New name** = {value} is not allowed: {rule}.").format(
             value=ltr(md(repr(new))), rule=_name_rule()))
         return
     if new == old:
-        flash("info", _("**{name}** has that name already: nothing to rename.").format(name=ltr(md(new))))
+        _say("info", _("**{name}** has that name already: nothing to rename.").format(name=ltr(md(new))))
         return
     try:
         done = _attempt(lambda: rename_user_preset(old, new, overwrite=overwrite), old, _("Not renamed."),
                         passes=(ShippedPresetError, PresetExistsError))
     except ShippedPresetError:
-        flash("error", _("Not renamed: **{name}** is the name of a shipped preset, and shipped presets cannot "
+        _say("error", _("Not renamed: **{name}** is the name of a shipped preset, and shipped presets cannot "
                          "be overwritten. Choose another name.").format(name=ltr(md(new))))
         return
     except PresetExistsError:
         ss[OVERWRITE] = (old, new)
-        flash("warning", _("A preset named **{name}** exists already. Nothing was renamed: choose another name, "
+        _say("warning", _("A preset named **{name}** exists already. Nothing was renamed: choose another name, "
                            "or confirm below to overwrite it (the one it replaces goes to the trash, and "
                            "Undo brings it back).").format(name=ltr(md(new))))
         return
@@ -114,7 +133,7 @@ def _rename(overwrite: bool = False) -> None:
     ss[TARGET] = new
     ss[NEW_NAME] = ""
     ss[UNDO] = {"kind": "rename", "old": old, "new": new, "replaced": done.replaced}
-    flash("success", _("Renamed preset **{old}** to **{new}**.").format(old=ltr(md(old)), new=ltr(md(new)))
+    _say("success", _("Renamed preset **{old}** to **{new}**.").format(old=ltr(md(old)), new=ltr(md(new)))
           + (" " + _("The preset it replaced is in the trash.") if done.replaced else ""))
 
 
@@ -140,6 +159,7 @@ def _on_cancel_delete() -> None:
 
 def _on_delete(name: str) -> None:
     ss = st.session_state
+    _pressed("panel")
     ss.pop(CONFIRM, None)
     entry = _attempt(lambda: delete_user_preset(name), name, _("Not deleted."))
     if entry is None:
@@ -149,8 +169,11 @@ def _on_delete(name: str) -> None:
     if shown:
         ss[KEY + "edited"] = True
         ss[DELETED] = name
-    flash("success", _("Deleted preset **{name}**: its file is in the trash of your presets folder. "
-                       "**Undo** in the sidebar (or in this tool) brings it back.").format(name=ltr(md(name)))
+        # the picker's label of it changes: set its value again, so that the browser, which keeps
+        # a choice by its label, is sent the new one (see i18n.labelled)
+        ss[KEY + "preset_picker"] = name
+    _say("success", _("Deleted preset **{name}**: its file is in the trash of your presets folder. "
+                       "**Undo** (here or in the sidebar) brings it back.").format(name=ltr(md(name)))
           + (" " + _("The scenario shown stays as it was, now unsaved: save it to keep it.") if shown else ""))
 
 
@@ -165,11 +188,11 @@ def _undo_delete(undo: dict[str, Any]) -> bool:
     try:
         restore_user_preset(undo["entry"])
     except PresetExistsError:
-        flash("warning", _("Not restored: a preset named **{name}** was saved since. Rename that one first, "
+        _say("warning", _("Not restored: a preset named **{name}** was saved since. Rename that one first, "
                            "then Undo again.").format(name=ltr(md(name))))
         return False
     except PresetMissingError:
-        flash("warning", _("Nothing to undo: the deleted preset **{name}** was restored already (in another "
+        _say("warning", _("Nothing to undo: the deleted preset **{name}** was restored already (in another "
                            "tab or session).").format(name=ltr(md(name))))
         return True
     ss = st.session_state
@@ -180,7 +203,7 @@ def _undo_delete(undo: dict[str, Any]) -> bool:
         except ScenarioError:
             ss[KEY + "edited"] = True
         ss[KEY + "preset_picker"] = name
-    flash("success", _("Restored preset **{name}**.").format(name=ltr(md(name))))
+    _say("success", _("Restored preset **{name}**.").format(name=ltr(md(name))))
     return True
 
 
@@ -189,11 +212,11 @@ def _undo_rename(undo: dict[str, Any]) -> bool:
     try:
         rename_user_preset(new, old)
     except PresetExistsError:
-        flash("warning", _("Not undone: a preset named **{name}** was saved since. Rename that one first, "
+        _say("warning", _("Not undone: a preset named **{name}** was saved since. Rename that one first, "
                            "then Undo again.").format(name=ltr(md(old))))
         return False
     except PresetMissingError:
-        flash("warning", _gone_text(new))
+        _say("warning", _gone_text(new))
         return True
     _follow_rename(new, old)
     if undo["replaced"] is not None:
@@ -201,13 +224,14 @@ def _undo_rename(undo: dict[str, Any]) -> bool:
             restore_user_preset(undo["replaced"])
         except ScenarioError:
             pass  # restored or retaken elsewhere meanwhile; the rename itself is undone
-    flash("success", _("Undone: preset **{new}** is called **{old}** again.").format(
+    _say("success", _("Undone: preset **{new}** is called **{old}** again.").format(
         old=ltr(md(old)), new=ltr(md(new))))
     return True
 
 
-def _on_undo() -> None:
+def _on_undo(where: str) -> None:
     ss = st.session_state
+    _pressed(where)
     undo = ss.get(UNDO)
     if not undo:
         return
@@ -230,7 +254,8 @@ def undo_notice(where: str) -> None:
     with st.container(border=True):
         st.markdown(_undo_text(undo))
         with st.container(horizontal=True):
-            st.button(_("Undo"), on_click=_on_undo, key=f"{KEY}undo.{where}", icon=":material/undo:",
+            st.button(_("Undo"), on_click=_on_undo, args=(where,), key=f"{KEY}undo.{where}",
+                      icon=":material/undo:",
                       help=_("Bring the deleted preset back from the trash, or give back the old name."))
             st.button(_("Dismiss"), on_click=_on_dismiss, key=f"{KEY}undo.dismiss.{where}")
 
@@ -238,7 +263,7 @@ def undo_notice(where: str) -> None:
 def deleted_label(name: str) -> str | None:
     """The picker's label of the preset shown if it was deleted in this session, else None."""
     if st.session_state.get(DELETED) == name:
-        return _("{name} (deleted: the scenario shown is not saved)").format(name=name)
+        return _("{name} (deleted, not saved)").format(name=name)
     return None
 
 
@@ -275,6 +300,8 @@ def rename_delete_tool(save_tool: str) -> None:
     titles = {n: t for n, t, s in rows if not s}
     mine = sorted(titles)
     current = ss.get(KEY + "preset")
+    for kind, text in ss.pop(_NOTES, []):
+        getattr(st, kind, st.info)(text)
     undo_notice("panel")
     if current in shipped:
         st.info(_shipped_text(current))
@@ -289,6 +316,15 @@ def rename_delete_tool(save_tool: str) -> None:
     target = st.selectbox(_("Your preset"), mine, key=TARGET,
                           format_func=labelled(mine, lambda n: f"{n} — {titles[n]}", key=TARGET),
                           help=_("Your saved presets (the shipped ones cannot be renamed or deleted)."))
+    rename, delete = st.columns(2, gap="medium")
+    with rename:
+        _rename_inputs(target)
+    with delete:
+        _delete_buttons(target)
+
+
+def _rename_inputs(target: str) -> None:
+    ss = st.session_state
     st.markdown(_("**Rename**"))
     st.text_input(_("New name"), key=NEW_NAME, placeholder=_("e.g. my_case_5kg"),
                   help=_("{rule}. The title stays as it is.").format(rule=_name_rule()))
@@ -299,8 +335,11 @@ def rename_delete_tool(save_tool: str) -> None:
                       key=f"{KEY}rename.yes", type="primary")
             st.button(_("Keep both"), on_click=_on_rename_keep, key=f"{KEY}rename.no")
     st.button(_("Rename"), on_click=_on_rename, key=f"{KEY}rename", icon=":material/edit:")
+
+
+def _delete_buttons(target: str) -> None:
     st.markdown(_("**Delete**"))
-    if ss.get(CONFIRM) == target:
+    if st.session_state.get(CONFIRM) == target:
         st.warning(_("Delete preset **{name}**? Its file goes to the trash of your presets folder, and "
                      "Undo brings it back.").format(name=ltr(md(target))))
         with st.container(horizontal=True):
