@@ -114,3 +114,10 @@ def test_live_mode_pins_a_position_and_overlays_it():
     at.toggle(key="fj.live").set_value(False).run()
     button(at, "Solve").click().run()
     assert "before (pinned)" in at.table[0].value.columns
+
+
+def test_the_label_rules_the_package_gives_are_in_the_catalog():
+    from flexjoint.app import pins, vocabulary
+    from flexjoint.studies import compare
+    for rule in (compare.LABEL_RULE, compare.TAKEN_RULE, pins.PINS_RULE):
+        assert rule in vocabulary.CORE_TEXTS

@@ -67,6 +67,9 @@ CORE_TEXTS = (
     N_("maximum payload (kg)"), N_("maximum payload, direct method (kg)"), N_("total cost J"),
     N_("peak deflection max(|x5|, |x7|) (rad)"), N_("RMS vibration of x5..x8"),
     N_("peak motor torque max |u| (N·m)"),
+    # a compared case's label (flexjoint/studies/compare.py LABEL_RULE, TAKEN_RULE; app/pins.py)
+    N_("1 to 40 printable characters"), N_("a label not used by another case or pin"),
+    N_("at most 4 pins: remove one first"), N_("label"),
 )
 
 #: The titles of the shipped presets (``presets/*.toml`` ``[meta] title``), shown in the sidebar's
