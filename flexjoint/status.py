@@ -125,9 +125,14 @@ class ProgressEvent:
 
 
 def cancelled(cancel: Any) -> bool:
-    """Whether ``cancel`` (None, an Event-like with ``is_set()``, or a ``callable() -> bool``) says stop."""
+    """Whether ``cancel`` (None, an Event-like with ``is_set()``, or a ``callable() -> bool``) says stop.
+
+    A :class:`CancelProbe` is asked at once (:meth:`CancelProbe.now`): this is the check between two
+    steps, which must not miss a stop that came a moment ago."""
     if cancel is None:
         return False
+    if isinstance(cancel, CancelProbe):
+        return cancel.now()
     if hasattr(cancel, "is_set"):
         return bool(cancel.is_set())
     return bool(cancel())
@@ -139,7 +144,8 @@ class CancelProbe:
     for good without asking again.
 
     ``probe()`` is cheap enough for every right-hand-side evaluation of a solve: between two
-    questions it costs one ``time.perf_counter()``.  The first call asks at once.  A probe made
+    questions it costs one ``time.perf_counter()``.  The first call asks at once, and so does
+    :meth:`now` (for the checks between two steps, see :func:`cancelled`).  A probe made
     from a probe shares it (one rate limit, one answer for a whole computation); ``CancelProbe(None)``
     never says stop and ``bool(probe.cancel)`` tells whether there is anything to ask.
     """
@@ -169,4 +175,11 @@ class CancelProbe:
             return False
         self._next = now + self.interval
         self.hit = cancelled(self.cancel)
+        return self.hit
+
+    def now(self) -> bool:
+        """Ask ``cancel`` now, whatever the rate limit (once it said stop, without asking)."""
+        if not self.hit and self.cancel is not None:
+            self._next = time.perf_counter() + self.interval
+            self.hit = cancelled(self.cancel)
         return self.hit

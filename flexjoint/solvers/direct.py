@@ -81,7 +81,7 @@ from scipy.integrate import solve_ivp
 
 from flexjoint.model import bounds
 from flexjoint.model.layout import layout
-from flexjoint.status import Status, message
+from flexjoint.status import CancelProbe, Status, message
 
 __all__ = [
     "DirectResult",
@@ -105,6 +105,8 @@ SCHEMES = ("hermite-simpson", "trapezoidal")
 _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: IPOPT return statuses that mean "no point satisfies the constraints".
 _INFEASIBLE = ("Infeasible_Problem_Detected",)
+#: IPOPT's return status when the iteration callback (:class:`_StopFlag`) asked it to stop.
+_USER_STOP = "User_Requested_Stop"
 
 #: Weight of the effort term beside −mp/s_mp in the maximum-payload NLP: a tie-breaker where the
 #: torque is not saturated (it halves IPOPT's iterations on fine meshes); it moves the payload
@@ -354,6 +356,53 @@ class _Transcription:
     ubg: np.ndarray
     unpack: object          # casadi Function z -> (mp, X, U, Xc, Uc) scaled
     lock: object            # one solve at a time per cached solver (Streamlit runs threads)
+    stop: object            # the solver's iteration callback (_StopFlag): asks this solve's cancel
+
+
+class _StopFlag:
+    """IPOPT's intermediate callback for one cached solver: asks the running solve's ``cancel``
+    (a rate-limited :class:`~flexjoint.status.CancelProbe`, set by :func:`_solve` under the
+    transcription's lock) after every iteration; a stop makes IPOPT return "User_Requested_Stop"."""
+
+    def __init__(self, n_z, n_g, n_p):
+        self.probe = None
+        self.callback = _stop_callback_class()(self, n_z, n_g, n_p)
+
+    def stop(self) -> bool:
+        probe = self.probe
+        return probe is not None and probe()
+
+
+@functools.lru_cache(maxsize=1)
+def _stop_callback_class():
+    """The casadi Callback class of :class:`_StopFlag` (made once: casadi is imported lazily)."""
+    ca = _casadi()
+
+    class StopCallback(ca.Callback):
+        def __init__(self, flag, n_z, n_g, n_p):
+            ca.Callback.__init__(self)
+            self.flag, self.sizes = flag, {"x": n_z, "lam_x": n_z, "g": n_g, "lam_g": n_g, "lam_p": n_p}
+            self.construct("flexjoint_stop", {})
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "stop"
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(self.sizes.get(ca.nlpsol_out(i), 1))
+
+        def eval(self, arg):
+            return [1 if self.flag.stop() else 0]
+
+    return StopCallback
 
 
 def _unknown_sizes(n, scheme, N):
@@ -441,7 +490,10 @@ def _transcription(n, scheme, N, bounds_kind, tol, max_iter):
 
     g_all = ca.vertcat(*rows)
     objective = -w_payload * z[0] + w_effort * effort + w_paper * paper
+    stop = _StopFlag(n_z, g_all.numel(), n_p)
     opts = {
+        "iteration_callback": stop.callback,
+        "iteration_callback_ignore_errors": True,
                 "print_time": False,
         "ipopt.print_level": 0,
         "ipopt.sb": "yes",
@@ -452,7 +504,7 @@ def _transcription(n, scheme, N, bounds_kind, tol, max_iter):
     solver = ca.nlpsol("flexjoint_direct", "ipopt",
                        {"x": z, "p": p, "f": objective, "g": g_all}, opts)
     return _Transcription(solver, n_z, g_all.numel(), np.concatenate(lbg),
-                          np.concatenate(ubg), unpack, threading.Lock())
+                          np.concatenate(ubg), unpack, threading.Lock(), stop)
 
 
 # ----------------------------------------------------------------------------------------
@@ -467,7 +519,8 @@ class DirectResult:
     status : Status
         CONVERGED when IPOPT solved the NLP (for the maximum payload: a feasible motion at that
         payload), INFEASIBLE when no motion satisfies the constraints (for the maximum payload:
-        not even at 0 kg), STALLED when IPOPT stopped without an answer.
+        not even at 0 kg), STALLED when IPOPT stopped without an answer, CANCELLED when ``cancel``
+        stopped it (the arrays are IPOPT's last iterate; the maximum payload is then NaN).
     solver_status : str
         IPOPT ``return_status`` (e.g. "Solve_Succeeded", "Infeasible_Problem_Detected").
     message : str
@@ -658,9 +711,10 @@ def _rigid_torque(scenario, q, qd, qdd, mp):
     return np.vstack([tj + J[j] * qdd[j] for j, tj in enumerate(_to_joints(absolute))])
 
 
-def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, max_iter, tol):
+def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, max_iter, tol, cancel=None):
     """One NLP solve. mode "max": maximise mp; "feasible": mp fixed, min effort ∫(u/τs)²;
-    "paper": mp fixed, min the paper's cost ½∫(uᵀRu + xᵀWx) dt."""
+    "paper": mp fixed, min the paper's cost ½∫(uᵀRu + xᵀWx) dt.  ``cancel`` is asked after every
+    IPOPT iteration (rate-limited); a stop ends the NLP with "User_Requested_Stop"."""
     _check_options(scheme, intervals)
     if scenario.bounds not in ("constant", "speed"):
         raise ValueError(f"scenario.bounds = {scenario.bounds!r} is not allowed: "
@@ -702,8 +756,12 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
         lbz[0] = 0.0
 
     with tr.lock:
-        sol = tr.solver(x0=z0, p=p, lbx=lbz, ubx=ubz, lbg=tr.lbg, ubg=tr.ubg)
-        stats = tr.solver.stats()
+        tr.stop.probe = None if cancel is None else CancelProbe(cancel)
+        try:
+            sol = tr.solver(x0=z0, p=p, lbx=lbz, ubx=ubz, lbg=tr.lbg, ubg=tr.ubg)
+            stats = tr.solver.stats()
+        finally:
+            tr.stop.probe = None
     wall = time.perf_counter() - start
 
     mp_s, Xs, Us, Xcs, Ucs = tr.unpack(sol["x"])
@@ -721,6 +779,7 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
                              None if Xc is None else running_cost(Xc, Uc, r_w, x_w)))
     return dict(
         solver_status=solver_status, solved=solver_status in _SOLVED, infeasible=solver_status in _INFEASIBLE,
+        cancelled=solver_status == _USER_STOP,
         payload=mp, t=t, x=X, u=U, intervals=N, scheme=scheme,
         iterations=int(stats.get("iter_count", 0)), wall_time=wall,
         max_defect=float(defects.max()), defect_by_state=defects.max(axis=1),
@@ -729,7 +788,7 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
 
 
 def feasible_direct(scenario, *, intervals=100, scheme="hermite-simpson", warm=None,
-                    max_iter=3000, tol=1e-8):
+                    max_iter=3000, tol=1e-8, cancel=None):
     """Is there a torque history within the bounds that carries the scenario's payload?
 
     Solves the transcribed motion (see the module docstring) at a fixed payload, minimising
@@ -740,11 +799,12 @@ def feasible_direct(scenario, *, intervals=100, scheme="hermite-simpson", warm=N
     -------
     DirectResult
         ``status`` CONVERGED when IPOPT found a feasible (effort-optimal) motion, INFEASIBLE when
-        IPOPT reports that none exists, STALLED when it stopped undecided.
+        IPOPT reports that none exists, STALLED when it stopped undecided, CANCELLED when
+        ``cancel`` (an Event or ``callable() -> bool``, asked after every IPOPT iteration) stopped it.
     """
     payload = float(scenario.payload)
     r = _solve(scenario, mode="feasible", payload=payload, intervals=intervals,
-               scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol)
+               scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol, cancel=cancel)
     return _fixed_payload_result(r, scenario, payload,
                                  f"the arm carries {payload:g} kg between the two points "
                                  f"in tf = {scenario.tf:g} s within the torque bounds",
@@ -752,7 +812,7 @@ def feasible_direct(scenario, *, intervals=100, scheme="hermite-simpson", warm=N
 
 
 def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=None,
-                   max_iter=3000, tol=1e-8):
+                   max_iter=3000, tol=1e-8, cancel=None):
     """The paper's optimal motion by direct transcription: the second method for
     :func:`flexjoint.solvers.solve.solve`.
 
@@ -765,10 +825,11 @@ def optimal_direct(scenario, *, intervals=200, scheme="hermite-simpson", warm=No
     Returns
     -------
     DirectResult
-        ``success`` when IPOPT solved the NLP; ``cost`` is the minimum found.
+        ``success`` when IPOPT solved the NLP; ``cost`` is the minimum found.  CANCELLED when
+        ``cancel`` (an Event or ``callable() -> bool``, asked after every IPOPT iteration) stopped it.
     """
     r = _solve(scenario, mode="paper", payload=float(scenario.payload), intervals=intervals,
-               scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol)
+               scheme=scheme, payload_guess=None, warm=warm, max_iter=max_iter, tol=tol, cancel=cancel)
     return _fixed_payload_result(
         r, scenario, float(scenario.payload),
         f"the optimal motion with {scenario.payload:g} kg: cost {r['cost']:.6g} ({r['scheme']}, "
@@ -799,8 +860,10 @@ def trajectory_difference(solution, result) -> dict:
 
 def _fixed_payload_result(r, scenario, payload, solved_text, undecided_suffix):
     """DirectResult of a solve at a fixed payload: CONVERGED with ``solved_text``, INFEASIBLE, or
-    STALLED ("IPOPT stopped …" + ``undecided_suffix``)."""
+    STALLED ("IPOPT stopped …" + ``undecided_suffix``), or CANCELLED."""
     r["payload"] = payload
+    if r["cancelled"]:
+        return _stopped(r)
     if r["solved"]:
         return _result(r, Status.CONVERGED, solved_text)
     if r["infeasible"]:
@@ -812,12 +875,19 @@ def _fixed_payload_result(r, scenario, payload, solved_text, undecided_suffix):
 
 def _result(r, status, detail):
     r = dict(r)
-    del r["solved"], r["infeasible"]
+    del r["solved"], r["infeasible"], r["cancelled"]
     return DirectResult(status=status, message=message(status, detail), **r)
 
 
+def _stopped(r, payload=None):
+    """The result of an NLP that ``cancel`` stopped (IPOPT's last iterate; ``payload`` if given)."""
+    if payload is not None:
+        r["payload"] = payload
+    return _result(r, Status.CANCELLED, f"IPOPT was stopped after {r['iterations']} iterations")
+
+
 def max_payload_direct(scenario, *, intervals=100, scheme="hermite-simpson", payload_guess=None,
-                       warm=None, max_iter=3000, tol=1e-8):
+                       warm=None, max_iter=3000, tol=1e-8, cancel=None):
     """Maximum payload of a point-to-point motion by direct transcription (paper §2-5).
 
     Maximises the tip mass mp ≥ 0 subject to the flexible-joint dynamics (eq. 29), the rest
@@ -842,19 +912,25 @@ def max_payload_direct(scenario, *, intervals=100, scheme="hermite-simpson", pay
         A previous result whose trajectory is interpolated onto this mesh as the guess.
     max_iter, tol
         IPOPT iteration cap and tolerance.
+    cancel : an Event or ``callable() -> bool``, asked after every IPOPT iteration (rate-limited).
 
     Returns
     -------
     DirectResult
         ``payload`` is the maximum payload in kg.  If even mp = 0 is infeasible, ``success`` is
-        INFEASIBLE and ``payload`` is 0.0.
+        INFEASIBLE and ``payload`` is 0.0.  Stopped by ``cancel``: CANCELLED, ``payload`` NaN.
     """
-    kw = dict(intervals=intervals, scheme=scheme, max_iter=max_iter, tol=tol)
+    cancel = None if cancel is None else CancelProbe(cancel)
+    kw = dict(intervals=intervals, scheme=scheme, max_iter=max_iter, tol=tol, cancel=cancel)
     r = _solve(scenario, mode="max", payload=None, payload_guess=payload_guess, warm=warm, **kw)
+    if r["cancelled"]:
+        return _stopped(r, float("nan"))
     if not r["solved"]:
         # Decide between "no motion at all" and "the solver lost its way": solve the
         # feasibility problem at 0 kg, and if it is feasible restart from that trajectory.
         zero = feasible_direct(scenario.replace(payload=0.0), **kw)
+        if zero.status is Status.CANCELLED:
+            return _stopped(r, float("nan"))
         if zero.status is Status.INFEASIBLE:
             r["payload"] = 0.0
             return _result(r, Status.INFEASIBLE,
@@ -864,6 +940,8 @@ def max_payload_direct(scenario, *, intervals=100, scheme="hermite-simpson", pay
             spent = r["wall_time"] + zero.wall_time
             r = _solve(scenario, mode="max", payload=None, payload_guess=None, warm=zero, **kw)
             r["wall_time"] += spent
+            if r["cancelled"]:
+                return _stopped(r, float("nan"))
     if r["solved"]:
         msg = (f"the maximum payload is {r['payload']:.4g} kg: the heaviest tip mass the torque bounds "
                f"can carry between the two points in tf = {scenario.tf:g} s "

@@ -19,6 +19,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 from flexjoint.solvers.solve import Solution, solve
+from flexjoint.status import Status
 
 __all__ = ["LIVE_KEYS", "LiveResult", "LiveSolver", "distance", "family_key"]
 
@@ -107,25 +108,28 @@ class LiveSolver:
                 self._memory.move_to_end(scenario.canonical_toml)
             return None if hit is None else hit[2]
 
-    def solve(self, scenario, *, time_budget: float | None = None) -> LiveResult:
-        """Solve ``scenario``, warm from the nearest neighbour; a converged result is remembered."""
+    def solve(self, scenario, *, time_budget: float | None = None, cancel=None) -> LiveResult:
+        """Solve ``scenario``, warm from the nearest neighbour; a converged result is remembered.
+
+        ``cancel`` (an Event or ``callable() -> bool``, e.g. "a newer slider position came") stops the
+        solve inside its collocation loop (status CANCELLED, no cold retry)."""
         t0 = time.perf_counter()
         hit = self.cached(scenario)
         if hit is not None:
             return LiveResult(hit, scenario, 0.0, time.perf_counter() - t0)
         near = self.nearest(scenario)
         if near is None:
-            sol = solve(scenario, time_budget=time_budget)
+            sol = solve(scenario, time_budget=time_budget, cancel=cancel)
             neighbour, d = None, math.inf
         else:
             neighbour, guess, d = near
             start = guess.ramp_values if (scenario.ramp > 0 and guess.ramp_values is not None
                                           and neighbour.ramp == scenario.ramp) else None
-            sol = solve(scenario, guess=guess, ramp_start=start, time_budget=time_budget)
-            if not sol.success:  # a far neighbour can mislead: try cold before giving up
+            sol = solve(scenario, guess=guess, ramp_start=start, time_budget=time_budget, cancel=cancel)
+            if not sol.success and sol.status is not Status.CANCELLED:  # a far neighbour can mislead: try cold
                 left = None if time_budget is None else time_budget - (time.perf_counter() - t0)
                 if left is None or left > 0:
-                    cold = solve(scenario, time_budget=left)
+                    cold = solve(scenario, time_budget=left, cancel=cancel)
                     if cold.success:
                         sol, neighbour, d = cold, None, math.inf
         if sol.success:

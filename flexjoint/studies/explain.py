@@ -101,7 +101,7 @@ def _search(scenario, time_budget, cancel):
     if r.success or r.status in (Status.INFEASIBLE, Status.CANCELLED):
         return r
     try:
-        d = max_payload(scenario, "direct")
+        d = max_payload(scenario, "direct", cancel=cancel)
     except (ImportError, ValueError):  # casadi not installed; an arm the direct method cannot take
         return r
     return d if d.success else r

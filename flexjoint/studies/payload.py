@@ -49,7 +49,7 @@ from flexjoint.solvers.collocation import solve_banded_bvp
 from flexjoint.model.errors import ScenarioError
 from flexjoint.solvers.solve import (CODE_MESSAGES, CODE_STATUS, ControlLaw, Solution, _Abort, _Problem, boundary_states,
                                      build_solution, check_mesh_memory, code_message, solve, solve_rigid)
-from flexjoint.status import ProgressEvent, Status, message
+from flexjoint.status import CancelProbe, ProgressEvent, Status, cancelled, message
 
 __all__ = ["SearchStep", "PayloadResult", "max_payload", "paper_search", "robust_max_payload",
            "paper_trials", "PAPER_RESULTS", "METHODS", "PAPER_MAX_TRIALS"]
@@ -133,12 +133,13 @@ class PayloadResult:
         return {c: [str(v) if c == "status" else v for v in (getattr(h, c) for h in self.history)] for c in cols}
 
 
-def _cancelled(cancel) -> bool:
-    if cancel is None:
-        return False
-    if hasattr(cancel, "is_set"):
-        return bool(cancel.is_set())
-    return bool(cancel())
+#: ``cancel`` says stop (:func:`flexjoint.status.cancelled`; the name the studies import)
+_cancelled = cancelled
+
+
+def _probe(cancel):
+    """One rate-limited :class:`~flexjoint.status.CancelProbe` for a whole search (None stays None)."""
+    return None if cancel is None else CancelProbe(cancel)
 
 
 def _report(progress, record, done) -> None:
@@ -203,6 +204,8 @@ def paper_search(feasible: Callable[[float], tuple[bool, dict]], start: float, s
         return ok, h
 
     ok, h = trial(start, step)
+    if h.status is Status.CANCELLED:
+        return None, Status.CANCELLED, f"during the first trial at {start:g} kg", history
     if not ok:
         return None, Status.INFEASIBLE, (f"the solver did not converge even at the start payload {start:g} kg "
                                          f"({h.message})"), history
@@ -217,6 +220,8 @@ def paper_search(feasible: Callable[[float], tuple[bool, dict]], start: float, s
         while last_fail is not None and best + step >= last_fail.payload - 1e-12:
             step /= 2  # never re-try a payload at or above one that already failed
         ok, h = trial(best + step, step)
+        if h.status is Status.CANCELLED:  # stopped inside the trial: it says nothing about the payload
+            return best, Status.CANCELLED, f"at {best:.3f} kg (step {step:g} kg)", history
         if ok:
             best += step
         else:
@@ -237,9 +242,11 @@ class _MaxLoad:
     the scenario's; the method's own continuation parameters are ε (``eps``) and the ω-scale of the
     speed-bound homotopy (``speed_scale``), applied on top of the scenario's parameter vector.
     ``extra_node_at``: the mesh refinement's rule (:func:`flexjoint.solvers.collocation.nodes_to_insert`).
+    ``cancel`` is asked on every right-hand-side evaluation (rate-limited, :class:`~flexjoint.status.CancelProbe`):
+    a stop ends the running solve with code 7 (CANCELLED).
     """
 
-    def __init__(self, scenario, model, eps, deadline, extra_node_at=None):
+    def __init__(self, scenario, model, eps, deadline, extra_node_at=None, cancel=None):
         self.K = kernels(scenario.n)["flex" if model == "flexible" else "rigid"]
         self._mp, self._om = _rows(scenario.n)
         # motor speeds: the rows the speed–torque line reads (flexible x2, x4, …; rigid θ1', θ3', …)
@@ -253,6 +260,7 @@ class _MaxLoad:
         self.eps = float(eps)
         self.speed_scale = 1.0
         self.deadline = deadline
+        self.cancel = _probe(cancel)
         self.extra_node_at = tuple(EXTRA_NODE_AT if extra_node_at is None else extra_node_at)
         # The rest states depend on the payload only through the static deflection −G/k (g > 0), and
         # G is affine in mp (a4, a5 of eq. 27 are), so two evaluations give them exactly for every mp.
@@ -291,6 +299,8 @@ class _MaxLoad:
             raise _Abort(4)
         if self.deadline is not None and time.perf_counter() > self.deadline:
             raise _Abort(5)
+        if self.cancel is not None and self.cancel():
+            raise _Abort(7)
 
     def fun(self, t, Y, p):
         F = self.ml["rhs"](Y, self.params(p[0]))[0]
@@ -362,19 +372,22 @@ class _Start:
     fallbacks: list
 
 
-def _start_guess(scenario, model, time_budget, tol, remesh) -> _Start | None:
-    """Least-effort solution at the scenario's payload (bounds relaxed if needed) → a :class:`_Start`."""
+def _start_guess(scenario, model, time_budget, tol, remesh, cancel=None) -> _Start | None:
+    """Least-effort solution at the scenario's payload (bounds relaxed if needed) → a :class:`_Start`
+    (None when there is none, or when ``cancel`` stopped it)."""
     if model == "rigid":
-        base = solve_rigid(scenario, time_budget=time_budget, tol=tol)
+        base = solve_rigid(scenario, time_budget=time_budget, tol=tol, cancel=cancel)
     else:
-        base = solve(scenario, modified_law=False, time_budget=time_budget, tol=tol)
+        base = solve(scenario, modified_law=False, time_budget=time_budget, tol=tol, cancel=cancel)
     relaxed = False
+    if base.status is Status.CANCELLED:
+        return None
     if not base.success:
         # the bounds may be too tight at this payload: relax them to get a smooth guess
         loose = scenario.replace(tau_s=tuple(100 * t for t in scenario.tau_s),
                                  omega_s=tuple(100 * w for w in scenario.omega_s))
-        base = (solve_rigid(loose, time_budget=time_budget, tol=tol) if model == "rigid" else
-                solve(loose, modified_law=False, time_budget=time_budget, tol=tol))
+        base = (solve_rigid(loose, time_budget=time_budget, tol=tol, cancel=cancel) if model == "rigid" else
+                solve(loose, modified_law=False, time_budget=time_budget, tol=tol, cancel=cancel))
         relaxed = True
         if not base.success:
             return None
@@ -437,7 +450,7 @@ def _speed_homotopy(ml, mesh, Y, p, tol, history, progress, cancel):
             tries = 0
             continue
         tries += 1
-        if tries > 3 or code == 5:
+        if tries > 3 or code in (5, 7):
             return None, CODE_STATUS[code]
         targets.insert(i, math.sqrt(good * f))
         del targets[i + 1]
@@ -503,6 +516,8 @@ def _continuation(ml, start: _Start, mesh, Y, p, *, tol, max_nodes, rel_gap, shr
         _report(progress, rec, len(history))
         if code == 5:
             return _Walk(best, Status.BUDGET, "")
+        if code == 7:
+            return _Walk(best, Status.CANCELLED, "")
         narrow = ok and k > 0 and gap <= rel_gap * max(abs(mp), 1e-3)
         if narrow and step_tol > tol:
             # narrow enough already at the loose tolerance: solve this ε again at tol, from here
@@ -609,13 +624,24 @@ def robust_max_payload(scenario, *, model="flexible", rel_gap=1e-3, shrink=0.7, 
     max_nodes = int(scenario.max_nodes if max_nodes is None else max_nodes)
     check_mesh_memory(scenario, max_nodes)
     history: list[SearchStep] = []
+    cancel = _probe(cancel)
+
+    def stopped_by_user():
+        return PayloadResult(method="robust", status=Status.CANCELLED, payload=float("nan"),
+                             message=message(Status.CANCELLED), history=history,
+                             wall_time=time.perf_counter() - t_start)
+
     # The start solve seeds the continuation only; at exactly 0 kg the least-effort conditions of a
     # horizontal arm with W = 0 make a poor (near-degenerate) start, so start from at least 1 kg.
     first = float(scenario.search_start) if scenario.search_start > 0 else 1.0
-    start = _start_guess(scenario.replace(payload=first), model, time_budget, tol, remesh)
+    start = _start_guess(scenario.replace(payload=first), model, time_budget, tol, remesh, cancel)
+    if start is None and _cancelled(cancel):
+        return stopped_by_user()
     if start is None or start.relaxed:
         # no start, or bounds too tight at the start payload: start from 0 kg instead (relaxed if need be)
-        start = _start_guess(scenario.replace(payload=0.0), model, time_budget, tol, remesh)
+        start = _start_guess(scenario.replace(payload=0.0), model, time_budget, tol, remesh, cancel)
+    if start is None and _cancelled(cancel):
+        return stopped_by_user()
     if start is None:
         return _unstarted(scenario, model, "the least-effort problem did not converge at the start payload even "
                                            "with relaxed torque bounds", True, history, t_start)
@@ -625,7 +651,7 @@ def robust_max_payload(scenario, *, model="flexible", rel_gap=1e-3, shrink=0.7, 
         n = scenario.n
         w2[n:] = [max(w, float(rate_weight_floor)) for w in w2[n:]]  # the deflection rates x6, x8, …
         problem = scenario.replace(W2=tuple(w2))
-    ml = _MaxLoad(problem, model, start.eps, deadline)
+    ml = _MaxLoad(problem, model, start.eps, deadline, cancel=cancel)
     mesh, Y, p = start.mesh, start.Y, np.array([start.payload])
     if scenario.bounds == "speed":
         # The start guess matches the constant-bound form (u = τ s); bring the speed–torque line in
@@ -633,9 +659,7 @@ def robust_max_payload(scenario, *, model="flexible", rel_gap=1e-3, shrink=0.7, 
         done, status = _speed_homotopy(ml, mesh, Y, p, tol, history, progress, cancel)
         if done is None:
             if status is Status.CANCELLED:
-                return PayloadResult(method="robust", status=status, payload=float("nan"),
-                                     message=message(status), history=history,
-                                     wall_time=time.perf_counter() - t_start)
+                return stopped_by_user()
             return _unstarted(scenario, model, f"the speed–torque bounds could not be brought in at "
                                                f"{start.payload:g} kg (homotopy from constant bounds did not "
                                                "converge)", start.relaxed and start.payload <= 0, history, t_start)
@@ -692,15 +716,15 @@ def max_payload(scenario, method: str = "robust", *, progress=None, cancel=None,
     """Maximum payload of ``scenario`` by ``method`` ("paper", "robust" or "direct"); see module docstring.
 
     ``progress(ProgressEvent)`` after every step; ``cancel`` (an Event or ``callable() -> bool``) stops
-    the search between steps (status CANCELLED); ``time_budget``: seconds for the whole search (status
-    BUDGET). A stopped search returns the best payload so far.
+    the search, inside the running step too (status CANCELLED); ``time_budget``: seconds for the whole
+    search (status BUDGET). A stopped search returns the best payload so far.
     """
     if method not in METHODS:
         raise ValueError(f"method = {method!r} is not allowed: choose one of {', '.join(METHODS)}")
     if method == "robust":
         return robust_max_payload(scenario, progress=progress, cancel=cancel, time_budget=time_budget, **kw)
     if method == "direct":
-        return _direct(scenario, progress=progress, **kw)
+        return _direct(scenario, progress=progress, cancel=cancel, **kw)
     return _paper(scenario, progress=progress, cancel=cancel, time_budget=time_budget, **kw)
 
 
@@ -740,6 +764,7 @@ def _check_paper_steps(scenario, time_budget, cancel) -> None:
 
 def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_nodes=None):
     check_mesh_memory(scenario, max_nodes)
+    cancel = _probe(cancel)
     _check_paper_steps(scenario, time_budget, cancel)
     t_start = time.perf_counter()
     deadline = None if time_budget is None else t_start + float(time_budget)
@@ -753,7 +778,7 @@ def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_no
             if left <= 0:
                 return False, {"status": Status.BUDGET, "code": 5, "message": code_message(5)}
         s = solve(scenario.replace(payload=mp), guess=state["guess"], modified_law=False, time_budget=budget,
-                  max_nodes=max_nodes)
+                  max_nodes=max_nodes, cancel=cancel)
         if s.success:
             state["guess"] = s
             state["best"] = s
@@ -803,10 +828,10 @@ def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_no
                                   "max_nodes": scenario.max_nodes if max_nodes is None else max_nodes})
 
 
-def _direct(scenario, *, progress=None, intervals=100, **kw):
+def _direct(scenario, *, progress=None, cancel=None, intervals=100, **kw):
     from flexjoint.solvers import direct
     t0 = time.perf_counter()
-    r = direct.max_payload_direct(scenario, intervals=intervals, **kw)
+    r = direct.max_payload_direct(scenario, intervals=intervals, cancel=cancel, **kw)
     step = SearchStep(index=0, payload=float(r.payload), step=float("nan"), status=r.status,
                       code=0 if r.success else 1, message=r.message,
                       end_error=float(getattr(r, "max_defect", float("nan"))), nodes=int(intervals) + 1,

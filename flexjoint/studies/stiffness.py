@@ -13,8 +13,9 @@ Independent stiffness values run in parallel through a :class:`concurrent.future
 (a process pool by default), driven by the sweep machinery (:func:`flexjoint.studies.sweep.run_tasks`:
 a point whose worker died is submitted again); any executor with ``submit`` returning futures — e.g. Dask's
 ``distributed.Client.get_executor()`` — plugs in unchanged. Progress is reported after every point
-(``progress(ProgressEvent)``, :mod:`flexjoint.status`) and the study can be cancelled between points;
-``time_budget`` is for the whole study. A stopped study returns the points finished so far.
+(``progress(ProgressEvent)``, :mod:`flexjoint.status`) and the study can be cancelled at any time — with an
+executor that runs in this process (a thread pool, as the app's jobs use) the running point's search and
+solve stop too; ``time_budget`` is for the whole study. A stopped study returns the points finished so far.
 """
 from __future__ import annotations
 
@@ -26,8 +27,8 @@ import numpy as np
 
 from flexjoint.solvers.solve import solve
 from flexjoint.status import ProgressEvent, Status, message
-from flexjoint.studies.payload import robust_max_payload
-from flexjoint.studies.sweep import run_tasks
+from flexjoint.studies.payload import _probe, robust_max_payload
+from flexjoint.studies.sweep import in_process, run_tasks
 
 __all__ = ["StiffnessPoint", "StiffnessStudy", "stiffness_study", "stiffness_values", "study_point",
            "SpringExchange", "spring_exchange"]
@@ -115,17 +116,19 @@ def stiffness_values(scenario, k_values=None) -> np.ndarray:
     return np.geomspace(float(scenario.study_k_min), float(scenario.study_k_max), int(scenario.study_n))
 
 
-def study_point(scenario, k: float, time_budget: float | None = None) -> StiffnessPoint:
+def study_point(scenario, k: float, time_budget: float | None = None, cancel=None) -> StiffnessPoint:
     """Maximum payload and fixed-payload vibration at stiffness ``k`` (one worker's job).
 
-    ``time_budget``: seconds for this point (search and solve together).
+    ``time_budget``: seconds for this point (search and solve together); ``cancel`` stops both (the
+    point's status is then CANCELLED).
     """
     t0 = time.perf_counter()
     at = scenario.replace(k=(float(k),) * scenario.n)
-    mp = robust_max_payload(at, time_budget=time_budget)
+    cancel = _probe(cancel)
+    mp = robust_max_payload(at, time_budget=time_budget, cancel=cancel)
     left = None if time_budget is None else max(time_budget - (time.perf_counter() - t0), 1e-3)
     s = solve(at.replace(payload=float(scenario.study_payload)), modified_law=False, time_budget=left,
-              samples=401)
+              samples=401, cancel=cancel)
     msg = mp.message if s.success else f"{mp.message}; fixed-payload solve: {s.message}"
     return StiffnessPoint(
         stiffness=float(k), max_payload=float(mp.payload), status=mp.status,
@@ -136,8 +139,8 @@ def study_point(scenario, k: float, time_budget: float | None = None) -> Stiffne
         solve_status=s.status)
 
 
-def _rigid_point(scenario, time_budget=None):
-    return robust_max_payload(scenario, model="rigid", time_budget=time_budget)
+def _rigid_point(scenario, time_budget=None, cancel=None):
+    return robust_max_payload(scenario, model="rigid", time_budget=time_budget, cancel=cancel)
 
 
 def _study_status(points, rigid, stop):
@@ -162,8 +165,9 @@ def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None
     executor : a ``concurrent.futures`` executor; default a process pool of 2 workers, shut down after.
     progress : ``callable(ProgressEvent)`` after each point (``event.record`` the point; the rigid arm
         counts as a point, k = inf; ``event.total`` the number of points).
-    cancel : ``callable() -> bool`` or an Event; checked as points complete — pending points are
-        cancelled and the finished ones returned with status CANCELLED.
+    cancel : ``callable() -> bool`` or an Event; asked every :data:`flexjoint.studies.sweep.POLL` s —
+        pending points are cancelled and the finished ones returned with status CANCELLED; with an
+        in-process executor (a thread pool) the running points stop inside their solves too.
     time_budget : seconds for the whole study: each point gets what is left when it is submitted, and
         once it is spent the study returns the finished points with status BUDGET.
     """
@@ -173,9 +177,12 @@ def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None
     points: list[StiffnessPoint] = []
     found = {"rigid": None, "done": 0}
     total = len(k) + 1
+    own = executor is None
+    ex = ProcessPoolExecutor(max_workers=2) if own else executor
+    inner = cancel if in_process(ex) else None  # another process could not ask an Event or a closure
     # the sweep machinery's driver: a dead worker's point is submitted again, the rest as before
-    tasks = {None: (_rigid_point, (scenario, time_budget))}
-    tasks.update({float(kv): (study_point, (scenario, float(kv), time_budget)) for kv in k})
+    tasks = {None: (_rigid_point, (scenario, time_budget, inner))}
+    tasks.update({float(kv): (study_point, (scenario, float(kv), time_budget, inner)) for kv in k})
 
     def on_result(kv, res, error):
         if error is not None:  # a worker crash becomes a failed point, never a traceback
@@ -194,8 +201,6 @@ def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None
         if progress is not None:
             progress(ProgressEvent(record=point, done=found["done"], total=total))
 
-    own = executor is None
-    ex = ProcessPoolExecutor(max_workers=2) if own else executor
     stop = None
     try:
         stop = run_tasks(ex, tasks, on_result, cancel=cancel, deadline=deadline)

@@ -39,8 +39,10 @@ Cache
     written atomically), so a repeated or extended sweep computes only the new points.
 
 Progress, cancel, time budget: as everywhere (:mod:`flexjoint.status`): ``progress(ProgressEvent)``
-after every point (``record`` a :class:`SweepPoint`), ``cancel`` checked as chains finish (chains not
-started are dropped; the finished points are kept), ``time_budget`` for the whole sweep.
+after every point (``record`` a :class:`SweepPoint`), ``cancel`` asked every :data:`POLL` s while
+chains run, and — when the executor runs its tasks in this process (a thread pool, as the app's jobs
+do) — inside the running point's solves too (chains not started are dropped; the finished points are
+kept, a cancelled point is never cached), ``time_budget`` for the whole sweep.
 """
 from __future__ import annotations
 
@@ -51,7 +53,7 @@ import os
 import tempfile
 import time
 from collections import OrderedDict
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, fields
@@ -63,11 +65,12 @@ import numpy as np
 from flexjoint.model.errors import ScenarioError
 from flexjoint.model.scenario import FIELD_SPECS
 from flexjoint.status import ProgressEvent, Status, message
-from flexjoint.studies.payload import _cancelled
+from flexjoint.studies.payload import _cancelled, _probe
 
 __all__ = ["METRICS", "MAX_POINTS", "RETRIES", "SweepPoint", "SweepResult", "PointCache", "ClusterError",
            "grid_values", "check_key", "sweep_scenarios", "sweep", "plan_sweep", "sweep_keys", "run_tasks", "run_chains",
-           "local_executor", "cluster_executor", "executor", "default_cache_dir", "evaluate_chain"]
+           "local_executor", "cluster_executor", "executor", "default_cache_dir", "evaluate_chain", "in_process",
+           "POLL"]
 
 #: What a sweep computes per point -> the column of :meth:`SweepResult.table` a chart shows.
 METRICS = {
@@ -90,6 +93,8 @@ METRIC_LABELS = {
 MAX_POINTS = 10_000
 #: Times a chain is submitted again after its worker died.
 RETRIES = 3
+#: Seconds between two looks of :func:`run_tasks` at ``cancel`` while its tasks run.
+POLL = 0.1
 #: Points per chain (warm starts run along a chain; chains run in parallel).
 CHAIN = 8
 _CACHE_VERSION = "sweep-v1"
@@ -464,7 +469,7 @@ def _group(metric: str, check_direct: bool) -> str:
 
 
 # ------------------------------------------------------------------------------------ one point
-def _robust_record(sc, budget: float | None, warm) -> tuple[dict, Any]:
+def _robust_record(sc, budget: float | None, warm, cancel=None) -> tuple[dict, Any]:
     """The robust maximum payload of ``sc``, warm-started from ``warm`` (the neighbour's PayloadResult)
     when given; a cold search when the warm one does not converge.  Returns ``(fields, result)``."""
     from flexjoint.studies.payload import robust_max_payload
@@ -472,18 +477,18 @@ def _robust_record(sc, budget: float | None, warm) -> tuple[dict, Any]:
     t0 = time.perf_counter()
     res, was_warm = None, False
     if warm is not None:
-        res = _warm_robust(sc, warm, _WARM_BUDGET if budget is None else min(budget, _WARM_BUDGET))
+        res = _warm_robust(sc, warm, _WARM_BUDGET if budget is None else min(budget, _WARM_BUDGET), cancel)
         was_warm = res is not None
     if res is None:
         left = None if budget is None else max(budget - (time.perf_counter() - t0), 1e-3)
-        res = robust_max_payload(sc, time_budget=left)
+        res = robust_max_payload(sc, time_budget=left, cancel=cancel)
     rec = {"status": res.status, "message": res.message, "max_payload": float(res.payload),
            "payload_lower": float(res.details.get("lower_bound", _NAN)),
            "payload_upper": float(res.details.get("upper_bound", _NAN)), "warm": was_warm}
     return rec, res
 
 
-def _warm_robust(sc, warm, budget: float | None):
+def _warm_robust(sc, warm, budget: float | None, cancel=None):
     """The ε-continuation of robust mode started from the neighbouring point's solution at its last ε
     (its states and costates; the payload-sensitivity row restarted as t / tf), or None when it does not
     converge (the caller then runs the cold search).  Same stopping rule and verdict as the cold search,
@@ -505,14 +510,14 @@ def _warm_robust(sc, warm, budget: float | None):
         w2 = list(sc.W2)
         w2[sc.n:] = [max(w, 10.0) for w in w2[sc.n:]]  # robust mode's rate-weight floor (deflection rates)
         problem = sc.replace(W2=tuple(w2))
-        ml = P._MaxLoad(problem, "flexible", eps, deadline)
+        ml = P._MaxLoad(problem, "flexible", eps, deadline, cancel=cancel)
         p = np.array([float(warm.payload)])
         start = P._Start(float(warm.payload), mesh, Y, eps, False, [])
         history: list = []
         walk = P._continuation(ml, start, mesh, Y, p, tol=3e-2, max_nodes=min(int(sc.max_nodes), _WARM_NODES),
                                rel_gap=1e-3,
                                shrink=0.7, max_steps=40, predictor=True, remesh=151, history=history,
-                               progress=None, cancel=None)
+                               progress=None, cancel=ml.cancel)
         if walk.best is None or walk.status is not Status.CONVERGED:
             return None
         res = P._robust_verdict(sc, "flexible", ml, start, walk, history)
@@ -522,10 +527,10 @@ def _warm_robust(sc, warm, budget: float | None):
         return None
 
 
-def _fixed_record(sc, budget: float | None) -> dict:
+def _fixed_record(sc, budget: float | None, cancel=None) -> dict:
     from flexjoint.solvers.solve import solve
 
-    s = solve(sc, modified_law=False, time_budget=budget, samples=401)
+    s = solve(sc, modified_law=False, time_budget=budget, samples=401, cancel=cancel)
     ok = s.t.size > 0 and s.success
     return {"status": s.status, "message": s.message,
             "cost": float(s.cost["total"]) if ok else _NAN,
@@ -535,20 +540,25 @@ def _fixed_record(sc, budget: float | None) -> dict:
 
 
 def evaluate_chain(items: list, metric: str, check_direct: bool = False, budget: float | None = None,
-                   point_budget: float | None = 60.0, warm: bool = True) -> list[dict]:
+                   point_budget: float | None = 60.0, warm: bool = True, cancel=None) -> list[dict]:
     """Compute the points of one chain in order (one worker's task).
 
     ``items``: ``(index, values, scenario)`` of consecutive grid points; each maximum-payload search is
     warm-started from the previous converged point of the chain when ``warm``.  ``budget``: seconds for
-    the chain, ``point_budget`` for each point.  Returns one dict per point (``index`` and the
-    :class:`SweepPoint` result fields).
+    the chain, ``point_budget`` for each point; ``cancel`` stops the running point and skips the rest
+    (status CANCELLED).  Returns one dict per point (``index`` and the :class:`SweepPoint` result fields).
     """
     t_chain = time.perf_counter()
     out = []
     neighbour = None
+    cancel = _probe(cancel)
     for index, values, sc in items:
         t0 = time.perf_counter()
         left = None if budget is None else budget - (t0 - t_chain)
+        if _cancelled(cancel):
+            out.append({"index": index, "status": Status.CANCELLED, "message": message(Status.CANCELLED),
+                        "wall_time": 0.0})
+            continue
         if left is not None and left <= 0:
             out.append({"index": index, "status": Status.BUDGET, "message": message(Status.BUDGET),
                         "wall_time": 0.0})
@@ -557,17 +567,17 @@ def evaluate_chain(items: list, metric: str, check_direct: bool = False, budget:
         rec: dict = {"index": index}
         try:
             if metric == "max-payload":
-                fields_, res = _robust_record(sc, point_left, neighbour if warm else None)
+                fields_, res = _robust_record(sc, point_left, neighbour if warm else None, cancel)
                 rec.update(fields_)
                 neighbour = res if res.success and res.solution is not None else neighbour
                 if check_direct:
                     from flexjoint.studies.payload import max_payload
-                    d = max_payload(sc, "direct")
+                    d = max_payload(sc, "direct", cancel=cancel)
                     rec["direct_max_payload"] = float(d.payload)
                     if not d.success:
                         rec["message"] += f"; direct check: {d.message}"
             else:
-                rec.update(_fixed_record(sc, point_left))
+                rec.update(_fixed_record(sc, point_left, cancel))
         except ScenarioError as exc:  # e.g. a mesh cap beyond memory: this point's input
             rec.update(status=Status.FAILED, message=message(Status.FAILED, str(exc)))
         rec["wall_time"] = time.perf_counter() - t0
@@ -647,8 +657,10 @@ def run_tasks(ex: Executor | None, tasks: dict, on_result: Callable[[Any, Any, B
     A task whose worker died (a broken local pool, Dask's KilledWorker) is submitted again up to
     ``retries`` times — on a fresh executor from ``renew()`` when the pool itself broke; any other
     exception is handed to ``on_result`` as ``error``.  Returns None when every task ended, else the
-    status it stopped with: CANCELLED (``cancel``) or BUDGET (``deadline``, a ``time.perf_counter()``
-    instant); tasks not started are cancelled.
+    status it stopped with: CANCELLED (``cancel``, asked every :data:`POLL` s while tasks run, so a
+    stop returns within about that long even when no task ends) or BUDGET (``deadline``, a
+    ``time.perf_counter()`` instant); tasks not started are cancelled, running ones are left to the
+    executor (:func:`in_process` executors get the same ``cancel`` inside their tasks).
     """
     created = []  # executors made here (shut down on return)
     if ex is None:
@@ -672,10 +684,16 @@ def run_tasks(ex: Executor | None, tasks: dict, on_result: Callable[[Any, Any, B
                 continue
             pending = {}
             broken = False
-            left = None if deadline is None else max(deadline - time.perf_counter(), 0.0)
             finished = 0
-            try:
-                for fut in as_completed(futures, timeout=left):
+            running = set(futures)
+            order = {f: i for i, f in enumerate(futures)}
+            while running and stop is None:
+                timeout = None if cancel is None else POLL
+                if deadline is not None:
+                    left = max(deadline - time.perf_counter(), 0.0)
+                    timeout = left if timeout is None else min(timeout, left)
+                ended, running = wait(running, timeout=timeout, return_when=FIRST_COMPLETED)
+                for fut in sorted(ended, key=order.__getitem__):
                     k = futures[fut]
                     finished += 1
                     try:
@@ -694,8 +712,10 @@ def run_tasks(ex: Executor | None, tasks: dict, on_result: Callable[[Any, Any, B
                     if deadline is not None and time.perf_counter() > deadline and finished < len(futures):
                         stop = Status.BUDGET
                         break
-            except TimeoutError:
-                stop = Status.BUDGET
+                if stop is None and running and _cancelled(cancel):
+                    stop = Status.CANCELLED
+                elif stop is None and running and deadline is not None and time.perf_counter() >= deadline:
+                    stop = Status.BUDGET
             if stop is not None:
                 for f in futures:
                     f.cancel()
@@ -714,6 +734,12 @@ def run_tasks(ex: Executor | None, tasks: dict, on_result: Callable[[Any, Any, B
         for e in created:
             e.shutdown(wait=False, cancel_futures=True)
     return stop
+
+
+def in_process(ex: Executor | None) -> bool:
+    """Whether ``ex`` runs its tasks in this process (a thread pool), so that a task may be handed
+    the caller's ``cancel`` (an Event or a closure that another process could not use)."""
+    return isinstance(ex, ThreadPoolExecutor)
 
 
 def run_chains(kind: str, scenario, keys: tuple, axes: tuple, items: list, metric: str, *,
@@ -778,7 +804,7 @@ def run_chains(kind: str, scenario, keys: tuple, axes: tuple, items: list, metri
         for rec in value:
             index = tuple(rec.pop("index"))
             point = SweepPoint(index=index, values=values_of[index], **rec)
-            if point.status is not Status.BUDGET:
+            if not point.status.stopped:  # a point stopped by the budget or the user is not an answer
                 computed += 1
                 cache.put(key_of[index], {k: getattr(point, k) for k in _RESULT_FIELDS})
             report(point)
@@ -786,10 +812,11 @@ def run_chains(kind: str, scenario, keys: tuple, axes: tuple, items: list, metri
     stop = None
     if chains:
         budget = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
-        tasks = {n: (evaluate_chain, (c, metric, check_direct, budget, point_budget, warm))
-                 for n, c in enumerate(chains)}
         own = executor is None
         ex = local_executor() if own else executor
+        inner = cancel if in_process(ex) else None
+        tasks = {n: (evaluate_chain, (c, metric, check_direct, budget, point_budget, warm, inner))
+                 for n, c in enumerate(chains)}
         try:
             stop = run_tasks(ex, tasks, on_result, cancel=cancel, deadline=deadline,
                              renew=local_executor if own else None)
