@@ -358,3 +358,30 @@ def test_a_worker_that_dies_is_a_failed_result_and_the_runner_recovers():
         assert after.ok and after.value.success
     finally:
         r.shutdown(wait=True)
+
+
+def test_stop_during_a_running_solve_ends_it_cancelled(runner):
+    """Stop acts inside the running step: a solve that needs seconds (tol 1e-8, a 60 000-node mesh
+    cap, eq. 24 re-solves) stops inside its collocation loop — its own result says CANCELLED (code 7),
+    not "stopped before it started" — once the manager that holds the stop flags runs."""
+    assert wait_for(lambda: runner.manager_pid is not None, 60)
+    hard = load_preset("case41b_least_vibration").replace(tol=1e-8, max_nodes=60000)
+    job = runner.submit("solve", hard)
+    assert job._cancel_event is not None  # a quick job gets a stop flag from the running manager
+    assert wait_for(lambda: job.progress.state == "running", 120)
+    assert job.cancel() is True
+    res = job.result(120)
+    assert res.status is Status.CANCELLED and res.value is not None, res.message
+    assert res.value.code == 7 and res.message == "stopped by the user: the solve was stopped before it converged"
+    assert job not in runner.jobs()
+
+
+def test_stop_during_a_running_direct_check_ends_it_cancelled(runner):
+    assert wait_for(lambda: runner.manager_pid is not None, 60)
+    job = runner.submit("direct_check", BASE.replace(payload=1.75), intervals=600)
+    assert wait_for(lambda: job.progress.state == "running", 120)
+    assert job.cancel() is True
+    res = job.result(120)
+    assert res.status is Status.CANCELLED and res.value is not None, res.message
+    assert res.value.solver_status == "User_Requested_Stop"
+

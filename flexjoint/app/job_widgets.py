@@ -262,7 +262,7 @@ def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
                 fraction = 0.02
             st.progress(min(max(fraction, 0.02), 0.99), text=text)
         if job.cancel_requested:
-            st.info(_("Stopping after the step that is running …"))
+            st.info(_("Stopping …"))
         if p.steps:
             st.dataframe(table(p.steps), width="stretch", hide_index=True)
 

@@ -32,8 +32,11 @@ cancelled and timed-out jobs are never shared: submitting again starts afresh.
 :class:`~flexjoint.status.Status`, the package result's own when the worker returned one, FAILED
 for an exception in the worker or a worker that died, CANCELLED for a job stopped before it
 started; ``message`` says it in words.  ``job.progress`` is readable at any time (the search steps or
-study points received so far); ``job.cancel()`` stops a search or study between two of its
-steps, and a job that has not started at once.
+study points received so far); ``job.cancel()`` stops a job within about a second, inside the step
+that is running (every kind: the solvers ask the job's stop flag inside their loops, at most every
+:data:`flexjoint.status.CANCEL_INTERVAL` s), and a job that has not started at once.  A single solve
+or direct check gets its stop flag from the manager process when that is already running
+(:meth:`JobRunner.warm_up` starts it); without one it can only be stopped before it starts.
 
 Results cross the process boundary as plain picklable objects: the package's result dataclasses
 with their scipy objects dropped (``Solution.sol = None``; see :func:`portable`).  Progress goes
@@ -324,7 +327,7 @@ def _plain(exc: BaseException) -> str:
 
 def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     from flexjoint.solvers.solve import solve
-    return solve(sc, time_budget=budget, **options)
+    return solve(sc, time_budget=budget, cancel=stop, **options)
 
 
 def _run_max_payload(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
@@ -348,7 +351,7 @@ def _run_stiffness(sc: Any, options: dict, budget: float, events: Any, stop: Cal
 def _run_direct_check(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     from flexjoint.solvers.direct import optimal_direct
     # the paper's problem without the eq. 24 ramps (the direct transcription has no ramps)
-    return optimal_direct(sc.replace(ramp=0.0), **options)
+    return optimal_direct(sc.replace(ramp=0.0), cancel=stop, **options)
 
 
 def _run_explain(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
@@ -596,7 +599,8 @@ class Job:
 
     # -- stop
     def cancel(self, owner: Any = None) -> bool:
-        """Stop the job (between two steps of a search or study; a solve only if not started).
+        """Stop the job: at once if it has not started, else within about a second, inside the
+        running step (a solve or direct check only with a stop flag: see the module docstring).
 
         With ``owner`` (e.g. a session id given to :meth:`JobRunner.submit`): detach that owner
         and stop only if no other owner remains.  Returns whether a stop was requested.
@@ -807,6 +811,23 @@ class JobRunner:
                     job._owners.add(owner)
             return job
 
+    def _quick_flag(self) -> Any:
+        """A stop flag for a quick job (solve, direct check), from the manager only if it is running
+        already: a quick job never waits for the manager to start (0.2–0.7 s; it is started in the
+        background instead, for the next one).  None when there is no manager."""
+        manager = self._manager
+        if manager is None:
+            if not self._closed:
+                threading.Thread(target=self._start_manager_quietly, name="flexjoint-manager", daemon=True).start()
+            return None
+        process = getattr(manager, "_process", None)
+        if process is not None and not process.is_alive():
+            return None
+        try:
+            return manager.Event()
+        except Exception:  # noqa: BLE001 - the manager stopped answering: the job runs without a stop flag
+            return None
+
     def _start(self, key: str, kind: str, scenario_toml: str, options: dict, budget: float) -> Job:
         events = cancel = None
         if kind not in _QUICK:
@@ -814,6 +835,8 @@ class JobRunner:
                 events, cancel = self._channels()
             except Exception:  # noqa: BLE001 - no manager: the job runs without progress or stop
                 events = cancel = None
+        else:
+            cancel = self._quick_flag()
         job = Job(self, key, kind, options, budget, events, cancel)
         args = (_work, kind, scenario_toml, dict(options), budget, events, cancel)
         try:
