@@ -271,3 +271,24 @@ def test_a_preset_another_session_deleted_gets_a_clear_message(user_presets):
     button(at, "Undo").click().run()
     assert not at.exception and "Nothing to undo" in plain(at.warning)
     assert user_files(user_presets) == ["mine.toml"]
+
+
+def test_an_unreadable_preset_file_can_be_deleted_and_saving_the_shown_one_again_clears_deleted(user_presets):
+    at = saved(open_page(), "mine")
+    (user_presets / "broken.toml").write_text("[arm\n")
+    at.run()
+    target = at.selectbox(key="fj.manage.target")
+    assert "broken — cannot be read" in target.options
+    target.set_value("broken").run()
+    button(at, "Delete broken…").click().run()
+    button(at, "Yes, delete broken").click().run()
+    assert user_files(user_presets) == ["mine.toml"] and "cannot be used" not in plain(at.sidebar.caption)
+    # the preset shown, deleted, then saved again under its name: a preset like any other
+    at.selectbox(key="fj.manage.target").set_value("mine").run()
+    button(at, "Delete mine…").click().run()
+    button(at, "Yes, delete mine").click().run()
+    assert "mine (deleted, not saved)" in at.sidebar.selectbox[0].options
+    save_as(at, "mine")
+    assert user_files(user_presets) == ["mine.toml"]
+    assert not any("deleted" in o for o in at.sidebar.selectbox[0].options)
+    assert "as saved" in plain(at.sidebar.markdown)

@@ -15,7 +15,7 @@ import streamlit as st
 from flexjoint.app import state
 from flexjoint.app.guard import guarded
 from flexjoint.app.i18n import N_, _, labelled, ltr, ngettext
-from flexjoint.app.preset_tools import rename_delete_tool
+from flexjoint.app.preset_tools import DELETED, rename_delete_tool
 from flexjoint.app.figures import download
 from flexjoint.app.state import KEY as _K
 from flexjoint.app.state import flash, scenario, set_scenario, show_flash
@@ -415,6 +415,7 @@ def _save(name: str, title: str, overwrite: bool = False) -> None:
     sc = sc.replace(name=name)
     set_scenario(sc, preset=name, edited=False)
     st.session_state[_K + "preset_picker"] = name
+    st.session_state.pop(DELETED, None)  # saved again: no longer "deleted, not saved"
     text = (_("Overwrote preset **{name}** ({file} in your presets folder).") if overwrite
             else _("Saved as preset **{name}** ({file} in your presets folder)."))
     flash("success", text.format(name=ltr(md(name)), file=ltr(md(path.name))))

@@ -25,8 +25,8 @@ from flexjoint.app.i18n import _, labelled, ltr
 from flexjoint.app.state import KEY, flash
 from flexjoint.app.text import error_text, md
 from flexjoint.files.presets import (PresetExistsError, PresetMissingError, ShippedPresetError,
-                                     delete_user_preset, list_presets, load_preset, rename_user_preset,
-                                     restore_user_preset)
+                                     delete_user_preset, list_presets, load_preset, preset_problems,
+                                     rename_user_preset, restore_user_preset)
 from flexjoint.model.scenario import ScenarioError, validate_name
 
 __all__ = ["rename_delete_tool", "undo_notice", "deleted_label", "UNDO", "DELETED"]
@@ -297,7 +297,9 @@ def rename_delete_tool(save_tool: str) -> None:
     rows = list_presets()
     names = {n for n, _t, _s in rows}
     shipped = {n for n, _t, s in rows if s}
-    titles = {n: t for n, t, s in rows if not s}
+    titles = {n: f"{n} — {t}" for n, t, s in rows if not s}
+    # files that cannot be read can be renamed or deleted too (they are listed in the sidebar)
+    titles.update((n, _("{name} — cannot be read").format(name=n)) for n, _why in preset_problems())
     mine = sorted(titles)
     current = ss.get(KEY + "preset")
     for kind, text in ss.pop(_NOTES, []):
@@ -314,7 +316,7 @@ def rename_delete_tool(save_tool: str) -> None:
     if ss.get(TARGET) not in mine:
         ss[TARGET] = current if current in mine else mine[0]
     target = st.selectbox(_("Your preset"), mine, key=TARGET,
-                          format_func=labelled(mine, lambda n: f"{n} — {titles[n]}", key=TARGET),
+                          format_func=labelled(mine, titles.get, key=TARGET),
                           help=_("Your saved presets (the shipped ones cannot be renamed or deleted)."))
     rename, delete = st.columns(2, gap="medium")
     with rename:
