@@ -5,6 +5,8 @@ import re
 
 import numpy as np
 import pytest
+from colour_contrast import contrast as _contrast
+from colour_contrast import luminance as _luminance
 from PIL import Image
 
 from flexjoint.files import animation as A
@@ -162,18 +164,6 @@ def test_cli_animate_bad_input_is_one_line(argv, words, capsys):
     assert code == 2 and len(err.splitlines()) == 1 and all(w in err for w in words), err
 
 
-def _luminance(rgb):
-    """Relative luminance (WCAG) of sRGB values in 0..255, shape (..., 3)."""
-    c = np.asarray(rgb, float) / 255
-    c = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-    return c @ np.array([0.2126, 0.7152, 0.0722])
-
-
-def _contrast(a, b):
-    hi, lo = np.maximum(a, b), np.minimum(a, b)
-    return (hi + 0.05) / (lo + 0.05)
-
-
 #: The app's light and dark page backgrounds (.streamlit/config.toml).
 PAGES = {"light": (255, 255, 255), "dark": (14, 17, 23)}
 
@@ -195,7 +185,7 @@ def test_still_picture_reads_on_a_light_and_a_dark_page(two, page):
     im = Image.open(io.BytesIO(A.arm_picture(two["least effort"], instants=5, size=300)))
     on_page = Image.alpha_composite(Image.new("RGBA", im.size, PAGES[page] + (255,)), im).convert("RGB")
     drawn = np.asarray(im.getchannel("A")) > 200                   # the solid instant, the motors
-    contrast = _contrast(_luminance(np.asarray(on_page)[drawn]), _luminance(PAGES[page]))
+    contrast = [_contrast(px, PAGES[page]) for px in np.asarray(on_page)[drawn]]
     assert drawn.sum() > 300 and np.median(contrast) >= 3.0, (page, np.median(contrast))
     # the faint early instants are there too (less opaque than the last)
     faint = (np.asarray(im.getchannel("A")) > 20) & ~drawn
@@ -215,16 +205,15 @@ def test_the_moving_arm_is_drawn_for_the_pages_theme(two):
     them: Streamlit's Plotly theme)."""
     light = A.arm_figure(two, exaggeration=20, frames=5)
     dark = A.arm_figure(two, exaggeration=20, frames=5, dark=True)
-    bg = _luminance(PAGES["dark"])
     for colour in _ink(dark):
-        assert _contrast(_luminance(A._rgb(colour)), bg) >= 4.5, colour
+        assert _contrast(colour, PAGES["dark"]) >= 4.5, colour
     for colour in _ink(light)[:2]:
-        assert _contrast(_luminance(A._rgb(colour)), _luminance(PAGES["light"])) >= 4.5, colour
+        assert _contrast(colour, PAGES["light"]) >= 4.5, colour
     # every frame carries the same ink as the first drawing
     frame_motors = [t for t in dark.frames[-1].data if t.name == "motors"]
     assert frame_motors and all(t.marker.line.color == _ink(dark)[0] for t in frame_motors)
     menu, slider = dark.layout.updatemenus[0], dark.layout.sliders[0]
-    assert _luminance(A._rgb(menu.bgcolor)) < 0.05 and _luminance(A._rgb(slider.bgcolor)) < 0.05
+    assert _luminance(menu.bgcolor) < 0.05 and _luminance(slider.bgcolor) < 0.05
     assert light.layout.updatemenus[0].bgcolor is None                # Plotly's own, as before
     for fig in (light, dark):
         assert fig.layout.paper_bgcolor is None and fig.layout.plot_bgcolor is None

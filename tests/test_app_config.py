@@ -15,6 +15,9 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
+from colour_contrast import contrast as _contrast
+from colour_contrast import luminance as _luminance
+
 from flexjoint.files.presets import MAX_PRESET_BYTES
 
 CONFIG = Path(__file__).resolve().parent.parent / ".streamlit" / "config.toml"
@@ -66,18 +69,6 @@ def test_streamlit_accepts_every_option():
         default = options[key].default_val
         if default is not None:
             assert isinstance(value, type(default)) or (isinstance(default, float) and isinstance(value, int)), key
-
-
-def _luminance(hex_colour: str) -> float:
-    """Relative luminance (WCAG 2) of a #rrggbb colour."""
-    rgb = [int(hex_colour[i:i + 2], 16) / 255 for i in (1, 3, 5)]
-    r, g, b = (c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in rgb)
-    return 0.2126 * r + 0.7152 * g + 0.0722 * b
-
-
-def _contrast(a: str, b: str) -> float:
-    hi, lo = sorted((_luminance(a), _luminance(b)), reverse=True)
-    return (hi + 0.05) / (lo + 0.05)
 
 
 def test_a_light_and_a_dark_theme_the_browser_chooses_between():

@@ -16,38 +16,13 @@ as in :mod:`test_browser`.
 """
 from __future__ import annotations
 
-import re
-
 import pytest
+from colour_contrast import contrast as _contrast
+from colour_contrast import luminance as _luminance
+from colour_contrast import rgb as _rgb
 from test_browser import CHROMIUM, CHROMIUM_ARGS, artifact, server  # noqa: F401 - the server fixture
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
-
-
-def _rgb(colour: str) -> tuple[float, float, float] | None:
-    """(r, g, b) in 0..255 of a CSS colour as browsers report it (#rrggbb, rgb(), rgba()); None for
-    one that draws nothing (transparent, none, alpha 0)."""
-    colour = (colour or "").strip().lower()
-    if colour.startswith("#") and len(colour) == 7:
-        return tuple(int(colour[i:i + 2], 16) for i in (1, 3, 5))
-    m = re.match(r"rgba?\(([^)]*)\)", colour)
-    if not m:
-        return None
-    parts = [float(v) for v in re.split(r"[,\s/]+", m.group(1).strip()) if v]
-    if len(parts) == 4 and parts[3] == 0:
-        return None
-    return tuple(parts[:3])
-
-
-def _luminance(colour: str) -> float:
-    r, g, b = (c / 255 for c in _rgb(colour))
-    r, g, b = (c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in (r, g, b))
-    return 0.2126 * r + 0.7152 * g + 0.0722 * b
-
-
-def _contrast(a: str, b: str) -> float:
-    hi, lo = sorted((_luminance(a), _luminance(b)), reverse=True)
-    return (hi + 0.05) / (lo + 0.05)
 
 
 #: Per Vega chart: its background, every text's fill, every line's stroke and point's fill

@@ -11,6 +11,8 @@ import json
 import re
 
 import pytest
+from colour_contrast import contrast as _contrast
+from colour_contrast import luminance as _luminance
 from test_charts import base, study  # noqa: F401 - the shared solve and the stiffness study
 
 from flexjoint.files import charts
@@ -18,17 +20,6 @@ from flexjoint.files import charts
 DARK_PAGE = "#0e1117"
 WHITE = "#ffffff"
 HEX = re.compile(r"^#[0-9a-fA-F]{6}$")
-
-
-def _luminance(hex_colour: str) -> float:
-    rgb = [int(hex_colour[i:i + 2], 16) / 255 for i in (1, 3, 5)]
-    r, g, b = (c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in rgb)
-    return 0.2126 * r + 0.7152 * g + 0.0722 * b
-
-
-def _contrast(a: str, b: str) -> float:
-    hi, lo = sorted((_luminance(a), _luminance(b)), reverse=True)
-    return (hi + 0.05) / (lo + 0.05)
 
 
 def _colours(node, out=None, key=""):
