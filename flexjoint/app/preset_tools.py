@@ -72,8 +72,9 @@ def _failed_write(what: str, exc: OSError) -> str:
 
 
 def _attempt(call: Any, name: str, failed: str, passes: tuple[type[Exception], ...] = ()) -> Any:
-    """``call()``, or None with the reason flashed: the preset ``name`` vanished (another session), a
-    refused value, an unwritable folder (``failed``: "Not renamed." …).  ``passes`` are re-raised."""
+    """``call()``, or None with the reason said (:func:`_say`): the preset ``name`` vanished (another
+    session), a refused value, an unwritable folder (``failed``: "Not renamed." …).  ``passes`` are
+    re-raised."""
     try:
         return call()
     except passes:
