@@ -207,10 +207,11 @@ def test_status_imports_only_the_standard_library():
 def test_nothing_outside_the_app_imports_the_app():
     others = sorted({*(ROOT / "tests").glob("*.py"), *(ROOT / "benchmarks").glob("*.py"),
                      *(ROOT / "scripts").glob("*.py")})
-    # the tests of the app (and of the job runner the app holds) import it; nothing else may
+    # the tests of the app (and of the job runner the app holds, and the benchmark of its Stop) import
+    # it; nothing else may
     app_tests = ("tests/test_app_", "tests/test_ui.py", "tests/test_jobs.py", "tests/test_layers.py",
                  "tests/test_browser.py", "tests/test_load.py", "tests/test_hostile_api.py",
-                 "tests/app_helpers.py", "tests/conftest.py")
+                 "tests/app_helpers.py", "tests/conftest.py", "benchmarks/stop_latency.py")
     bad = [msg for p in [*SOURCES, *others] if not rel(p).startswith(app_tests)
            for msg, layer in upward_imports(rel(p), p.read_text(encoding="utf-8")) if layer == "app"]
     assert not bad, "\n".join(bad)

@@ -188,6 +188,8 @@ def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None
         if error is not None:  # a worker crash becomes a failed point, never a traceback
             res = None
             msg = message(Status.FAILED, f"the worker stopped: {type(error).__name__}: {error}")
+        elif res is not None and res.status is Status.CANCELLED:
+            return  # stopped inside its search: not a finished point (the study ends CANCELLED)
         if kv is None:
             found["rigid"] = res
             point = StiffnessPoint(stiffness=float("inf"), max_payload=float(res.payload) if res else np.nan,
