@@ -291,7 +291,10 @@ def build():
         out[f"torque_{j}"] = charts.torque(plot_cases, j, tr=chart_text)
     out["workspace"] = charts.workspace(path_cases, tr=chart_text)
     out["arm"] = charts.arm_scrubber(shown_cases, tr=chart_text)
-    out["costates"] = charts.costates(next(iter(shown.values())), tr=chart_text)
+    first = next(iter(shown.values()))
+    out["costates"] = charts.costates(first, tr=chart_text)          # the file: all in one figure
+    for i in range(first.costate.shape[0]):
+        out[f"costate_{i}"] = charts.costate_panel(first, i, tr=chart_text)
     return out
 
 
@@ -335,7 +338,10 @@ st.caption(_("Of **{label}**. The costate of a state is the sensitivity of the o
              "torques follow from {costates} (eq. 34).").format(
     label=_(next(iter(shown))),
     costates=ltr(names(4 * n + r for r in sorted(lay.motor_speed + lay.deflection_rate)))))
-figures.show_chart(specs["costates"], "costates", "fig.costates")
+figures.chart_grid(specs, sorted((k for k in specs if k.startswith("costate_")),
+                                 key=lambda k: int(k.split("_")[1])), "fig.costates")
+st.caption(_("All the costates in one figure:"))
+figures.file_buttons(specs["costates"], "costates", "fig.costates")
 
 st.subheader(_("Downloads"))
 cols = st.columns(len(shown) + 1)

@@ -97,7 +97,10 @@ def test_figure_has_frames_controls_and_equal_scale(two):
     assert len(fig.frames) == 25
     assert fig.layout.yaxis.scaleanchor == "x" and fig.layout.yaxis.scaleratio == 1
     assert tuple(fig.layout.xaxis.range) == tuple(fig.layout.yaxis.range)
-    buttons = fig.layout.updatemenus[0].buttons
+    # the speeds in one row, loop and pause in a row under it (a phone's width holds them)
+    speeds, controls = fig.layout.updatemenus
+    assert speeds.pad.b > controls.pad.b and speeds.y == controls.y and speeds.yanchor == "bottom"
+    buttons = speeds.buttons + controls.buttons
     labels = [b.label for b in buttons]
     assert labels[:4] == ["▶ 0.25×", "▶ 0.5×", "▶ 1×", "▶ 2×"] and "pause" in labels[-1]
     dt = two["least effort"].scenario.tf / 24
@@ -212,9 +215,9 @@ def test_the_moving_arm_is_drawn_for_the_pages_theme(two):
     # every frame carries the same ink as the first drawing
     frame_motors = [t for t in dark.frames[-1].data if t.name == "motors"]
     assert frame_motors and all(t.marker.line.color == _ink(dark)[0] for t in frame_motors)
-    menu, slider = dark.layout.updatemenus[0], dark.layout.sliders[0]
-    assert _luminance(menu.bgcolor) < 0.05 and _luminance(slider.bgcolor) < 0.05
-    assert light.layout.updatemenus[0].bgcolor is None                # Plotly's own, as before
+    slider = dark.layout.sliders[0]
+    assert all(_luminance(m.bgcolor) < 0.05 for m in dark.layout.updatemenus) and _luminance(slider.bgcolor) < 0.05
+    assert all(m.bgcolor is None for m in light.layout.updatemenus)   # Plotly's own, as before
     for fig in (light, dark):
         assert fig.layout.paper_bgcolor is None and fig.layout.plot_bgcolor is None
         assert fig.layout.font.color is None and fig.layout.title.font.color is None

@@ -18,8 +18,9 @@ def test_solve_shows_metrics_and_the_papers_figures():
     for row in ("cost: effort ½∫(r1 u1² + r2 u2²) dt", "boundary-condition residual",
                 "collocation residual (max RMS)", "mesh nodes"):
         assert row in table.index
-    # Figs. 5–8 for both joints, link angles, arm, path, costates
-    assert len(charts(at)) == 13
+    # Figs. 5–8 for both joints, link angles, arm, path, and the 8 costates one chart each (the
+    # columns of two stack on a phone); one PNG / SVG of all the costates together
+    assert len(charts(at)) == 12 + 8
     downloads = [d.label for d in at.get("download_button")]
     assert downloads.count("PNG") == 13 and downloads.count("SVG") == 13
     assert any(label.startswith("CSV: least effort") for label in downloads)
@@ -28,7 +29,7 @@ def test_solve_shows_metrics_and_the_papers_figures():
         assert fig in subheaders
     # a rerun with nothing changed is served from the caches: same page, no new solve
     at.run()
-    assert len(charts(at)) == 13 and not at.exception
+    assert len(charts(at)) == 20 and not at.exception
 
 
 def test_bad_value_is_refused_with_its_field_and_nothing_is_solved():

@@ -172,9 +172,15 @@ def test_on_a_phone_the_sidebar_starts_closed_and_the_page_fits(server, page):
         assert small.locator("[data-testid=stSidebar]").get_attribute("aria-expanded") != "true"
         assert box is None or box["x"] + box["width"] <= 1          # closed: off the screen
         assert small.evaluate("document.documentElement.scrollWidth") <= 390
-        # the time-series charts fit the screen (the costates' two-column grid is the exception)
+        # every chart fits the screen: the time series, the arm and its path, the costates (their
+        # columns of two stack); and the moving arm with its play and pause buttons
+        small.wait_for_function("document.querySelectorAll('.vega-embed').length >= 20", timeout=120_000)
         rights = small.evaluate("[...document.querySelectorAll('.vega-embed')].map(e => e.getBoundingClientRect().right)")
-        assert sum(r <= 390 for r in rights) >= 10
+        assert len(rights) >= 20 and max(rights) <= 390, rights
+        small.wait_for_selector(".js-plotly-plot .updatemenu-button", timeout=60_000)
+        buttons = small.evaluate("[...document.querySelectorAll('.js-plotly-plot .updatemenu-button')]"
+                                 ".map(e => e.getBoundingClientRect().right)")
+        assert buttons and max(buttons) <= 390, buttons
         small.screenshot(path=str(artifact("browser_phone_single_solve.png")))
     finally:
         phone.close()

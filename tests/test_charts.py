@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -85,7 +86,23 @@ def test_workspace_path_starts_and_ends_at_the_poses(base):
     marks = {d["marker"]: (d["x"], d["y"]) for d in rows}
     assert marks["start (t = 0)"] == pytest.approx((1.0, 0.0), abs=1e-9)
     assert marks["end (t = tf)"] == pytest.approx((0.0, math.sqrt(3)), abs=1e-6)
-    assert spec["width"] == spec["height"]  # square: the path is not distorted
+    assert spec["width"] == "container"  # it fits its column (a phone's too) ...
+
+
+@pytest.mark.parametrize("chart", ["workspace", "arm_scrubber"])
+@pytest.mark.parametrize("width, height", [(700, 400), (300, 400), (400, 400)])
+def test_workspace_charts_draw_x_and_y_at_one_scale_at_any_size(base, chart, width, height):
+    """... and draws the reach circle round whatever the plot's width and height."""
+    import vl_convert
+
+    spec = getattr(charts, chart)(base).to_dict()
+    spec.update(width=width, height=height)
+    svg = vl_convert.vegalite_to_svg(json.dumps(spec))
+    (d,) = re.findall(r'<path[^>]*aria-roledescription="line mark"[^>]*d="([^"]+)"[^>]*stroke="#bbbbbb"', svg)
+    xy = np.array([[float(a), float(b)] for a, b in re.findall(r"(-?[0-9.]+),(-?[0-9.]+)", d)])
+    w, h = np.ptp(xy, axis=0)
+    assert w == pytest.approx(h, rel=0.01)                   # round, not an ellipse
+    assert min(w, h) == pytest.approx(min(width, height) / 1.05, rel=0.02)   # and as large as fits
 
 
 def test_arm_scrubber_filters_a_pose_table_with_a_slider(base):
@@ -220,9 +237,11 @@ def test_arm_of_n_links_and_its_workspace_at_equal_scales(arm):
     filters = json.dumps(scrubber)
     assert f"(datum.point === {n})" in filters and f"(datum.point < {n})" in filters
     for spec in (scrubber, charts.workspace(arm).to_dict()):
-        assert spec["width"] == spec["height"]
-        x, y = encodings(spec, "x")[0]["scale"]["domain"], encodings(spec, "y")[0]["scale"]["domain"]
-        assert x == y == pytest.approx([-1.05 * n, 1.05 * n])  # reach L1 + … + Ln, equal scales
+        x, y = encodings(spec, "x")[0]["scale"], encodings(spec, "y")[0]["scale"]
+        # reach L1 + … + Ln on the shorter side, equal scales (drawn: the test above)
+        assert x["domainMax"]["expr"] == f"{1.05 * n!r} * max(1, width / height)"
+        assert y["domainMax"]["expr"] == f"{1.05 * n!r} * max(1, height / width)"
+        assert x["domainMin"]["expr"] == "-" + x["domainMax"]["expr"]
     subtitle = charts.workspace(arm).to_dict()["title"]["subtitle"][0]
     assert subtitle == "dashed circle: reach " + " + ".join(f"L{i}" for i in range(1, n + 1))
 

@@ -102,7 +102,7 @@ def prepare_chart(chart: Any) -> ChartSpec:
     return ChartSpec(text=text, light=light, datasets=stable)
 
 
-def show_chart(chart: Any, name: str, key: str) -> None:
+def show_chart(chart: Any, name: str, key: str, downloads: bool = True) -> None:
     """Render a chart (Altair chart, spec dict/JSON or :class:`ChartSpec`) with PNG / SVG
     download buttons, in the colours of the page's theme (light or dark).
 
@@ -119,12 +119,27 @@ def show_chart(chart: Any, name: str, key: str) -> None:
     stretch = spec.get("width") == "container"
     st.vega_lite_chart(spec=spec, theme=None, width="stretch" if stretch else "content",
                        key=f"{key}.chart")
-    text = prepared.text
+    if downloads:
+        file_buttons(prepared, name, key)
+
+
+def file_buttons(chart: Any, name: str, key: str) -> None:
+    """The PNG / SVG download buttons of a chart (its colours for a white page)."""
+    text = (chart if isinstance(chart, ChartSpec) else prepare_chart(chart)).text
     with st.container(horizontal=True, gap="small"):
         download("PNG", lambda: _with_fonts(export.chart_png, text), f"{name}.png", "image/png",
                  key=f"{key}.png")
         download("SVG", lambda: _with_fonts(export.chart_svg, text), f"{name}.svg", "image/svg+xml",
                  key=f"{key}.svg")
+
+
+def chart_grid(specs: Mapping[str, Any], names: list[str], key: str, columns: int = 2) -> None:
+    """Small charts ``specs[name]`` side by side, ``columns`` to a row (a phone stacks them), without
+    buttons of their own (the page offers one file of them all)."""
+    for first in range(0, len(names), columns):
+        for name, column in zip(names[first:first + columns], st.columns(columns)):
+            with column:
+                show_chart(specs[name], name, f"{key}.{name}", downloads=False)
 
 
 @functools.lru_cache(maxsize=1)

@@ -244,20 +244,26 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
                   steps=[dict(label=f"{t[k]:.2f}", method="animate",
                               args=[[names[k]], dict(frame=dict(duration=0, redraw=False), mode="immediate",
                                                      transition=dict(duration=0))]) for k in range(frames)])
-    menu = dict(type="buttons", direction="left", showactive=False, x=0.0, y=1.0,
-                xanchor="left", yanchor="bottom", pad=dict(t=4, r=4), buttons=buttons,
-                font=dict(size=font_size))
+    # two rows of buttons (the speeds; loop and pause under them), so that they fit a phone's width
+    row = font_size + 20
+    menus = [dict(type="buttons", direction="left", showactive=False, x=0.0, y=1.0,
+                  xanchor="left", yanchor="bottom", pad=dict(t=4, r=4, b=4 + b), buttons=part,
+                  font=dict(size=font_size))
+             for part, b in ((buttons[:len(SPEEDS)], row), (buttons[len(SPEEDS):], 0))]
     if dark:  # Plotly's buttons and slider are drawn light unless told
-        menu.update(bgcolor=ink["button"], bordercolor=ink["border"])
+        for menu in menus:
+            menu.update(bgcolor=ink["button"], bordercolor=ink["border"])
         slider.update(bgcolor=ink["rail"], bordercolor=ink["border"], activebgcolor=ink["grip"],
                       tickcolor=ink["border"])
     fig = go.Figure(data=static + first, frames=fig_frames)
     fig.update_layout(
-        title=dict(text=_title(arms, tr), font=dict(size=font_size + 2)),
-        font=dict(size=font_size), height=height, margin=dict(l=10, r=10, t=90, b=10),
+        # the title at the very top, the two rows of buttons between it and the plot
+        title=dict(text=_title(arms, tr), font=dict(size=font_size + 2), x=0.0, xanchor="left", xref="container",
+                   y=1.0, yanchor="top", yref="container", pad=dict(t=8, l=10)),
+        font=dict(size=font_size), height=height, margin=dict(l=10, r=10, t=90 + row, b=10),
         showlegend=len(arms) > 1, legend=dict(orientation="h", y=1.02, yanchor="bottom", x=1, xanchor="right",
                                               traceorder="reversed"),
-        updatemenus=[menu],
+        updatemenus=menus,
         sliders=[slider], hovermode="closest")
     fig.update_xaxes(range=[-lim, lim], title=dict(text="x (m)"), zeroline=False, constrain="domain")
     fig.update_yaxes(range=[-lim, lim], title=dict(text="y (m)"), zeroline=False,

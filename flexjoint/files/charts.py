@@ -59,6 +59,7 @@ __all__ = [
     "arm_scrubber",
     "pose_table",
     "costates",
+    "costate_panel",
     "search_history",
     "payload_vs_stiffness",
     "deflection_vs_stiffness",
@@ -411,9 +412,16 @@ def _marker_shapes(tr: Translator) -> dict:
 
 
 def _workspace_axes(reach: float) -> tuple[alt.X, alt.Y]:
-    domain = [-reach * 1.05, reach * 1.05]
-    return (alt.X("x:Q", title="x (m)", scale=alt.Scale(domain=domain, nice=False)),
-            alt.Y("y:Q", title="y (m)", scale=alt.Scale(domain=domain, nice=False)))
+    """x and y at one scale, whatever the plot's size: the shorter side spans ±1.05 of the reach
+    and the longer one as much more as it is longer (Vega's ``width`` and ``height`` signals are
+    the plot's size as drawn, also when the page fits the chart to its column)."""
+    r = reach * 1.05
+    x_half = f"{r!r} * max(1, width / height)"
+    y_half = f"{r!r} * max(1, height / width)"
+    return (alt.X("x:Q", title="x (m)", scale=alt.Scale(domainMin=alt.ExprRef(f"-{x_half}"),
+                                                        domainMax=alt.ExprRef(x_half), nice=False)),
+            alt.Y("y:Q", title="y (m)", scale=alt.Scale(domainMin=alt.ExprRef(f"-{y_half}"),
+                                                        domainMax=alt.ExprRef(y_half), nice=False)))
 
 
 def _reach_circle(reach: float) -> alt.Chart:
@@ -428,7 +436,8 @@ def _reach_circle(reach: float) -> alt.Chart:
 def workspace(cases: Any, size: int = 400, tr: Translator = _identity) -> alt.Chart:
     """End-effector path in the workspace (m), start and end marked, reach circle dashed.
 
-    The plot is square (``size`` px) so that the path is not distorted.
+    The plot fills its column, ``size`` px high, with x and y at one scale (the path and the
+    reach circle undistorted at any width).
     """
     title = tr("End-effector path in the workspace")
     cases = as_cases(cases)
@@ -460,7 +469,7 @@ def workspace(cases: Any, size: int = 400, tr: Translator = _identity) -> alt.Ch
                        title=alt.Title(title, subtitle=[tr("dashed circle: reach {reach}").format(
                            reach=_reach_text(joints_of(cases))), " "]))
              .resolve_scale(color="independent", shape="independent")
-             .properties(width=size, height=size))
+             .properties(width="container", height=size))
     return style(chart)
 
 
@@ -545,42 +554,70 @@ def arm_scrubber(cases: Any, frames: int = 101, size: int = 400, tr: Translator 
                        title=alt.Title(title, subtitle=[tr("drag the slider under the plot"),
                                                         tr("square: payload; faint line: tip path")]))
              .add_params(t_now)
-             .properties(width=size, height=size))
+             .properties(width="container", height=size))
     return style(chart)
+
+
+def _costate_names(sol: Any, tr: Translator) -> list[str]:
+    """The panels' names of the costates of ``sol`` (flexible: with the state each belongs to)."""
+    lay = layout.layout(joints_of(sol))
+    n = sol.costate.shape[0]
+    if getattr(sol, "model", "flexible" if n == lay.n_states else "rigid") == "flexible":
+        return [tr("{costate} (costate of {state}: {label})").format(
+            costate=lay.costate_names[i], state=f"x{i + 1}", label=tr(lay.state_labels[i])) for i in range(n)]
+    return [tr("costate of {state}").format(state=tr(lay.rigid_state_labels[i])) for i in range(n)]
+
+
+def _costates_title(sol: Any, tr: Translator) -> str:
+    joints = joints_of(sol) if sol is not None else 2
+    return tr("Costates {first} … {last} (ψ = ∂J/∂x: the price of each state)").format(
+        first=f"x{4 * joints + 1}", last=f"x{8 * joints}")
+
+
+def _costate_line(data: pd.DataFrame, tr: Translator) -> alt.Chart:
+    return (alt.Chart(data)
+            .mark_line(strokeWidth=2, color=CASE_COLORS[0])
+            .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+                    y=alt.Y("value:Q", title=tr("costate")),
+                    tooltip=[alt.Tooltip("costate:N"), alt.Tooltip("t:Q", format=".3f"),
+                             alt.Tooltip("value:Q", format=".4g")]))
 
 
 def costates(sol: Any, columns: int = 2, width: int = 330, tr: Translator = _identity) -> alt.Chart:
     """The 4n costates (x9 … x16 for the paper's two joints; ψ' = −∂H/∂x, exact eq. 33), one small
-    panel each.
+    panel each, in one figure (the file to download; the page shows :func:`costate_panel` s).
 
     Each panel has its own y scale: the costates differ by orders of magnitude.
     """
-    joints = joints_of(sol) if sol is not None else 2
-    lay = layout.layout(joints)
-    title = tr("Costates {first} … {last} (ψ = ∂J/∂x: the price of each state)").format(
-        first=f"x{4 * joints + 1}", last=f"x{8 * joints}")
+    title = _costates_title(sol, tr)
     if sol is None or np.size(sol.t) == 0:
         return _empty(title, tr)
-    n = sol.costate.shape[0]
-    if getattr(sol, "model", "flexible" if n == lay.n_states else "rigid") == "flexible":
-        names = [tr("{costate} (costate of {state}: {label})").format(
-            costate=lay.costate_names[i], state=f"x{i + 1}", label=tr(lay.state_labels[i])) for i in range(n)]
-    else:
-        names = [tr("costate of {state}").format(state=tr(lay.rigid_state_labels[i])) for i in range(n)]
+    names = _costate_names(sol, tr)
+    n = len(names)
     idx = _samples(sol.t.size, n)  # 16 costates of four joints: every second sample
     data = pd.concat([pd.DataFrame({"t": sol.t[idx], "value": sol.costate[i][idx], "costate": names[i],
                                     "order": i}) for i in range(n)], ignore_index=True)
-    chart = (alt.Chart(data)
-             .mark_line(strokeWidth=2, color=CASE_COLORS[0])
-             .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
-                     y=alt.Y("value:Q", title=tr("costate")),
-                     tooltip=[alt.Tooltip("costate:N"), alt.Tooltip("t:Q", format=".3f"),
-                              alt.Tooltip("value:Q", format=".4g")])
+    chart = (_costate_line(data, tr)
              .properties(width=width, height=130)
              .facet(facet=alt.Facet("costate:N", title=None, sort=names,
                                     header=alt.Header(labelFontSize=13, labelLimit=260)),
                     columns=columns, title=alt.Title(title))
              .resolve_scale(y="independent"))
+    return style(chart)
+
+
+def costate_panel(sol: Any, i: int, height: int = 150, tr: Translator = _identity) -> alt.Chart:
+    """Costate ``i`` (0-based: x9 is 0 for two joints) of ``sol`` alone, as wide as its column: the
+    page lays the panels out in columns that stack on a phone."""
+    if sol is None or np.size(sol.t) == 0:
+        return _empty(_costates_title(sol, tr), tr)
+    names = _costate_names(sol, tr)
+    if not 0 <= int(i) < len(names):
+        raise ValueError(f"i = {i!r} is not allowed: must be 0 … {len(names) - 1} (one of the {len(names)} costates)")
+    data = pd.DataFrame({"t": sol.t, "value": sol.costate[i], "costate": names[i]})
+    chart = (_costate_line(data, tr)
+             .properties(width="container", height=height,
+                         title=alt.Title(names[i], fontSize=14, fontWeight="normal")))
     return style(chart)
 
 
