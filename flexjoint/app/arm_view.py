@@ -57,7 +57,7 @@ def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = No
         with col:
             fig = _figure(token, tuple(group), float(exaggeration), int(font_size), i18n.current(),
                           figures.dark_theme(), group)
-            st.plotly_chart(fig, use_container_width=True, key=f"{_K}chart.{i}",
+            st.plotly_chart(fig, width="stretch", key=f"{_K}chart.{i}",
                             config={"displaylogo": False})
     figures.download(
         _("GIF of the motion (for slides)"),

@@ -265,8 +265,10 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
                                               traceorder="reversed"),
         updatemenus=menus,
         sliders=[slider], hovermode="closest")
-    fig.update_xaxes(range=[-lim, lim], title=dict(text="x (m)"), zeroline=False, constrain="domain")
-    fig.update_yaxes(range=[-lim, lim], title=dict(text="y (m)"), zeroline=False,
+    # the tick and axis text at the figure's size (the page's Plotly theme has its own, smaller)
+    axis_text = dict(tickfont=dict(size=font_size), title_font=dict(size=font_size))
+    fig.update_xaxes(range=[-lim, lim], title=dict(text="x (m)"), zeroline=False, constrain="domain", **axis_text)
+    fig.update_yaxes(range=[-lim, lim], title=dict(text="y (m)"), zeroline=False, **axis_text,
                      scaleanchor="x", scaleratio=1, constrain="domain")
     return fig
 

@@ -961,7 +961,7 @@ def workspace_map(result: Any, size: int = 460, tr: Translator = _identity) -> a
     layers.append(alt.Chart(arm).mark_line(color="#222222", strokeWidth=5,
                                            point=alt.OverlayMarkDef(color="#222222", size=90, filled=True))
                   .encode(x=x, y=y, order="order:Q"))
-    subtitle = [tr("the arm in its start pose (black); end poses by inverse kinematics, elbow {elbow}; {tf}")
+    subtitle = [tr("the arm in its start pose (the thick line); end poses by inverse kinematics, elbow {elbow}; {tf}")
                 .format(elbow=tr(str(result.details.get("elbow", ""))), tf=f"tf = {sc.tf:g} s"),
                 tr("grey crosses: unreachable; red squares: no converged answer")]
     chart = (alt.layer(*layers, title=alt.Title(title, subtitle=subtitle))
