@@ -7,7 +7,7 @@ iteration, a collocation solve), and the time from the press to the job's result
 
 * ``paper search``  — maximum payload of case 4-2 (a) by the paper's algorithm (step 0.2–0.3 kg, e = 0.001 kg)
 * ``stiffness``     — the stiffness study preset on 24 random stiffness values + the rigid arm
-* ``sweep``         — maximum payload over 24 random values of motion.tf (the sweep cache never answers)
+* ``sweep``         — maximum payload over 48 random values of motion.tf (the sweep cache never answers)
 * ``direct check``  — case 4-1 (a) by direct transcription (IPOPT, 600 intervals; the NLP built
                       beforehand in both workers, as on a warm server)
 * ``hard solve``    — case 4-1 (b) (with its eq. 24 re-solves) at solver.tol = 1e-8, 60 000-node mesh cap
@@ -20,6 +20,7 @@ with a never-set ``threading.Event`` and with a never-set manager Event (an inte
 trip per question, asked at most every 50 ms); medians and the pairwise ratio (≈ 1.00 expected).
 
     python benchmarks/stop_latency.py [--trials 6] [--repeats 15] [--seed 1] [--skip-latency] [--skip-overhead]
+                                      [--only "hard solve"]
 """
 from __future__ import annotations
 
@@ -58,8 +59,8 @@ def _kinds(rng):
         ("stiffness", "stiffness", lambda: study,
          lambda: {"k_values": sorted(round(10 ** u(2.7, 4.7), 1) for _ in range(24))}, 5.0),
         ("sweep", "sweep", lambda: case42a,
-         lambda: {"mode": "sweep", "key": "motion.tf", "values": [round(u(0.9, 1.3), 4) for _ in range(24)],
-                  "metric": "max-payload"}, 5.0),
+         lambda: {"mode": "sweep", "key": "motion.tf", "values": [round(u(0.9, 1.3), 4) for _ in range(48)],
+                  "metric": "max-payload"}, 4.0),
         ("direct check", "direct_check", lambda: case41a.replace(payload=round(u(1.5, 2.5), 4)),
          lambda: {"intervals": 600}, 1.5),
         ("hard solve", "solve", lambda: case41b.replace(payload=round(u(1.5, 2.5), 4), tol=1e-8, max_nodes=60000),
@@ -76,7 +77,7 @@ def _wait(predicate, timeout, every=0.01):
     return predicate()
 
 
-def latency(trials: int, seed: int) -> None:
+def latency(trials: int, seed: int, only=None) -> None:
     rng = random.Random(seed)
     runner = JobRunner()
     try:
@@ -93,6 +94,8 @@ def latency(trials: int, seed: int) -> None:
         print(f"Stop → result through JobRunner ({runner.workers} solve workers, {runner.search_workers} "
               f"search worker), {trials} presses per kind at random moments while the job runs")
         for label, kind, scenario, options, latest in _kinds(rng):
+            if only and label not in only:
+                continue
             lat, finished, wrong = [], 0, []
             for _ in range(trials):
                 opts = options()
@@ -115,8 +118,9 @@ def latency(trials: int, seed: int) -> None:
                   f"{f', {finished} finished before the press' if finished else ''}"
                   f"{f'; NOT CANCELLED: {wrong}' if wrong else ''})", flush=True)
         p95 = _quantile(every, 0.95)
-        print(f"  {'all':13s} p50 {_quantile(every, 0.5):6.3f} s  p95 {p95:6.3f} s  max {max(every):6.3f} s  "
-              f"({len(every)} presses) — target p95 ≤ 1 s: {'met' if p95 <= 1.0 else 'NOT met'}")
+        if not only:
+            print(f"  {'all':13s} p50 {_quantile(every, 0.5):6.3f} s  p95 {p95:6.3f} s  max {max(every):6.3f} s  "
+                  f"({len(every)} presses) — target p95 ≤ 1 s: {'met' if p95 <= 1.0 else 'NOT met'}")
     finally:
         runner.shutdown(wait=True)
 
@@ -157,9 +161,10 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--skip-latency", action="store_true")
     ap.add_argument("--skip-overhead", action="store_true")
+    ap.add_argument("--only", action="append", help="a job kind's label (repeatable), e.g. --only sweep")
     args = ap.parse_args(argv)
     if not args.skip_latency:
-        latency(args.trials, args.seed)
+        latency(args.trials, args.seed, args.only)
     if not args.skip_overhead:
         overhead(args.repeats)
 

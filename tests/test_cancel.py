@@ -214,3 +214,9 @@ def test_a_cancel_stops_a_live_solve_without_a_cold_retry(preset, every_evaluati
     r = live.solve(sc.replace(payload=2.2), cancel=stop)
     assert r.solution.status is Status.CANCELLED and stop.asked == 4  # one question past the stop: no retry
     assert live.cached(sc.replace(payload=2.2)) is None
+
+
+def test_a_cancel_stops_the_independent_zero_payload_check(preset, every_evaluation):
+    """The direct feasibility check at 0 kg (what a search asks when it cannot start) stops too."""
+    from flexjoint.studies.payload import _zero_payload_verdict
+    assert _zero_payload_verdict(preset(CASE_42A), "flexible", cancel=After(2)) == (Status.CANCELLED, "")

@@ -154,9 +154,9 @@ def _infeasible_detail(scenario, why: str) -> str:
             f"points in tf = {scenario.tf:g} s — {why}")
 
 
-def _zero_payload_verdict(scenario, model="flexible"):
+def _zero_payload_verdict(scenario, model="flexible", cancel=None):
     """Is a motion within the bounds possible at 0 kg? ``(Status, text)``: CONVERGED (a motion exists),
-    INFEASIBLE (none does) or STALLED (undecided).
+    INFEASIBLE (none does), STALLED (undecided) or CANCELLED (``cancel`` stopped the check).
 
     Asks the direct transcription's feasibility NLP (:func:`flexjoint.solvers.direct.feasible_direct`),
     an independent check used when an indirect method cannot tell "no motion at all" from "the solver
@@ -166,9 +166,11 @@ def _zero_payload_verdict(scenario, model="flexible"):
         return Status.STALLED, "no independent check for the rigid model"
     try:
         from flexjoint.solvers import direct
-        r = direct.feasible_direct(scenario.replace(payload=0.0))
+        r = direct.feasible_direct(scenario.replace(payload=0.0), cancel=cancel)
     except Exception as exc:  # noqa: BLE001 — any failure of the check leaves the question open
         return Status.STALLED, f"the direct feasibility check failed ({type(exc).__name__})"
+    if r.status is Status.CANCELLED:
+        return Status.CANCELLED, ""
     if r.status is Status.CONVERGED:
         return Status.CONVERGED, "the direct transcription finds a motion within the bounds at 0 kg"
     if r.status is Status.INFEASIBLE:
@@ -584,11 +586,14 @@ def _solution_at_maximum(ml: _MaxLoad, sol, scenario, samples=401) -> Solution:
                           wall_time=0.0, detail="the trajectory at the maximum payload (robust mode)")
 
 
-def _unstarted(scenario, model, why, suspect, history, t_start) -> PayloadResult:
+def _unstarted(scenario, model, why, suspect, history, t_start, cancel=None) -> PayloadResult:
     """The continuation has no admissible start: tell "no motion at all" from "the method could not
     start" by the direct feasibility check at 0 kg (``suspect``: our own evidence points to
     infeasibility — the least-effort motion at 0 kg already needed relaxed bounds)."""
-    verdict, text = _zero_payload_verdict(scenario, model)
+    verdict, text = _zero_payload_verdict(scenario, model, cancel)
+    if verdict is Status.CANCELLED:
+        return PayloadResult(method="robust", status=verdict, payload=float("nan"), message=message(verdict),
+                             history=history, wall_time=time.perf_counter() - t_start)
     if verdict is Status.INFEASIBLE or (verdict is Status.STALLED and suspect):
         status, payload, detail = Status.INFEASIBLE, 0.0, _infeasible_detail(scenario, f"{why}; {text}")
     else:
@@ -644,7 +649,7 @@ def robust_max_payload(scenario, *, model="flexible", rel_gap=1e-3, shrink=0.7, 
         return stopped_by_user()
     if start is None:
         return _unstarted(scenario, model, "the least-effort problem did not converge at the start payload even "
-                                           "with relaxed torque bounds", True, history, t_start)
+                                           "with relaxed torque bounds", True, history, t_start, cancel)
     problem = scenario
     if model == "flexible" and rate_weight_floor > 0:
         w2 = list(scenario.W2)
@@ -662,17 +667,18 @@ def robust_max_payload(scenario, *, model="flexible", rel_gap=1e-3, shrink=0.7, 
                 return stopped_by_user()
             return _unstarted(scenario, model, f"the speed–torque bounds could not be brought in at "
                                                f"{start.payload:g} kg (homotopy from constant bounds did not "
-                                               "converge)", start.relaxed and start.payload <= 0, history, t_start)
+                                               "converge)", start.relaxed and start.payload <= 0, history, t_start,
+                              cancel)
         mesh, Y, p = done
     walk = _continuation(ml, start, mesh, Y, p, tol=tol, max_nodes=max_nodes, rel_gap=rel_gap, shrink=shrink,
                          max_steps=max_steps, predictor=predictor, remesh=remesh, history=history,
                          progress=progress, cancel=cancel)
-    result = _robust_verdict(scenario, model, ml, start, walk, history)
+    result = _robust_verdict(scenario, model, ml, start, walk, history, cancel)
     result.wall_time = time.perf_counter() - t_start
     return result
 
 
-def _robust_verdict(scenario, model, ml, start: _Start, walk: _Walk, history) -> PayloadResult:
+def _robust_verdict(scenario, model, ml, start: _Start, walk: _Walk, history, cancel=None) -> PayloadResult:
     """The search's answer from where the continuation ended (a certified bracket, or why there is none)."""
     best, status = walk.best, walk.status
     below_zero = best is not None and status is Status.CONVERGED and best[0].p[0] + best[2] < 0
@@ -680,7 +686,10 @@ def _robust_verdict(scenario, model, ml, start: _Start, walk: _Walk, history) ->
             and (below_zero or best is None or status is not Status.CONVERGED)):
         # no least-effort motion within the bounds at 0 kg, and no admissible motion with mp ≥ 0 found
         # from there: infeasible unless the independent check finds a motion at 0 kg
-        verdict, text = ((Status.INFEASIBLE, "") if below_zero else _zero_payload_verdict(scenario, model))
+        verdict, text = ((Status.INFEASIBLE, "") if below_zero else _zero_payload_verdict(scenario, model, cancel))
+        if verdict is Status.CANCELLED:
+            return PayloadResult(method="robust", status=verdict, payload=float("nan"), message=message(verdict),
+                                 history=history)
         if verdict is not Status.CONVERGED:
             why = ("the least-effort motion at 0 kg needs torques beyond the bounds and the maximum-payload "
                    f"continuation found no admissible motion ({message(status, walk.detail)}"
@@ -814,9 +823,11 @@ def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_no
         status = Status.CANCELLED if _cancelled(cancel) else Status.BUDGET
     elif best is None:
         # not even 0 kg converges: ask the independent feasibility check whether any motion exists
-        verdict, text = _zero_payload_verdict(scenario, "flexible")
+        verdict, text = _zero_payload_verdict(scenario, "flexible", cancel)
         why = f"the paper's solver did not converge even at 0 kg ({history[-1].message})"
-        if verdict is Status.CONVERGED:
+        if verdict is Status.CANCELLED:
+            status, detail = verdict, ""
+        elif verdict is Status.CONVERGED:
             status = Status.STALLED
             detail = f"{why}, although {text}: the paper's method cannot answer this case — use the robust or direct method"
         else:
