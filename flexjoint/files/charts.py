@@ -418,10 +418,11 @@ def _workspace_axes(reach: float) -> tuple[alt.X, alt.Y]:
     r = reach * 1.05
     x_half = f"{r!r} * max(1, width / height)"
     y_half = f"{r!r} * max(1, height / width)"
-    return (alt.X("x:Q", title="x (m)", scale=alt.Scale(domainMin=alt.ExprRef(f"-{x_half}"),
-                                                        domainMax=alt.ExprRef(x_half), nice=False)),
-            alt.Y("y:Q", title="y (m)", scale=alt.Scale(domainMin=alt.ExprRef(f"-{y_half}"),
-                                                        domainMax=alt.ExprRef(y_half), nice=False)))
+    axis = alt.Axis(labelOverlap="greedy", tickMinStep=0.5)   # a wide plot: no crowded ticks
+    return (alt.X("x:Q", title="x (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{x_half}"),
+                                                                   domainMax=alt.ExprRef(x_half), nice=False)),
+            alt.Y("y:Q", title="y (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{y_half}"),
+                                                                   domainMax=alt.ExprRef(y_half), nice=False)))
 
 
 def _reach_circle(reach: float) -> alt.Chart:
@@ -433,7 +434,7 @@ def _reach_circle(reach: float) -> alt.Chart:
             .encode(x=x, y=y, order="order:Q"))
 
 
-def workspace(cases: Any, size: int = 400, tr: Translator = _identity) -> alt.Chart:
+def workspace(cases: Any, size: int = 480, tr: Translator = _identity) -> alt.Chart:
     """End-effector path in the workspace (m), start and end marked, reach circle dashed.
 
     The plot fills its column, ``size`` px high, with x and y at one scale (the path and the
@@ -510,7 +511,7 @@ def pose_table(cases: Any, frames: int = 101) -> pd.DataFrame:
         columns=["case", "t", "point", "name", "x", "y"])
 
 
-def arm_scrubber(cases: Any, frames: int = 101, size: int = 400, tr: Translator = _identity) -> alt.Chart:
+def arm_scrubber(cases: Any, frames: int = 101, size: int = 480, tr: Translator = _identity) -> alt.Chart:
     """The arm drawn at one instant; a range slider under the plot picks the instant.
 
     The whole motion is embedded as a long-format pose table (:func:`pose_table`); the
@@ -606,7 +607,7 @@ def costates(sol: Any, columns: int = 2, width: int = 330, tr: Translator = _ide
     return style(chart)
 
 
-def costate_panel(sol: Any, i: int, height: int = 150, tr: Translator = _identity) -> alt.Chart:
+def costate_panel(sol: Any, i: int, height: int = 200, tr: Translator = _identity) -> alt.Chart:
     """Costate ``i`` (0-based: x9 is 0 for two joints) of ``sol`` alone, as wide as its column: the
     page lays the panels out in columns that stack on a phone."""
     if sol is None or np.size(sol.t) == 0:
