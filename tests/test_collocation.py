@@ -181,7 +181,8 @@ def test_flexible_arm_solve_identical_to_solve_bvp(monkeypatch):
 
     sc = load_preset("case41a_least_effort")
     got = S.solve(sc, modified_law=False)
-    monkeypatch.setattr(S, "solve_banded_bvp", solve_bvp)
+    # two joints: one Newton pass per mesh, scipy's own algorithm
+    monkeypatch.setattr(S, "solve_banded_bvp", lambda *a, newton_passes, **kw: solve_bvp(*a, **kw))
     ref = S.solve(sc, modified_law=False)
     assert got.success and ref.success
     assert got.nodes == ref.nodes
@@ -228,3 +229,52 @@ def test_conditions_that_couple_the_ends_later_are_refused():
     x = np.linspace(0, np.pi / 2, 4)
     with pytest.raises(ValueError, match="not separated"):
         C.solve_banded_bvp(fun, bc, x, np.zeros((2, x.size)), fun_jac=jac, bc_jac=bc_jac, tol=1e-8)
+
+
+def _viscous():
+    """ε y'' = y − y y' on [0, 1] (a boundary layer), y(0) = −1, y(1) = 1.5, ε = 0.03: from y = 0 on
+    11 nodes scipy's Newton iteration stops on its limits with the residual still large."""
+    eps = 0.03
+
+    def fun(x, y):
+        return np.vstack([y[1], (y[0] - y[0] * y[1]) / eps])
+
+    def jac(x, y):
+        J = np.zeros((2, 2, x.size))
+        J[0, 1] = 1.0
+        J[1, 0] = (1 - y[1]) / eps
+        J[1, 1] = -y[0] / eps
+        return J
+
+    def bc(a, b):
+        return np.array([a[0] + 1, b[0] - 1.5])
+
+    def bc_jac(a, b):
+        A, B = np.zeros((2, 2)), np.zeros((2, 2))
+        A[0, 0], B[1, 0] = 1.0, 1.0
+        return A, B
+
+    return fun, bc, jac, bc_jac
+
+
+def test_a_second_newton_pass_converges_on_the_first_mesh_and_keeps_it_smaller():
+    fun, bc, jac, bc_jac = _viscous()
+    x, y = np.linspace(0, 1, 11), np.zeros((2, 11))
+    kw = dict(fun_jac=jac, bc_jac=bc_jac, tol=1e-4, max_nodes=5000)
+    one = C.solve_banded_bvp(fun, bc, x, y, **kw)
+    assert one.success
+    # newton_passes=1 is scipy's algorithm itself: the same meshes and iterates as solve_bvp
+    ref = solve_bvp(fun, bc, x, y, **kw)
+    assert one.x.size == ref.x.size
+    np.testing.assert_allclose(one.y, ref.y, atol=1e-9)
+    two = C.solve_banded_bvp(fun, bc, x, y, newton_passes=2, **kw)
+    assert two.success and two.x.size < one.x.size
+    t = np.linspace(0, 1, 201)
+    np.testing.assert_allclose(two.sol(t)[0], one.sol(t)[0], atol=1e-4)
+    with pytest.raises(ValueError, match="newton_passes"):
+        C.solve_banded_bvp(fun, bc, x, y, newton_passes=0, **kw)
+
+
+def test_heap_pad_is_set_once_and_says_whether_it_could():
+    assert isinstance(C.keep_heap_pages(), bool)
+    assert C.keep_heap_pages() is C.keep_heap_pages()

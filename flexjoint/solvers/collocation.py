@@ -25,14 +25,39 @@ parameter handling, the banded system and the combined Jacobian evaluation are o
 """
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+from functools import lru_cache
+
 import numpy as np
 from scipy.integrate import solve_bvp
 from scipy.integrate._bvp import BVPResult, TERMINATION_MESSAGES, create_spline
 from scipy.linalg import get_lapack_funcs
 
-__all__ = ["solve_banded_bvp", "separated_rows", "nodes_to_insert", "insert_nodes"]
+__all__ = ["solve_banded_bvp", "separated_rows", "nodes_to_insert", "insert_nodes", "keep_heap_pages"]
 
 _GBTRF, _GBTRS = get_lapack_funcs(("gbtrf", "gbtrs"), (np.empty((1, 1)),))
+
+
+#: Freed memory glibc keeps at the top of the heap for the next allocation (its M_TOP_PAD), bytes.
+HEAP_TOP_PAD = 64 * 2 ** 20
+
+
+@lru_cache(maxsize=1)
+def keep_heap_pages() -> bool:
+    """Let glibc keep :data:`HEAP_TOP_PAD` of freed memory instead of handing it back to the system.
+
+    Every Newton iteration allocates and frees arrays of megabytes (the Jacobians at the nodes, the
+    band matrix). By default glibc returns such memory to the system as soon as it is freed, and the
+    next iteration's arrays fault their pages in and have them zeroed again: about a quarter of a
+    solve's time (case 4-2 (a): 45 ms → 35 ms of CPU time with the pad, three joints 234 → 186 ms).
+    Called once by :func:`solve_banded_bvp`; a no-op (False) where the C library is not glibc.
+    """
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        return bool(libc.mallopt(-2, HEAP_TOP_PAD))  # M_TOP_PAD = -2 in glibc's malloc.h
+    except (OSError, AttributeError):
+        return False
 
 
 def separated_rows(dbc_dya, dbc_dyb):
@@ -142,13 +167,24 @@ class _System:
         Jall = self._node_jac(pts, np.hstack([z, z_mid]))
         Jn, Jm = Jall[:N], Jall[N:]
         h = self.h[:, None, None]
+        h6, h12 = h / 6, h ** 2 / 12
         eye = np.eye(m)
-        T0 = Jm @ Jn[:-1]
-        T1 = Jm @ Jn[1:]
         abT = np.zeros((self.M, self.width))  # C order: its transpose is the Fortran-ordered band
         blocks, band_a, band_b = self._band_views(abT)
-        blocks[:, :, :m] = -eye - h / 6 * (Jn[:-1] + 2 * Jm) - h ** 2 / 12 * T0
-        blocks[:, :, m:] = eye - h / 6 * (Jn[1:] + 2 * Jm) + h ** 2 / 12 * T1
+        # the blocks −I − h/6 (J_i + 2 J_mid) − h²/12 J_mid J_i and I − h/6 (J_i+1 + 2 J_mid) + h²/12 J_mid J_i+1,
+        # each operation in place (the same roundings as the written-out expressions, fewer temporaries)
+        J2 = 2 * Jm
+        for half, Jside, sign in ((blocks[:, :, :m], Jn[:-1], -1.0), (blocks[:, :, m:], Jn[1:], 1.0)):
+            t = np.add(Jside, J2)
+            t *= h6
+            np.subtract(sign * eye, t, out=t)
+            T = np.matmul(Jm, Jside)
+            T *= h12
+            if sign < 0:
+                t -= T
+            else:
+                t += T
+            half[...] = t
         ya, pa = self.split(z[:, :1])
         out = self.bc_jac(ya[:, 0], z[:n, -1], pa)
         dya, dyb = np.asarray(out[0], float), np.asarray(out[1], float)
@@ -180,14 +216,16 @@ class _System:
 def _newton(S: _System, z, bvp_tol, bc_tol):
     """scipy's ``solve_newton`` with the banded system (same constants, same acceptance rules).
 
-    Returns ``(z, singular, parts)``: ``parts`` is :meth:`_System.residual` at the returned ``z``
-    (the last one evaluated), so the caller need not evaluate it again.
+    Returns ``(z, singular, converged, parts)``: ``converged`` says whether it stopped because the
+    collocation and boundary residuals met their tolerances (not on its iteration limits);
+    ``parts`` is :meth:`_System.residual` at the returned ``z`` (the last one evaluated), so the
+    caller need not evaluate it again.
     """
     tol_r = 2 / 3 * S.h * 5e-2 * bvp_tol
     max_njev, max_iter, sigma, tau, n_trial = 4, 8, 0.2, 0.5, 4
     parts = S.residual(z)
     res, col, bc, z_mid, _, F_mid = parts
-    njev, singular, recompute = 0, False, True
+    njev, singular, recompute, converged = 0, False, True, False
     LU = step = cost = None
     for _ in range(max_iter):
         if recompute:
@@ -213,12 +251,13 @@ def _newton(S: _System, z, bvp_tol, bc_tol):
         if njev == max_njev:
             break
         if np.all(np.abs(col) < tol_r * (1 + np.abs(F_mid))) and np.all(np.abs(bc) < bc_tol):
+            converged = True
             break
         if alpha == 1:
             step, cost, recompute = step_new, cost_new, False
         else:
             recompute = True
-    return z, singular, parts
+    return z, singular, converged, parts
 
 
 def _rms_residuals(S: _System, sol, col, F_mid):
@@ -264,7 +303,7 @@ def insert_nodes(x, counts):
 
 
 def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_nodes=1000, bc_tol=None,
-                     extra_node_at=(100.0,)):
+                     extra_node_at=(100.0,), newton_passes=1):
     """Drop-in for :func:`scipy.integrate.solve_bvp` (``S = None``, analytic Jacobians required).
 
     ``fun(x, y[, p])``, ``bc(ya, yb[, p])``, ``fun_jac`` and ``bc_jac`` have ``solve_bvp``'s
@@ -276,11 +315,24 @@ def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_no
     (:func:`nodes_to_insert`); the default is scipy's rule. Inserting more nodes at once where the
     residual is far above ``tol`` (e.g. ``(4, 30)``) saves refinement rounds on a solution with sharp
     features; problems handed to ``solve_bvp`` always refine by scipy's rule.
+
+    ``newton_passes`` is how many times the damped Newton iteration may run on one mesh. scipy runs
+    it once (the default, 1): when it stops on its iteration limits (4 Jacobians, 8 steps) with the
+    residual still above tolerance, the mesh is refined from that unconverged iterate — wherever the
+    residual is large, i.e. nearly everywhere after a poor start guess, so the mesh about doubles.
+    With ``newton_passes > 1`` such an iteration is run again from where it stopped (a fresh
+    Jacobian) before the mesh is refined; a singular Jacobian or a converged pass ends it as before.
+    With a poor start guess (the three-joint arm from the rigid arm's guess) one more pass converges
+    on the first mesh and the refined mesh stays about half as large. Meshes and iterates are
+    scipy's wherever the first pass converges.
     """
     x = np.asarray(x, float)
     y = np.array(y, float)
     if x.ndim != 1 or y.ndim != 2 or y.shape[1] != x.size or np.any(np.diff(x) <= 0):
         raise ValueError("x must be strictly increasing, y of shape (n, x.size)")
+    keep_heap_pages()
+    if int(newton_passes) < 1:
+        raise ValueError(f"newton_passes = {newton_passes} is not allowed: at least 1 Newton pass per mesh")
     k = 0 if p is None else np.asarray(p).size
     n = y.shape[0]
     bc_tol = tol if bc_tol is None else bc_tol
@@ -302,7 +354,12 @@ def solve_banded_bvp(fun, bc, x, y, p=None, *, fun_jac, bc_jac, tol=1e-3, max_no
     status, iteration, max_iteration = 0, 0, 10
     while True:
         S = _System(fun_p, bc_p, jac_p, bcj_p, n, k, rows[0], rows[1], x)
-        z, singular, (_, col, bcr, _, F, F_mid) = _newton(S, z, tol, bc_tol)
+        z, singular, converged, parts = _newton(S, z, tol, bc_tol)
+        for _ in range(int(newton_passes) - 1):
+            if singular or converged:
+                break
+            z, singular, converged, parts = _newton(S, z, tol, bc_tol)
+        _, col, bcr, _, F, F_mid = parts
         iteration += 1
         sol = create_spline(z, F, x, S.h)
         rms = _rms_residuals(S, sol, col, F_mid)

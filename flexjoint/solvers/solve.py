@@ -453,7 +453,9 @@ class _Problem:
             dF[h:] -= Hu[a][None, :] * g
             if with_jacobian:
                 # d(∂H/∂u_a)/dY along the bound: ∂/∂Y + ∂/∂u · du/dY
-                dHu = Hu_Y[a] + Hu_u[a, 0][None, :] * du[0] + Hu_u[a, 1][None, :] * du[1]  # (n, m)
+                dHu = Hu_Y[a]  # (n, m)
+                for b in range(self.joints):
+                    dHu = dHu + Hu_u[a, b][None, :] * du[b]
                 jac[h:] -= g[:, None, :] * dHu[None, :, :]
         return dF, jac
 
@@ -620,7 +622,10 @@ def _run(model, scenario, *, guess, law, time_budget, samples, tol=None, max_nod
             sol = solve_banded_bvp(prob.fun, prob.bc, mesh, Y0, fun_jac=prob.fun_jac, bc_jac=prob.bc_jac,
                                    tol=float(scenario.tol if tol is None else tol),
                                    max_nodes=int(scenario.max_nodes if max_nodes is None else max_nodes),
-                                   bc_tol=float(scenario.bc_tol))
+                                   bc_tol=float(scenario.bc_tol),
+                                   # n = 2 keeps scipy's one Newton pass per mesh (the paper's figures
+                                   # bit for bit); beyond, a second pass instead of a doubled mesh
+                                   newton_passes=1 if scenario.n == 2 else 2)
         code = int(sol.status)
     except _Abort as exc:
         code = exc.status
