@@ -11,7 +11,11 @@ the expressions stay small for any number of joints.
   each definition ``s = e`` and variable ``v``; structurally zero derivatives are never formed.
 * :func:`program_source` prints a program as vectorised NumPy (or one-point ``math``) source: one
   common sub-expression elimination over every definition and output, then the assignments in an
-  order that respects their dependencies.
+  order that respects their dependencies.  Each NumPy operation on node arrays costs about a
+  microsecond whatever its size, so the printed code keeps their number small: sums of products
+  share their common factors (:func:`factor_sums`, ``a·b + a·c → a·(b + c)``), and in a product or
+  a sum the scalar part (parameters, and definitions in parameters alone) is computed first, on
+  Python floats, then applied to the arrays once (``L1*L3*x*mp`` is printed ``(L1*L3*mp)*x``).
 
 The printed text is our own, from sympy — never user input (see :mod:`flexjoint.model.kernels`).
 """
@@ -21,8 +25,10 @@ from collections.abc import Sequence
 
 import numpy as np
 import sympy as sp
+from sympy.printing.precedence import precedence
 
-__all__ = ["forward_derivatives", "total_derivative", "prune", "program_source", "output_lines", "as_expr"]
+__all__ = ["forward_derivatives", "total_derivative", "prune", "program_source", "output_lines", "as_expr",
+           "factor_sums"]
 
 
 def as_expr(e):
@@ -75,6 +81,76 @@ def total_derivative(expr, variable, defined: set, dmap: dict):
     return sp.diff(expr, variable) + sum((sp.diff(expr, t) * dmap[(t, variable)] for t in deps), sp.S.Zero)
 
 
+def _candidates(term) -> dict:
+    """The factors of a product that :func:`factor_sums` may take out, in the product's order (numbers
+    excluded: sympy spreads a number over a sum again)."""
+    out = {}
+    for f in sp.Mul.make_args(term):
+        if f.is_Number:
+            continue
+        out[f.base if f.is_Pow and f.exp.is_Integer and f.exp > 1 else f] = None
+    return out
+
+
+def factor_sums(expr):
+    """``expr`` with the common factors of its sums taken out, greedily (the factor shared by most
+    terms first, then again inside and outside): the same value, fewer operations."""
+    if expr.is_Atom:
+        return expr
+    args = [factor_sums(a) for a in expr.args]
+    if any(a is not b for a, b in zip(args, expr.args)):
+        expr = expr.func(*args)
+    return _factor_terms(list(expr.args)) if expr.is_Add else expr
+
+
+def _factor_terms(terms: list):
+    cands = [_candidates(t) for t in terms]
+    counts: dict = {}
+    for c in cands:
+        for f in c:
+            counts[f] = counts.get(f, 0) + 1
+    top = max(counts.values(), default=0)
+    if top < 2:
+        return sp.Add(*terms)
+    f = next(k for k, v in counts.items() if v == top)  # ties: the first found, so the output is reproducible
+    inside = [t / f for t, c in zip(terms, cands) if f in c]
+    rest = [t for t, c in zip(terms, cands) if f not in c]
+    factored = f * _factor_terms(inside)
+    return factored + _factor_terms(rest) if rest else factored
+
+
+class _Grouping:
+    """Printer mixin: in products and sums, the scalar part first (computed once on floats)."""
+
+    scalars: frozenset = frozenset()
+
+    def _scalar(self, e) -> bool:
+        return e.free_symbols <= self.scalars
+
+    def _print_Mul(self, expr):
+        sc = [a for a in expr.args if self._scalar(a)]
+        if not sc or len(sc) == len(expr.args) or (len(sc) == 1 and sc[0].is_Number):
+            return super()._print_Mul(expr)
+        arr = sp.Mul(*[a for a in expr.args if not self._scalar(a)])
+        return f"({self._print(sp.Mul(*sc))})*{self.parenthesize(arr, precedence(expr))}"
+
+    def _print_Add(self, expr, order=None):
+        sc = [a for a in expr.args if self._scalar(a)]
+        if not sc or len(sc) == len(expr.args):
+            return super()._print_Add(expr, order=order)
+        arr = sp.Add(*[a for a in expr.args if not self._scalar(a)])
+        return f"({self._print(sp.Add(*sc))}) + {self._print(arr)}"
+
+
+def grouping_printer(printer, scalars):
+    """A printer like ``printer`` (an instance) whose products and sums print their scalar part
+    (``scalars``: the symbols that are floats, not node arrays) first."""
+    cls = type(f"Grouping{type(printer).__name__}", (_Grouping, type(printer)), {})
+    out = cls(dict(printer._settings))
+    out.scalars = frozenset(scalars)
+    return out
+
+
 def _ordered(nodes: dict) -> list:
     """The symbols of ``nodes`` (symbol -> expression) so that each comes after those it uses."""
     order, state = [], {}
@@ -111,10 +187,16 @@ def program_source(name: str, args: list[tuple[str, list]], params: list, defs: 
     flat = [as_expr(e) for _, exprs in outputs for e in exprs]
     nz = [i for i, e in enumerate(flat) if e != 0] if not scalar else list(range(len(flat)))
     used = prune(defs, [flat[i] for i in nz])
-    reps, reduced = sp.cse([e for _, e in used] + [flat[i] for i in nz], symbols=sp.numbered_symbols("_c"))
-    nodes = dict(reps)
-    nodes.update({s: r for (s, _), r in zip(used, reduced[: len(used)])})
-    out_exprs = reduced[len(used):]
+    reps, reduced = sp.cse([factor_sums(e) for _, e in used] + [factor_sums(flat[i]) for i in nz],
+                           symbols=sp.numbered_symbols("_c"))
+    nodes = {s: factor_sums(e) for s, e in reps}
+    nodes.update({s: factor_sums(r) for (s, _), r in zip(used, reduced[: len(used)])})
+    out_exprs = [factor_sums(e) for e in reduced[len(used):]]
+    floats = set(params)
+    for s in _ordered(nodes):
+        if nodes[s].free_symbols <= floats:
+            floats.add(s)
+    printer = grouping_printer(printer, floats)
     lines = [f"def {name}({', '.join(a for a, _ in args)}, p):"]
     lines.append(f"    ({', '.join(str(s) for s in params)},) = p")
     for a, syms in args:

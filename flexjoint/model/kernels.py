@@ -376,8 +376,18 @@ def saturate(u_star, lower, upper):
 
 
 def total_jacobian(dF_dY, dF_du, du_dY):
-    """Total Jacobian ``dF/dY = ∂F/∂Y + ∂F/∂u · du/dY`` for arrays ``(n,n,m)``, ``(n,2,m)``, ``(2,n,m)``."""
+    """Total Jacobian ``dF/dY = ∂F/∂Y + ∂F/∂u · du/dY`` for arrays ``(n,n,m)``, ``(n,j,m)``, ``(j,n,m)``
+    (``j`` torques).
+
+    A torque depends on few unknowns (the optimal law on one or two costates, a bound on one motor
+    speed), so each torque's term is added only on the columns where ``du_dY`` is nonzero at some
+    node — the same sums as on every column, without adding the zeros.
+    """
     out = dF_dY.copy()
-    for a in range(dF_du.shape[1]):  # two torques: plain broadcasting beats a generic einsum here
-        out += dF_du[:, a, None, :] * du_dY[a, None, :, :]
+    for a in range(dF_du.shape[1]):  # a few torques: plain broadcasting beats a generic einsum here
+        cols = np.flatnonzero(np.any(du_dY[a] != 0, axis=1))
+        if cols.size == du_dY.shape[1]:
+            out += dF_du[:, a, None, :] * du_dY[a, None, :, :]
+        elif cols.size:
+            out[:, cols, :] += dF_du[:, a, None, :] * du_dY[a][None, cols, :]
     return out
