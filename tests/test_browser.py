@@ -184,3 +184,29 @@ def test_on_a_phone_the_sidebar_starts_closed_and_the_page_fits(server, page):
         small.screenshot(path=str(artifact("browser_phone_single_solve.png")))
     finally:
         phone.close()
+
+
+@pytest.mark.slow
+def test_a_pinned_result_is_drawn_under_a_later_solve(server, page):
+    """Compare (issue 13.4): pin a result under a label, change the payload, solve again — the pin's
+    curve and label are on the charts and its column in the table."""
+    page.goto(f"{server}/single_solve?preset=table1_base")
+    page.wait_for_selector(".vega-embed svg", timeout=180_000)       # opened from a link: solved
+    label = page.get_by_role("textbox", name="label (on the charts and in the table)")
+    label.fill("before, 2 kg")
+    label.press("Enter")
+    page.get_by_role("button", name="Pin", exact=True).click()
+    page.get_by_text("1 pinned result, drawn on the charts below:").wait_for(timeout=60_000)
+    payload = page.get_by_role("spinbutton", name="payload (kg)")
+    payload.fill("5")
+    payload.press("Enter")
+    page.get_by_role("button", name="Solve", exact=True).click()
+    page.get_by_text("payload.mass: 2 → 5").wait_for(timeout=180_000)
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('.vega-embed svg text')]"
+        ".filter(t => t.textContent === 'before, 2 kg').length >= 10", timeout=60_000)
+    assert page.locator("[data-testid=stException]").count() == 0
+    assert page.get_by_text("before, 2 kg (pinned)").count() >= 1          # the table's column
+    chart = page.locator(".vega-embed").first
+    chart.scroll_into_view_if_needed()
+    chart.screenshot(path=str(artifact("browser_pinned_overlay.png")))
