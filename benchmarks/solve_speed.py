@@ -73,7 +73,7 @@ def main(argv=None):
 
     def run_a_scipy():
         t = time.perf_counter()
-        S.solve_banded_bvp = solve_bvp
+        S.solve_banded_bvp = lambda *a, newton_passes, **kw: solve_bvp(*a, **kw)  # n = 2: one pass, scipy's own
         try:
             s = S.solve(sc, modified_law=False)
         finally:
