@@ -92,15 +92,23 @@ def _candidates(term) -> dict:
     return out
 
 
-def factor_sums(expr):
+def factor_sums(expr, memo: dict | None = None):
     """``expr`` with the common factors of its sums taken out, greedily (the factor shared by most
-    terms first, then again inside and outside): the same value, fewer operations."""
+    terms first, then again inside and outside): the same value, fewer operations.
+
+    ``memo`` (sub-expression -> result) lets a caller share the work between expressions: the
+    expressions of one program share most of their sub-expressions."""
     if expr.is_Atom:
         return expr
-    args = [factor_sums(a) for a in expr.args]
-    if any(a is not b for a, b in zip(args, expr.args)):
-        expr = expr.func(*args)
-    return _factor_terms(list(expr.args)) if expr.is_Add else expr
+    memo = {} if memo is None else memo
+    done = memo.get(expr)
+    if done is not None:
+        return done
+    args = [factor_sums(a, memo) for a in expr.args]
+    out = expr.func(*args) if any(a is not b for a, b in zip(args, expr.args)) else expr
+    out = _factor_terms(list(out.args)) if out.is_Add else out
+    memo[expr] = out
+    return out
 
 
 def _factor_terms(terms: list):
@@ -187,11 +195,12 @@ def program_source(name: str, args: list[tuple[str, list]], params: list, defs: 
     flat = [as_expr(e) for _, exprs in outputs for e in exprs]
     nz = [i for i, e in enumerate(flat) if e != 0] if not scalar else list(range(len(flat)))
     used = prune(defs, [flat[i] for i in nz])
-    reps, reduced = sp.cse([factor_sums(e) for _, e in used] + [factor_sums(flat[i]) for i in nz],
+    memo: dict = {}
+    reps, reduced = sp.cse([factor_sums(e, memo) for _, e in used] + [factor_sums(flat[i], memo) for i in nz],
                            symbols=sp.numbered_symbols("_c"))
-    nodes = {s: factor_sums(e) for s, e in reps}
-    nodes.update({s: factor_sums(r) for (s, _), r in zip(used, reduced[: len(used)])})
-    out_exprs = [factor_sums(e) for e in reduced[len(used):]]
+    nodes = {s: factor_sums(e, memo) for s, e in reps}
+    nodes.update({s: factor_sums(r, memo) for (s, _), r in zip(used, reduced[: len(used)])})
+    out_exprs = [factor_sums(e, memo) for e in reduced[len(used):]]
     floats = set(params)
     for s in _ordered(nodes):
         if nodes[s].free_symbols <= floats:
