@@ -291,8 +291,12 @@ def build():
         out[f"torque_{j}"] = charts.torque(plot_cases, j, tr=chart_text)
     out["workspace"] = charts.workspace(path_cases, tr=chart_text)
     out["arm"] = charts.arm_scrubber(shown_cases, tr=chart_text)
+    return out
+
+
+def build_costates():
     first = next(iter(shown.values()))
-    out["costates"] = charts.costates(first, tr=chart_text)          # the file: all in one figure
+    out = {"costates": charts.costates(first, tr=chart_text)}        # the file: all in one figure
     for i in range(first.costate.shape[0]):
         out[f"costate_{i}"] = charts.costate_panel(first, i, tr=chart_text)
     return out
@@ -333,15 +337,21 @@ with left:
 with right:
     figures.show_chart(specs["workspace"], "tip_path", "fig.workspace")
 
-st.subheader(_("Costates {states}").format(states=ltr(f"x{4 * n + 1} … x{8 * n}")))
-st.caption(_("Of **{label}**. The costate of a state is the sensitivity of the optimal cost to it; the "
-             "torques follow from {costates} (eq. 34).").format(
-    label=_(next(iter(shown))),
-    costates=ltr(names(4 * n + r for r in sorted(lay.motor_speed + lay.deflection_rate)))))
-figures.chart_grid(specs, sorted((k for k in specs if k.startswith("costate_")),
-                                 key=lambda k: int(k.split("_")[1])), "fig.costates")
-st.caption(_("All the costates in one figure:"))
-figures.file_buttons(specs["costates"], "costates", "fig.costates")
+# the costates are drawn when their section is opened: 4n more charts would hold back the first
+# paint of every solve (the browser draws each one)
+costates_box = st.expander(_("Costates {states}: the price of each state").format(
+    states=ltr(f"x{4 * n + 1} … x{8 * n}")), key="fj.solve.costates", on_change="rerun",
+    icon=":material/show_chart:")
+with costates_box:
+    if costates_box.open:
+        st.caption(_("Of **{label}**. The costate of a state is the sensitivity of the optimal cost to it; "
+                     "the torques follow from {costates} (eq. 34).").format(
+            label=_(next(iter(shown))),
+            costates=ltr(names(4 * n + r for r in sorted(lay.motor_speed + lay.deflection_rate)))))
+        costate_specs = figures.chart_specs(token + "|costates", build_costates)
+        figures.chart_grid(costate_specs, [f"costate_{i}" for i in range(4 * n)], "fig.costates")
+        st.caption(_("All the costates in one figure:"))
+        figures.file_buttons(costate_specs["costates"], "costates", "fig.costates")
 
 st.subheader(_("Downloads"))
 cols = st.columns(len(shown) + 1)

@@ -31,8 +31,8 @@ from app_paint import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
 
 TARGET_SOLVE, TARGET_STEP = 1.0, 0.3
 #: charts on the single-solve page of a two-joint arm: Figs. 5-8 and link angles for both joints,
-#: the arm scrubber, the tip path and the costates (Vega), and the moving arm (Plotly)
-VEGA_CHARTS = 13
+#: the arm scrubber and the tip path (Vega; the costates are drawn when opened), and the moving arm (Plotly)
+VEGA_CHARTS = 12
 #: a drawn Vega chart has a canvas or an svg in its embed
 DRAWN = ".vega-embed canvas, .vega-embed svg"
 

@@ -1,4 +1,5 @@
 """The moving arm (flexjoint.files.animation): geometry of the frames, the Plotly animation, the GIF."""
+import json
 import io
 import math
 import re
@@ -221,3 +222,12 @@ def test_the_moving_arm_is_drawn_for_the_pages_theme(two):
     for fig in (light, dark):
         assert fig.layout.paper_bgcolor is None and fig.layout.plot_bgcolor is None
         assert fig.layout.font.color is None and fig.layout.title.font.color is None
+
+
+def test_the_unvalidated_figure_is_what_plotly_validates(two):
+    """arm_figure skips Plotly's per-property validation (for speed): a validated copy is equal."""
+    import plotly.graph_objects as go
+    import plotly.io as pio
+    fig = A.arm_figure(dict(two), exaggeration=10, frames=7)
+    checked = go.Figure(fig.to_dict())          # raises on any invalid property
+    assert json.loads(pio.to_json(checked)) == json.loads(pio.to_json(fig))

@@ -32,9 +32,9 @@ def check_single_solve(at, n):
     deflections = [f"x{2 * n + 2 * i + 1}" for i in range(n)]
     labels = [m.label for m in at.metric]
     assert [f"peak deflection |{x}|" for x in deflections] == [l for l in labels if l.startswith("peak")]
-    # one panel per joint for Figs. 5–8 and the link angles, then the arm, the path and one small
-    # chart per costate (4n of them)
-    assert len(charts(at)) == 5 * n + 2 + 4 * n
+    # one panel per joint for Figs. 5–8 and the link angles, then the arm and the path (the
+    # costates are drawn when their section is opened)
+    assert len(charts(at)) == 5 * n + 2
     titles = chart_titles(at)
     for quantity in ("deflection", "deflection rate", "motor speed", "link angle"):
         assert [t for t in titles if t.endswith(f": {quantity}")] == \

@@ -2,6 +2,8 @@
 refuses bad values with the field named, and overlays the two weightings."""
 from __future__ import annotations
 
+import json
+
 from app_helpers import button, charts, number_input, open_page, texts
 
 
@@ -18,18 +20,25 @@ def test_solve_shows_metrics_and_the_papers_figures():
     for row in ("cost: effort ½∫(r1 u1² + r2 u2²) dt", "boundary-condition residual",
                 "collocation residual (max RMS)", "mesh nodes"):
         assert row in table.index
-    # Figs. 5–8 for both joints, link angles, arm, path, and the 8 costates one chart each (the
-    # columns of two stack on a phone); one PNG / SVG of all the costates together
-    assert len(charts(at)) == 12 + 8
+    # Figs. 5–8 for both joints, link angles, arm, path; the costates are drawn when opened
+    assert len(charts(at)) == 12
     downloads = [d.label for d in at.get("download_button")]
-    assert downloads.count("PNG") == 13 and downloads.count("SVG") == 13
+    assert downloads.count("PNG") == 12 and downloads.count("SVG") == 12
     assert any(label.startswith("CSV: least effort") for label in downloads)
     subheaders = texts(at.subheader)
     for fig in ("Fig. 5", "Fig. 6", "Fig. 7", "Fig. 8"):
         assert fig in subheaders
     # a rerun with nothing changed is served from the caches: same page, no new solve
     at.run()
-    assert len(charts(at)) == 20 and not at.exception
+    assert len(charts(at)) == 12 and not at.exception
+    # opened, the costates: one small chart each (columns of two stack on a phone), one file of all
+    at.session_state["fj.solve.costates"] = True
+    at.run()
+    assert len(charts(at)) == 12 + 8 and not at.exception
+    downloads = [d.label for d in at.get("download_button")]
+    assert downloads.count("PNG") == 13
+    titles = [json.loads(c.proto.spec).get("title", {}) for c in charts(at)]
+    assert sum("costate of x" in str(t) for t in titles) == 8
 
 
 def test_bad_value_is_refused_with_its_field_and_nothing_is_solved():

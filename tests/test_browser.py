@@ -172,8 +172,10 @@ def test_on_a_phone_the_sidebar_starts_closed_and_the_page_fits(server, page):
         assert small.locator("[data-testid=stSidebar]").get_attribute("aria-expanded") != "true"
         assert box is None or box["x"] + box["width"] <= 1          # closed: off the screen
         assert small.evaluate("document.documentElement.scrollWidth") <= 390
-        # every chart fits the screen: the time series, the arm and its path, the costates (their
-        # columns of two stack); and the moving arm with its play and pause buttons
+        # every chart fits the screen: the time series, the arm and its path, the costates (opened:
+        # their columns of two stack); and the moving arm with its play and pause buttons
+        small.wait_for_function("document.querySelectorAll('.vega-embed').length >= 12", timeout=120_000)
+        small.get_by_text("Costates x9 … x16").first.click()
         small.wait_for_function("document.querySelectorAll('.vega-embed').length >= 20", timeout=120_000)
         rights = small.evaluate("[...document.querySelectorAll('.vega-embed')].map(e => e.getBoundingClientRect().right)")
         assert len(rights) >= 20 and max(rights) <= 390, rights

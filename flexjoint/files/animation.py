@@ -231,7 +231,7 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
         data = []
         for i, (arm, colour, op) in order:
             data += _frame_traces(arm, k, colour, op, peak, i == 0, tr, ink)
-        fig_frames.append(go.Frame(data=data, traces=moving_index, name=names[k]))
+        fig_frames.append(dict(data=data, traces=moving_index, name=names[k]))
     dt = float(t[1] - t[0]) if frames > 1 else 0.0
     buttons = [dict(label=f"▶ {s:g}×", method="animate", args=_play_args(names, dt, s)) for s in SPEEDS]
     buttons.append(dict(label="↻ " + tr("loop"), method="animate",
@@ -255,7 +255,10 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
             menu.update(bgcolor=ink["button"], bordercolor=ink["border"])
         slider.update(bgcolor=ink["rail"], bordercolor=ink["border"], activebgcolor=ink["grip"],
                       tickcolor=ink["border"])
-    fig = go.Figure(data=static + first, frames=fig_frames)
+    # built without Plotly's validation of every property of every frame (0.17 s of a 61-frame
+    # figure, paid for each new result): the traces are the plain dicts above, checked by the
+    # tests (a validated copy of the figure is equal, tests/test_animation.py)
+    fig = go.Figure(data=static + first, frames=fig_frames, _validate=False)
     fig.update_layout(
         # the title at the very top, the two rows of buttons between it and the plot
         title=dict(text=_title(arms, tr), font=dict(size=font_size + 2), x=0.0, xanchor="left", xref="container",
