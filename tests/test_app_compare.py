@@ -107,7 +107,7 @@ def test_live_mode_pins_a_position_and_overlays_it():
     button(at, "Pin").click().run()
     assert list(at.session_state[PINS]) == ["before"]
     payload = [s for s in at.slider if s.label == "payload (kg)"][0]
-    payload.set_value(4.0).run()
+    payload.set_value(3.3).run()      # (4.0 kg is test_app_live's new position: the live memory is the process's)
     assert not at.exception
     assert "before" in _chart_labels(at)
     # the pin is the session's: the normal mode draws it too
