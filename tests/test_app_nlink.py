@@ -44,17 +44,18 @@ def check_single_solve(at, n):
     assert not [t for t in titles if "Fig." in t]  # the paper's figure numbers are of two joints
     subheaders = texts(at.subheader)
     assert f"Joint deflections {', '.join(deflections)} (as Fig. 5 for two joints)" in subheaders
-    assert f"Costates x{4 * n + 1} … x{8 * n}" in subheaders
-    costates = [c for c in charts(at) if "Costates" in c.proto.spec]
-    spec = json.loads(costates[0].proto.spec)
-    names = spec["facet"]["sort"]  # one panel per costate, in state order
+    assert f"Costates x{4 * n + 1} … x{8 * n}: the price of each state" in [e.label for e in at.expander]
+    at.session_state["fj.solve.costates"] = True          # opened: one small chart per costate
+    at.run()
+    titles = [json.loads(c.proto.spec).get("title", {}).get("text", "") for c in charts(at)]
+    names = [t for t in titles if "(costate of x" in t]   # in state order
     assert len(names) == 4 * n and names[0].startswith(f"x{4 * n + 1} (costate of x1")
     table = at.table[0].value
     assert [r for r in table.index if r.startswith("peak deflection")] == \
         [f"peak deflection |{x}| (deg)" for x in deflections]
     assert f"RMS vibration (x{2 * n + 1} … x{4 * n})" in table.index
     downloads = [d.label for d in at.get("download_button")]
-    assert downloads.count("PNG") == 5 * n + 3
+    assert downloads.count("PNG") == 5 * n + 3          # the costates' one file among them
     assert any(label.startswith("CSV: least effort") for label in downloads)
     # a tip point is for two joints only: its inputs are off, and the form says why
     assert number_input(at, "tip x (m)").disabled and number_input(at, "tip y (m)").disabled
