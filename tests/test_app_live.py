@@ -27,6 +27,7 @@ def test_live_mode_solves_at_once_and_follows_the_sliders():
     _slider(at, ".payload").set_value(4.0).run()
     assert not at.exception
     assert at.session_state["fj.scenario"].payload == 4.0   # the sidebar and the link follow
+    assert "**payload**: 4 kg" in texts(at.sidebar.markdown)   # drawn in this very run
     assert "warm start" in texts(at.success)
     after = {m.label: m.value for m in at.metric}
     assert after["peak deflection, joint 1"] != first["peak deflection, joint 1"]

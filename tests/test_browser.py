@@ -212,3 +212,29 @@ def test_a_pinned_result_is_drawn_under_a_later_solve(server, page):
     chart = page.locator(".vega-embed").first
     chart.scroll_into_view_if_needed()
     chart.screenshot(path=str(artifact("browser_pinned_overlay.png")))
+
+
+@pytest.mark.slow
+def test_live_mode_slider_step_resolves_and_redraws_in_the_browser(server, page):
+    """Live mode (issue 13.1): a slider step is solved at once (warm) and the figures follow."""
+    page.goto(f"{server}/single_solve?preset=table1_base")
+    page.wait_for_selector(".vega-embed svg", timeout=180_000)
+    page.get_by_text("Live mode:").first.click()
+    metric = "[...document.querySelectorAll('[data-testid=stMetric]')].find(e => e.innerText.includes('peak deflection, joint 1'))"
+    page.wait_for_function(f"() => {metric} !== undefined && !document.querySelector('[data-testid=stStatusWidget]')",
+                           timeout=120_000)
+    before = page.evaluate(f"() => {metric}.innerText")
+    slider = page.locator("[data-testid=stSlider] input").first      # the payload slider
+    slider.focus()
+    for _ in range(3):
+        page.keyboard.press("ArrowRight")                               # 0.1 kg a step
+    page.wait_for_function(f"(old) => {{ const m = {metric}; return m && m.innerText !== old"
+                           " && !document.querySelector('[data-testid=stStatusWidget]'); }",
+                           arg=before, timeout=60_000)
+    assert page.locator("[data-testid=stException]").count() == 0
+    assert page.get_by_text("(warm start)").count() + page.get_by_text("(solved before)").count() >= 1
+    assert page.locator(".vega-embed svg").count() >= 4            # deflections and torques, both joints
+    # the sidebar and the link follow the sliders
+    assert "payload.mass=2.3" in page.url
+    side = page.locator("[data-testid=stSidebar]").inner_text()
+    assert "payload: 2.3 kg" in side, side

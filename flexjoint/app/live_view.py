@@ -59,28 +59,56 @@ def _epoch(sc) -> int:
     return ss[_K + "epoch"]
 
 
+def _controls_scenario(base, e):
+    """The scenario the live controls of epoch ``e`` describe (their values in the session state,
+    the scenario's where a control is not drawn yet).  Raises ScenarioError."""
+    ss = st.session_state
+    if base.n > 1 and ss.get(f"{_K}{e}.each", False):
+        k = tuple(float(ss.get(f"{_K}{e}.k{i}", base.k[i])) for i in range(base.n))
+    else:
+        k = (float(ss.get(f"{_K}{e}.k", base.k[0])),) * base.n
+    sc = base.replace(payload=float(ss.get(f"{_K}{e}.payload", base.payload)), k=k,
+                      tf=float(ss.get(f"{_K}{e}.tf", base.tf)))
+    weighting = ss.get(f"{_K}{e}.w", weighting_of(base))
+    return sc if weighting == "custom" else with_weighting(sc, weighting)
+
+
+def _on_change(e):
+    """A control moved: the session's scenario follows before the page runs, so that the sidebar
+    and the page's link drawn in this run are of the new position (no second run)."""
+    base = state.scenario()
+    try:
+        sc = _controls_scenario(base, e)
+    except ScenarioError:
+        return                       # the run shows the message (see _sliders)
+    if sc != base:
+        state.set_scenario(sc, edited=True)
+        st.session_state[_K + "set"] = sc
+
+
 def _sliders(base):
     """The live controls; returns the scenario they describe (or None: a value was refused)."""
     e = _epoch(base)
+    moved = dict(on_change=_on_change, args=(e,))
     c1, c2, c3, c4 = st.columns([3, 3, 3, 2])
     payload = c1.slider(_("payload (kg)"), 0.0, float(max(20.0, math.ceil(2 * base.payload))),
-                        float(base.payload), 0.1, key=f"{_K}{e}.payload")
+                        float(base.payload), 0.1, key=f"{_K}{e}.payload", **moved)
     tf = c3.slider(_("final time tf (s)"), 0.3, float(max(3.0, base.tf)), float(base.tf), 0.05,
-                   key=f"{_K}{e}.tf", format="%.2f")
+                   key=f"{_K}{e}.tf", format="%.2f", **moved)
     steps = stiffness_steps(base.k)
-    each = base.n > 1 and c2.checkbox(_("each joint separately"), key=f"{_K}{e}.each")
+    each = base.n > 1 and c2.checkbox(_("each joint separately"), key=f"{_K}{e}.each", **moved)
     fmt = labelled(steps, lambda v: f"{v:,.0f}")
     if each:
         k = tuple(c2.select_slider(_("stiffness k{i} (N·m/rad, log scale)").format(i=i + 1), steps,
-                                   value=float(base.k[i]), key=f"{_K}{e}.k{i}", format_func=fmt)
+                                   value=float(base.k[i]), key=f"{_K}{e}.k{i}", format_func=fmt, **moved)
                   for i in range(base.n))
     else:
         k = (c2.select_slider(_("stiffness k, every joint (N·m/rad, log scale)"), steps,
-                              value=float(base.k[0]), key=f"{_K}{e}.k", format_func=fmt),) * base.n
+                              value=float(base.k[0]), key=f"{_K}{e}.k", format_func=fmt, **moved),) * base.n
     current = weighting_of(base)
     options = list(WEIGHTINGS) + (["custom"] if current == "custom" else [])
     weighting = c4.radio(_("weighting"), options, index=options.index(current), key=f"{_K}{e}.w",
-                         format_func=labelled(options, lambda w: _(w), key=f"{_K}{e}.w"))
+                         format_func=labelled(options, lambda w: _(w), key=f"{_K}{e}.w"), **moved)
     try:
         sc = base.replace(payload=float(payload), k=k, tf=float(tf))
         if weighting != "custom":
