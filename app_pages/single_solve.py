@@ -107,25 +107,24 @@ def metrics_table(solutions):
     rows = {}
     for label, sol in solutions.items():
         n = sol.scenario.n
-        peaks = sol.peak_deflection if sol.t.size else (math.nan,) * n
+        f = compare.summary(sol)    # the figures of merit, NaN without a trajectory
         effort = " + ".join(f"r{i} u{i}²" for i in range(1, n + 1))
         row = {
             _("converged"): _("yes") if sol.success else _("no ({status})").format(status=_(str(sol.status))),
-            _("cost: total"): sol.cost["total"],
-            _("cost: effort {integral}").format(integral=ltr(f"½∫({effort}) dt")): sol.cost["effort"],
-            _("cost: states {integral}").format(integral=ltr("½∫Σ wi xi² dt")): sol.cost["state"],
+            _("cost: total"): f["cost_total"],
+            _("cost: effort {integral}").format(integral=ltr(f"½∫({effort}) dt")): f["cost_effort"],
+            _("cost: states {integral}").format(integral=ltr("½∫Σ wi xi² dt")): f["cost_state"],
         }
-        for name, peak in zip(deflection_names(n), peaks):
-            row[_("peak deflection {x} (deg)").format(x=ltr(f"|{name}|"))] = deg(peak)
+        for name, peak in zip(deflection_names(n), f["peak_deflection"]):
+            row[_("peak deflection {x} (deg)").format(x=ltr(f"|{name}|"))] = peak
         row.update({
-            _("RMS vibration ({states})").format(states=ltr(f"x{2 * n + 1} … x{4 * n}")):
-                sol.vibration_rms if sol.t.size else math.nan,
+            _("RMS vibration ({states})").format(states=ltr(f"x{2 * n + 1} … x{4 * n}")): f["vibration_rms"],
             _("peak torque {torques} (N·m)").format(torques=ltr(", ".join(f"|u{i}|" for i in range(1, n + 1)))):
-                ", ".join(f"{v:.1f}" for v in sol.peak_torque) if sol.t.size else "",
+                ", ".join(f"{v:.1f}" for v in f["peak_torque"]) if sol.t.size else "",
             _("boundary-condition residual"): sol.bc_residual,
             _("collocation residual (max RMS)"): sol.collocation_residual,
-            _("mesh nodes"): sol.nodes,
-            _("solve time (s, when first computed)"): sol.wall_time,
+            _("mesh nodes"): f["nodes"],
+            _("solve time (s, when first computed)"): f["wall_time"],
         })
         rows[_(label)] = row
     frame = pd.DataFrame(rows)

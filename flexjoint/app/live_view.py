@@ -91,28 +91,26 @@ def _sliders(base):
     e = _epoch(base)
     moved = dict(on_change=_on_change, args=(e,))
     c1, c2, c3, c4 = st.columns([3, 3, 3, 2])
-    payload = c1.slider(_("payload (kg)"), 0.0, float(max(20.0, math.ceil(2 * base.payload))),
-                        float(base.payload), 0.1, key=f"{_K}{e}.payload", **moved)
-    tf = c3.slider(_("final time tf (s)"), 0.3, float(max(3.0, base.tf)), float(base.tf), 0.05,
-                   key=f"{_K}{e}.tf", format="%.2f", **moved)
+    c1.slider(_("payload (kg)"), 0.0, float(max(20.0, math.ceil(2 * base.payload))),
+              float(base.payload), 0.1, key=f"{_K}{e}.payload", **moved)
+    c3.slider(_("final time tf (s)"), 0.3, float(max(3.0, base.tf)), float(base.tf), 0.05,
+              key=f"{_K}{e}.tf", format="%.2f", **moved)
     steps = stiffness_steps(base.k)
     each = base.n > 1 and c2.checkbox(_("each joint separately"), key=f"{_K}{e}.each", **moved)
     fmt = labelled(steps, lambda v: f"{v:,.0f}")
     if each:
-        k = tuple(c2.select_slider(_("stiffness k{i} (N·m/rad, log scale)").format(i=i + 1), steps,
-                                   value=float(base.k[i]), key=f"{_K}{e}.k{i}", format_func=fmt, **moved)
-                  for i in range(base.n))
+        for i in range(base.n):
+            c2.select_slider(_("stiffness k{i} (N·m/rad, log scale)").format(i=i + 1), steps,
+                             value=float(base.k[i]), key=f"{_K}{e}.k{i}", format_func=fmt, **moved)
     else:
-        k = (c2.select_slider(_("stiffness k, every joint (N·m/rad, log scale)"), steps,
-                              value=float(base.k[0]), key=f"{_K}{e}.k", format_func=fmt, **moved),) * base.n
+        c2.select_slider(_("stiffness k, every joint (N·m/rad, log scale)"), steps,
+                         value=float(base.k[0]), key=f"{_K}{e}.k", format_func=fmt, **moved)
     current = weighting_of(base)
     options = list(WEIGHTINGS) + (["custom"] if current == "custom" else [])
-    weighting = c4.radio(_("weighting"), options, index=options.index(current), key=f"{_K}{e}.w",
-                         format_func=labelled(options, lambda w: _(w), key=f"{_K}{e}.w"), **moved)
+    c4.radio(_("weighting"), options, index=options.index(current), key=f"{_K}{e}.w",
+             format_func=labelled(options, lambda w: _(w), key=f"{_K}{e}.w"), **moved)
     try:
-        sc = base.replace(payload=float(payload), k=k, tf=float(tf))
-        if weighting != "custom":
-            sc = with_weighting(sc, weighting)
+        sc = _controls_scenario(base, e)        # the values just drawn, from the session state
     except ScenarioError as exc:
         text.show_error(exc, prefix=_("Not applied (nothing was solved or saved). "))
         return None

@@ -133,10 +133,6 @@ class PayloadResult:
         return {c: [str(v) if c == "status" else v for v in (getattr(h, c) for h in self.history)] for c in cols}
 
 
-#: ``cancel`` says stop (:func:`flexjoint.status.cancelled`; the name the studies import)
-_cancelled = cancelled
-
-
 def _probe(cancel):
     """One rate-limited :class:`~flexjoint.status.CancelProbe` for a whole search (None stays None)."""
     return None if cancel is None else CancelProbe(cancel)
@@ -215,7 +211,7 @@ def paper_search(feasible: Callable[[float], tuple[bool, dict]], start: float, s
     # Fig. 3 stops when the step falls below e; we stop when the step that *failed* is ≤ e, so the
     # maximum is bracketed by [best, best + e] (halving after a failure alone could leave 2e).
     while last_fail is None or last_fail.payload - best > accuracy:
-        if _cancelled(cancel):
+        if cancelled(cancel):
             return best, Status.CANCELLED, f"at {best:.3f} kg (step {step:g} kg)", history
         if len(history) >= max_trials:
             return best, Status.STALLED, f"the search stopped after {max_trials} trials at {best:.3f} kg", history
@@ -436,7 +432,7 @@ def _speed_homotopy(ml, mesh, Y, p, tol, history, progress, cancel):
     targets = [1e4, 30.0, 8.0, 3.0, 1.5, 1.0]
     i, tries = 0, 0
     while i < len(targets):
-        if _cancelled(cancel):
+        if cancelled(cancel):
             return None, Status.CANCELLED
         f = targets[i]
         ml.speed_scale = f
@@ -497,7 +493,7 @@ def _continuation(ml, start: _Start, mesh, Y, p, *, tol, max_nodes, rel_gap, shr
     failures = 0
     step_tol = loose * tol
     for k in range(max_steps):
-        if _cancelled(cancel):
+        if cancelled(cancel):
             return _Walk(best, Status.CANCELLED, "")
         ml.eps = eps
         t0 = time.perf_counter()
@@ -640,12 +636,12 @@ def robust_max_payload(scenario, *, model="flexible", rel_gap=1e-3, shrink=0.7, 
     # horizontal arm with W = 0 make a poor (near-degenerate) start, so start from at least 1 kg.
     first = float(scenario.search_start) if scenario.search_start > 0 else 1.0
     start = _start_guess(scenario.replace(payload=first), model, time_budget, tol, remesh, cancel)
-    if start is None and _cancelled(cancel):
+    if start is None and cancelled(cancel):
         return stopped_by_user()
     if start is None or start.relaxed:
         # no start, or bounds too tight at the start payload: start from 0 kg instead (relaxed if need be)
         start = _start_guess(scenario.replace(payload=0.0), model, time_budget, tol, remesh, cancel)
-    if start is None and _cancelled(cancel):
+    if start is None and cancelled(cancel):
         return stopped_by_user()
     if start is None:
         return _unstarted(scenario, model, "the least-effort problem did not converge at the start payload even "
@@ -802,11 +798,11 @@ def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_no
             event.record.index += offset
             _report(progress, event.record, event.record.index + 1)
         return paper_search(feasible, start, float(scenario.search_step), float(scenario.search_accuracy),
-                            progress=numbered, cancel=lambda: _cancelled(cancel) or out_of_time(),
+                            progress=numbered, cancel=lambda: cancelled(cancel) or out_of_time(),
                             max_trials=PAPER_MAX_TRIALS)
 
     def stopped():
-        return _cancelled(cancel) or out_of_time() or (history and history[-1].status is Status.BUDGET)
+        return cancelled(cancel) or out_of_time() or (history and history[-1].status is Status.BUDGET)
 
     start = float(scenario.search_start)
     best, status, detail, history = search(start)
@@ -816,11 +812,11 @@ def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_no
         history += more
         detail = (f"after a restart from 0 kg (the solver did not converge at the start payload {start:g} kg), "
                   f"{detail}")
-    if out_of_time() and not _cancelled(cancel):
+    if out_of_time() and not cancelled(cancel):
         status = Status.BUDGET
         detail = f"{time.perf_counter() - t_start:.1f} s spent; {detail}"
     elif best is None and stopped():
-        status = Status.CANCELLED if _cancelled(cancel) else Status.BUDGET
+        status = Status.CANCELLED if cancelled(cancel) else Status.BUDGET
     elif best is None:
         # not even 0 kg converges: ask the independent feasibility check whether any motion exists
         verdict, text = _zero_payload_verdict(scenario, "flexible", cancel)

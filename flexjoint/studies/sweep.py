@@ -64,8 +64,8 @@ import numpy as np
 
 from flexjoint.model.errors import ScenarioError
 from flexjoint.model.scenario import FIELD_SPECS
-from flexjoint.status import ProgressEvent, Status, message
-from flexjoint.studies.payload import _cancelled, _probe
+from flexjoint.status import ProgressEvent, Status, cancelled, message
+from flexjoint.studies.payload import _probe
 
 __all__ = ["METRICS", "MAX_POINTS", "RETRIES", "SweepPoint", "SweepResult", "PointCache", "ClusterError",
            "grid_values", "check_key", "sweep_scenarios", "sweep", "plan_sweep", "sweep_keys", "run_tasks", "run_chains",
@@ -555,7 +555,7 @@ def evaluate_chain(items: list, metric: str, check_direct: bool = False, budget:
     for index, values, sc in items:
         t0 = time.perf_counter()
         left = None if budget is None else budget - (t0 - t_chain)
-        if _cancelled(cancel):
+        if cancelled(cancel):
             out.append({"index": index, "status": Status.CANCELLED, "message": message(Status.CANCELLED),
                         "wall_time": 0.0})
             continue
@@ -706,13 +706,13 @@ def run_tasks(ex: Executor | None, tasks: dict, on_result: Callable[[Any, Any, B
                         broken = broken or isinstance(error, BrokenProcessPool)
                         continue
                     on_result(k, value, error)
-                    if _cancelled(cancel):
+                    if cancelled(cancel):
                         stop = Status.CANCELLED
                         break
                     if deadline is not None and time.perf_counter() > deadline and finished < len(futures):
                         stop = Status.BUDGET
                         break
-                if stop is None and running and _cancelled(cancel):
+                if stop is None and running and cancelled(cancel):
                     stop = Status.CANCELLED
                 elif stop is None and running and deadline is not None and time.perf_counter() >= deadline:
                     stop = Status.BUDGET
