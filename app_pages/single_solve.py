@@ -285,11 +285,11 @@ def build():
     out = {}
     for q in ("deflection", "deflection_rate", "motor_speed", "link_angle"):
         for j in joints:
-            out[f"{q}_{j}"] = charts.time_series(plot_cases, q, j, tr=chart_text)
+            out[f"{q}_{j}"] = charts.time_series_parts(plot_cases, q, j, tr=chart_text)
     for j in joints:
-        out[f"torque_{j}"] = charts.torque(plot_cases, j, tr=chart_text)
-    out["workspace"] = charts.workspace(path_cases, tr=chart_text)
-    out["arm"] = charts.arm_scrubber(shown_cases, tr=chart_text)
+        out[f"torque_{j}"] = charts.torque_parts(plot_cases, j, tr=chart_text)
+    out["workspace"] = charts.workspace_parts(path_cases, tr=chart_text)
+    out["arm"] = charts.arm_scrubber_parts(shown_cases, tr=chart_text)
     return out
 
 

@@ -44,12 +44,17 @@ def _spec_json(chart: Any) -> str:
 
 @dataclass(frozen=True)
 class ChartSpec:
-    """A chart ready to show: full Vega-Lite JSON (for exports), the spec without its data
-    and the data sets as Arrow IPC bytes (what Streamlit sends to the browser)."""
+    """A chart ready to show: the spec without its data (``light``), the data sets as Arrow IPC
+    bytes (what Streamlit sends to the browser) and the full Vega-Lite JSON for the files
+    (``text``: the data inline; made when first asked for, by ``full`` when it is a callable)."""
 
-    text: str
+    full: str | Callable[[], str]
     light: str
     datasets: dict
+
+    @functools.cached_property
+    def text(self) -> str:
+        return self.full() if callable(self.full) else self.full
 
 
 #: Session key of projector mode (the sidebar's switch): larger chart text, thicker lines.
@@ -78,18 +83,56 @@ def dark_theme() -> bool:
         return False
 
 
-def prepare_chart(chart: Any) -> ChartSpec:
-    """Serialise a chart once: later reruns only copy bytes (no Altair validation)."""
-    from streamlit import dataframe_util
-    text = _spec_json(chart)
-    spec = json.loads(text)
+def _for_session(spec: dict) -> dict:
+    """A spec in this session's projector mode and script direction (its fonts, line widths)."""
     if projector_on():
         from flexjoint.files.charts import projector
         spec = projector(spec)
-        text = json.dumps(spec)
     if i18n.is_rtl():
         spec.setdefault("config", {})["font"] = RTL_CHART_FONT
-        text = json.dumps(spec)
+    return spec
+
+
+@st.cache_resource(max_entries=512, show_spinner=False)
+def _skeleton(kind: str, shape: tuple, language: str, projector: bool, _parts: Any) -> str:
+    """The spec without its data of every chart of this ``kind`` and ``shape`` (see
+    :class:`~flexjoint.files.charts.ChartParts`), in a language and mode: built by Altair once."""
+    return json.dumps(_for_session(_parts.skeleton().to_dict(validate=False)))
+
+
+def _records(frame: Any) -> list[dict]:
+    """A data set's rows as Vega-Lite's inline values (a missing number is ``null``)."""
+    return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
+
+
+def _prepare_parts(parts: Any) -> ChartSpec:
+    """A chart from its parts: the skeleton of its kind and shape (cached) and its own data."""
+    from streamlit import dataframe_util
+    light = _skeleton(parts.kind, parts.shape, i18n.current(), projector_on(), parts)
+    frames = dict(parts.frames)
+
+    def full() -> str:
+        return json.dumps({**json.loads(light), "datasets": {name: _records(f) for name, f in frames.items()}})
+
+    return ChartSpec(full=full, light=light,
+                     datasets={name: dataframe_util.convert_anything_to_arrow_bytes(f)
+                               for name, f in frames.items()})
+
+
+def prepare_chart(chart: Any) -> ChartSpec:
+    """Serialise a chart once: later reruns only copy bytes (no Altair validation).
+
+    ``chart`` is an Altair chart, a spec (dict or JSON) or a chart's
+    :class:`~flexjoint.files.charts.ChartParts` — these skip Altair but for a first chart of each
+    kind and shape (a new result of the same arm and cases only brings new data).
+    """
+    from streamlit import dataframe_util
+
+    from flexjoint.files.charts import ChartParts
+    if isinstance(chart, ChartParts):
+        return _prepare_parts(chart)
+    spec = _for_session(json.loads(_spec_json(chart)))
+    text = json.dumps(spec)
     raw = spec.pop("datasets", {})
     light = json.dumps(spec)
     # Altair names a data set by the hash of its rows; the browser keeps a drawn chart and only
@@ -99,7 +142,7 @@ def prepare_chart(chart: Any) -> ChartSpec:
     for i, (name, values) in enumerate(raw.items()):
         light = light.replace(json.dumps(name), json.dumps(f"data-{i}"))
         stable[f"data-{i}"] = dataframe_util.convert_anything_to_arrow_bytes(values)
-    return ChartSpec(text=text, light=light, datasets=stable)
+    return ChartSpec(full=text, light=light, datasets=stable)
 
 
 def show_chart(chart: Any, name: str, key: str, downloads: bool = True) -> None:
@@ -125,11 +168,11 @@ def show_chart(chart: Any, name: str, key: str, downloads: bool = True) -> None:
 
 def file_buttons(chart: Any, name: str, key: str) -> None:
     """The PNG / SVG download buttons of a chart (its colours for a white page)."""
-    text = (chart if isinstance(chart, ChartSpec) else prepare_chart(chart)).text
-    with st.container(horizontal=True, gap="small"):
-        download("PNG", lambda: _with_fonts(export.chart_png, text), f"{name}.png", "image/png",
+    prepared = chart if isinstance(chart, ChartSpec) else prepare_chart(chart)
+    with st.container(horizontal=True, gap="small"):   # the full spec is made when a file is asked for
+        download("PNG", lambda: _with_fonts(export.chart_png, prepared.text), f"{name}.png", "image/png",
                  key=f"{key}.png")
-        download("SVG", lambda: _with_fonts(export.chart_svg, text), f"{name}.svg", "image/svg+xml",
+        download("SVG", lambda: _with_fonts(export.chart_svg, prepared.text), f"{name}.svg", "image/svg+xml",
                  key=f"{key}.svg")
 
 

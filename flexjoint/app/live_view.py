@@ -142,8 +142,8 @@ def _figures(sol, token):
     def build():
         out = {}
         for j in range(1, n + 1):
-            out[f"deflection_{j}"] = charts.time_series(cases, "deflection", j, tr=chart_text)
-            out[f"torque_{j}"] = charts.torque(cases, j, tr=chart_text)
+            out[f"deflection_{j}"] = charts.time_series_parts(cases, "deflection", j, tr=chart_text)
+            out[f"torque_{j}"] = charts.torque_parts(cases, j, tr=chart_text)
         return out
 
     specs = figures.chart_specs(f"live|{token}", build)

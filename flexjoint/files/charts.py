@@ -33,8 +33,10 @@ units and keys inside a text are parameters (``{symbol}``), so that they stay as
 """
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import altair as alt
@@ -53,10 +55,15 @@ __all__ = [
     "joints_of",
     "CASE_COLORS",
     "as_cases",
+    "ChartParts",
     "time_series",
+    "time_series_parts",
     "torque",
+    "torque_parts",
     "workspace",
+    "workspace_parts",
     "arm_scrubber",
+    "arm_scrubber_parts",
     "pose_table",
     "costates",
     "costate_panel",
@@ -252,13 +259,56 @@ def _samples(m: int, rows_per_sample: int) -> np.ndarray:
     return np.unique(np.r_[np.arange(0, m, step), m - 1])
 
 
-def _empty(title: str, tr: Translator = _identity) -> alt.Chart:
-    """A chart saying that there is nothing to show (keeps page layout stable)."""
-    frame = pd.DataFrame({"text": [tr("no converged result to show")]})
-    chart = (alt.Chart(frame).mark_text(fontSize=16, color="#666666")
+@dataclass(frozen=True)
+class ChartParts:
+    """A chart split into its data and its drawing.
+
+    ``frames`` are its data sets (name -> DataFrame).  ``draw(data)`` draws the chart from a mapping
+    with the same names: the frames themselves (:meth:`chart`), or Altair's named data
+    (:meth:`skeleton`: the chart without its data).  ``draw`` sees nothing of the result but the
+    frames and ``shape`` — the titles, labels and sizes, hashable — so two results of the same
+    ``kind`` and ``shape`` differ in their data only, and the app keeps one skeleton for them all
+    (building an Altair chart costs tens of ms; the data alone a millisecond).
+    """
+
+    kind: str
+    shape: tuple
+    frames: Mapping[str, pd.DataFrame]
+    draw: Callable[[Mapping[str, Any]], alt.TopLevelMixin]
+
+    def chart(self) -> alt.TopLevelMixin:
+        """The chart with its data inline."""
+        return self.draw(self.frames)
+
+    def skeleton(self) -> alt.TopLevelMixin:
+        """The chart with each data set named (``{"name": "data-0"}``) instead of inline."""
+        return self.draw({name: alt.NamedData(name=name) for name in self.frames})
+
+
+def _parts(kind: str, shape: tuple, frames: list[pd.DataFrame], draw: Callable[..., Any],
+           tr: Translator) -> ChartParts:
+    """Parts whose data sets are ``frames`` in order ("data-0", "data-1", …) and whose drawing is
+    ``draw(shape, tr, data)``."""
+    return ChartParts(kind, shape, {f"data-{i}": f for i, f in enumerate(frames)},
+                      functools.partial(draw, shape, tr))
+
+
+def _draw_empty(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.Chart:
+    (title,) = shape
+    chart = (alt.Chart(data["data-0"]).mark_text(fontSize=16, color="#666666")
              .encode(text="text:N")
              .properties(width="container", height=120, title=title))
     return style(chart)
+
+
+def _empty_parts(title: str, tr: Translator = _identity) -> ChartParts:
+    return _parts("empty", (title,), [pd.DataFrame({"text": [tr("no converged result to show")]})],
+                  _draw_empty, tr)
+
+
+def _empty(title: str, tr: Translator = _identity) -> alt.Chart:
+    """A chart saying that there is nothing to show (keeps page layout stable)."""
+    return _empty_parts(title, tr).chart()
 
 
 def joints_of(cases: Any) -> int:
@@ -296,6 +346,12 @@ def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None
     tr : callable, optional
         Translator of the texts (default: English).
     """
+    return time_series_parts(cases, quantity, joint, figure, tr).chart()
+
+
+def time_series_parts(cases: Any, quantity: str, joint: int, figure: str | None = None,
+                      tr: Translator = _identity) -> ChartParts:
+    """:func:`time_series` as its data and its drawing (:class:`ChartParts`)."""
     if quantity not in QUANTITIES:
         raise ValueError(f"quantity = {quantity!r} is not allowed: choose one of "
                          f"{', '.join(QUANTITIES)}")
@@ -309,15 +365,20 @@ def time_series(cases: Any, quantity: str, joint: int, figure: str | None = None
     title = tr("{figure} — {title}").format(figure=tr(figure), title=head) if figure else head
     cases = as_cases(cases)
     if not cases:
-        return _empty(title, tr)
+        return _empty_parts(title, tr)
     frames = []
     for label, sol in cases.items():
         value = np.sum(sol.x[list(rows)], axis=0) * q["factor"]
         frames.append(pd.DataFrame({"t": sol.t, "value": value, "case": label}))
     data = pd.concat(frames, ignore_index=True)
-    labels = list(cases)
-    y_title = f"{tr(symbol)} ({q['unit']})"
-    chart = (alt.Chart(data, title=alt.Title(title))
+    shape = (title, f"{tr(symbol)} ({q['unit']})", tuple(cases))
+    return _parts("time_series", shape, [data], _draw_time_series, tr)
+
+
+def _draw_time_series(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.Chart:
+    title, y_title, labels = shape
+    labels = list(labels)
+    chart = (alt.Chart(data["data-0"], title=alt.Title(title))
              .mark_line(strokeWidth=2.5)
              .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
                      y=alt.Y("value:Q", title=y_title),
@@ -345,6 +406,12 @@ def torque(cases: Any, joint: int, figure: str | None = None, tr: Translator = _
     ``figure`` is the title's figure label (default the paper's "Fig. 8" for two joints, none
     otherwise; "" for none).
     """
+    return torque_parts(cases, joint, figure, tr).chart()
+
+
+def torque_parts(cases: Any, joint: int, figure: str | None = None,
+                 tr: Translator = _identity) -> ChartParts:
+    """:func:`torque` as its data and its drawing (:class:`ChartParts`)."""
     n = joints_of(cases)
     j = _joint_index(joint, n)
     if figure is None:
@@ -353,7 +420,7 @@ def torque(cases: Any, joint: int, figure: str | None = None, tr: Translator = _
     title = tr("{figure} — {title}").format(figure=tr(figure), title=head) if figure else head
     cases = as_cases(cases)
     if not cases:
-        return _empty(title, tr)
+        return _empty_parts(title, tr)
     frames = []
     for label, sol in cases.items():
         idx = _samples(sol.t.size, 3 * len(cases))  # an overlay of many cases: fewer samples each
@@ -362,9 +429,13 @@ def torque(cases: Any, joint: int, figure: str | None = None, tr: Translator = _
             frames.append(pd.DataFrame({"t": sol.t[idx], "value": values[idx], "case": label,
                                         "series": series}))
     data = pd.concat(frames, ignore_index=True)
-    labels = list(cases)
-    y_title = f"u{joint} (N·m)"
-    base = alt.Chart(data).encode(
+    return _parts("torque", (title, f"u{joint} (N·m)", tuple(cases)), [data], _draw_torque, tr)
+
+
+def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.LayerChart:
+    title, y_title, labels = shape
+    labels = list(labels)
+    base = alt.Chart(data["data-0"]).encode(
         x=alt.X("t:Q", title=tr(_TIME_TITLE)),
         y=alt.Y("value:Q", title=y_title),
         color=_color(labels),
@@ -425,12 +496,16 @@ def _workspace_axes(reach: float) -> tuple[alt.X, alt.Y]:
                                                                    domainMax=alt.ExprRef(y_half), nice=False)))
 
 
-def _reach_circle(reach: float) -> alt.Chart:
+def _circle_frame(reach: float) -> pd.DataFrame:
     a = np.linspace(0.0, 2.0 * np.pi, 181)
-    circle = pd.DataFrame({"x": reach * np.cos(a), "y": reach * np.sin(a),
-                           "order": np.arange(a.size)})
+    return pd.DataFrame({"x": reach * np.cos(a), "y": reach * np.sin(a), "order": np.arange(a.size)})
+
+
+def _reach_circle(reach: float, circle: Any = None) -> alt.Chart:
+    """The reach circle, dashed (its points: ``circle``, by default :func:`_circle_frame`)."""
     x, y = _workspace_axes(reach)
-    return (alt.Chart(circle).mark_line(color="#bbbbbb", strokeDash=[3, 3], strokeWidth=1)
+    return (alt.Chart(_circle_frame(reach) if circle is None else circle)
+            .mark_line(color="#bbbbbb", strokeDash=[3, 3], strokeWidth=1)
             .encode(x=x, y=y, order="order:Q"))
 
 
@@ -440,17 +515,29 @@ def workspace(cases: Any, size: int = 480, tr: Translator = _identity) -> alt.Ch
     The plot fills its column, ``size`` px high, with x and y at one scale (the path and the
     reach circle undistorted at any width).
     """
+    return workspace_parts(cases, size, tr).chart()
+
+
+def workspace_parts(cases: Any, size: int = 480, tr: Translator = _identity) -> ChartParts:
+    """:func:`workspace` as its data and its drawing (:class:`ChartParts`)."""
     title = tr("End-effector path in the workspace")
     cases = as_cases(cases)
     if not cases:
-        return _empty(title, tr)
+        return _empty_parts(title, tr)
     reach = max(_reach(s) for s in cases.values())
     frames = [pd.DataFrame({"x": s.tip[0], "y": s.tip[1], "t": s.t, "case": label})
               for label, s in cases.items()]
     data = pd.concat(frames, ignore_index=True)
-    labels = list(cases)
+    shape = (title, tr("dashed circle: reach {reach}").format(reach=_reach_text(joints_of(cases))),
+             tuple(cases), reach, size)
+    return _parts("workspace", shape, [_circle_frame(reach), data, _markers(cases, tr)], _draw_workspace, tr)
+
+
+def _draw_workspace(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.LayerChart:
+    title, subtitle, labels, reach, size = shape
+    labels = list(labels)
     x, y = _workspace_axes(reach)
-    path = (alt.Chart(data).mark_line(strokeWidth=2.5)
+    path = (alt.Chart(data["data-1"]).mark_line(strokeWidth=2.5)
             .encode(x=x, y=y, order="t:Q", color=_color(labels),
                     strokeDash=alt.StrokeDash("case:N", legend=None,
                                               scale=alt.Scale(domain=labels,
@@ -458,7 +545,7 @@ def workspace(cases: Any, size: int = 480, tr: Translator = _identity) -> alt.Ch
                     tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)",
                                                                 format=".3f"),
                              alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f")]))
-    marks = (alt.Chart(_markers(cases, tr)).mark_point(size=160, filled=True, opacity=1)
+    marks = (alt.Chart(data["data-2"]).mark_point(size=160, filled=True, opacity=1)
              .encode(x=x, y=y,
                      color=alt.Color("marker:N", title=None, scale=alt.Scale(**_marker_scale(tr)),
                                      legend=alt.Legend(orient="bottom", direction="horizontal")),
@@ -466,9 +553,8 @@ def workspace(cases: Any, size: int = 480, tr: Translator = _identity) -> alt.Ch
                                      scale=alt.Scale(**_marker_shapes(tr))),
                      tooltip=["marker:N", alt.Tooltip("x:Q", format=".3f"),
                               alt.Tooltip("y:Q", format=".3f")]))
-    chart = (alt.layer(_reach_circle(reach), path, marks,
-                       title=alt.Title(title, subtitle=[tr("dashed circle: reach {reach}").format(
-                           reach=_reach_text(joints_of(cases))), " "]))
+    chart = (alt.layer(_reach_circle(reach, data["data-0"]), path, marks,
+                       title=alt.Title(title, subtitle=[subtitle, " "]))
              .resolve_scale(color="independent", shape="independent")
              .properties(width="container", height=size))
     return style(chart)
@@ -519,27 +605,38 @@ def arm_scrubber(cases: Any, frames: int = 101, size: int = 480, tr: Translator 
     within half a frame of it, so scrubbing runs in the browser without a server rerun.
     The tip path is drawn faintly behind the arm, the payload as a square at the tip.
     """
+    return arm_scrubber_parts(cases, frames, size, tr).chart()
+
+
+def arm_scrubber_parts(cases: Any, frames: int = 101, size: int = 480,
+                       tr: Translator = _identity) -> ChartParts:
+    """:func:`arm_scrubber` as its data and its drawing (:class:`ChartParts`)."""
     title = tr("The arm at time t")
     cases = as_cases(cases)
     if not cases:
-        return _empty(title, tr)
+        return _empty_parts(title, tr)
     poses = pose_table(cases, frames)
     tf = float(poses["t"].max())
     step = tf / (max(int(frames), 2) - 1)
-    t_now = alt.param(name="t_now", value=0.0,
-                      bind=alt.binding_range(min=0.0, max=tf, step=step, name=tr(_TIME_TITLE) + " "))
     reach = max(_reach(s) for s in cases.values())
-    labels = list(cases)
-    x, y = _workspace_axes(reach)
-    now = alt.expr.abs(alt.datum.t - t_now) < step / 2
     paths = pd.concat([pd.DataFrame({"x": s.tip[0], "y": s.tip[1], "t": s.t, "case": label})
                        for label, s in cases.items()], ignore_index=True)
-    ghost = (alt.Chart(paths).mark_line(strokeWidth=1.5, opacity=0.35)
+    shape = (title, tuple(cases), reach, tf, step, joints_of(cases), size)
+    return _parts("arm_scrubber", shape, [_circle_frame(reach), paths, poses], _draw_arm_scrubber, tr)
+
+
+def _draw_arm_scrubber(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.LayerChart:
+    title, labels, reach, tf, step, n, size = shape   # point n is the tip
+    labels = list(labels)
+    t_now = alt.param(name="t_now", value=0.0,
+                      bind=alt.binding_range(min=0.0, max=tf, step=step, name=tr(_TIME_TITLE) + " "))
+    x, y = _workspace_axes(reach)
+    now = alt.expr.abs(alt.datum.t - t_now) < step / 2
+    ghost = (alt.Chart(data["data-1"]).mark_line(strokeWidth=1.5, opacity=0.35)
              .encode(x=x, y=y, order="t:Q", color=_color(labels)))
-    base = alt.Chart(poses).transform_filter(now)
+    base = alt.Chart(data["data-2"]).transform_filter(now)
     links = base.mark_line(strokeWidth=6, opacity=0.9).encode(
         x=x, y=y, order="point:O", color=_color(labels), detail="case:N")
-    n = joints_of(cases)  # point n is the tip
     joints = base.transform_filter(alt.datum.point < n).mark_point(
         size=110, filled=True, color="#222222", opacity=1).encode(x=x, y=y)
     payload = base.transform_filter(alt.datum.point == n).mark_square(
@@ -551,7 +648,7 @@ def arm_scrubber(cases: Any, frames: int = 101, size: int = 480, tr: Translator 
              .transform_calculate(label="'t = ' + format(datum.t, '.2f') + ' s'")
              .mark_text(align="left", baseline="top", fontSize=18, fontWeight="bold")
              .encode(x=alt.value(8), y=alt.value(8), text="label:N"))
-    chart = (alt.layer(_reach_circle(reach), ghost, links, joints, payload, clock,
+    chart = (alt.layer(_reach_circle(reach, data["data-0"]), ghost, links, joints, payload, clock,
                        title=alt.Title(title, subtitle=[tr("drag the slider under the plot"),
                                                         tr("square: payload; faint line: tip path")]))
              .add_params(t_now)
