@@ -33,6 +33,33 @@ def solved_three_link(solved):
     return sol
 
 
+def drawn(fig, k):
+    """The traces as Plotly draws them at frame ``k``: each frame's update merged into the trace it
+    names (nested properties merged, arrays replaced), as ``Plotly.animate`` does."""
+    def merge(base, update):
+        out = dict(base)
+        for key, value in update.items():
+            out[key] = merge(out.get(key, {}), value) if isinstance(value, dict) else value
+        return out
+    data = [t.to_plotly_json() for t in fig.data]
+    frame = fig.frames[k]
+    for index, update in zip(frame.traces, frame.data):
+        data[index] = merge(data[index], update.to_plotly_json())
+    return data
+
+
+def test_a_frame_carries_only_what_moves(two):
+    fig = A.arm_figure(dict(two), exaggeration=20, frames=9)
+    for frame in fig.frames:
+        for update in frame.data:
+            assert set(update.to_plotly_json()) <= {"type", "x", "y", "marker", "customdata"}
+            assert set(update.to_plotly_json().get("marker", {})) <= {"color"}
+    # merged, the last frame is the arm at tf: the tip of the first case at its end pose
+    tip = [t for t in drawn(fig, 8) if t.get("marker", {}).get("symbol") == "square"][-1]
+    sol = two["least effort"]
+    assert tip["x"][0] == pytest.approx(sol.tip[0, -1], abs=1e-9) and tip["y"][0] == pytest.approx(sol.tip[1, -1], abs=1e-9)
+
+
 def _angles(points):
     """Absolute link directions of drawn points (m, n + 1, 2) → relative joint angles (n, m)."""
     d = np.diff(points, axis=1)
@@ -113,16 +140,17 @@ def test_figure_has_frames_controls_and_equal_scale(two):
     assert fig.layout.font.size == 18
     # one colour scale for both cases: cmax is the largest true deflection in degrees
     peak = max(math.degrees(np.max(np.abs(s.x[4:8:2]))) for s in two.values())
-    motors = [tr for tr in fig.frames[0].data if tr.marker is not None and tr.marker.cmax is not None]
-    assert motors and all(m.marker.cmax == pytest.approx(peak, rel=1e-12) for m in motors)
-    opacities = sorted({tr.opacity for tr in fig.frames[3].data})
+    motors = [tr for tr in drawn(fig, 0) if tr.get("marker", {}).get("cmax") is not None]
+    assert motors and all(m["marker"]["cmax"] == pytest.approx(peak, rel=1e-12) for m in motors)
+    moving = fig.frames[3].traces
+    opacities = sorted({tr["opacity"] for i, tr in enumerate(drawn(fig, 3)) if i in moving})
     assert opacities == [0.35, 1.0]                      # the second case is a ghost
 
 
 def test_nlink_figure_draws_every_joint(solved_three_link):
     fig = A.arm_figure(solved_three_link, frames=5)
-    links = [tr for tr in fig.frames[2].data if tr.mode == "lines"]
-    assert len(links[0].x) == 4                          # base, two joints, tip
+    links = [tr for tr in drawn(fig, 2) if tr.get("line", {}).get("width") == 9]
+    assert len(links[0]["x"]) == 4                       # base, two joints, tip
 
 
 def test_gif_loops_with_real_time_frames(two):
@@ -214,8 +242,8 @@ def test_the_moving_arm_is_drawn_for_the_pages_theme(two):
     for colour in _ink(light)[:2]:
         assert _contrast(colour, PAGES["light"]) >= 4.5, colour
     # every frame carries the same ink as the first drawing
-    frame_motors = [t for t in dark.frames[-1].data if t.name == "motors"]
-    assert frame_motors and all(t.marker.line.color == _ink(dark)[0] for t in frame_motors)
+    frame_motors = [t for t in drawn(dark, -1) if t.get("name") == "motors"]
+    assert frame_motors and all(t["marker"]["line"]["color"] == _ink(dark)[0] for t in frame_motors)
     slider = dark.layout.sliders[0]
     assert all(_luminance(m.bgcolor) < 0.05 for m in dark.layout.updatemenus) and _luminance(slider.bgcolor) < 0.05
     assert all(m.bgcolor is None for m in light.layout.updatemenus)   # Plotly's own, as before

@@ -157,6 +157,11 @@ def test_a_shared_link_opens_solved_and_the_arm_plays_in_the_browser(server, pag
     plot.get_by_text("▶ 2×").click()
     page.wait_for_timeout(700)
     assert plot.evaluate(tip) != before
+    # a frame only moves the traces: their widths, names and colour scale stay as first drawn
+    kept = plot.evaluate("el => el.data.map(t => [t.name, t.mode, t.line && t.line.width, "
+                         "t.marker && t.marker.colorscale ? 1 : 0])")
+    assert any(mode == "lines" and width == 9 for _name, mode, width, _s in kept)
+    assert any(name == "motors" and scale for name, _m, _w, scale in kept)
     plot.screenshot(path=str(artifact("browser_arm_playing.png")))
 
 

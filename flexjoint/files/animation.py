@@ -180,6 +180,19 @@ def _frame_traces(arm: ArmFrames, k: int, colour: str, opacity: float, peak: flo
     return [links, motors, payload]
 
 
+def _frame_update(arm: ArmFrames, k: int) -> list[dict]:
+    """What frame ``k`` changes in the moving traces of one case (links, motors, payload): their
+    places and the motors' colours.  Plotly merges a frame into the traces it names, so the rest
+    (widths, colour scale, names, opacity) is given once, in the figure's first drawing — a
+    61-frame figure is then built and sent as a fraction of the full traces."""
+    p = arm.points[k]
+    defl = np.degrees(np.abs(arm.deflection[k]))
+    return [dict(type="scatter", x=p[:, 0].tolist(), y=p[:, 1].tolist()),
+            dict(type="scatter", x=p[:-1, 0].tolist(), y=p[:-1, 1].tolist(), marker=dict(color=defl.tolist()),
+                 customdata=[[i + 1, d] for i, d in enumerate(defl)]),
+            dict(type="scatter", x=[float(p[-1, 0])], y=[float(p[-1, 1])])]
+
+
 def _play_args(names: list[str], dt: float, speed: float) -> list:
     ms = max(int(round(1000.0 * dt / speed)), 1)
     return [names, dict(frame=dict(duration=ms, redraw=False), transition=dict(duration=0),
@@ -230,7 +243,7 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     for k in range(frames):
         data = []
         for i, (arm, colour, op) in order:
-            data += _frame_traces(arm, k, colour, op, peak, i == 0, tr, ink)
+            data += _frame_update(arm, k)
         fig_frames.append(dict(data=data, traces=moving_index, name=names[k]))
     dt = float(t[1] - t[0]) if frames > 1 else 0.0
     buttons = [dict(label=f"▶ {s:g}×", method="animate", args=_play_args(names, dt, s)) for s in SPEEDS]
