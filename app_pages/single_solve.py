@@ -73,6 +73,7 @@ if submitted and sc is not None:
                                      for label, s in scenarios.items()).encode()).hexdigest()
     st.session_state["fj.solve.result"] = {"cases": solutions, "token": token, "scenario": sc,
                                            "scenarios": scenarios, "explanations": explanations}
+    editors.solve_kept()
 
 result = st.session_state.get("fj.solve.result")
 if result is None:

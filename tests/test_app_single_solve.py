@@ -147,3 +147,86 @@ def test_a_notice_survives_the_rerun_of_a_solve_that_changed_the_scenario():
     assert "a one-time notice" in texts(at.info) and "converged" in texts(at.success)
     at.run()
     assert "a one-time notice" not in texts(at.info)   # once
+
+
+def _count_reruns(monkeypatch):
+    """Record every mid-run rerun of the editors (the second script run a Solve used to need)."""
+    from flexjoint.app import state
+    calls, real = [], state.rerun_keeping_flash
+
+    def counted():
+        calls.append(1)
+        real()
+    monkeypatch.setattr(state, "rerun_keeping_flash", counted)
+    return calls
+
+
+def test_a_solve_with_edits_applies_them_in_its_callback_and_solves_in_that_run(monkeypatch):
+    """Solve's callback reads every kind of the form's inputs (numbers, vectors, the bounds' choice,
+    both poses, a tip point) before the page runs: the run the click starts solves the new
+    scenario and draws its sidebar — no second run."""
+    reruns = _count_reruns(monkeypatch)
+    at = open_page("single_solve")
+    number_input(at, "payload (kg)").set_value(2.7)
+    number_input(at, "stiffness, joint 2 (N·m/rad)").set_value(4000.0)
+    number_input(at, "W2: w8 on x8").set_value(50.0)
+    number_input(at, "final time (s)").set_value(1.2)
+    [bounds] = [s for s in at.selectbox if s.label == "torque bounds"]
+    bounds.set_value("constant")
+    number_input(at, "θ1 (deg)", 0).set_value(10.0)                 # the start pose's first angle
+    [end_kind] = [r for r in at.radio if r.label == "given as"][1:]
+    end_kind.set_value("point")
+    number_input(at, "tip x (m)", 1).set_value(1.2)
+    number_input(at, "tip y (m)", 1).set_value(0.9)
+    button(at, "Solve").click().run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert reruns == []
+    sc = at.session_state["fj.scenario"]
+    assert (sc.payload, sc.k[1], sc.tf, sc.bounds, sc.W2[3]) == (2.7, 4000.0, 1.2, "constant", 50.0)
+    assert round(sc.start.joints_deg[0], 9) == 10.0
+    assert sc.end.kind == "point" and tuple(sc.end.point) == (1.2, 0.9)
+    result = at.session_state["fj.solve.result"]
+    assert result["scenario"] == sc and "converged" in texts(at.success)
+    assert "2.7 kg" in texts(at.sidebar.markdown) or "2.7 kg" in str([e.value for e in at.sidebar])
+    # the form is drawn with the new scenario's values; a second Solve does not re-solve
+    assert number_input(at, "payload (kg)").value == 2.7
+    version = at.session_state["fj.version"]
+    button(at, "Solve").click().run()
+    assert at.session_state["fj.version"] == version and reruns == []
+
+
+def test_a_refused_value_in_the_form_is_named_beside_it_and_nothing_changes(monkeypatch):
+    reruns = _count_reruns(monkeypatch)
+    at = open_page("single_solve")
+    before = at.session_state["fj.scenario"]
+    number_input(at, "final time (s)").set_value(-1.0)
+    button(at, "Solve").click().run()
+    assert not at.exception
+    assert "motion.tf" in texts(at.error)
+    assert at.session_state["fj.scenario"] == before and reruns == []
+    assert "fj.solve.result" not in at.session_state
+
+
+def test_a_solve_whose_run_is_interrupted_is_done_by_the_next_run(monkeypatch):
+    """A second click (or Enter in a field, which submits the form) while the Solve's run is busy
+    starts a new run: the Solve must not be lost with the first one."""
+    import streamlit as st
+
+    from flexjoint.app import job_widgets
+    real, calls = job_widgets.solve_many, []
+
+    def interrupted_once(scenarios, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            st.rerun()                # what a new click does to the busy run
+        return real(scenarios, *args, **kwargs)
+    monkeypatch.setattr(job_widgets, "solve_many", interrupted_once)
+    at = open_page("single_solve")
+    number_input(at, "payload (kg)").set_value(3.3)
+    button(at, "Solve").click().run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert len(calls) == 2
+    assert at.session_state["fj.solve.result"]["scenario"].payload == 3.3
+    assert "converged" in texts(at.success)
+    at.run()                          # done: the next run does not solve again
+    assert len(calls) == 2

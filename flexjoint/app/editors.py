@@ -27,7 +27,8 @@ from flexjoint.model.layout import MAX_JOINTS
 from flexjoint.model.scenario import (FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError,
                                       weighting_of, with_weighting)
 
-__all__ = ["field_inputs", "endpoint_inputs", "resized", "TIP_TWO_JOINTS", "quick_editor", "weighting_buttons",
+__all__ = ["field_inputs", "endpoint_inputs", "resized", "TIP_TWO_JOINTS", "quick_editor", "solve_kept",
+           "weighting_buttons",
            "apply_upload", "upload_too_large", "scenario_panel", "PANEL_TOOLS"]
 
 #: Scenario attribute of each dotted key (``"arm.k"`` -> ``"k"``).
@@ -98,7 +99,7 @@ def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str 
     what = _(spec.what)
     help_text = _("{what}: allowed {range}. Preset key: {key}").format(
         what=what, range=allowed_text(spec.range_text()), key=ltr(key))
-    base = f"{_K}w{state.version()}.{scope}.{key}"
+    base = _field_key(key, scope)
     if not spec.size:
         return _number_widget(f"{what}{unit}", value, key, spec, help_text, base)
     labels = _element_labels(key, sc.n)
@@ -111,6 +112,24 @@ def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str 
                     else _("{what}, {label}").format(what=what, label=_(label)) + unit)
             out.append(_number_widget(text, v, key, spec, f"{help_text}{ltr(f'[{i}]')}", f"{base}[{i}]"))
     return out
+
+
+def _field_key(key: str, scope: str) -> str:
+    """The widget key of a field's input (``[i]`` appended for each element of a vector); it carries
+    the scenario's version, so that a new scenario gets new widgets showing its values."""
+    return f"{_K}w{state.version()}.{scope}.{key}"
+
+
+def _read_field(key: str, sc: Scenario, scope: str = "quick") -> Any:
+    """What :func:`field_inputs` returned for ``key`` in the last run, read from the session state
+    (a form's submit callback runs before the page, with the form's values already stored)."""
+    spec = FIELD_SPECS[key].sized(sc.n)
+    base = _field_key(key, scope)
+    ss = st.session_state
+    if not spec.size:
+        return ss[base]
+    return [ss[f"{base}[{i}]"] for i in range(min(len(_element_labels(key, sc.n)),
+                                                 len(getattr(sc, _ATTR_OF_KEY[key]))))]
 
 
 def _angle_names(n: int) -> list[str]:
@@ -130,7 +149,7 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
     joints = getattr(sc, f"{which}_joints")()
     n = sc.n
     tip_ok = n == 2
-    prefix = f"{_K}w{state.version()}.{scope}.motion.{which}"
+    prefix = _endpoint_key(which, scope)
     names = _angle_names(n)
     st.markdown(_("**Start pose** (at rest, eq. 37)") if which == "start"
                 else _("**End pose** (at rest, eq. 37)"))
@@ -178,9 +197,26 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
                           + ("" if tip_ok else ". " + _(TIP_TWO_JOINTS)))
     if not tip_ok:
         st.caption(_(TIP_TWO_JOINTS))
+    return _endpoint_value(kind, angles, px, py, elbow, tip_ok)
+
+
+def _endpoint_key(which: str, scope: str) -> str:
+    """The prefix of the widget keys of a start or end pose (see :func:`_field_key`)."""
+    return f"{_K}w{state.version()}.{scope}.motion.{which}"
+
+
+def _endpoint_value(kind: str, angles: list, px: float, py: float, elbow: str, tip_ok: bool) -> dict[str, Any]:
     if kind == "joints" or not tip_ok:
         return {"kind": "joints", "joints_deg": angles, "elbow": elbow}
     return {"kind": "point", "point": [px, py], "elbow": elbow}
+
+
+def _read_endpoint(which: str, sc: Scenario, scope: str = "quick") -> dict[str, Any]:
+    """What :func:`endpoint_inputs` returned in the last run, read from the session state."""
+    prefix, ss = _endpoint_key(which, scope), st.session_state
+    angles = [ss[f"{prefix}.th{2 * i + 1}"] for i in range(sc.n)]
+    return _endpoint_value(ss[prefix + ".kind"], angles, ss[prefix + ".px"], ss[prefix + ".py"],
+                           ss[prefix + ".elbow"], sc.n == 2)
 
 
 def _apply(values: Mapping[str, Any], where: Any = None) -> Scenario | None:
@@ -195,8 +231,52 @@ def _apply(values: Mapping[str, Any], where: Any = None) -> Scenario | None:
     return sc
 
 
-#: Set when a Solve changed the scenario: the rerun that redraws the form solves (see quick_editor).
+#: Set when a Solve changed the scenario, to the scenario's new version: the run that draws the
+#: form of that version solves (see quick_editor), and the page clears it once the result is kept
+#: (:func:`solve_kept`) — a run interrupted by a quick second click (Enter in a field submits the
+#: form too) leaves it for the next run, so that the Solve is not lost.
 _PENDING_SOLVE = f"{_K}quick.pending_solve"
+
+
+def _solve_pending() -> bool:
+    return st.session_state.get(_PENDING_SOLVE) == state.version()
+
+
+def solve_kept() -> None:
+    """The page kept the result of a Solve: a pending one is done."""
+    st.session_state.pop(_PENDING_SOLVE, None)
+
+
+#: The quick editor's fields: the first column of the form, then the weights in the second.
+_QUICK_FIRST = ("payload.mass", "arm.k", "motion.tf", "motion.ramp", "motion.ramp_passes")
+_QUICK_WEIGHTS = ("weights.W1", "weights.W2", "weights.R")
+
+
+def _bounds_key() -> str:
+    return f"{_K}w{state.version()}.bounds.kind"
+
+
+def _read_quick(sc: Scenario) -> dict[str, Any]:
+    """The quick editor's values as its widgets hold them (see :func:`_read_field`)."""
+    values = {key: _read_field(key, sc) for key in (*_QUICK_FIRST, *_QUICK_WEIGHTS)}
+    values["bounds.kind"] = st.session_state[_bounds_key()]
+    values["motion.start"] = _read_endpoint("start", sc)
+    values["motion.end"] = _read_endpoint("end", sc)
+    return values
+
+
+def _on_quick_solve() -> None:
+    """The Solve button's callback: apply the form's values before the page runs, so that the run
+    the click starts solves at once and draws the sidebar, the form and the link of the new
+    scenario (no second run).  A refused value is left to that run, which shows the message beside
+    the form."""
+    sc = scenario()
+    try:
+        new = sc.with_values(_read_quick(sc))
+    except (ScenarioError, KeyError):
+        return
+    if new != sc and set_scenario(new, edited=True):
+        st.session_state[_PENDING_SOLVE] = state.version()
 
 
 def quick_editor(submit_label: str = N_("Solve")) -> tuple[bool, Scenario | None]:
@@ -210,30 +290,26 @@ def quick_editor(submit_label: str = N_("Solve")) -> tuple[bool, Scenario | None
         c1, c2, c3 = st.columns([1, 1, 1])
         values: dict[str, Any] = {}
         with c1:
-            values["payload.mass"] = field_inputs("payload.mass", sc)
-            values["arm.k"] = field_inputs("arm.k", sc, columns=2 if sc.n > 2 else None)
-            values["motion.tf"] = field_inputs("motion.tf", sc)
-            values["motion.ramp"] = field_inputs("motion.ramp", sc)
-            values["motion.ramp_passes"] = field_inputs("motion.ramp_passes", sc)
+            for key in _QUICK_FIRST:
+                values[key] = field_inputs(key, sc, columns=2 if key == "arm.k" and sc.n > 2 else None)
             values["bounds.kind"] = st.selectbox(
                 _("torque bounds"), ["speed", "constant"], index=0 if sc.bounds == "speed" else 1,
-                key=f"{_K}w{state.version()}.bounds.kind",
+                key=_bounds_key(),
                 format_func=labelled(["speed", "constant"],
                                      lambda k: (_("speed–torque line of the motor (eq. 36)") if k == "speed"
                                                 else _("constant ±τs (eq. 22)")),
-                                     key=f"{_K}w{state.version()}.bounds.kind"))
+                                     key=_bounds_key()))
         with c2:
-            values["weights.W1"] = field_inputs("weights.W1", sc, columns=2)
-            values["weights.W2"] = field_inputs("weights.W2", sc, columns=2)
-            values["weights.R"] = field_inputs("weights.R", sc, columns=2)
+            for key in _QUICK_WEIGHTS:
+                values[key] = field_inputs(key, sc, columns=2)
         with c3:
             values["motion.start"] = endpoint_inputs("start", sc)
             values["motion.end"] = endpoint_inputs("end", sc)
         b1, b2, _rest = st.columns([1, 1, 3])
-        solve_now = b1.form_submit_button(_(submit_label), type="primary")
+        solve_now = b1.form_submit_button(_(submit_label), type="primary", on_click=_on_quick_solve)
         apply_only = b2.form_submit_button(_("Apply without solving"))
-    if st.session_state.pop(_PENDING_SOLVE, False):
-        return True, scenario()   # the Solve of the run before, whose edits were applied
+    if _solve_pending():
+        return True, scenario()   # a Solve whose edits were applied (by its callback, or a run before)
     if not (solve_now or apply_only):
         return False, None
     before = state.version()
@@ -244,7 +320,7 @@ def quick_editor(submit_label: str = N_("Solve")) -> tuple[bool, Scenario | None
         # swallow the next click (its widgets no longer exist on the run after).  A Solve is
         # carried over to that run.
         if solve_now:
-            st.session_state[_PENDING_SOLVE] = True
+            st.session_state[_PENDING_SOLVE] = state.version()
         state.rerun_keeping_flash()
     return bool(solve_now and new is not None), new
 
