@@ -49,11 +49,29 @@ def _all_charts(page, timeout=180_000) -> None:
         " && !document.querySelector('[data-testid=stStatusWidget]')", timeout=timeout)
 
 
+class Frames:
+    """Times of the messages the page's websocket receives (for the breakdown of a click)."""
+
+    def __init__(self, page):
+        self.times: list[float] = []
+        page.on("websocket", lambda ws: ws.on("framereceived", lambda _f: self.times.append(time.perf_counter())))
+
+    def between(self, t0: float, t1: float) -> tuple[float, float]:
+        """Seconds from ``t0`` to the first and to the last message received from ``t0`` to ``t1``."""
+        after = [t - t0 for t in self.times if t0 < t <= t1]
+        return (after[0], after[-1]) if after else (float("nan"), float("nan"))
+
+
+#: per click: (first message, last message, all drawn) in seconds after the click
+BREAKDOWN: dict[str, list[tuple[float, float, float]]] = {"solve": [], "step": []}
+
+
 def first_solves(browser, url: str, preset: str, n: int) -> list[float]:
     out = []
     for i in range(n):
         ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
         page = ctx.new_page()
+        frames = Frames(page)
         page.goto(f"{url}/single_solve?preset={preset}")
         page.wait_for_selector(DRAWN, timeout=180_000)   # opened from a link: solved once
         _all_charts(page)
@@ -65,6 +83,7 @@ def first_solves(browser, url: str, preset: str, n: int) -> list[float]:
         _changed(page, "peak deflection |x5|", before)
         _all_charts(page)
         out.append(time.perf_counter() - t0)
+        BREAKDOWN["solve"].append((*frames.between(t0, t0 + out[-1]), out[-1]))
         ctx.close()
     return out
 
@@ -87,6 +106,7 @@ def _changed(page, label: str, old: str, timeout=120_000) -> None:
 def live_steps(browser, url: str, preset: str, n: int) -> tuple[list[float], list[str]]:
     ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
     page = ctx.new_page()
+    frames = Frames(page)
     page.goto(f"{url}/single_solve?preset={preset}")
     page.wait_for_selector(DRAWN, timeout=180_000)
     page.get_by_text("Live mode:").first.click()
@@ -103,6 +123,7 @@ def live_steps(browser, url: str, preset: str, n: int) -> tuple[list[float], lis
         _changed(page, "peak deflection, joint 1", before, timeout=60_000)
         page.wait_for_function(f"() => document.querySelectorAll('{DRAWN}').length >= 4", timeout=60_000)
         times.append(time.perf_counter() - t0)
+        BREAKDOWN["step"].append((*frames.between(t0, t0 + times[-1]), times[-1]))
         where.append(page.locator("[data-testid=stAlert]").first.inner_text()[:60])
     ctx.close()
     return times, where
@@ -135,6 +156,11 @@ def main(argv=None) -> int:
     first, second = steps[: len(steps) // 2], steps[len(steps) // 2:]
     print(f"  new positions p50 {statistics.median(first):.3f} s; revisited (from memory) p50 "
           f"{statistics.median(second):.3f} s")
+    for what, rows in (("first Solve", BREAKDOWN["solve"][1:]), ("slider step", BREAKDOWN["step"])):
+        if rows:
+            first, last, drawn = (statistics.median(r[i] for r in rows) for i in range(3))
+            print(f"  {what}, p50 after the key or click: first message from the server {first:.3f} s, "
+                  f"last {last:.3f} s, all drawn {drawn:.3f} s (browser after the last message {drawn - last:.3f} s)")
     print("  where the steps were solved: " + "; ".join(sorted(set(w.split('(')[-1].rstrip(')') for w in where))))
     return 0
 

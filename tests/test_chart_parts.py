@@ -134,3 +134,12 @@ def test_a_missing_number_is_null_in_the_files(results):
     full = json.loads(figures.prepare_chart(broken).text)     # strict JSON: no NaN
     assert full["datasets"]["data-0"][3]["value"] is None
     assert isinstance(pd.DataFrame(full["datasets"]["data-0"]), pd.DataFrame)
+
+
+def test_the_data_sets_are_the_bytes_streamlit_makes(results):
+    from streamlit import dataframe_util
+    a, b = results
+    parts = charts.workspace_parts({"least effort": a, "least vibration": b})
+    spec = figures.prepare_chart(parts)
+    for name, frame in parts.frames.items():
+        assert spec.datasets[name] == dataframe_util.convert_anything_to_arrow_bytes(frame)

@@ -105,18 +105,26 @@ def _records(frame: Any) -> list[dict]:
     return frame.astype(object).where(frame.notna(), None).to_dict(orient="records")
 
 
+def _arrow_bytes(frame: Any) -> bytes:
+    """A data set as Arrow IPC bytes, as Streamlit makes them, converted in this thread (pyarrow's
+    default starts a pool of threads for each table: a third of the time of a chart's small frame)."""
+    import pyarrow as pa
+    from streamlit import dataframe_util
+    try:
+        return dataframe_util.convert_arrow_table_to_arrow_bytes(pa.Table.from_pandas(frame, nthreads=1))
+    except (pa.ArrowException, TypeError, ValueError):   # a column pyarrow cannot take as it is
+        return dataframe_util.convert_anything_to_arrow_bytes(frame)
+
+
 def _prepare_parts(parts: Any) -> ChartSpec:
     """A chart from its parts: the skeleton of its kind and shape (cached) and its own data."""
-    from streamlit import dataframe_util
     light = _skeleton(parts.kind, parts.shape, i18n.current(), projector_on(), parts)
     frames = dict(parts.frames)
 
     def full() -> str:
         return json.dumps({**json.loads(light), "datasets": {name: _records(f) for name, f in frames.items()}})
 
-    return ChartSpec(full=full, light=light,
-                     datasets={name: dataframe_util.convert_anything_to_arrow_bytes(f)
-                               for name, f in frames.items()})
+    return ChartSpec(full=full, light=light, datasets={name: _arrow_bytes(f) for name, f in frames.items()})
 
 
 def prepare_chart(chart: Any) -> ChartSpec:
