@@ -286,6 +286,71 @@ def test_a_refused_value_in_the_link_is_named_and_the_preset_value_is_kept():
     assert "solver.tol" in errors
 
 
+def _interrupt_once(monkeypatch, module, name: str, how: str) -> list:
+    """Make the first call of ``module.name`` end the run as a newer run does: with the
+    browser's next click Streamlit starts the click's run at once and stops this one at its next
+    element (``how="newer run"``: the StopException it raises there), or ``st.rerun()`` (the same
+    exception as a rerun request without fast reruns).  Returns the list of interrupted calls."""
+    import streamlit as st
+    from streamlit.runtime.scriptrunner import StopException
+    real, calls = getattr(module, name), []
+
+    def interrupted(*args, **kwargs):
+        if not calls:
+            calls.append(name)
+            if how == "newer run":
+                raise StopException()
+            st.rerun()
+        return real(*args, **kwargs)
+    monkeypatch.setattr(module, name, interrupted)
+    return calls
+
+
+LINK = {"preset": "table1_base", "payload.mass": "5", "v": "3"}
+INTERRUPTIONS = ["newer run", "st.rerun"]
+
+
+@pytest.mark.parametrize("how", INTERRUPTIONS)
+def test_a_click_that_replaces_the_restored_sessions_first_run_still_gets_the_notice(monkeypatch, how):
+    """A tab whose run a server restart cut off asks the new server for that run again when it
+    reconnects; that run (the new session's first) shows "restored from the link", and the
+    visitor's click arriving while it still solves replaces it.  The click's run says it too;
+    the run after that one, which came to its end, does not."""
+    from flexjoint.app import job_widgets
+    calls = _interrupt_once(monkeypatch, job_widgets, "solve_many", how)   # during the link's solve
+    at = _restored(LINK)
+    assert calls == ["solve_many"]
+    if how == "newer run":
+        at.run()                                          # the click's run
+    assert "restored from the link" in texts(at.info) and "payload.mass" in texts(at.info)
+    assert "Press **Solve**" in " ".join(i.value for i in at.info)     # a run that ended (st.stop)
+    at.run()
+    assert "restored from the link" not in texts(at.info)
+
+
+@pytest.mark.parametrize("how", INTERRUPTIONS)
+def test_a_restore_stopped_where_it_writes_the_link_leaves_the_session_complete(monkeypatch, how):
+    """The restore writes the page's link last (a message to the browser: where a newer run may
+    stop this one); the run after finds the link's edit count, the notice and the link's solve."""
+    calls = _interrupt_once(monkeypatch, link, "sync", how)
+    at = _restored(LINK)
+    assert calls == ["sync"]
+    if how == "newer run":
+        at.run()
+    assert at.session_state["fj.version"] == 3                     # the tab's widget keys
+    assert at.session_state["fj.scenario"].payload == 5.0
+    assert "restored from the link" in texts(at.info)
+    assert "converged" in texts(at.success)                         # the link's scenario, solved
+
+
+def test_a_notice_shown_by_a_run_that_ended_is_not_shown_again():
+    """Messages are shown once by a run that comes to its end (returns or calls ``st.stop()``)."""
+    at = _restored(LINK)                       # the link's solve: the run returns
+    assert "restored from the link" in texts(at.info)
+    at.run()
+    assert "restored from the link" not in texts(at.info)
+
+
 def test_a_link_to_a_preset_that_is_gone_falls_back_to_the_default(user_dir):
     at = _restored({"preset": "no-such-preset", "payload.mass": "4"})
     assert at.session_state["fj.preset"] == "table1_base"
@@ -580,10 +645,55 @@ def _artifact(name: str) -> Path:
     return folder / name
 
 
+#: Counts the runs of the tab that end (Streamlit's ``data-test-script-state`` going from running
+#: to notRunning); an interrupted run goes on running as the run that replaces it.
+_COUNT_RUNS = """() => { const app = document.querySelector('[data-testid=stApp]');
+  window.fjRunsEnded = 0; window.fjRunning = app.getAttribute('data-test-script-state') === 'running';
+  new MutationObserver(() => { const s = app.getAttribute('data-test-script-state');
+    if (s === 'running' || s === 'rerunRequested') window.fjRunning = true;
+    else if (s === 'notRunning' && window.fjRunning) { window.fjRunning = false; window.fjRunsEnded += 1; }
+  }).observe(app, {attributes: true, attributeFilter: ['data-test-script-state']}); }"""
+#: Whether an element of ``selector`` containing ``text`` was drawn by the tab's current run
+#: (the elements of a run that a newer one has not yet redrawn are marked stale).
+_FRESH = """([selector, text]) => [...document.querySelectorAll(selector)].some(e =>
+  e.innerText.includes(text)
+  && e.closest('[data-testid=stElementContainer]')?.getAttribute('data-stale') !== 'true')"""
+_NOTICE = ("[data-testid=stAlert]", "restored from the link")
+
+
+def _script_state(page) -> str:
+    return page.get_attribute("[data-testid=stApp]", "data-test-script-state")
+
+
+def _kill_and_restart(proc, page, port, presets, log, children):
+    """SIGKILL the server, see the tab lose it, start a new one on the same port and wait until
+    the tab is connected to it again (Streamlit re-enables the widgets then)."""
+    children += _descendants(proc.pid)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(30)
+    page.wait_for_selector("[data-testid=stApp]:not([data-test-connection-state=CONNECTED])",
+                           state="attached", timeout=30_000)
+    proc = start_server(port, presets, log)
+    page.wait_for_selector("[data-testid=stApp][data-test-connection-state=CONNECTED]",
+                           state="attached", timeout=120_000)
+    return proc
+
+
+def _solve_and_wait_for_its_page(page) -> None:
+    """Click Solve and wait until the run it starts has ended with its own Result."""
+    page.evaluate(_COUNT_RUNS)
+    page.get_by_role("button", name="Solve", exact=True).click()
+    page.wait_for_function("() => window.fjRunsEnded >= 1", timeout=180_000)
+    assert page.evaluate(_FRESH, ["h2", "Result"]), "the click's run did not show a result"
+
+
 @browser
 @pytest.mark.browser
 @pytest.mark.slow
 def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
+    """Three restarts (kill -9) of the server of an open tab: reloaded; cut off in the middle of a
+    run; idle.  Each time the tab's scenario is restored from its link, the visitor is told, and
+    after the last two the tab's first click (Solve) counts.  No process of a server is left."""
     from playwright.sync_api import sync_playwright
     presets = tmp_path / "presets"
     presets.mkdir()
@@ -591,7 +701,7 @@ def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
     log = tmp_path / "server.log"
     proc = start_server(port, presets, log)
     base = f"http://127.0.0.1:{port}"
-    orphans = []
+    children, orphans = [], []
     try:
         with sync_playwright() as p:
             b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
@@ -605,11 +715,11 @@ def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
             page.wait_for_function("() => location.search.includes('payload.mass=5')", timeout=30_000)
             # the server dies (kill -9): none of its processes may be left
             wait_for(lambda: len(_descendants(proc.pid)) >= 3, 60)
-            children = _descendants(proc.pid)
+            first = _descendants(proc.pid)
             proc.send_signal(signal.SIGKILL)
             proc.wait(30)
-            wait_for(lambda: not any(alive(c) for c in children), 10)
-            orphans = [c for c in children if alive(c)]
+            wait_for(lambda: not any(alive(c) for c in first), 10)
+            orphans = [c for c in first if alive(c)]
             proc = start_server(port, presets, log)           # the same port
             page.reload()
             page.wait_for_selector("h1:has-text('Single solve')", timeout=120_000)
@@ -618,26 +728,36 @@ def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
             assert "server restarted" in notice and "payload.mass" in notice
             assert page.locator("input[aria-label='payload (kg)']").first.input_value() == "5"
             assert "5 kg" in page.locator("[data-testid=stSidebar]").inner_text()
+            # a restart in the middle of a run (the restored link's solve on a cold server): the
+            # tab asks the new server for that run again when it reconnects, and that run shows
+            # the notice; a click while it still works replaces it, and the click's page says it
+            assert _script_state(page) == "running", "the link's solve ended before the kill"
+            proc = _kill_and_restart(proc, page, port, presets, log, children)
+            page.wait_for_function(_FRESH, arg=list(_NOTICE), timeout=120_000)
+            assert _script_state(page) == "running"
+            _solve_and_wait_for_its_page(page)
+            assert page.evaluate(_FRESH, list(_NOTICE)), "the click's page lost the notice"
+            assert page.get_by_text("converged: the collocation residual").count() >= 1
+            assert "5 kg" in page.locator("[data-testid=stSidebar]").inner_text()
             page.screenshot(path=str(_artifact("faults_restart_notice.png")))
-            # a restart with the tab left open: its first click (Solve) counts, with the notice
-            children += _descendants(proc.pid)
-            proc.send_signal(signal.SIGKILL)
-            proc.wait(30)
-            proc = start_server(port, presets, log)
-            page.wait_for_timeout(3000)
-            page.get_by_role("button", name="Solve", exact=True).click()
-            page.wait_for_selector("text=restored from the link", timeout=60_000)
-            page.wait_for_selector("h2:has-text('Result')", timeout=180_000)
+            # a restart with the tab idle: nothing runs until the tab's first click, which counts
+            # (its form's keys are the new session's) and whose page says the scenario came back
+            assert _script_state(page) == "notRunning"
+            proc = _kill_and_restart(proc, page, port, presets, log, children)
+            page.wait_for_timeout(500)
+            assert _script_state(page) == "notRunning"          # the idle tab asked for no run
+            _solve_and_wait_for_its_page(page)
+            assert page.evaluate(_FRESH, list(_NOTICE)), "the click's page lost the notice"
             assert page.get_by_text("converged: the collocation residual").count() >= 1
             assert "5 kg" in page.locator("[data-testid=stSidebar]").inner_text()
             wait_for(lambda: not any(alive(c) for c in children), 10)
-            orphans = [c for c in children if alive(c)]
+            orphans += [c for c in children if alive(c)]
             b.close()
     finally:
         stop_server(proc)
         for c in orphans:
             c.kill()
-    print(f"\nserver kill -9 and restart: kills survived 2, orphans left {len(orphans)}")
+    print(f"\nserver kill -9 and restart: kills survived 3, orphans left {len(orphans)}")
     assert not orphans, [" ".join(c.cmdline()) for c in orphans]
 
 

@@ -211,8 +211,9 @@ def restore() -> bool:
     except ValueError:
         version = 0
     edited = sc != base
-    state.set_scenario(sc, preset=name, edited=edited)
-    ss[KEY + "version"] = version if 0 <= version < 10**9 else 0
+    # the session's values and the notice first, the scenario (which writes the link) last:
+    # writing the link is where a rerun may stop this run, e.g. the click of a tab that has
+    # just reconnected to a restarted server, and the click's run must find all of it
     ss[KEY + "link.solve"] = True
     ss[KEY + "preset_picker"] = name
     for field, message in refused:
@@ -227,4 +228,6 @@ def restore() -> bool:
     elif not refused and (name != DEFAULT_PRESET or version > 0):
         state.flash("info", _("{restored}. Your scenario was restored from the link: preset "
                               "**{name}**, as saved.").format(restored=_(RESTORED), name=ltr(md(name))))
+    state.set_scenario(sc, preset=name, edited=edited,
+                       version=version if 0 <= version < 10**9 else 0)
     return True

@@ -43,6 +43,7 @@ def warm_up() -> None:
     derivation_cache.derive_in_background()
 
 
+@state.whole_run
 def run_router() -> None:
     """The app: page config, ``st.navigation`` over :data:`PAGES`, shared sidebar, the page.
 
