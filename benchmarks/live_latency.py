@@ -1,6 +1,8 @@
 """Latency of the single-solve page in a real browser: a first Solve click, and live-mode slider steps.
 
-    .venv/bin/python benchmarks/live_latency.py [--preset table1_base] [--solves 7] [--steps 20]
+    .venv/bin/python benchmarks/live_latency.py [--preset table1_base] [--solves 9] [--steps 20] [--rounds 3]
+    git worktree add /tmp/before <commit>
+    .venv/bin/python benchmarks/live_latency.py --against /tmp/before     # A/B in one run, with ratios
 
 Starts ``streamlit run app.py`` (as ``benchmarks/app_paint.py`` does) and warms it: the page
 opened once and one Solve (the workers started, the kernels loaded) — a *warm server*.  Then, in
@@ -15,11 +17,17 @@ Debian's Chromium:
    down, so the second half revisits positions solved before (the memory of the live solver).
 
 Prints the median (p50) and the 95th percentile (p95) of each, beside the targets of issue 13
-(first Solve ≤ 1 s p50; a slider step ≤ 0.3 s p50).
+(first Solve ≤ 1 s p50; a slider step ≤ 0.3 s p50), and where the time went: from the page's
+websocket, when the first and the last message of the server came after the click, and how long
+the browser drew after the last.  The measurements run in ``--rounds`` rounds (each round's slider
+steps start from another payload, so that its first half is new to the server).  With
+``--against`` a second checkout is served too, and the rounds take the two in turn (the machine's
+load falls on both alike); the ratios of their p50s close the report.
 """
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import sys
 import tempfile
@@ -27,7 +35,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from app_paint import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
+from app_paint import CHROMIUM, CHROMIUM_ARGS, ROOT, start_server  # noqa: E402
 
 TARGET_SOLVE, TARGET_STEP = 1.0, 0.3
 #: charts on the single-solve page of a two-joint arm: Figs. 5-8 and link angles for both joints,
@@ -62,13 +70,17 @@ class Frames:
         return (after[0], after[-1]) if after else (float("nan"), float("nan"))
 
 
-#: per click: (first message, last message, all drawn) in seconds after the click
-BREAKDOWN: dict[str, list[tuple[float, float, float]]] = {"solve": [], "step": []}
+def _log() -> dict[str, list]:
+    """Per click: (first message, last message, all drawn) in seconds after the click."""
+    return {"solve": [], "step": []}
 
 
-def first_solves(browser, url: str, preset: str, n: int) -> list[float]:
+def first_solves(browser, url: str, preset: str, n: int, start: int = 0, log: dict | None = None) -> list[float]:
+    """``n`` first Solve clicks (the ``start + 1``-th … ``start + n``-th payload of a series, 1.137 kg
+    and up by 0.137 kg, that no one solved before)."""
+    log = _log() if log is None else log
     out = []
-    for i in range(n):
+    for i in range(start, start + n):
         ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
         page = ctx.new_page()
         frames = Frames(page)
@@ -83,7 +95,7 @@ def first_solves(browser, url: str, preset: str, n: int) -> list[float]:
         _changed(page, "peak deflection |x5|", before)
         _all_charts(page)
         out.append(time.perf_counter() - t0)
-        BREAKDOWN["solve"].append((*frames.between(t0, t0 + out[-1]), out[-1]))
+        log["solve"].append((*frames.between(t0, t0 + out[-1]), out[-1]))
         ctx.close()
     return out
 
@@ -103,11 +115,15 @@ def _changed(page, label: str, old: str, timeout=120_000) -> None:
         arg=[label, old], timeout=timeout)
 
 
-def live_steps(browser, url: str, preset: str, n: int) -> tuple[list[float], list[str]]:
+def live_steps(browser, url: str, preset: str, n: int, payload: float | None = None,
+               log: dict | None = None) -> tuple[list[float], list[str]]:
+    """``n`` slider steps in live mode, from the preset (its payload set to ``payload`` if given:
+    another series of positions)."""
+    log = _log() if log is None else log
     ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
     page = ctx.new_page()
     frames = Frames(page)
-    page.goto(f"{url}/single_solve?preset={preset}")
+    page.goto(f"{url}/single_solve?preset={preset}" + (f"&payload.mass={payload:g}" if payload is not None else ""))
     page.wait_for_selector(DRAWN, timeout=180_000)
     page.get_by_text("Live mode:").first.click()
     page.wait_for_function("() => [...document.querySelectorAll('[data-testid=stMetric]')]"
@@ -123,45 +139,79 @@ def live_steps(browser, url: str, preset: str, n: int) -> tuple[list[float], lis
         _changed(page, "peak deflection, joint 1", before, timeout=60_000)
         page.wait_for_function(f"() => document.querySelectorAll('{DRAWN}').length >= 4", timeout=60_000)
         times.append(time.perf_counter() - t0)
-        BREAKDOWN["step"].append((*frames.between(t0, t0 + times[-1]), times[-1]))
+        log["step"].append((*frames.between(t0, t0 + times[-1]), times[-1]))
         where.append(page.locator("[data-testid=stAlert]").first.inner_text()[:60])
     ctx.close()
     return times, where
 
 
+def report(name: str, solves: list[float], steps: list[float], halves: list[tuple[list[float], list[float]]],
+           log: dict, where: list[str]) -> None:
+    print(f"{name}:")
+    print(f"  first Solve click -> all {VEGA_CHARTS} charts and the moving arm: p50 {statistics.median(solves):.2f} s, "
+          f"p95 {pct(solves, 0.95):.2f} s (n = {len(solves)}; target p50 <= {TARGET_SOLVE} s)")
+    print(f"  live slider step -> charts redrawn: p50 {statistics.median(steps):.3f} s, p95 {pct(steps, 0.95):.3f} s "
+          f"(n = {len(steps)}; target p50 <= {TARGET_STEP} s)")
+    new = [t for a, _b in halves for t in a]
+    old = [t for _a, b in halves for t in b]
+    print(f"    new positions p50 {statistics.median(new):.3f} s; revisited (from memory) p50 {statistics.median(old):.3f} s")
+    for what, rows in (("first Solve", log["solve"]), ("slider step", log["step"])):
+        if rows:
+            first, last, drawn = (statistics.median(r[i] for r in rows) for i in range(3))
+            print(f"    {what}, p50 after the key or click: first message from the server {first:.3f} s, "
+                  f"last {last:.3f} s, all drawn {drawn:.3f} s (browser after the last message {drawn - last:.3f} s)")
+    print("    where the steps were solved: " + "; ".join(sorted(set(w.split('(')[-1].rstrip(')') for w in where))))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="table1_base")
-    ap.add_argument("--solves", type=int, default=7)
-    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--solves", type=int, default=9, help="first Solve clicks per checkout")
+    ap.add_argument("--steps", type=int, default=20, help="slider steps per checkout")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds, each checkout in turn")
+    ap.add_argument("--against", type=Path, default=None,
+                    help="another checkout (e.g. a git worktree of an earlier commit), measured in the "
+                         "same run, round by round in turn with this one; prints the ratios")
     args = ap.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
-    with tempfile.TemporaryDirectory() as presets:
-        proc, url = start_server(presets)
+    trees = {"this checkout": ROOT} | ({f"against {args.against}": args.against.resolve()} if args.against else {})
+    per_round_solves = max(1, math.ceil(args.solves / args.rounds))
+    per_round_steps = max(2, 2 * math.ceil(args.steps / args.rounds / 2))
+    results = {name: {"solves": [], "steps": [], "halves": [], "where": [], "log": _log()} for name in trees}
+    with tempfile.TemporaryDirectory() as presets, sync_playwright() as p:
+        servers = {}
         try:
-            with sync_playwright() as p:
-                browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-                first_solves(browser, url, args.preset, 1)      # warm-up: workers, kernels
-                solves = first_solves(browser, url, args.preset, args.solves)
-                steps, where = live_steps(browser, url, args.preset, args.steps)
-                browser.close()
+            for name, root in trees.items():
+                servers[name] = start_server(presets, root)
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            for name, (_proc, url) in servers.items():
+                first_solves(browser, url, args.preset, 1, start=40)        # warm-up: workers, kernels
+            for r in range(args.rounds):
+                order = list(servers.items())
+                for name, (_proc, url) in (order if r % 2 == 0 else order[::-1]):
+                    res = results[name]
+                    res["solves"] += first_solves(browser, url, args.preset, per_round_solves,
+                                                  start=r * per_round_solves, log=res["log"])
+                    print(f"round {r + 1}: {name}", flush=True)
+                    steps, where = live_steps(browser, url, args.preset, per_round_steps,
+                                              payload=2.0 + 1.0 * r, log=res["log"])
+                    res["steps"] += steps
+                    res["halves"].append((steps[: len(steps) // 2], steps[len(steps) // 2:]))
+                    res["where"] += where
+            browser.close()
         finally:
-            proc.terminate()
-    print(f"preset {args.preset}, warm server, Chromium {CHROMIUM}")
-    print(f"first Solve click -> all {VEGA_CHARTS} charts and the moving arm: p50 {statistics.median(solves):.2f} s, "
-          f"p95 {pct(solves, 0.95):.2f} s (n = {len(solves)}; target p50 <= {TARGET_SOLVE} s)")
-    print(f"live slider step -> charts redrawn: p50 {statistics.median(steps):.3f} s, p95 {pct(steps, 0.95):.3f} s "
-          f"(n = {len(steps)}; target p50 <= {TARGET_STEP} s)")
-    first, second = steps[: len(steps) // 2], steps[len(steps) // 2:]
-    print(f"  new positions p50 {statistics.median(first):.3f} s; revisited (from memory) p50 "
-          f"{statistics.median(second):.3f} s")
-    for what, rows in (("first Solve", BREAKDOWN["solve"][1:]), ("slider step", BREAKDOWN["step"])):
-        if rows:
-            first, last, drawn = (statistics.median(r[i] for r in rows) for i in range(3))
-            print(f"  {what}, p50 after the key or click: first message from the server {first:.3f} s, "
-                  f"last {last:.3f} s, all drawn {drawn:.3f} s (browser after the last message {drawn - last:.3f} s)")
-    print("  where the steps were solved: " + "; ".join(sorted(set(w.split('(')[-1].rstrip(')') for w in where))))
+            for proc, _url in servers.values():
+                proc.terminate()
+    print(f"preset {args.preset}, warm servers, Chromium {CHROMIUM}, {args.rounds} rounds")
+    for name, res in results.items():
+        report(name, res["solves"], res["steps"], res["halves"], res["log"], res["where"])
+    if args.against:
+        a, b = results.values()
+        for what in ("solves", "steps"):
+            ratio = statistics.median(a[what]) / statistics.median(b[what])
+            print(f"ratio of the p50s, this checkout / against: {'first Solve' if what == 'solves' else 'slider step'} "
+                  f"{ratio:.2f}")
     return 0
 
 
