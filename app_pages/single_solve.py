@@ -56,7 +56,7 @@ def cases_for(sc, overlay):
     return cases
 
 
-if link.take_solve_request() and not submitted and "fj.solve.result" not in st.session_state:
+if link.solve_requested() and not submitted and "fj.solve.result" not in st.session_state:
     submitted, sc = True, state.scenario()   # a page opened from a link shows its scenario solved
 if submitted and sc is not None:
     scenarios = cases_for(sc, overlay)
@@ -76,6 +76,8 @@ if submitted and sc is not None:
     editors.solve_kept()
 
 result = st.session_state.get("fj.solve.result")
+if result is not None:
+    link.solve_done()        # solved (from the link, or by a click before it)
 if result is None:
     st.info(_("Press **Solve** to compute the optimal motion of the current scenario."))
     st.stop()

@@ -323,7 +323,8 @@ def test_a_click_that_replaces_the_restored_sessions_first_run_still_gets_the_no
     if how == "newer run":
         at.run()                                          # the click's run
     assert "restored from the link" in texts(at.info) and "payload.mass" in texts(at.info)
-    assert "Press **Solve**" in " ".join(i.value for i in at.info)     # a run that ended (st.stop)
+    # the link's solve, cut off with the replaced run, is done by the click's run (it comes to its end)
+    assert "converged" in texts(at.success) and at.session_state["fj.solve.result"]["scenario"].payload == 5.0
     at.run()
     assert "restored from the link" not in texts(at.info)
 

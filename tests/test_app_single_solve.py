@@ -230,3 +230,31 @@ def test_a_solve_whose_run_is_interrupted_is_done_by_the_next_run(monkeypatch):
     assert "converged" in texts(at.success)
     at.run()                          # done: the next run does not solve again
     assert len(calls) == 2
+
+
+def test_a_link_solve_whose_run_is_interrupted_is_done_by_the_next_run(monkeypatch):
+    """A page opened from a link solves it at once; a click that replaces that run half-way (e.g.
+    right after a server restart) must not use up the request: the next run solves."""
+    import streamlit as st
+    from app_helpers import APP, TIMEOUT
+    from streamlit.testing.v1 import AppTest
+
+    from flexjoint.app import job_widgets
+    real, calls = job_widgets.solve_many, []
+
+    def interrupted_once(scenarios, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == 1:
+            st.rerun()                # what the visitor's click does to the busy run
+        return real(scenarios, *args, **kwargs)
+    monkeypatch.setattr(job_widgets, "solve_many", interrupted_once)
+    at = AppTest.from_file(APP, default_timeout=TIMEOUT)
+    at.query_params["preset"] = "case41b_least_vibration"
+    at.query_params["payload.mass"] = "3.1"
+    at.switch_page("app_pages/single_solve.py")
+    at.run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert len(calls) == 2 and at.session_state["fj.solve.result"]["scenario"].payload == 3.1
+    assert "fj.link.solve" not in at.session_state       # answered
+    at.run()
+    assert len(calls) == 2

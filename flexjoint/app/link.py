@@ -30,7 +30,7 @@ from flexjoint.files.presets import DEFAULT_PRESET, load_preset
 from flexjoint.model.scenario import FIELD_KEYS, Endpoint, Scenario, ScenarioError, parse_set_option
 
 __all__ = ["LINK_KEYS", "changed_values", "link_params", "sync", "restore", "RESTORED", "share_url",
-           "take_solve_request"]
+           "solve_requested", "solve_done"]
 
 #: The dotted keys a link may carry (every field but the ``[meta]`` texts), by scenario attribute.
 LINK_KEYS = {attr: key for attr, key in FIELD_KEYS.items() if not key.startswith("meta.")}
@@ -120,10 +120,16 @@ def share_url() -> str | None:
     return base + ("?" + urlencode(params, safe=",{}=") if params else "")
 
 
-def take_solve_request() -> bool:
+def solve_requested() -> bool:
     """Whether this session's scenario came from its link and has not been solved since (the
-    single-solve page then solves it at once); asking clears the request."""
-    return bool(st.session_state.pop(KEY + "link.solve", False))
+    single-solve page then solves it at once).  The request stays until the page has kept a result
+    (:func:`solve_done`): a run replaced half-way by the visitor's next click leaves it to the next."""
+    return bool(st.session_state.get(KEY + "link.solve", False))
+
+
+def solve_done() -> None:
+    """The single-solve page keeps a result: the link's request to solve is answered."""
+    st.session_state.pop(KEY + "link.solve", None)
 
 
 def sync() -> None:
