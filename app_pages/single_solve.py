@@ -73,11 +73,11 @@ if submitted and sc is not None:
                                      for label, s in scenarios.items()).encode()).hexdigest()
     st.session_state["fj.solve.result"] = {"cases": solutions, "token": token, "scenario": sc,
                                            "scenarios": scenarios, "explanations": explanations}
-    editors.solve_kept()
 
 result = st.session_state.get("fj.solve.result")
-if result is not None:
-    link.solve_done()        # solved (from the link, or by a click before it)
+if result is not None:       # a result kept: a pending Solve and the link's request are answered
+    editors.solve_kept()
+    link.solve_done()
 if result is None:
     st.info(_("Press **Solve** to compute the optimal motion of the current scenario."))
     st.stop()

@@ -155,25 +155,20 @@ def _payload_size(mass: float) -> float:
 def _frame_traces(arm: ArmFrames, k: int, colour: str, opacity: float, peak: float,
                   show_scale: bool, tr: Callable[[str], str], ink: Mapping[str, str] = ARM_INK[False]) -> list[dict]:
     """The moving traces of one case at frame ``k``: links with motors, the payload (``ink``: the
-    page's, :data:`ARM_INK`)."""
-    p = arm.points[k]
-    defl = np.degrees(np.abs(arm.deflection[k]))
+    page's, :data:`ARM_INK`) — :func:`_frame_update`'s places and colours with everything else."""
+    links, motors, payload = _frame_update(arm, k)
     name = arm.label or tr("arm")
-    links = dict(type="scatter", x=p[:, 0].tolist(), y=p[:, 1].tolist(), mode="lines",
-                 line=dict(color=colour, width=9), opacity=opacity, name=name, legendgroup=name,
+    links.update(mode="lines", line=dict(color=colour, width=9), opacity=opacity, name=name, legendgroup=name,
                  hoverinfo="skip")
-    motors = dict(type="scatter", x=p[:-1, 0].tolist(), y=p[:-1, 1].tolist(), mode="markers",
-                  opacity=opacity, name=tr("motors"), legendgroup=name, showlegend=False,
-                  marker=dict(size=22, color=defl.tolist(), cmin=0.0, cmax=peak,
-                              colorscale=[[i / (len(DEFLECTION_COLOURS) - 1), c]
-                                          for i, c in enumerate(DEFLECTION_COLOURS)],
-                              showscale=show_scale, line=dict(color=ink["outline"], width=2),
-                              colorbar=dict(title=dict(text=tr("|deflection| (deg)"), side="right"),
-                                            thickness=14, len=0.75)),
-                  customdata=[[i + 1, d] for i, d in enumerate(defl)],
+    motors.update(mode="markers", opacity=opacity, name=tr("motors"), legendgroup=name, showlegend=False,
                   hovertemplate=tr("joint") + " %{customdata[0]}: |δ| = %{customdata[1]:.3f}°<extra></extra>")
-    payload = dict(type="scatter", x=[float(p[-1, 0])], y=[float(p[-1, 1])], mode="markers",
-                   opacity=opacity, name=tr("payload"), legendgroup=name, showlegend=False,
+    motors["marker"].update(size=22, cmin=0.0, cmax=peak,
+                            colorscale=[[i / (len(DEFLECTION_COLOURS) - 1), c]
+                                        for i, c in enumerate(DEFLECTION_COLOURS)],
+                            showscale=show_scale, line=dict(color=ink["outline"], width=2),
+                            colorbar=dict(title=dict(text=tr("|deflection| (deg)"), side="right"),
+                                          thickness=14, len=0.75))
+    payload.update(mode="markers", opacity=opacity, name=tr("payload"), legendgroup=name, showlegend=False,
                    marker=dict(symbol="square", size=_payload_size(arm.payload), color=ink["payload"],
                                line=dict(color=ink["edge"], width=1)),
                    hovertemplate=tr("payload") + f" {arm.payload:g} kg<extra></extra>")
