@@ -28,6 +28,7 @@ from typing import Any
 
 import streamlit as st
 
+from flexjoint.app import heap
 from flexjoint.app.i18n import N_, _
 from flexjoint.files import export
 
@@ -119,7 +120,8 @@ def derive_in_background() -> threading.Thread:
             _rows(False, "speed")
             _differences(False)
         except Exception:  # noqa: BLE001 - the page computes it itself, with its own message
-            pass
+            return
+        heap.settle("derivation")    # sympy's cached expressions, kept by the server to its end
 
     _quiet_thread_warnings()
     thread = threading.Thread(target=work, name=THREAD_NAME, daemon=True)

@@ -15,7 +15,7 @@ import threading
 
 import streamlit as st
 
-from flexjoint.app import APP_ROOT, derivation_cache, guard, i18n, job_widgets, link, state
+from flexjoint.app import APP_ROOT, derivation_cache, guard, heap, i18n, job_widgets, link, state
 from flexjoint.app.i18n import N_, _
 from flexjoint.app.sidebar import sidebar
 
@@ -72,6 +72,8 @@ def run_router() -> None:
         page.run()
     finally:
         _routing.active = False
+        # the page's imports and cached resources out of the collector's scans (once per page)
+        heap.settle(f"page {page.url_path or 'home'}")
 
 
 def require_router() -> None:
