@@ -61,3 +61,24 @@ def test_a_failed_solve_is_not_remembered(preset):
     live = LiveSolver()
     r = live.solve(preset("table1_base").replace(payload=15.0))
     assert not r.solution.success and len(live) == 0
+
+
+def test_expected_time_is_the_solving_threads_processor_time(preset, monkeypatch):
+    """What a neighbour's solve cost its own thread, not the wall time that other threads of the
+    process (the server's background derivation) took from it: that sent the next quick solve of
+    a loaded server to a worker."""
+    import flexjoint.solvers.live as live
+    sc = preset("table1_base")
+    solver = LiveSolver()
+    clock = iter([10.0, 10.04])                          # the thread's processor time at start and end
+    monkeypatch.setattr(live.time, "thread_time", lambda: next(clock))
+    r = solver.solve(sc)
+    assert r.solution.success
+    assert solver.expected_time(sc.replace(payload=2.1)) == pytest.approx(0.04)
+    # a solution solved elsewhere (a worker) and remembered here: its own wall time
+    other = solve(sc.replace(tf=1.3))
+    fresh = LiveSolver()
+    fresh.remember(other.scenario, other)
+    assert fresh.expected_time(sc.replace(tf=1.31)) == pytest.approx(other.wall_time)
+    fresh.remember(other.scenario, other, cost=0.5)
+    assert fresh.expected_time(sc.replace(tf=1.31)) == 0.5

@@ -73,9 +73,9 @@ class LiveSolver:
 
     def __init__(self, capacity: int = 48):
         self.capacity = int(capacity)
-        # canonical TOML -> (family key, scenario, solution): the family is worked out once, when
-        # a solution is remembered, not for every entry on every slider step
-        self._memory: OrderedDict[str, tuple[str, object, Solution]] = OrderedDict()
+        # canonical TOML -> (family key, scenario, solution, cost): the family is worked out once,
+        # when a solution is remembered, not for every entry on every slider step
+        self._memory: OrderedDict[str, tuple[str, object, Solution, float]] = OrderedDict()
         self._lock = threading.Lock()
 
     def __len__(self) -> int:
@@ -87,7 +87,7 @@ class LiveSolver:
         best = None
         with self._lock:
             items = list(self._memory.values())
-        for family, sc, sol in items:
+        for family, sc, sol, _cost in items:
             if family != fam:
                 continue
             d = distance(sc, scenario)
@@ -96,9 +96,18 @@ class LiveSolver:
         return best
 
     def expected_time(self, scenario) -> float | None:
-        """The nearest neighbour's solve time (s), or None without one (a cold solve)."""
+        """How long the nearest neighbour's solve took (s), or None without one (a cold solve).
+
+        For a solve of this solver, the processor time of its thread: what the problem costs, not
+        what other threads of the process took from it meanwhile (a server deriving the model in
+        the background, other sessions' runs), which would send the next quick solve to a worker;
+        for a solution solved elsewhere and remembered here, its wall time."""
         near = self.nearest(scenario)
-        return None if near is None else float(near[1].wall_time)
+        if near is None:
+            return None
+        with self._lock:
+            entry = self._memory.get(near[0].canonical_toml)
+        return float(entry[3] if entry is not None else near[1].wall_time)
 
     def cached(self, scenario) -> Solution | None:
         """The solution of exactly ``scenario`` if it was solved before."""
@@ -113,7 +122,7 @@ class LiveSolver:
 
         ``cancel`` (an Event or ``callable() -> bool``, e.g. "a newer slider position came") stops the
         solve inside its collocation loop (status CANCELLED, no cold retry)."""
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.thread_time()
         hit = self.cached(scenario)
         if hit is not None:
             return LiveResult(hit, scenario, 0.0, time.perf_counter() - t0)
@@ -133,15 +142,17 @@ class LiveSolver:
                     if cold.success:
                         sol, neighbour, d = cold, None, math.inf
         if sol.success:
-            self.remember(scenario, sol)
+            self.remember(scenario, sol, cost=time.thread_time() - cpu0)
         return LiveResult(sol, neighbour, d, time.perf_counter() - t0)
 
-    def remember(self, scenario, solution: Solution) -> None:
-        """Keep a converged ``solution`` of ``scenario`` as a future neighbour."""
+    def remember(self, scenario, solution: Solution, cost: float | None = None) -> None:
+        """Keep a converged ``solution`` of ``scenario`` as a future neighbour; ``cost``: the
+        seconds its solve took (its wall time if None, e.g. solved on a worker)."""
         if not solution.success:
             return
+        cost = float(solution.wall_time if cost is None else cost)
         with self._lock:
-            self._memory[scenario.canonical_toml] = (family_key(scenario), scenario, solution)
+            self._memory[scenario.canonical_toml] = (family_key(scenario), scenario, solution, cost)
             self._memory.move_to_end(scenario.canonical_toml)
             while len(self._memory) > self.capacity:
                 self._memory.popitem(last=False)
