@@ -17,7 +17,7 @@ import time
 import numpy as np
 import streamlit as st
 
-from flexjoint.app import figures, i18n, job_widgets, pins, state, text
+from flexjoint.app import figures, guard, i18n, job_widgets, pins, sidebar, state, text
 from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
 from flexjoint.files import charts
 from flexjoint.model.errors import ScenarioError
@@ -29,6 +29,8 @@ __all__ = ["show_live", "live_solver", "stiffness_steps", "IN_PROCESS_BELOW"]
 _K = "fj.live."
 #: Solve in the server process when the nearest neighbour took less than this (s).
 IN_PROCESS_BELOW = 1.0
+#: Solve before drawing the panel (no "solving …" shown) when the nearest neighbour took less (s).
+QUICK_BELOW = 0.3
 #: Time budget of one live solve (s).
 LIVE_BUDGET = 30.0
 #: Where a live solution came from.
@@ -134,10 +136,11 @@ def _solve(sc):
     return solved.solution, "worker", time.perf_counter() - t0
 
 
-def _figures(sol, token):
+def _specs(sol):
+    """The live figures of ``sol`` (its deflections and torques, with the pins), built once."""
     n = sol.scenario.n
     cases, _skipped = pins.overlay({chart_text(_(weighting_of(sol.scenario))): sol}, sol, tr=i18n.rtl)
-    token += pins.token()
+    token = sol.scenario.canonical_toml + pins.token()
 
     def build():
         out = {}
@@ -146,28 +149,60 @@ def _figures(sol, token):
             out[f"torque_{j}"] = charts.torque_parts(cases, j, tr=chart_text)
         return out
 
-    specs = figures.chart_specs(f"live|{token}", build)
+    return figures.chart_specs(f"live|{token}", build)
+
+
+def _draw_figures(specs, n):
     figures.chart_pair(specs, "deflection", "live_", _("Joint deflections"), joints=n)
     figures.chart_pair(specs, "torque", "live_", _("Motor torques with their bounds"), joints=n)
 
 
 def show_live() -> None:
-    """The live panel (the page stops after it)."""
+    """The live panel (the page stops after it).
+
+    It is a fragment of the page (``st.fragment``): a move of one of its controls reruns the
+    panel alone — not the router, the sidebar and the top of the page, and the browser redraws
+    the panel only.  So the panel itself writes what follows the sliders outside it: the page's
+    link (:func:`~flexjoint.app.state.set_scenario`) and the sidebar's scenario summary
+    (:func:`~flexjoint.app.sidebar.redraw_summary`, in every run of the panel)."""
+    _live_panel()
+
+
+@st.fragment
+def _live_panel() -> None:
+    state.show_flash()      # a callback's message in a rerun of the panel alone (a pin)
+    guard.guarded_call(N_("live mode"), _panel)
+
+
+def _panel() -> None:
+    """The controls, the solve of their position, its numbers and figures.  A quick solve (from
+    the memory, or expected under :data:`QUICK_BELOW`) runs before anything is drawn, and its
+    figures are built before too: the browser gets the whole panel in one burst and lays it out
+    once.  A slower one draws the controls and "solving …" first."""
     base = state.scenario()
-    st.caption(_("Each change is solved at once, warm-started from the nearest scenario solved "
-                 "before; the sidebar and the page's link follow the sliders."))
-    sc = _sliders(base)
-    if sc is None:
-        return
-    if sc != base:
+    try:
+        sc = _controls_scenario(base, _epoch(base))   # the controls' values, before they are drawn
+    except ScenarioError:
+        sc = None                                     # _sliders shows the message
+    if sc is not None and sc != base:
         state.set_scenario(sc, edited=True)
         st.session_state[_K + "set"] = sc           # a live change: the sliders keep their place
+    quick = sc is not None and _quick(sc)
+    if quick:
+        answer, specs = _solved(sc)
+    st.caption(_("Each change is solved at once, warm-started from the nearest scenario solved "
+                 "before; the sidebar and the page's link follow the sliders."))
+    drawn = _sliders(state.scenario())
+    sidebar.redraw_summary()
+    if drawn is None or sc is None:
+        return
     status = st.empty()
-    status.info(_("solving …"), icon=":material/hourglass_top:")
-    sol, where, seconds = _solve(sc)
+    if not quick:
+        status.info(_("solving …"), icon=":material/hourglass_top:")
+        answer, specs = _solved(sc)
+    sol, where, seconds = answer
     ss = st.session_state
     if sol is not None and sol.success:
-        ss[_K + "last"] = sol
         status.success(_("converged in {s} ({where})").format(s=ltr(f"{seconds:.2f} s"), where=_(_WHERE[where])))
     else:
         reason = sol.message if sol is not None else _("the solve failed")
@@ -185,4 +220,25 @@ def show_live() -> None:
     with st.expander(_("Compare: pin this position"), expanded=bool(pins.pinned()), icon=":material/push_pin:"):
         label = weighting_of(last.scenario)
         pins.controls({label: last}, last.scenario, "fj.live.pins", taken=[label, _(label)])
-    _figures(last, last.scenario.canonical_toml)
+    _draw_figures(specs, n)
+
+
+def _quick(sc) -> bool:
+    """Whether ``sc`` is solved before (in the memory) or expected in under :data:`QUICK_BELOW`."""
+    solver = live_solver()
+    if solver.cached(sc) is not None:
+        return True
+    expected = solver.expected_time(sc)
+    return expected is not None and expected < QUICK_BELOW
+
+
+def _solved(sc):
+    """Solve ``sc`` (see :func:`_solve`), keep it as the last converged position if it converged,
+    and build the figures of the last converged position: ((solution, where, s), chart specs)."""
+    answer = _solve(sc)
+    sol = answer[0]
+    ss = st.session_state
+    if sol is not None and sol.success:
+        ss[_K + "last"] = sol
+    last = ss.get(_K + "last")
+    return answer, (_specs(last) if last is not None else None)

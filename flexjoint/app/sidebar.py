@@ -18,7 +18,7 @@ from flexjoint.app.text import md
 from flexjoint.files.presets import list_presets, preset_problems
 from flexjoint.model.scenario import Scenario, weighting_of
 
-__all__ = ["sidebar", "key_values", "unreadable_presets"]
+__all__ = ["sidebar", "key_values", "unreadable_presets", "scenario_summary", "redraw_summary", "SUMMARY_SLOT"]
 
 
 def _preset_title(rows: Sequence[tuple[str, str, bool]]) -> dict[str, str]:
@@ -107,6 +107,31 @@ def share_link() -> None:
         st.caption(_("Opening it shows this scenario (on Single solve, solved); nothing is saved."))
 
 
+#: Session key of the sidebar's place of :func:`scenario_summary` in this run (an ``st.empty``).
+SUMMARY_SLOT = KEY + "sidebar.summary"
+
+
+def scenario_summary() -> None:
+    """The session's scenario: its title, whether it is saved, its key values and its link."""
+    sc = state.scenario()
+    status = _("edited, not saved") if st.session_state.get(KEY + "edited") else _("as saved")
+    st.markdown(_("**Current scenario** ({status})").format(status=status) + f"  \n{md(_(sc.title))}")
+    lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
+    st.markdown(lines)
+    share_link()
+
+
+def redraw_summary() -> None:
+    """Draw :func:`scenario_summary` again in its place in the sidebar: for a fragment, whose own
+    reruns do not run the sidebar (Streamlit keeps the fragment's writes there in a place of their
+    own, reserved when the fragment wrote there in the whole app's run: call it in every run)."""
+    slot = st.session_state.get(SUMMARY_SLOT)
+    if slot is None:
+        return
+    with slot.container():
+        scenario_summary()
+
+
 def sidebar() -> None:
     """Preset picker and the current scenario's key values (every page), drawn in the current
     container (the router puts it in ``st.sidebar``)."""
@@ -130,12 +155,10 @@ def sidebar() -> None:
                         "folder. Edit and save in the 'Scenario and presets' panel of any page."))
     preset_tools.undo_notice("sidebar")
     unreadable_presets()
-    sc = state.scenario()
-    status = _("edited, not saved") if ss.get(KEY + "edited") else _("as saved")
-    st.markdown(_("**Current scenario** ({status})").format(status=status) + f"  \n{md(_(sc.title))}")
-    lines = "\n".join(f"- **{name}**: {md(value)}" for name, value in key_values(sc))
-    st.markdown(lines)
-    share_link()
+    slot = st.empty()
+    ss[SUMMARY_SLOT] = slot          # a fragment that changes the scenario redraws it (live mode)
+    with slot.container():
+        scenario_summary()
     st.toggle(_("Projector: large chart text, thick lines"), key=figures.PROJECTOR_KEY,
               help=_("For a lecture hall: chart text at 18–22 px and lines 1.6× as thick, on every "
                      "page of this session."))
