@@ -82,6 +82,62 @@ if result is None:
     st.info(_("Press **Solve** to compute the optimal motion of the current scenario."))
     st.stop()
 
+def first_cases(shown, with_first_pass):
+    """The cases of the time-series charts: the solutions, and their first passes without the
+    ramps of eq. 24 when asked for."""
+    out = {chart_text(label): sol for label, sol in shown.items()}
+    if with_first_pass:
+        for label, sol in shown.items():
+            if sol.first_pass is not None and sol.first_pass.t.size:
+                out[i18n.rtl(_("{label}, no ramps").format(label=_(label)))] = sol.first_pass
+    return out
+
+
+def figure_cases(shown, plot_cases, result_token, with_first_pass, as_printed):
+    """(cases of the arm, of the time series, of the tip path, the figures' token): with the pins
+    drawn over by this result (the same number of joints only)."""
+    shown_cases = {chart_text(label): sol for label, sol in shown.items()}
+    plot_cases, _skipped = pins.overlay(plot_cases, next(iter(shown.values())), tr=i18n.rtl)
+    path_cases, _skipped = pins.overlay(shown_cases, next(iter(shown.values())), tr=i18n.rtl)
+    token = (result_token + ("|first" if with_first_pass else "") + ("|printed" if as_printed else "")
+             + pins.token())
+    return shown_cases, plot_cases, path_cases, token
+
+
+def chart_builder(plot_cases, path_cases, shown_cases, n):
+    def build():
+        out = {}
+        for q in ("deflection", "deflection_rate", "motor_speed", "link_angle"):
+            for j in range(1, n + 1):
+                out[f"{q}_{j}"] = charts.time_series_parts(plot_cases, q, j, tr=chart_text)
+        for j in range(1, n + 1):
+            out[f"torque_{j}"] = charts.torque_parts(plot_cases, j, tr=chart_text)
+        out["workspace"] = charts.workspace_parts(path_cases, tr=chart_text)
+        out["arm"] = charts.arm_scrubber_parts(shown_cases, tr=chart_text)
+        return out
+    return build
+
+
+def prepare_figures(result):
+    """Build this result's charts and moving arm (cached by their token) before the first element
+    of the result is drawn: the browser then gets the whole result in one burst and lays the page
+    out a few times, not once for every pause of the script (each time about 0.1-0.3 s of React
+    work for the page's hundred-odd elements).  The options are those of the widgets below, as
+    the session holds them; the law as printed needs a solve of its own and is left to its place."""
+    if st.session_state.get("fj.as_printed"):
+        return
+    shown = job_widgets.shown(result["cases"])
+    if not shown:
+        return
+    with_first_pass = bool(st.session_state.get("fj.first_pass")) and any(
+        s.first_pass is not None and s.first_pass.t.size for s in shown.values())
+    shown_cases, plot_cases, path_cases, token = figure_cases(
+        shown, first_cases(shown, with_first_pass), result["token"], with_first_pass, False)
+    figures.chart_specs(token, chart_builder(plot_cases, path_cases, shown_cases, charts.joints_of(shown)))
+    arm_view.prepare(shown_cases, token)
+
+
+prepare_figures(result)
 if result["scenario"] != state.scenario():
     st.caption(_("The results below are of the scenario as it was when you last pressed Solve."))
 
@@ -234,11 +290,7 @@ if any(s.first_pass is not None and s.first_pass.t.size for s in shown.values())
     with_first_pass = st.checkbox(
         _("Also show the first pass without the ramps of eq. 24 (its torques jump at t = 0 and tf)"),
         key="fj.first_pass")
-plot_cases = {chart_text(label): sol for label, sol in shown.items()}
-if with_first_pass:
-    for label, sol in shown.items():
-        if sol.first_pass is not None and sol.first_pass.t.size:
-            plot_cases[i18n.rtl(_("{label}, no ramps").format(label=_(label)))] = sol.first_pass
+plot_cases = first_cases(shown, with_first_pass)
 
 # eq. 24: what the printed law (one re-solve) leaves at t1, t2, and the law as printed beside ours
 ramped = {label: sol for label, sol in shown.items() if sol.ramp_passes_done}
@@ -271,29 +323,11 @@ if as_printed:
             plot_cases[i18n.rtl(_("{label}, as printed").format(label=_(label)))] = solved.solution
             st.caption(_("**{label}, as printed**: the torque jumps by {jump} at t1, t2.").format(
                 label=_(label), jump=ltr(f"{solved.solution.ramp_jump:.3g} N·m")))
-shown_cases = {chart_text(label): sol for label, sol in shown.items()}
-# the pins, drawn over by this result (the same number of joints only)
-plot_cases, _skipped = pins.overlay(plot_cases, next(iter(shown.values())), tr=i18n.rtl)
-path_cases, _skipped = pins.overlay(shown_cases, next(iter(shown.values())), tr=i18n.rtl)
-
-token = (result["token"] + ("|first" if with_first_pass else "") + ("|printed" if as_printed else "")
-         + pins.token())
-
-
+shown_cases, plot_cases, path_cases, token = figure_cases(shown, plot_cases, result["token"],
+                                                          with_first_pass, as_printed)
 n = charts.joints_of(shown)
 joints = range(1, n + 1)
-
-
-def build():
-    out = {}
-    for q in ("deflection", "deflection_rate", "motor_speed", "link_angle"):
-        for j in joints:
-            out[f"{q}_{j}"] = charts.time_series_parts(plot_cases, q, j, tr=chart_text)
-    for j in joints:
-        out[f"torque_{j}"] = charts.torque_parts(plot_cases, j, tr=chart_text)
-    out["workspace"] = charts.workspace_parts(path_cases, tr=chart_text)
-    out["arm"] = charts.arm_scrubber_parts(shown_cases, tr=chart_text)
-    return out
+build = chart_builder(plot_cases, path_cases, shown_cases, n)
 
 
 def build_costates():

@@ -258,3 +258,36 @@ def test_a_link_solve_whose_run_is_interrupted_is_done_by_the_next_run(monkeypat
     assert "fj.link.solve" not in at.session_state       # answered
     at.run()
     assert len(calls) == 2
+
+
+def test_a_solve_that_changes_only_numbers_keeps_the_forms_widgets():
+    """The quick form's own Solve of new numbers keeps its widgets (their keys), which show the new
+    values already: the browser updates them instead of building two dozen inputs again.  A new
+    pose, or a scenario set from elsewhere (here the weighting buttons), gets new widgets."""
+    at = open_page("single_solve")
+
+    def keys():
+        return {w.key for w in at.number_input}
+
+    first = keys()
+    number_input(at, "payload (kg)").set_value(3.1)
+    number_input(at, "W2: w8 on x8").set_value(50.0)
+    button(at, "Solve").click().run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert at.session_state["fj.scenario"].payload == 3.1 and "converged" in texts(at.success)
+    assert keys() == first                                   # the same widgets, showing the new values
+    assert number_input(at, "payload (kg)").value == 3.1
+    assert number_input(at, "W2: w8 on x8").value == 50.0
+    number_input(at, "payload (kg)").set_value(3.3)          # and the next Solve reads them
+    button(at, "Solve").click().run()
+    assert at.session_state["fj.scenario"].payload == 3.3 and keys() == first
+    # a scenario set from outside the form: new widgets, with its values
+    button(at, "Least-vibration weights").click().run()
+    assert keys().isdisjoint(first)
+    assert number_input(at, "W2: w8 on x8").value == 100.0 and number_input(at, "payload (kg)").value == 3.3
+    # a new pose changes which inputs the form shows: new widgets too
+    second = keys()
+    number_input(at, "θ1 (deg)", 0).set_value(10.0)
+    button(at, "Solve").click().run()
+    assert not at.exception and keys().isdisjoint(second)
+    assert round(at.session_state["fj.scenario"].start.joints_deg[0], 9) == 10.0

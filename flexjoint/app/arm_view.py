@@ -17,7 +17,7 @@ from flexjoint.app import figures, i18n
 from flexjoint.app.i18n import N_, _, labelled
 from flexjoint.files import animation
 
-__all__ = ["show_arm"]
+__all__ = ["show_arm", "prepare"]
 
 _K = "fj.arm."
 _MODES = (N_("ghost"), N_("side by side"))
@@ -30,17 +30,45 @@ def _figure(token: str, labels: tuple[str, ...], exaggeration: float, font_size:
                                 tr=lambda s: i18n.rtl(i18n.tr_for(lang)(s)), dark=dark)
 
 
+#: The exaggeration the slider starts at.
+EXAGGERATION = 20
+
+
+def _drawn(cases: Mapping[str, Any]) -> dict[str, Any]:
+    return {label: sol for label, sol in cases.items() if sol is not None and sol.t.size}
+
+
+def _font(font_size: int | None) -> int:
+    return int(font_size) if font_size is not None else 20 if figures.projector_on() else 14  # projector: larger
+
+
+def _figures(cases: Mapping[str, Any], token: str, exaggeration: float, mode: str, font_size: int) -> list:
+    """The figures (one, or one per case side by side), built once per result and controls."""
+    groups = [cases] if mode == "ghost" or len(cases) < 2 else [{label: sol} for label, sol in cases.items()]
+    return [_figure(token, tuple(group), float(exaggeration), font_size, i18n.current(),
+                    figures.dark_theme(), group) for group in groups]
+
+
+def prepare(cases: Mapping[str, Any], token: str, *, font_size: int | None = None) -> None:
+    """Build the figures :func:`show_arm` will show, with the controls as the session holds them,
+    without drawing anything (a page that draws its elements in one burst builds them first)."""
+    cases = _drawn(cases)
+    if cases:
+        ss = st.session_state
+        _figures(cases, token, ss.get(f"{_K}exaggeration", EXAGGERATION), ss.get(f"{_K}mode", "ghost"),
+                 _font(font_size))
+
+
 def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = None) -> None:
     """The arm, moving, for the converged ``cases`` ({label: Solution}); ``token`` names the result."""
-    if font_size is None:  # projector mode: larger text
-        font_size = 20 if figures.projector_on() else 14
-    cases = {label: sol for label, sol in cases.items() if sol is not None and sol.t.size}
+    font_size = _font(font_size)
+    cases = _drawn(cases)
     if not cases:
         return
     c1, c2 = st.columns([2, 1])
     with c1:
         exaggeration = st.slider(
-            _("deflection drawn × (exaggeration)"), min_value=1, max_value=100, value=20, step=1,
+            _("deflection drawn × (exaggeration)"), min_value=1, max_value=100, value=EXAGGERATION, step=1,
             key=f"{_K}exaggeration",
             help=_("the joint deflections are a fraction of a degree: drawn this many times larger, so "
                    "that the springs can be seen. The motor colours always show the true |deflection|."))
@@ -51,12 +79,9 @@ def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = No
                             format_func=labelled(_MODES, key=f"{_K}mode"),
                             help=_("ghost: both in one drawing, the second translucent; side by side: "
                                    "one drawing each"))
-    groups = [cases] if mode == "ghost" else [{label: sol} for label, sol in cases.items()]
-    columns = st.columns(len(groups))
-    for i, (col, group) in enumerate(zip(columns, groups)):
+    drawn = _figures(cases, token, exaggeration, mode, font_size)
+    for i, (col, fig) in enumerate(zip(st.columns(len(drawn)), drawn)):
         with col:
-            fig = _figure(token, tuple(group), float(exaggeration), int(font_size), i18n.current(),
-                          figures.dark_theme(), group)
             st.plotly_chart(fig, width="stretch", key=f"{_K}chart.{i}",
                             config={"displaylogo": False})
     figures.download(
