@@ -5,8 +5,9 @@
     .venv/bin/python benchmarks/live_latency.py --against /tmp/before     # A/B in one run, with ratios
 
 Starts ``streamlit run app.py`` (as ``benchmarks/app_paint.py`` does) and warms it: the page
-opened once and one Solve (the workers started, the kernels loaded) — a *warm server*.  Then, in
-Debian's Chromium:
+opened once and one Solve (the workers started, the kernels loaded), and the derivation page opened
+once (the sympy derivation a server starts in the background is done) — a *warm server*.  Then,
+in Debian's Chromium:
 
 1. **First Solve click → all charts.**  ``--solves`` times: a new browser context opens the page
    (a new session), the payload is set to a value not solved before, Solve is clicked, and the
@@ -15,6 +16,14 @@ Debian's Chromium:
    slider is moved one step (0.1 kg, by the arrow key) and the clock stops when the page shows
    the new position's peak deflection and its charts are drawn again.  Steps go up and then
    down, so the second half revisits positions solved before (the memory of the live solver).
+
+Each time runs on the page's own clock (``performance.now()``): from the click or key press as
+the page receives it to the moment the page shows the new result and has drawn it: the later of
+the moment the result's text shows and the end of the page's last long animation frame or long
+task (50 ms or more of scripts, style, layout and paint, as Chromium reports them) before it rests
+for 0.4 s.  Playwright's own work
+before it dispatches a click (it waits until the button is visible, stable and not covered,
+tens of ms on a busy page) is not the app's latency; its median is printed apart.
 
 Prints the median (p50) and the 95th percentile (p95) of each, beside the targets of issue 13
 (first Solve ≤ 1 s p50; a slider step ≤ 0.3 s p50), and where the time went: from the page's
@@ -50,11 +59,57 @@ def pct(values: list[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, round(q * (len(s) - 1))))]
 
 
+#: the page's clock at the visitor's last press of a pointer or a key, as the page receives it
+INPUT_CLOCK = """
+window.__fjInput = null;
+for (const type of ['pointerdown', 'keydown'])
+  document.addEventListener(type, () => { window.__fjInput = performance.now(); }, true);
+// the end of the page's last long piece of work: its long animation frames (a frame of 50 ms or
+// more: scripts, style, layout and paint) and long tasks (the same for a task), as the browser
+// reports them, and any canvas cleared for a new picture; cheap, unlike watching every change of
+// the page's elements (which cost the page a fifth more work)
+window.__fjDrawn = 0;
+const drawn = (t) => { window.__fjDrawn = Math.max(window.__fjDrawn, t); };
+const types = PerformanceObserver.supportedEntryTypes || [];
+for (const type of ['long-animation-frame', 'longtask'])
+  if (types.includes(type))
+    new PerformanceObserver((list) => { for (const e of list.getEntries()) drawn(e.startTime + e.duration); })
+      .observe({type, buffered: false});
+const clear = CanvasRenderingContext2D.prototype.clearRect;
+CanvasRenderingContext2D.prototype.clearRect = function (...args) { drawn(performance.now()); return clear.apply(this, args); };
+"""
+#: how long the page must draw nothing more before the last drawing counts as the end (ms)
+QUIET_MS = 400
+ALL_CHARTS = (f"document.querySelectorAll('{DRAWN}').length >= {VEGA_CHARTS} && "
+              "document.querySelector('.js-plotly-plot .main-svg') !== null"
+              " && !document.querySelector('[data-testid=stStatusWidget]')")
+#: the text of the metric whose label contains ``label`` ('' if none), in the page
+METRIC = ("((label) => { const m = [...document.querySelectorAll('[data-testid=stMetric]')]"
+          ".find(e => e.innerText.includes(label)); return m ? m.innerText : ''; })")
+
+
+def _new_context(browser):
+    ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+    ctx.add_init_script(INPUT_CLOCK)
+    return ctx
+
+
+def _wait_until(page, condition: str, arg=None, timeout=180_000) -> float:
+    """Wait until the JavaScript expression ``condition`` (of ``arg``) holds and then the page has
+    drawn nothing for :data:`QUIET_MS`; returns the seconds on the page's clock from the last
+    pointer or key press to the later of the moment it held and the page's last drawing (a chart
+    that takes its new data after the text changed is counted in)."""
+    held = page.wait_for_function(
+        f"(arg) => ({condition}) ? performance.now() : false", arg=arg, timeout=timeout,
+        polling="raf").json_value()
+    page.wait_for_function(f"() => performance.now() - window.__fjDrawn > {QUIET_MS}", timeout=timeout,
+                           polling=50)
+    pressed, drawn = page.evaluate("() => [window.__fjInput, window.__fjDrawn]")
+    return (max(held, drawn) - pressed) / 1000.0
+
+
 def _all_charts(page, timeout=180_000) -> None:
-    page.wait_for_function(
-        f"() => document.querySelectorAll('{DRAWN}').length >= {VEGA_CHARTS} && "
-        "document.querySelector('.js-plotly-plot .main-svg') !== null"
-        " && !document.querySelector('[data-testid=stStatusWidget]')", timeout=timeout)
+    page.wait_for_function(f"() => {ALL_CHARTS}", timeout=timeout)
 
 
 class Frames:
@@ -71,7 +126,8 @@ class Frames:
 
 
 def _log() -> dict[str, list]:
-    """Per click: (first message, last message, all drawn) in seconds after the click."""
+    """Per click: (first message, last message) in seconds after Playwright was told to click, the
+    time on the page's clock (all drawn), and Playwright's own time before the click."""
     return {"solve": [], "step": []}
 
 
@@ -81,7 +137,7 @@ def first_solves(browser, url: str, preset: str, n: int, start: int = 0, log: di
     log = _log() if log is None else log
     out = []
     for i in range(start, start + n):
-        ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+        ctx = _new_context(browser)
         page = ctx.new_page()
         frames = Frames(page)
         page.goto(f"{url}/single_solve?preset={preset}")
@@ -89,30 +145,26 @@ def first_solves(browser, url: str, preset: str, n: int, start: int = 0, log: di
         _all_charts(page)
         box = page.locator("[data-testid=stNumberInput] input[aria-label=\"payload (kg)\"]").first
         box.fill(f"{1.0 + 0.137 * (i + 1):.3f}")          # a payload no one solved before
-        before = _metric(page, "peak deflection |x5|")
+        label = "peak deflection |x5|"
+        before = _metric(page, label)
         t0 = time.perf_counter()
         page.get_by_role("button", name="Solve", exact=True).click()
-        _changed(page, "peak deflection |x5|", before)
-        _all_charts(page)
-        out.append(time.perf_counter() - t0)
-        log["solve"].append((*frames.between(t0, t0 + out[-1]), out[-1]))
+        out.append(_wait_until(page, f"{METRIC}(arg[0]) !== arg[1] && {ALL_CHARTS}", arg=[label, before]))
+        log["solve"].append((*frames.between(t0, time.perf_counter()), out[-1], _harness(page, t0)))
         ctx.close()
     return out
 
 
+def _harness(page, t0: float) -> float:
+    """Seconds from ``t0`` (just before Playwright was told to click or press) to the press as the
+    page received it: Playwright's own work, not the app's."""
+    since = page.evaluate("() => performance.now() - window.__fjInput") / 1000.0
+    return max(0.0, time.perf_counter() - t0 - since)
+
+
 def _metric(page, label: str) -> str:
     """The text of the metric whose label contains ``label`` ('' if none)."""
-    return page.evaluate("(label) => { const m = [...document.querySelectorAll('[data-testid=stMetric]')]"
-                         ".find(e => e.innerText.includes(label)); return m ? m.innerText : ''; }", label)
-
-
-def _changed(page, label: str, old: str, timeout=120_000) -> None:
-    """Wait until that metric shows another text and the script has finished."""
-    page.wait_for_function(
-        "([label, old]) => { const m = [...document.querySelectorAll('[data-testid=stMetric]')]"
-        ".find(e => e.innerText.includes(label));"
-        " return m && m.innerText !== old && !document.querySelector('[data-testid=stStatusWidget]'); }",
-        arg=[label, old], timeout=timeout)
+    return page.evaluate(f"(label) => {METRIC}(label)", label)
 
 
 def live_steps(browser, url: str, preset: str, n: int, payload: float | None = None,
@@ -120,7 +172,7 @@ def live_steps(browser, url: str, preset: str, n: int, payload: float | None = N
     """``n`` slider steps in live mode, from the preset (its payload set to ``payload`` if given:
     another series of positions)."""
     log = _log() if log is None else log
-    ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+    ctx = _new_context(browser)
     page = ctx.new_page()
     frames = Frames(page)
     page.goto(f"{url}/single_solve?preset={preset}" + (f"&payload.mass={payload:g}" if payload is not None else ""))
@@ -132,17 +184,29 @@ def live_steps(browser, url: str, preset: str, n: int, payload: float | None = N
     times, where = [], []
     for i in range(n):
         key = "ArrowRight" if i < n // 2 else "ArrowLeft"
-        before = _metric(page, "peak deflection, joint 1")
+        label = "peak deflection, joint 1"
+        before = _metric(page, label)
         slider.focus()
         t0 = time.perf_counter()
         page.keyboard.press(key)
-        _changed(page, "peak deflection, joint 1", before, timeout=60_000)
-        page.wait_for_function(f"() => document.querySelectorAll('{DRAWN}').length >= 4", timeout=60_000)
-        times.append(time.perf_counter() - t0)
-        log["step"].append((*frames.between(t0, t0 + times[-1]), times[-1]))
+        times.append(_wait_until(
+            page, f"{METRIC}(arg[0]) !== arg[1] && !document.querySelector('[data-testid=stStatusWidget]')"
+                  f" && document.querySelectorAll('{DRAWN}').length >= 4", arg=[label, before], timeout=60_000))
+        log["step"].append((*frames.between(t0, time.perf_counter()), times[-1], _harness(page, t0)))
         where.append(page.locator("[data-testid=stAlert]").first.inner_text()[:60])
     ctx.close()
     return times, where
+
+
+def warm_derivation(browser, url: str) -> None:
+    """Open the derivation page and wait for its last element: the server's start-up derivation
+    (sympy, in a background thread of the server, 10-20 s) is done and no longer competes with
+    the measured runs for the server's interpreter."""
+    ctx = _new_context(browser)
+    page = ctx.new_page()
+    page.goto(f"{url}/derivation")
+    page.wait_for_selector("text=Next step", timeout=300_000)
+    ctx.close()
 
 
 def report(name: str, solves: list[float], steps: list[float], halves: list[tuple[list[float], list[float]]],
@@ -157,9 +221,12 @@ def report(name: str, solves: list[float], steps: list[float], halves: list[tupl
     print(f"    new positions p50 {statistics.median(new):.3f} s; revisited (from memory) p50 {statistics.median(old):.3f} s")
     for what, rows in (("first Solve", log["solve"]), ("slider step", log["step"])):
         if rows:
-            first, last, drawn = (statistics.median(r[i] for r in rows) for i in range(3))
+            harness = statistics.median(r[3] for r in rows)
+            first, last = (statistics.median(r[i] - r[3] for r in rows) for i in range(2))
+            drawn = statistics.median(r[2] for r in rows)
             print(f"    {what}, p50 after the key or click: first message from the server {first:.3f} s, "
-                  f"last {last:.3f} s, all drawn {drawn:.3f} s (browser after the last message {drawn - last:.3f} s)")
+                  f"last {last:.3f} s, all drawn {drawn:.3f} s (browser after the last message {drawn - last:.3f} s); "
+                  f"Playwright's own time before the click {harness:.3f} s (not counted)")
     print("    where the steps were solved: " + "; ".join(sorted(set(w.split('(')[-1].rstrip(')') for w in where))))
 
 
@@ -187,6 +254,7 @@ def main(argv=None) -> int:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
             for name, (_proc, url) in servers.items():
                 first_solves(browser, url, args.preset, 1, start=40)        # warm-up: workers, kernels
+                warm_derivation(browser, url)
             for r in range(args.rounds):
                 order = list(servers.items())
                 for name, (_proc, url) in (order if r % 2 == 0 else order[::-1]):
