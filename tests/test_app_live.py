@@ -62,3 +62,24 @@ def test_weighting_and_each_joint_in_live_mode():
     k2.set_value(5620.0).run()
     assert at.session_state["fj.scenario"].k == (10000.0, 5620.0)
     assert "converged in" in texts(at.success)
+
+
+def test_the_next_step_either_way_is_solved_ahead():
+    """After a step, the control's next position either way is solved in the background while the
+    answer is on screen; the step there is answered from it (and says so)."""
+    from flexjoint.app.live_view import live_solver, next_positions
+    at = _live(open_page("single_solve", load_preset("table1_base")))
+    _slider(at, ".payload").set_value(3.0).run()
+    assert not at.exception
+    sc = at.session_state["fj.scenario"]
+    ahead = next_positions(sc, "payload")
+    assert [a.payload for a in ahead] == [3.1, 2.9]
+    assert live_solver().idle(timeout=120)
+    assert all(live_solver().cached(a) is not None for a in ahead)
+    _slider(at, ".payload").set_value(3.1).run()
+    assert "solved ahead" in texts(at.success), texts(at.success)
+    # the stiffness slider's neighbours are its own positions (4 per decade), every joint at once
+    k = next_positions(sc.replace(k=(10000.0, 10000.0)), "k")
+    assert sorted(x.k for x in k) == [(5620.0, 5620.0), (17800.0, 17800.0)]
+    one = next_positions(sc.replace(k=(10000.0, 10000.0)), "k2")
+    assert sorted(x.k for x in one) == [(10000.0, 5620.0), (10000.0, 17800.0)]

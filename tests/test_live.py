@@ -82,3 +82,61 @@ def test_expected_time_is_the_solving_threads_processor_time(preset, monkeypatch
     assert fresh.expected_time(sc.replace(tf=1.31)) == pytest.approx(other.wall_time)
     fresh.remember(other.scenario, other, cost=0.5)
     assert fresh.expected_time(sc.replace(tf=1.31)) == 0.5
+
+
+def test_solving_ahead_fills_the_memory_once_and_in_the_background(preset):
+    sc = preset("table1_base")
+    solver = LiveSolver()
+    solver.solve(sc)
+    ahead = [sc.replace(payload=2.1), sc.replace(payload=1.9)]
+    assert solver.prefetch(ahead) == 2
+    assert solver.idle(timeout=120)
+    for a in ahead:
+        hit = solver.cached(a)
+        assert hit is not None and hit.success and hit.payload == a.payload
+    assert solver.solved_ahead(ahead[0]) and not solver.solved_ahead(ahead[0])   # said once
+    assert not solver.solved_ahead(sc)                                            # asked for
+    assert solver.prefetch(ahead) == 0                                            # known: none queued
+
+
+def test_a_solve_of_a_scenario_being_solved_ahead_waits_for_it(preset, monkeypatch):
+    import threading
+    import time
+
+    import flexjoint.solvers.live as live
+    sc = preset("table1_base")
+    solver = LiveSolver()
+    solver.solve(sc)
+    started, calls, real = threading.Event(), [], live.solve
+
+    def slow(scenario, **kw):
+        calls.append(scenario.payload)
+        started.set()
+        time.sleep(0.3)
+        return real(scenario, **kw)
+    monkeypatch.setattr(live, "solve", slow)
+    nxt = sc.replace(payload=2.1)
+    solver.prefetch([nxt])
+    assert started.wait(60)
+    r = solver.solve(nxt)
+    assert r.solution.success and calls == [2.1]          # solved once, by the thread ahead
+    assert solver.solved_ahead(nxt)
+    # a newer ask drops the ones not started yet
+    assert solver.idle(timeout=60)
+    solver.prefetch([sc.replace(payload=3.0), sc.replace(payload=3.1)])
+    solver.prefetch([sc.replace(payload=1.5)])
+    assert solver.idle(timeout=120)
+    assert solver.cached(sc.replace(payload=3.1)) is None and solver.cached(sc.replace(payload=1.5)) is not None
+
+
+def test_solving_ahead_waits_its_delay(preset):
+    import time
+    sc = preset("table1_base")
+    solver = LiveSolver()
+    solver.solve(sc)
+    nxt = sc.replace(payload=2.1)
+    solver.prefetch([nxt], delay=30.0)
+    time.sleep(0.3)
+    assert solver.cached(nxt) is None                 # not started within its delay
+    solver.prefetch([nxt], delay=0.0)                 # a newer ask, at once
+    assert solver.idle(timeout=120) and solver.cached(nxt) is not None

@@ -7,7 +7,8 @@ A change is solved in the server's own process when its nearest solved neighbour
 a worker.  The previous figures stay on screen, faded by the browser, while the page says
 "solving …"; a change that does not converge keeps the last converged figures and says why.
 Every change also becomes the session's scenario, so the sidebar and the page's link follow the
-sliders.
+sliders.  While an answer is on screen, the moved control's next position either way is solved
+ahead (:meth:`LiveSolver.prefetch <flexjoint.solvers.live.LiveSolver.prefetch>`, :func:`next_positions`).
 """
 from __future__ import annotations
 
@@ -24,18 +25,21 @@ from flexjoint.model.errors import ScenarioError
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers.live import LiveSolver
 
-__all__ = ["show_live", "live_solver", "stiffness_steps", "IN_PROCESS_BELOW"]
+__all__ = ["show_live", "live_solver", "stiffness_steps", "next_positions", "IN_PROCESS_BELOW"]
 
 _K = "fj.live."
 #: Solve in the server process when the nearest neighbour took less than this (s).
 IN_PROCESS_BELOW = 1.0
 #: Solve before drawing the panel (no "solving …" shown) when the nearest neighbour took less (s).
 QUICK_BELOW = 0.3
+#: Seconds after a live answer before the next positions are solved ahead (the answer's messages,
+#: sent by the server's event loop, would otherwise share the interpreter with that solve).
+AHEAD_AFTER = 0.25
 #: Time budget of one live solve (s).
 LIVE_BUDGET = 30.0
 #: Where a live solution came from.
 _WHERE = {"cache": N_("solved before"), "warm": N_("warm start"), "cold": N_("cold start"),
-          "worker": N_("on a worker")}
+          "worker": N_("on a worker"), "ahead": N_("solved ahead, while the last one was shown")}
 
 
 @st.cache_resource(show_spinner=False)
@@ -84,8 +88,43 @@ def _on_change(e):
     except ScenarioError:
         return                       # the run shows the message (see _sliders)
     if sc != base:
+        st.session_state[_K + "moved"] = _moved(base, sc)
         state.set_scenario(sc, edited=True)
         st.session_state[_K + "set"] = sc
+
+
+def _moved(before, after) -> str | None:
+    """Which control a change moved: "payload", "tf", "k" (every joint), "k1" … (one), or None."""
+    if after.payload != before.payload:
+        return "payload"
+    if after.tf != before.tf:
+        return "tf"
+    changed = [i for i, (a, b) in enumerate(zip(before.k, after.k)) if a != b]
+    if changed:
+        return "k" if len(changed) == after.n and len(set(after.k)) == 1 else f"k{changed[0] + 1}"
+    return None
+
+
+def next_positions(sc, moved: str | None) -> list:
+    """The scenarios one step either way of the control that moved last (the payload's slider
+    when none has yet): where the lecturer's next step most likely goes, solved ahead."""
+    moved = moved or "payload"
+    out = []
+    if moved == "payload":
+        out = [sc.replace(payload=round(sc.payload + d, 6)) for d in (0.1, -0.1) if sc.payload + d >= 0.0]
+    elif moved == "tf":
+        out = [sc.replace(tf=round(sc.tf + d, 6)) for d in (0.05, -0.05) if sc.tf + d >= 0.3]
+    else:
+        steps = stiffness_steps(sc.k)
+        joints = range(sc.n) if moved == "k" else [int(moved[1:]) - 1]
+        i = steps.index(float(sc.k[next(iter(joints))]))
+        for j in (i + 1, i - 1):
+            if 0 <= j < len(steps):
+                k = list(sc.k)
+                for joint in joints:
+                    k[joint] = steps[j]
+                out.append(sc.replace(k=tuple(k)))
+    return out
 
 
 def _sliders(base):
@@ -124,12 +163,13 @@ def _solve(sc):
     solver = live_solver()
     hit = solver.cached(sc)
     if hit is not None:
-        return hit, "cache", 0.0
+        return hit, ("ahead" if solver.solved_ahead(sc) else "cache"), 0.0
     expected = solver.expected_time(sc)
     t0 = time.perf_counter()
     if expected is None or expected < IN_PROCESS_BELOW:
-        r = solver.solve(sc, time_budget=LIVE_BUDGET)
-        return r.solution, ("warm" if r.warm else "cold"), time.perf_counter() - t0
+        r = solver.solve(sc, time_budget=LIVE_BUDGET)      # waits for it if it is being solved ahead
+        where = "ahead" if solver.solved_ahead(sc) else "warm" if r.warm else "cold"
+        return r.solution, where, time.perf_counter() - t0
     solved = job_widgets.solve_many({"live": sc})["live"]
     if solved.solution is not None:
         solver.remember(sc, solved.solution)
@@ -221,6 +261,10 @@ def _panel() -> None:
         label = weighting_of(last.scenario)
         pins.controls({label: last}, last.scenario, "fj.live.pins", taken=[label, _(label)])
     _draw_figures(specs, n)
+    if sol is not None and sol.success and where != "worker":
+        # the next step either way of the control moved last, solved while this one is on screen
+        # (after AHEAD_AFTER: this run's messages are sent first)
+        live_solver().prefetch(next_positions(sc, ss.get(_K + "moved")), time_budget=5.0, delay=AHEAD_AFTER)
 
 
 def _quick(sc) -> bool:

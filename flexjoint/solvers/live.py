@@ -7,7 +7,9 @@ from the nearest of them (:func:`distance`): its mesh and all unknowns as the gu
 eq. 24 ramps, its converged ramp end values as the start of the re-solves (so one or two
 re-solves instead of four).  :meth:`LiveSolver.expected_time` says how long the nearest
 neighbour's solve took, so the app can decide to solve in its own process (quick) or hand the
-solve to a worker and show "solving …" meanwhile.
+solve to a worker and show "solving …" meanwhile.  :meth:`LiveSolver.prefetch` solves the positions
+likely to come next (a slider's next step either way) in a background thread while the last answer
+is on screen; a :meth:`LiveSolver.solve` of one of them waits for it instead of solving it twice.
 """
 from __future__ import annotations
 
@@ -77,6 +79,14 @@ class LiveSolver:
         # when a solution is remembered, not for every entry on every slider step
         self._memory: OrderedDict[str, tuple[str, object, Solution, float]] = OrderedDict()
         self._lock = threading.Lock()
+        # solving ahead (prefetch): the scenarios asked for and not started, the ones being solved
+        # (canonical TOML -> set when done), the ones solved ahead and not asked for since, the thread
+        self._ahead: list[tuple[object, float | None]] = []
+        self._inflight: dict[str, threading.Event] = {}
+        self._solved_ahead: set[str] = set()
+        self._wake = threading.Condition(self._lock)
+        self._thread: threading.Thread | None = None
+        self._not_before = 0.0
 
     def __len__(self) -> int:
         return len(self._memory)
@@ -119,9 +129,21 @@ class LiveSolver:
 
     def solve(self, scenario, *, time_budget: float | None = None, cancel=None) -> LiveResult:
         """Solve ``scenario``, warm from the nearest neighbour; a converged result is remembered.
+        A scenario being solved ahead (:meth:`prefetch`) is waited for, not solved twice.
 
         ``cancel`` (an Event or ``callable() -> bool``, e.g. "a newer slider position came") stops the
         solve inside its collocation loop (status CANCELLED, no cold retry)."""
+        t0 = time.perf_counter()
+        with self._lock:
+            flight = self._inflight.get(scenario.canonical_toml)
+        if flight is not None:
+            flight.wait(time_budget)
+            hit = self.cached(scenario)
+            if hit is not None:
+                return LiveResult(hit, scenario, 0.0, time.perf_counter() - t0)
+        return self._solve_now(scenario, time_budget=time_budget, cancel=cancel)
+
+    def _solve_now(self, scenario, *, time_budget: float | None = None, cancel=None) -> LiveResult:
         t0, cpu0 = time.perf_counter(), time.thread_time()
         hit = self.cached(scenario)
         if hit is not None:
@@ -156,3 +178,73 @@ class LiveSolver:
             self._memory.move_to_end(scenario.canonical_toml)
             while len(self._memory) > self.capacity:
                 self._memory.popitem(last=False)
+
+    # ------------------------------------------------------------------ solving ahead
+    def prefetch(self, scenarios, *, time_budget: float | None = 5.0, delay: float = 0.0) -> int:
+        """Solve ``scenarios`` ahead, one after another, in a background thread of this solver: the
+        positions a lecturer is likely to ask for next (a slider's next step either way), solved
+        while the last answer is on screen.  The ones asked for earlier and not started yet are
+        dropped (the slider has moved on).  ``delay``: seconds before the first of them starts (the
+        asking thread's own work, e.g. sending its answer to the browser, goes first: a solve beside
+        it would share the interpreter with it).  Returns how many were queued (those not in the
+        memory and not being solved).  The thread is a daemon: it ends with the process."""
+        with self._lock:
+            self._not_before = time.monotonic() + max(0.0, float(delay))
+            self._ahead = [(sc, time_budget) for sc in scenarios
+                           if sc.canonical_toml not in self._memory and sc.canonical_toml not in self._inflight]
+            if self._ahead and (self._thread is None or not self._thread.is_alive()):
+                self._thread = threading.Thread(target=self._solve_ahead, name="flexjoint-live-ahead",
+                                                daemon=True)
+                self._thread.start()
+            self._wake.notify()
+            return len(self._ahead)
+
+    def solved_ahead(self, scenario) -> bool:
+        """Whether ``scenario``'s remembered solution was solved ahead and not asked for before
+        (the first ask answers True, later ones False)."""
+        with self._lock:
+            key = scenario.canonical_toml
+            if key in self._solved_ahead:
+                self._solved_ahead.discard(key)
+                return key in self._memory
+            return False
+
+    def idle(self, timeout: float | None = None) -> bool:
+        """Wait until nothing is queued or being solved ahead; returns whether it is so."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        with self._lock:
+            while self._ahead or self._inflight:
+                left = None if deadline is None else deadline - time.monotonic()
+                if left is not None and left <= 0:
+                    return False
+                self._wake.wait(left if left is None else min(left, 0.05))
+            return True
+
+    def _solve_ahead(self) -> None:
+        while True:
+            with self._lock:
+                while not self._ahead:
+                    if not self._wake.wait(timeout=60.0) and not self._ahead:
+                        self._thread = None          # idle for a minute: the thread ends
+                        return
+                wait = self._not_before - time.monotonic()
+                if wait > 0:
+                    self._wake.wait(wait)            # then look again: a newer ask may have come
+                    continue
+                scenario, budget = self._ahead.pop(0)
+                key = scenario.canonical_toml
+                if key in self._memory or key in self._inflight:
+                    continue
+                done = self._inflight[key] = threading.Event()
+            try:
+                r = self._solve_now(scenario, time_budget=budget)
+                if r.solution.success:
+                    with self._lock:
+                        self._solved_ahead.add(key)
+            except Exception:  # noqa: BLE001 - solving ahead is a guess: a failure only costs the ask
+                pass
+            finally:
+                with self._lock:
+                    self._inflight.pop(key, None)
+                    self._wake.notify_all()
+                done.set()
