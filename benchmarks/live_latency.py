@@ -16,6 +16,9 @@ in Debian's Chromium:
    slider is moved one step (0.1 kg, by the arrow key) and the clock stops when the page shows
    the new position's peak deflection and its charts are drawn again.  Steps go up and then
    down, so the second half revisits positions solved before (the memory of the live solver).
+   A step comes once the page has rested for 0.4 s (see :data:`QUIET_MS`): time in which the
+   server solves the slider's next position either way ahead (``LiveSolver.prefetch``), so the
+   steps up are mostly answered from that, and the summary says where each step was solved.
 
 Each time runs on the page's own clock (``performance.now()``): from the click or key press as
 the page receives it to the moment the page shows the new result and has drawn it: the later of
@@ -193,7 +196,7 @@ def live_steps(browser, url: str, preset: str, n: int, payload: float | None = N
             page, f"{METRIC}(arg[0]) !== arg[1] && !document.querySelector('[data-testid=stStatusWidget]')"
                   f" && document.querySelectorAll('{DRAWN}').length >= 4", arg=[label, before], timeout=60_000))
         log["step"].append((*frames.between(t0, time.perf_counter()), times[-1], _harness(page, t0)))
-        where.append(page.locator("[data-testid=stAlert]").first.inner_text()[:60])
+        where.append(page.locator("[data-testid=stAlert]").first.inner_text()[:120])
     ctx.close()
     return times, where
 
@@ -218,7 +221,8 @@ def report(name: str, solves: list[float], steps: list[float], halves: list[tupl
           f"(n = {len(steps)}; target p50 <= {TARGET_STEP} s)")
     new = [t for a, _b in halves for t in a]
     old = [t for _a, b in halves for t in b]
-    print(f"    new positions p50 {statistics.median(new):.3f} s; revisited (from memory) p50 {statistics.median(old):.3f} s")
+    print(f"    steps up (positions new to the session) p50 {statistics.median(new):.3f} s; "
+          f"steps back down (revisited) p50 {statistics.median(old):.3f} s")
     for what, rows in (("first Solve", log["solve"]), ("slider step", log["step"])):
         if rows:
             harness = statistics.median(r[3] for r in rows)
@@ -227,7 +231,8 @@ def report(name: str, solves: list[float], steps: list[float], halves: list[tupl
             print(f"    {what}, p50 after the key or click: first message from the server {first:.3f} s, "
                   f"last {last:.3f} s, all drawn {drawn:.3f} s (browser after the last message {drawn - last:.3f} s); "
                   f"Playwright's own time before the click {harness:.3f} s (not counted)")
-    print("    where the steps were solved: " + "; ".join(sorted(set(w.split('(')[-1].rstrip(')') for w in where))))
+    kinds = [w.split('(')[-1].rstrip(')') for w in where]
+    print("    where the steps were solved: " + "; ".join(f"{k} {kinds.count(k)}" for k in sorted(set(kinds))))
 
 
 def main(argv=None) -> int:
