@@ -82,13 +82,18 @@ if result is None:
     st.info(_("Press **Solve** to compute the optimal motion of the current scenario."))
     st.stop()
 
+def has_first_pass(sol):
+    """Whether ``sol`` has a first pass without the ramps of eq. 24 to draw."""
+    return sol.first_pass is not None and bool(sol.first_pass.t.size)
+
+
 def first_cases(shown, with_first_pass):
     """The cases of the time-series charts: the solutions, and their first passes without the
     ramps of eq. 24 when asked for."""
     out = {chart_text(label): sol for label, sol in shown.items()}
     if with_first_pass:
         for label, sol in shown.items():
-            if sol.first_pass is not None and sol.first_pass.t.size:
+            if has_first_pass(sol):
                 out[i18n.rtl(_("{label}, no ramps").format(label=_(label)))] = sol.first_pass
     return out
 
@@ -129,8 +134,7 @@ def prepare_figures(result):
     shown = job_widgets.shown(result["cases"])
     if not shown:
         return
-    with_first_pass = bool(st.session_state.get("fj.first_pass")) and any(
-        s.first_pass is not None and s.first_pass.t.size for s in shown.values())
+    with_first_pass = bool(st.session_state.get("fj.first_pass")) and any(map(has_first_pass, shown.values()))
     shown_cases, plot_cases, path_cases, token = figure_cases(
         shown, first_cases(shown, with_first_pass), result["token"], with_first_pass, False)
     figures.chart_specs(token, chart_builder(plot_cases, path_cases, shown_cases, charts.joints_of(shown)))
@@ -265,7 +269,7 @@ if check is not None and check["token"] == result["token"]:
     rows = {}
     for label, checked in check["checks"].items():
         sol = solutions[label]
-        ref = sol.first_pass if sol.first_pass is not None and sol.first_pass.t.size else sol
+        ref = sol.first_pass if has_first_pass(sol) else sol
         if checked.solution is None or not checked.solution.success:
             rows[_(label)] = {_("direct method"): text.message_text(checked.message)}
             continue
@@ -286,7 +290,7 @@ shown = job_widgets.shown(result["cases"])
 if not shown:
     st.stop()
 with_first_pass = False
-if any(s.first_pass is not None and s.first_pass.t.size for s in shown.values()):
+if any(map(has_first_pass, shown.values())):
     with_first_pass = st.checkbox(
         _("Also show the first pass without the ramps of eq. 24 (its torques jump at t = 0 and tf)"),
         key="fj.first_pass")

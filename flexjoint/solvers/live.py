@@ -80,9 +80,9 @@ class LiveSolver:
         self._memory: OrderedDict[str, tuple[str, object, Solution, float]] = OrderedDict()
         self._lock = threading.Lock()
         # solving ahead (prefetch): the scenarios asked for and not started, the ones being solved
-        # (canonical TOML -> set when done), the ones solved ahead and not asked for since, the thread
+        # (canonical TOML; waited for on ``_wake``), the ones solved ahead and not asked for since, the thread
         self._ahead: list[tuple[object, float | None]] = []
-        self._inflight: dict[str, threading.Event] = {}
+        self._inflight: set[str] = set()
         self._solved_ahead: set[str] = set()
         self._wake = threading.Condition(self._lock)
         self._thread: threading.Thread | None = None
@@ -93,16 +93,21 @@ class LiveSolver:
 
     def nearest(self, scenario) -> tuple[object, Solution, float] | None:
         """The remembered converged scenario of the same family nearest to ``scenario``."""
+        near = self._nearest(scenario)
+        return None if near is None else near[:3]
+
+    def _nearest(self, scenario) -> tuple[object, Solution, float, float] | None:
+        """:meth:`nearest` and the cost of its solve (see :meth:`expected_time`)."""
         fam = family_key(scenario)
         best = None
         with self._lock:
             items = list(self._memory.values())
-        for family, sc, sol, _cost in items:
+        for family, sc, sol, cost in items:
             if family != fam:
                 continue
             d = distance(sc, scenario)
             if best is None or d < best[2]:
-                best = (sc, sol, d)
+                best = (sc, sol, d, cost)
         return best
 
     def expected_time(self, scenario) -> float | None:
@@ -112,12 +117,8 @@ class LiveSolver:
         what other threads of the process took from it meanwhile (a server deriving the model in
         the background, other sessions' runs), which would send the next quick solve to a worker;
         for a solution solved elsewhere and remembered here, its wall time."""
-        near = self.nearest(scenario)
-        if near is None:
-            return None
-        with self._lock:
-            entry = self._memory.get(near[0].canonical_toml)
-        return float(entry[3] if entry is not None else near[1].wall_time)
+        near = self._nearest(scenario)
+        return None if near is None else near[3]
 
     def cached(self, scenario) -> Solution | None:
         """The solution of exactly ``scenario`` if it was solved before."""
@@ -134,10 +135,15 @@ class LiveSolver:
         ``cancel`` (an Event or ``callable() -> bool``, e.g. "a newer slider position came") stops the
         solve inside its collocation loop (status CANCELLED, no cold retry)."""
         t0 = time.perf_counter()
+        key = scenario.canonical_toml
         with self._lock:
-            flight = self._inflight.get(scenario.canonical_toml)
-        if flight is not None:
-            flight.wait(time_budget)
+            waited = key in self._inflight
+            while key in self._inflight:
+                left = None if time_budget is None else time_budget - (time.perf_counter() - t0)
+                if left is not None and left <= 0:
+                    break
+                self._wake.wait(left)
+        if waited:
             hit = self.cached(scenario)
             if hit is not None:
                 return LiveResult(hit, scenario, 0.0, time.perf_counter() - t0)
@@ -196,7 +202,7 @@ class LiveSolver:
                 self._thread = threading.Thread(target=self._solve_ahead, name="flexjoint-live-ahead",
                                                 daemon=True)
                 self._thread.start()
-            self._wake.notify()
+            self._wake.notify_all()      # the thread ahead, not (only) a waiter of idle() or solve()
             return len(self._ahead)
 
     def solved_ahead(self, scenario) -> bool:
@@ -217,7 +223,7 @@ class LiveSolver:
                 left = None if deadline is None else deadline - time.monotonic()
                 if left is not None and left <= 0:
                     return False
-                self._wake.wait(left if left is None else min(left, 0.05))
+                self._wake.wait(left)
             return True
 
     def _solve_ahead(self) -> None:
@@ -235,7 +241,7 @@ class LiveSolver:
                 key = scenario.canonical_toml
                 if key in self._memory or key in self._inflight:
                     continue
-                done = self._inflight[key] = threading.Event()
+                self._inflight.add(key)
             try:
                 r = self._solve_now(scenario, time_budget=budget)
                 if r.solution.success:
@@ -245,6 +251,5 @@ class LiveSolver:
                 pass
             finally:
                 with self._lock:
-                    self._inflight.pop(key, None)
+                    self._inflight.discard(key)
                     self._wake.notify_all()
-                done.set()
