@@ -19,7 +19,7 @@ st.title(_("Single solve"))
 n_states = 4 * state.scenario().n
 intro = st.empty()
 if st.toggle(_("Live mode: sliders for payload, stiffness, final time and weighting re-solve at once"),
-             key="fj.live",
+             key=live_view.LIVE_KEY,
              help=_("For a lecture: drag a slider and the figures follow. The full figures, the "
                     "moving arm, the downloads and the editor of every field are in the normal mode.")):
     intro.markdown(_(

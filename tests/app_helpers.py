@@ -66,3 +66,44 @@ def run_until(at: AppTest, done, timeout: float = TIMEOUT, every: float = 0.5) -
 def has_metric(label: str):
     """A ``run_until`` condition: a metric with this label is shown."""
     return lambda at: any(m.label == label for m in at.metric)
+
+
+def replay_as_browser(at: AppTest, tree: dict | None = None) -> dict:
+    """Apply the last run's messages, in the order the server would send them (AppTest's queue,
+    with Streamlit's merging of two deltas at one path), to a tree as the browser builds it, and
+    fail where the browser would: a delta under a place that is not a block (a block replaced by
+    one of another kind loses what it held, as in the browser).  The browser then throws "Cannot
+    set a node at a delta path" and the whole page goes blank.
+
+    ``tree``: the tree the browser holds from the run before (a rerun of a fragment alone starts
+    from it; the browser keeps what is outside the fragment).  Returns the tree, with the number of
+    deltas this run applied as ``tree["applied"]``."""
+    tree = {"roots": {}} if tree is None else tree
+    root: dict[int, dict] = tree["roots"]   # root container -> block {"kids": [...]}; an element is None
+    applied = 0
+    for msg in at._last_run_msgs:
+        if not msg.HasField("delta"):
+            continue
+        path = list(msg.metadata.delta_path)
+        kind = msg.delta.WhichOneof("type")
+        node = {"kids": [], "type": msg.delta.add_block.WhichOneof("type")} if kind == "add_block" else None
+        block = root.setdefault(path[0], {"kids": [], "type": None})
+        for depth, index in enumerate(path[1:-1], start=1):
+            kids = block["kids"]
+            if index >= len(kids) or kids[index] is None:
+                raise AssertionError(f"delta {applied} ({kind} at {path}) lands under {path[:depth + 1]}, "
+                                     "which is not a block in the browser's tree")
+            block = kids[index]
+        kids, index = block["kids"], path[-1]
+        if index > len(kids):
+            raise AssertionError(f"delta {applied} ({kind} at {path}): index past the end of its block")
+        if index == len(kids):
+            kids.append(node)
+        else:
+            old = kids[index]
+            if node is not None and old is not None and old["type"] == node["type"]:
+                node["kids"] = old["kids"]      # a block of the same kind keeps what it holds
+            kids[index] = node
+        applied += 1
+    tree["applied"] = applied
+    return tree

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from app_helpers import charts, open_page, texts
+from app_helpers import charts, open_page, replay_as_browser, texts
 from flexjoint.files.presets import load_preset
 
 
@@ -41,6 +41,29 @@ def test_live_mode_solves_at_once_and_follows_the_sliders():
     k = next(s for s in at.select_slider if s.key.endswith(".k"))
     k.set_value(10000.0).run()
     assert "solved before" in texts(at.success)
+
+
+def test_the_browser_can_build_live_mode_from_the_messages_and_the_sidebar_follows():
+    """The run that turns live mode on, and a slider step (a rerun of the panel alone), replayed
+    as the browser builds its tree from the messages in the server's order.  The sidebar used to
+    draw its scenario summary and the panel draw it again in the same run: Streamlit's queue then
+    sent a block inside the summary's place before the place itself was replaced, the browser
+    stopped at "Cannot set a node at a delta path" and the page went blank (one CI run in four)."""
+    at = open_page("single_solve", load_preset("table1_base"))
+    assert "**payload**: 2 kg" in texts(at.sidebar.markdown)      # not in live mode: the sidebar's own
+    _live(at)
+    tree = replay_as_browser(at)
+    assert tree["applied"] > 20
+    side = texts(at.sidebar.markdown)
+    assert side.count("**Current scenario**") == 1 and "**payload**: 2 kg" in side   # drawn once, by the panel
+    _slider(at, ".payload").set_value(2.5).run()
+    assert not at.exception
+    assert replay_as_browser(at, tree)["applied"] > 20              # on the tree the browser holds
+    side = texts(at.sidebar.markdown)
+    assert side.count("**Current scenario**") == 1 and "**payload**: 2.5 kg" in side
+    at.toggle(key="fj.live").set_value(False).run()                  # back: the sidebar draws it again
+    assert replay_as_browser(at)["applied"] > 20
+    assert texts(at.sidebar.markdown).count("**Current scenario**") == 1
 
 
 def test_a_change_that_does_not_converge_keeps_the_last_figures():

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from app_helpers import button, charts, open_page, texts
+from app_helpers import button, charts, open_page, replay_as_browser, texts
 
 
 def test_home_has_router_sidebar_and_citation():
@@ -31,6 +31,7 @@ def test_page_loads_under_the_router(page, title):
     assert at.sidebar.selectbox[0].label == "Preset"  # app.py's sidebar ran first
     assert any(e.label.startswith("Scenario and presets") for e in at.expander)
     assert not charts(at)  # nothing computed before a button is pressed
+    assert replay_as_browser(at)["applied"] > 10  # the browser could build the page from the messages sent
 
 
 def test_picking_a_preset_changes_the_scenario_on_every_page():

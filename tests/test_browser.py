@@ -77,7 +77,10 @@ def page():
         browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         context = browser.new_context(viewport={"width": 1400, "height": 1000},
                                       accept_downloads=True)
-        yield context.new_page()
+        pg = context.new_page()
+        pg.errors = []      # the page's uncaught errors (e.g. Streamlit's own, before a blank page)
+        pg.on("pageerror", lambda e: pg.errors.append(str(e)))
+        yield pg
         context.close()
         browser.close()
 
@@ -223,10 +226,16 @@ def test_live_mode_slider_step_resolves_and_redraws_in_the_browser(server, page)
     """Live mode (issue 13.1): a slider step is solved at once (warm) and the figures follow."""
     page.goto(f"{server}/single_solve?preset=table1_base")
     page.wait_for_selector(".vega-embed svg", timeout=180_000)
+    page.errors.clear()
     page.get_by_text("Live mode:").first.click()
     metric = "[...document.querySelectorAll('[data-testid=stMetric]')].find(e => e.innerText.includes('peak deflection, joint 1'))"
-    page.wait_for_function(f"() => {metric} !== undefined && !document.querySelector('[data-testid=stStatusWidget]')",
-                           timeout=120_000)
+    try:
+        page.wait_for_function(f"() => {metric} !== undefined && !document.querySelector('[data-testid=stStatusWidget]')",
+                               timeout=120_000)
+    except Exception:   # noqa: BLE001 - Playwright's timeout: say what the page says
+        page.screenshot(path=str(artifact("live_mode_failed.png")))
+        pytest.fail(f"live mode gave no answer in 120 s; the page's errors: {page.errors}")
+    assert not page.errors, page.errors     # the blank page of "Cannot set a node at a delta path"
     before = page.evaluate(f"() => {metric}.innerText")
     slider = page.locator("[data-testid=stSlider] input").first      # the payload slider
     slider.focus()
@@ -235,7 +244,7 @@ def test_live_mode_slider_step_resolves_and_redraws_in_the_browser(server, page)
     page.wait_for_function(f"(old) => {{ const m = {metric}; return m && m.innerText !== old"
                            " && !document.querySelector('[data-testid=stStatusWidget]'); }",
                            arg=before, timeout=60_000)
-    assert page.locator("[data-testid=stException]").count() == 0
+    assert page.locator("[data-testid=stException]").count() == 0 and not page.errors, page.errors
     assert sum(page.get_by_text(where).count() for where in ("(warm start)", "(solved before)",
                                                                "(solved ahead")) >= 1
     assert page.locator(".vega-embed svg").count() >= 4            # deflections and torques, both joints

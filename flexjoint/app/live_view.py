@@ -25,8 +25,11 @@ from flexjoint.model.errors import ScenarioError
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers.live import LiveSolver
 
-__all__ = ["show_live", "live_solver", "stiffness_steps", "next_positions", "IN_PROCESS_BELOW"]
+__all__ = ["show_live", "live_solver", "stiffness_steps", "next_positions", "draws_summary", "LIVE_KEY",
+           "IN_PROCESS_BELOW"]
 
+#: Session key of the single-solve page's live-mode toggle.
+LIVE_KEY = "fj.live"
 _K = "fj.live."
 #: Solve in the server process when the nearest neighbour took less than this (s).
 IN_PROCESS_BELOW = 1.0
@@ -204,17 +207,27 @@ def show_live() -> None:
     panel alone — not the router, the sidebar and the top of the page, and the browser redraws
     the panel only.  So the panel itself writes what follows the sliders outside it: the page's
     link (:func:`~flexjoint.app.state.set_scenario`) and the sidebar's scenario summary
-    (:func:`~flexjoint.app.sidebar.redraw_summary`, in every run of the panel)."""
+    (:func:`~flexjoint.app.sidebar.redraw_summary`, in every run of the panel; the router has the
+    sidebar leave its place empty, :func:`draws_summary`)."""
     _live_panel()
+
+
+def draws_summary(url_path: str | None) -> bool:
+    """Whether this run's page is in live mode, whose panel draws the sidebar's scenario summary
+    (so the sidebar leaves its place empty: see :func:`flexjoint.app.sidebar.sidebar`)."""
+    return url_path == "single_solve" and bool(st.session_state.get(LIVE_KEY))
 
 
 @st.fragment
 def _live_panel() -> None:
     state.show_flash()      # a callback's message in a rerun of the panel alone (a pin)
-    guard.guarded_call(N_("live mode"), _panel)
+    summary = {"drawn": False}
+    guard.guarded_call(N_("live mode"), _panel, summary)
+    if not summary["drawn"]:       # the panel failed before it: the sidebar still shows the scenario
+        guard.guarded_call(N_("sidebar"), sidebar.redraw_summary)
 
 
-def _panel() -> None:
+def _panel(summary: dict) -> None:
     """The controls, the solve of their position, its numbers and figures.  A quick solve (from
     the memory, or expected under :data:`QUICK_BELOW`) runs before anything is drawn, and its
     figures are built before too: the browser gets the whole panel in one burst and lays it out
@@ -233,7 +246,8 @@ def _panel() -> None:
     st.caption(_("Each change is solved at once, warm-started from the nearest scenario solved "
                  "before; the sidebar and the page's link follow the sliders."))
     drawn = _sliders(state.scenario())
-    sidebar.redraw_summary()
+    sidebar.redraw_summary()                          # the sidebar left its place empty
+    summary["drawn"] = True
     if drawn is None or sc is None:
         return
     status = st.empty()

@@ -15,7 +15,7 @@ import threading
 
 import streamlit as st
 
-from flexjoint.app import APP_ROOT, derivation_cache, guard, heap, i18n, job_widgets, link, state
+from flexjoint.app import APP_ROOT, derivation_cache, guard, heap, i18n, job_widgets, link, live_view, state
 from flexjoint.app.i18n import N_, _
 from flexjoint.app.sidebar import sidebar
 
@@ -62,8 +62,8 @@ def run_router() -> None:
     i18n.apply_direction()
     guard.guarded_call(N_("link of this page"), link.restore)
     warm_up()
-    with st.sidebar:
-        guard.guarded_call(N_("sidebar"), sidebar)
+    with st.sidebar:    # in live mode its panel draws the scenario summary (it follows the sliders)
+        guard.guarded_call(N_("sidebar"), sidebar, summary=not live_view.draws_summary(page.url_path))
     state.show_flash()
     guard.guarded_call(N_("link of this page"), link.sync)
     guard.guarded_call(N_("link of this page"), i18n.sync_link)

@@ -122,9 +122,10 @@ def scenario_summary() -> None:
 
 
 def redraw_summary() -> None:
-    """Draw :func:`scenario_summary` again in its place in the sidebar: for a fragment, whose own
-    reruns do not run the sidebar (Streamlit keeps the fragment's writes there in a place of their
-    own, reserved when the fragment wrote there in the whole app's run: call it in every run)."""
+    """Draw :func:`scenario_summary` in its place in the sidebar: for a fragment, whose own reruns
+    do not run the sidebar (Streamlit keeps the fragment's writes there in a place of their own,
+    reserved when the fragment wrote there in the whole app's run: call it in every run, and have
+    the sidebar leave the place empty, ``sidebar(summary=False)``)."""
     slot = st.session_state.get(SUMMARY_SLOT)
     if slot is None:
         return
@@ -132,9 +133,17 @@ def redraw_summary() -> None:
         scenario_summary()
 
 
-def sidebar() -> None:
+def sidebar(summary: bool = True) -> None:
     """Preset picker and the current scenario's key values (every page), drawn in the current
-    container (the router puts it in ``st.sidebar``)."""
+    container (the router puts it in ``st.sidebar``).
+
+    ``summary=False``: the scenario summary's place is left empty, for a fragment of the page to
+    draw it (live mode, :func:`redraw_summary`).  The sidebar must not draw it first in the same
+    run: Streamlit's message queue puts a later delta at a path in the queue slot of an earlier
+    one at that path, so the fragment's first block in the place would be sent before the wrapper
+    block Streamlit makes for a fragment's writes outside itself — and the browser, finding the
+    content of a block it has just replaced, stops with "Cannot set a node at a delta path" and
+    a blank page."""
     state.init()
     i18n.language_switch()
     ss = st.session_state
@@ -156,9 +165,10 @@ def sidebar() -> None:
     preset_tools.undo_notice("sidebar")
     unreadable_presets()
     slot = st.empty()
-    ss[SUMMARY_SLOT] = slot          # a fragment that changes the scenario redraws it (live mode)
-    with slot.container():
-        scenario_summary()
+    ss[SUMMARY_SLOT] = slot          # a fragment that changes the scenario draws it (live mode)
+    if summary:
+        with slot.container():
+            scenario_summary()
     st.toggle(_("Projector: large chart text, thick lines"), key=figures.PROJECTOR_KEY,
               help=_("For a lecture hall: chart text at 18–22 px and lines 1.6× as thick, on every "
                      "page of this session."))
