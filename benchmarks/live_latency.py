@@ -86,9 +86,11 @@ QUIET_MS = 400
 ALL_CHARTS = (f"document.querySelectorAll('{DRAWN}').length >= {VEGA_CHARTS} && "
               "document.querySelector('.js-plotly-plot .main-svg') !== null"
               " && !document.querySelector('[data-testid=stStatusWidget]')")
-#: the text of the metric whose label contains ``label`` ('' if none), in the page
+#: the text of the metric whose label contains ``label`` ('' if none), in the page: its
+#: ``textContent``, which needs no layout (``innerText`` does: asked at every animation frame while
+#: the page is rebuilt, it made the page lay itself out each time, work no visitor causes)
 METRIC = ("((label) => { const m = [...document.querySelectorAll('[data-testid=stMetric]')]"
-          ".find(e => e.innerText.includes(label)); return m ? m.innerText : ''; })")
+          ".find(e => e.textContent.includes(label)); return m ? m.textContent : ''; })")
 
 
 def _new_context(browser):
@@ -152,7 +154,8 @@ def first_solves(browser, url: str, preset: str, n: int, start: int = 0, log: di
         before = _metric(page, label)
         t0 = time.perf_counter()
         page.get_by_role("button", name="Solve", exact=True).click()
-        out.append(_wait_until(page, f"{METRIC}(arg[0]) !== arg[1] && {ALL_CHARTS}", arg=[label, before]))
+        # the cheap checks first: while the server still runs, the metric is not even looked at
+        out.append(_wait_until(page, f"{ALL_CHARTS} && {METRIC}(arg[0]) !== arg[1]", arg=[label, before]))
         log["solve"].append((*frames.between(t0, time.perf_counter()), out[-1], _harness(page, t0)))
         ctx.close()
     return out
@@ -193,7 +196,7 @@ def live_steps(browser, url: str, preset: str, n: int, payload: float | None = N
         t0 = time.perf_counter()
         page.keyboard.press(key)
         times.append(_wait_until(
-            page, f"{METRIC}(arg[0]) !== arg[1] && !document.querySelector('[data-testid=stStatusWidget]')"
+            page, f"!document.querySelector('[data-testid=stStatusWidget]') && {METRIC}(arg[0]) !== arg[1]"
                   f" && document.querySelectorAll('{DRAWN}').length >= 4", arg=[label, before], timeout=60_000))
         log["step"].append((*frames.between(t0, time.perf_counter()), times[-1], _harness(page, t0)))
         where.append(page.locator("[data-testid=stAlert]").first.inner_text()[:120])

@@ -124,7 +124,9 @@ def _prepare_parts(parts: Any) -> ChartSpec:
     def full() -> str:
         return json.dumps({**json.loads(light), "datasets": {name: _records(f) for name, f in frames.items()}})
 
-    return ChartSpec(full=full, light=light, datasets={name: _arrow_bytes(f) for name, f in frames.items()})
+    # on screen, the lines from fewer rows (the same picture; the files keep every row)
+    return ChartSpec(full=full, light=light,
+                     datasets={name: _arrow_bytes(f) for name, f in parts.screen_frames().items()})
 
 
 def prepare_chart(chart: Any) -> ChartSpec:

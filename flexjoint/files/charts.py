@@ -58,6 +58,8 @@ __all__ = [
     "ChartParts",
     "time_series",
     "time_series_parts",
+    "thin_lines",
+    "SCREEN_TOLERANCE",
     "torque",
     "torque_parts",
     "workspace",
@@ -79,6 +81,9 @@ CASE_COLORS = ("#1f5fa8", "#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#666666")
 _HEIGHT = 360
 #: Rows a chart may embed (Altair's default limit of its data transformer).
 _MAX_ROWS = 5000
+#: How far a line drawn on screen may pass from a sample it leaves out, as a fraction of the
+#: plot's width and height (:func:`thin_lines`): a thousand-pixel plot, half a pixel.
+SCREEN_TOLERANCE = 5e-4
 _TIME_TITLE = "time t (s)"
 _DEG = 180.0 / math.pi
 
@@ -275,10 +280,20 @@ class ChartParts:
     shape: tuple
     frames: Mapping[str, pd.DataFrame]
     draw: Callable[[Mapping[str, Any]], alt.TopLevelMixin]
+    #: the frames that are lines of ``value`` over ``t`` (one per case and series): on screen they
+    #: are drawn from fewer rows (:meth:`screen_frames`)
+    lines: tuple[str, ...] = ()
 
     def chart(self) -> alt.TopLevelMixin:
-        """The chart with its data inline."""
+        """The chart with its data inline (all of it: the files are drawn from this)."""
         return self.draw(self.frames)
+
+    def screen_frames(self) -> dict[str, pd.DataFrame]:
+        """The frames as drawn on screen: each of :attr:`lines` without the samples its line
+        passes within :data:`SCREEN_TOLERANCE` of anyway (:func:`thin_lines`).  The browser's
+        charts redraw from every row when a result changes (a live slider step: four charts of
+        3 200 rows took most of the page's 0.35 s of script); the picture is the same."""
+        return {name: thin_lines(f) if name in self.lines else f for name, f in self.frames.items()}
 
     def skeleton(self) -> alt.TopLevelMixin:
         """The chart with each data set named (``{"name": "data-0"}``) instead of inline."""
@@ -286,11 +301,72 @@ class ChartParts:
 
 
 def _parts(kind: str, shape: tuple, frames: list[pd.DataFrame], draw: Callable[..., Any],
-           tr: Translator) -> ChartParts:
+           tr: Translator, lines: tuple[int, ...] = ()) -> ChartParts:
     """Parts whose data sets are ``frames`` in order ("data-0", "data-1", …) and whose drawing is
-    ``draw(shape, tr, data)``."""
+    ``draw(shape, tr, data)``; ``lines``: the places of the frames that are lines (see
+    :attr:`ChartParts.lines`)."""
     return ChartParts(kind, shape, {f"data-{i}": f for i, f in enumerate(frames)},
-                      functools.partial(draw, shape, tr))
+                      functools.partial(draw, shape, tr), tuple(f"data-{i}" for i in lines))
+
+
+def _kept_by_line(x: np.ndarray, y: np.ndarray, tolerance: float) -> np.ndarray:
+    """Which points of the polyline (x, y) to keep so that the line through the kept ones passes
+    within ``tolerance`` of every point left out (Ramer–Douglas–Peucker, both ends kept): every
+    stretch between two kept points whose farthest point is farther than ``tolerance`` from their
+    chord is split there, all stretches at once, until none is."""
+    n = x.size
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, n - 1]] = True
+    if n <= 2:
+        keep[:] = True
+        return keep
+    points = np.arange(n)
+    while True:
+        kept = np.flatnonzero(keep)
+        seg = np.minimum(np.searchsorted(kept, points, side="right") - 1, kept.size - 2)
+        i, j = kept[seg], kept[seg + 1]
+        dx, dy = x[j] - x[i], y[j] - y[i]
+        px, py = x - x[i], y - y[i]
+        norm = np.hypot(dx, dy)
+        d = np.where(norm > 0.0, np.abs(dy * px - dx * py) / np.where(norm > 0.0, norm, 1.0), np.hypot(px, py))
+        d[keep] = 0.0
+        order = np.lexsort((-d, seg))                         # per stretch, its farthest point first
+        first = order[np.r_[True, seg[order][1:] != seg[order][:-1]]]
+        split = first[d[first] > tolerance]
+        if split.size == 0:
+            return keep
+        keep[split] = True
+
+
+def thin_lines(frame: pd.DataFrame, x: str = "t", y: str = "value",
+               tolerance: float = SCREEN_TOLERANCE) -> pd.DataFrame:
+    """The rows of ``frame`` that draw its lines (one per value of its other columns: case,
+    series) to within ``tolerance`` of the plot's width and height (x and y scaled to the frame's
+    ranges): where a line is straight or flat at the screen's resolution, its inner samples go.
+    Every line keeps its ends; a row with a missing value is kept, and splits its line there."""
+    if len(frame) <= 2:
+        return frame
+    xv = frame[x].to_numpy(dtype=float)
+    yv = frame[y].to_numpy(dtype=float)
+    finite = np.isfinite(xv) & np.isfinite(yv)
+    if not finite.any():
+        return frame
+    span = lambda v: float(np.ptp(v[finite])) or 1.0  # noqa: E731
+    xs = (xv - np.nanmin(xv[finite])) / span(xv)
+    ys = (yv - np.nanmin(yv[finite])) / span(yv)
+    keep = ~finite
+    groups = [c for c in frame.columns if c not in (x, y)]
+    key = np.zeros(len(frame), dtype=np.int64)
+    for column in groups:                     # one number per line: the codes of its columns
+        codes, uniques = pd.factorize(frame[column], use_na_sentinel=False)
+        key = key * (len(uniques) + 1) + codes
+    # each line's rows are consecutive (one frame per line, concatenated); a missing value splits
+    # its line: each stretch of consecutive finite rows of one line is thinned alone
+    rows = np.flatnonzero(finite)
+    breaks = np.flatnonzero((np.diff(rows) > 1) | (np.diff(key[rows]) != 0)) + 1
+    for run in np.split(rows, breaks):
+        keep[run[_kept_by_line(xs[run], ys[run], tolerance)]] = True
+    return frame if keep.all() else frame.iloc[np.flatnonzero(keep)].reset_index(drop=True)
 
 
 def _draw_empty(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.Chart:
@@ -372,7 +448,7 @@ def time_series_parts(cases: Any, quantity: str, joint: int, figure: str | None 
         frames.append(pd.DataFrame({"t": sol.t, "value": value, "case": label}))
     data = pd.concat(frames, ignore_index=True)
     shape = (title, f"{tr(symbol)} ({q['unit']})", tuple(cases))
-    return _parts("time_series", shape, [data], _draw_time_series, tr)
+    return _parts("time_series", shape, [data], _draw_time_series, tr, lines=(0,))
 
 
 def _draw_time_series(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.Chart:
@@ -429,7 +505,7 @@ def torque_parts(cases: Any, joint: int, figure: str | None = None,
             frames.append(pd.DataFrame({"t": sol.t[idx], "value": values[idx], "case": label,
                                         "series": series}))
     data = pd.concat(frames, ignore_index=True)
-    return _parts("torque", (title, f"u{joint} (N·m)", tuple(cases)), [data], _draw_torque, tr)
+    return _parts("torque", (title, f"u{joint} (N·m)", tuple(cases)), [data], _draw_torque, tr, lines=(0,))
 
 
 def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.LayerChart:
