@@ -309,13 +309,15 @@ def _parts(kind: str, shape: tuple, frames: list[pd.DataFrame], draw: Callable[.
                       functools.partial(draw, shape, tr), tuple(f"data-{i}" for i in lines))
 
 
-def _kept_by_line(x: np.ndarray, y: np.ndarray, tolerance: float) -> np.ndarray:
+def _kept_by_line(x: np.ndarray, y: np.ndarray, tolerance: float, keep: np.ndarray | None = None) -> np.ndarray:
     """Which points of the polyline (x, y) to keep so that the line through the kept ones passes
-    within ``tolerance`` of every point left out (Ramer–Douglas–Peucker, both ends kept): every
-    stretch between two kept points whose farthest point is farther than ``tolerance`` from their
-    chord is split there, all stretches at once, until none is."""
+    within ``tolerance`` of every point left out (Ramer–Douglas–Peucker): every stretch between two
+    kept points whose farthest point is farther than ``tolerance`` from their chord is split there,
+    all stretches at once, until none is.  ``keep``: points kept from the start (both ends always
+    are); several lines one after another are thinned in one call when each line's ends are in it
+    (no stretch then spans two lines)."""
     n = x.size
-    keep = np.zeros(n, dtype=bool)
+    keep = np.zeros(n, dtype=bool) if keep is None else keep.copy()
     keep[[0, n - 1]] = True
     if n <= 2:
         keep[:] = True
@@ -331,7 +333,8 @@ def _kept_by_line(x: np.ndarray, y: np.ndarray, tolerance: float) -> np.ndarray:
         d = np.where(norm > 0.0, np.abs(dy * px - dx * py) / np.where(norm > 0.0, norm, 1.0), np.hypot(px, py))
         d[keep] = 0.0
         order = np.lexsort((-d, seg))                         # per stretch, its farthest point first
-        first = order[np.r_[True, seg[order][1:] != seg[order][:-1]]]
+        by_seg = seg[order]
+        first = order[np.concatenate(([True], by_seg[1:] != by_seg[:-1]))]
         split = first[d[first] > tolerance]
         if split.size == 0:
             return keep
@@ -341,10 +344,12 @@ def _kept_by_line(x: np.ndarray, y: np.ndarray, tolerance: float) -> np.ndarray:
 def thin_lines(frame: pd.DataFrame, x: str = "t", y: str = "value",
                tolerance: float = SCREEN_TOLERANCE) -> pd.DataFrame:
     """The rows of ``frame`` that draw its lines (one per value of its other columns: case,
-    series) to within ``tolerance`` of the plot's width and height (x and y scaled to the frame's
-    ranges): where a line is straight or flat at the screen's resolution, its inner samples go.
-    Every line keeps its ends; a row with a missing value is kept, and splits its line there."""
-    if len(frame) <= 2:
+    series; each line's rows one after another) to within ``tolerance`` of the plot's width and
+    height (x and y scaled to the frame's ranges): where a line is straight or flat at the
+    screen's resolution, its inner samples go.  Every line keeps its ends; a row with a missing
+    value is kept, with its neighbours (the line has a gap there)."""
+    n = len(frame)
+    if n <= 2:
         return frame
     xv = frame[x].to_numpy(dtype=float)
     yv = frame[y].to_numpy(dtype=float)
@@ -352,20 +357,18 @@ def thin_lines(frame: pd.DataFrame, x: str = "t", y: str = "value",
     if not finite.any():
         return frame
     span = lambda v: float(np.ptp(v[finite])) or 1.0  # noqa: E731
-    xs = (xv - np.nanmin(xv[finite])) / span(xv)
-    ys = (yv - np.nanmin(yv[finite])) / span(yv)
-    keep = ~finite
-    groups = [c for c in frame.columns if c not in (x, y)]
-    key = np.zeros(len(frame), dtype=np.int64)
-    for column in groups:                     # one number per line: the codes of its columns
+    xs = np.where(finite, (xv - np.min(xv[finite])) / span(xv), 0.0)
+    ys = np.where(finite, (yv - np.min(yv[finite])) / span(yv), 0.0)
+    key = np.zeros(n, dtype=np.int64)
+    for column in (c for c in frame.columns if c not in (x, y)):   # one number per line
         codes, uniques = pd.factorize(frame[column], use_na_sentinel=False)
         key = key * (len(uniques) + 1) + codes
-    # each line's rows are consecutive (one frame per line, concatenated); a missing value splits
-    # its line: each stretch of consecutive finite rows of one line is thinned alone
-    rows = np.flatnonzero(finite)
-    breaks = np.flatnonzero((np.diff(rows) > 1) | (np.diff(key[rows]) != 0)) + 1
-    for run in np.split(rows, breaks):
-        keep[run[_kept_by_line(xs[run], ys[run], tolerance)]] = True
+    keep = ~finite
+    ends = np.flatnonzero(np.diff(key) != 0)                 # the last row of a line, the first of the next
+    keep[ends] = keep[ends + 1] = True
+    gaps = np.flatnonzero(~finite)
+    keep[np.clip(gaps - 1, 0, n - 1)] = keep[np.clip(gaps + 1, 0, n - 1)] = True
+    keep = _kept_by_line(xs, ys, tolerance, keep)
     return frame if keep.all() else frame.iloc[np.flatnonzero(keep)].reset_index(drop=True)
 
 
