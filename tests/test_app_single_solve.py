@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 
-from app_helpers import button, charts, number_input, open_page, texts
+from app_helpers import button, charts, number_input, open_page, replay_as_browser, texts
 
 
 def test_solve_shows_metrics_and_the_papers_figures():
     at = open_page("single_solve")
     button(at, "Solve").click().run()
     assert not at.exception
+    assert replay_as_browser(at)["applied"] > 150        # the browser builds the result from the messages
     assert "converged" in texts(at.success)
     labels = [m.label for m in at.metric]
     for label in ("converged", "peak deflection |x5|", "peak deflection |x7|", "RMS vibration",
