@@ -218,8 +218,8 @@ def warm_derivation(browser, url: str) -> None:
 def report(name: str, solves: list[float], steps: list[float], halves: list[tuple[list[float], list[float]]],
            log: dict, where: list[str]) -> None:
     print(f"{name}:")
-    print(f"  first Solve click -> all {VEGA_CHARTS} charts and the moving arm: p50 {statistics.median(solves):.2f} s, "
-          f"p95 {pct(solves, 0.95):.2f} s (n = {len(solves)}; target p50 <= {TARGET_SOLVE} s)")
+    print(f"  first Solve click -> all {VEGA_CHARTS} charts and the moving arm: p50 {statistics.median(solves):.3f} s, "
+          f"p95 {pct(solves, 0.95):.3f} s (n = {len(solves)}; target p50 <= {TARGET_SOLVE} s)")
     print(f"  live slider step -> charts redrawn: p50 {statistics.median(steps):.3f} s, p95 {pct(steps, 0.95):.3f} s "
           f"(n = {len(steps)}; target p50 <= {TARGET_STEP} s)")
     new = [t for a, _b in halves for t in a]
