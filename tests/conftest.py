@@ -6,6 +6,7 @@ again.  Each fixture documents what it returns.
 """
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 from pathlib import Path
@@ -27,6 +28,9 @@ def pytest_sessionstart(session):
     if shutil.which("pdflatex") is None:
         raise pytest.UsageError("CI: pdflatex is missing, the LaTeX export test would be skipped "
                                 "(apt-get install -y texlive-latex-base)")
+    if importlib.util.find_spec("playwright") is None:
+        raise pytest.UsageError("CI: playwright is missing, the browser and load tests would be skipped "
+                                "(it is in the 'test' extra: pip install -e '.[test]')")
 
 
 @pytest.fixture(scope="session")
