@@ -54,7 +54,7 @@ def test_derivation_page_steps_through_and_marks_the_printed_costate_lines():
     assert not at.exception
     assert len(at.latex) > 20 and len(at.header) == 9
     at.radio(key="fj.derivation.step").set_value("7. Costates (eq. 33)").run()
-    # horizontal plane: x9 and x13 lines agree, six lines differ (METHOD.md, known defects)
+    # horizontal plane: x9 and x13 lines agree, six lines differ (docs/method.md §6)
     warnings = [w.value for w in at.warning if "differs" in w.value]
     successes = [s.value for s in at.success if "same" in s.value]
     assert len(warnings) == 6 and len(successes) == 2

@@ -85,7 +85,7 @@ def test_speed_bounds_act_on_motor_speeds(derivation):
     assert der.u_upper["constant"] == sp.Matrix([p["tau1"], p["tau2"]])
 
 
-# --- the printed eq. 33 against the exact costate equations (METHOD.md, "Known defects") ---------
+# --- the printed eq. 33 against the exact costate equations (docs/method.md §6) ---------
 COMPLETE_LINES = {0: "x9", 4: "x13"}          # complete in the paper when g = 0
 STATE_COUPLING_LINES = {2: "x11", 6: "x15"}  # ignore that D, C depend on x3 + x7
 VELOCITY_LINES = {1: "x10", 3: "x12", 5: "x14", 7: "x16"}  # ignore that C depends on velocities
@@ -121,7 +121,8 @@ def test_printed_eq33_x15_line_has_J1_for_J2(derivation):
 
 
 def test_printed_eq33_x9_line_incomplete_with_gravity(derivation):
-    """With g ≠ 0 even the x9 line misses the gravity terms (METHOD.md: 'complete with g = 0')."""
+    """With g ≠ 0 even the x9 line misses the gravity terms (docs/method.md §6: the x9 line is
+    complete only with g = 0)."""
     pt = _random_point(derivation, g=9.81)
     assert abs(float((derivation.printed_eq33[0] - derivation.costate_rhs[0]).xreplace(pt))) > 1e-6
 

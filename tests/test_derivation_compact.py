@@ -128,7 +128,7 @@ def test_rows_show_the_compact_form_and_keep_the_expanded_one(derivation):
 
 def test_costate_differences_horizontal_and_with_gravity(derivation):
     """Horizontal plane: the printed x9 and x13 lines are complete, the six others differ;
-    with gravity all eight differ (METHOD.md, known defects)."""
+    with gravity all eight differ (docs/method.md §6)."""
     assert costate_differences(False) == {9: False, 10: True, 11: True, 12: True, 13: False,
                                           14: True, 15: True, 16: True}
     assert costate_differences(True) == {i: True for i in range(9, 17)}

@@ -32,7 +32,7 @@ def test_ik_of_paper_points_elbow_down():
     t1, t3 = inverse_kinematics((1.0, 0.0), UNIT, "down")
     assert (math.degrees(t1), math.degrees(t3)) == pytest.approx((60.0, -120.0), abs=1e-9)
     t1, t3 = inverse_kinematics((0.0, 1.73), UNIT, "down")
-    # METHOD.md §9: IK of the rounded point (0, 1.73) gives 120.12°, −60.23°.
+    # docs/method.md §6, §9: IK of the rounded point (0, 1.73) gives 120.12°, −60.23°.
     assert math.degrees(t1) == pytest.approx(120.12, abs=0.005)
     assert math.degrees(t3) == pytest.approx(-60.23, abs=0.005)
 

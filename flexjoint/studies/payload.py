@@ -1,4 +1,4 @@
-"""Maximum payload between two points (paper section 2-5, Fig. 3; METHOD.md §7).
+"""Maximum payload between two points (paper section 2-5, Fig. 3; docs/method.md §7).
 
 Three methods, one result type (:class:`PayloadResult`):
 
