@@ -72,7 +72,7 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see: {self.prog} --help)")
 
 
-_COMMANDS = ("presets", "solve", "compare", "max-payload", "stiffness", "sweep", "map", "animate")
+_COMMANDS = ("presets", "solve", "certify", "compare", "max-payload", "stiffness", "sweep", "map", "animate")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,6 +107,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--explain", action=argparse.BooleanOptionalAction, default=True,
                    help="when the solve does not converge, find the maximum payload of the motion and say "
                         "whether the payload is too heavy (default: on; --no-explain skips it)")
+
+    p = sub.add_parser("certify", help="solve, then check Pontryagin's necessary conditions on the solution "
+                                       "(exit 0 when every condition holds, 1 otherwise)")
+    scenario_options(p)
 
     p = sub.add_parser("compare", help="solve several cases and print their figures side by side")
     scenario_options(p, preset=False)
@@ -422,6 +426,58 @@ def _cmd_solve(args) -> int:
             _explain(sc, s, budget, t0)
         _err(s.message)
         return EXIT_FAILED
+    return EXIT_OK
+
+
+def _arc_lines(sc, cert) -> list[str]:
+    """One sentence per joint: when its torque rides which bound (the switching structure)."""
+    bound = {"constant": "its stall torque", "speed": "the speed–torque line (eq. 36)"}
+    lines = []
+    for j in range(sc.n):
+        arcs = [a for a in cert.arcs if a.joint == j]
+        if not arcs:
+            lines.append(f"joint {j + 1} never reaches its bound")
+            continue
+        spans = ", ".join(f"{a.side} {a.start:.3f}–{a.end:.3f} s" for a in arcs)
+        lines.append(f"joint {j + 1} rides {bound[sc.bounds]}: {spans}")
+    return lines
+
+
+def _cmd_certify(args) -> int:
+    from flexjoint.files.export import records_csv
+    from flexjoint.solvers.certificate import certify
+    from flexjoint.solvers.solve import solve
+
+    sc = _scenario(args)
+    path = _csv_path(args)
+    if args.check:
+        return _check_only(args, sc)
+    budget, t0 = _announce(args, sc)
+    s = solve(sc, time_budget=budget)
+    if _budget_line(s.status, t0):
+        print(_budget_line(s.status, t0))
+    print(f"status: {s.status} (collocation code {s.code}) — {s.message}")
+    cert = certify(s)
+    if cert is None:
+        _err("no certificate: the solve did not converge, so there is no solution to check")
+        return EXIT_FAILED
+    ta, tb = cert.interval
+    print(f"Pontryagin's conditions on t = {ta:.3f} … {tb:.3f} s ({cert.t.size} points"
+          + (", the eq. 24 ramps left out: the torque is prescribed there" if sc.ramp > 0 else "") + "):")
+    width = max(len(c.name) for c in cert.conditions)
+    for c in cert.conditions:
+        where = f" at t = {c.at:.3f} s" if c.residual > 0 and not math.isnan(c.at) else ""
+        print(f"  {c.name:<{width}}  residual {c.residual:.2e}  tolerance {c.tolerance:.1e}  "
+              f"{'pass' if c.passed else 'FAIL'}{where}  (scale: {c.scale})")
+    for line in _arc_lines(sc, cert):
+        print("  " + line)
+    line = _write_csv(path, records_csv(cert.rows()))
+    if line:
+        print(line)
+    if not cert.passed:
+        _err("not certified: " + ", ".join(cert.failed) + " outside tolerance")
+        return EXIT_FAILED
+    print("all conditions hold")
     return EXIT_OK
 
 
@@ -788,7 +844,7 @@ def _cmd_map(args) -> int:
     return _run_grid(args, lines, lambda **kw: workspace_map(sc, args.grid, elbow=elbow, **kw))
 
 
-_COMMAND_FUNCTIONS = {"presets": _cmd_presets, "solve": _cmd_solve, "compare": _cmd_compare,
+_COMMAND_FUNCTIONS = {"presets": _cmd_presets, "solve": _cmd_solve, "certify": _cmd_certify, "compare": _cmd_compare,
                       "max-payload": _cmd_max_payload,
                       "stiffness": _cmd_stiffness, "sweep": _cmd_sweep, "map": _cmd_map,
                       "animate": _cmd_animate}
