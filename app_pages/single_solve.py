@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import arm_view, editors, figures, i18n, job_widgets, link, live_view, pins, router, state, text
+from flexjoint.app import arm_view, certificate_view, editors, figures, i18n, job_widgets, link, live_view, pins, router, state, text
 from flexjoint.app.i18n import _, chart_text, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.layout import layout
@@ -392,6 +392,8 @@ with costates_box:
         figures.chart_grid(costate_specs, [f"costate_{i}" for i in range(4 * n)], "fig.costates")
         st.caption(_("All the costates in one figure:"))
         figures.file_buttons(costate_specs["costates"], "costates", "fig.costates")
+
+certificate_view.section(shown, token, n)
 
 st.subheader(_("Downloads"))
 cols = st.columns(len(shown) + 1)

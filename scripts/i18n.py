@@ -25,7 +25,8 @@ POT = LOCALE / "flexjoint.pot"
 LANGUAGES = ("fa",)
 #: The sources whose texts the app shows.
 SOURCES = sorted([*(ROOT / "flexjoint" / "app").glob("*.py"), *(ROOT / "app_pages").glob("*.py"),
-                  ROOT / "flexjoint" / "files" / "charts.py", ROOT / "flexjoint" / "files" / "animation.py"])
+                  ROOT / "flexjoint" / "files" / "charts.py", ROOT / "flexjoint" / "files" / "animation.py",
+                  ROOT / "flexjoint" / "files" / "certificate_charts.py"])
 KEYWORDS = {"_": None, "gettext": None, "N_": None, "ngettext": (1, 2), "tr": None}
 
 

@@ -40,6 +40,16 @@ def charts(at: AppTest) -> list:
     return list(at.get("vega_lite_chart"))
 
 
+def chart_titles(at: AppTest) -> list[str]:
+    """The title text of every Vega-Lite chart on the page."""
+    import json
+    out = []
+    for chart in charts(at):
+        title = json.loads(chart.proto.spec).get("title", "")
+        out.append(title.get("text", "") if isinstance(title, dict) else str(title))
+    return out
+
+
 def texts(elements) -> str:
     """All values of a list of text elements, joined, Markdown escapes removed (for ``in``)."""
     return re.sub(r"\\(.)", r"\1", "\n".join(str(e.value) for e in elements))

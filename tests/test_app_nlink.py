@@ -7,17 +7,8 @@ import json
 
 import pytest
 
-from app_helpers import TIMEOUT, button, charts, has_metric, number_input, open_page, run_until, texts
+from app_helpers import TIMEOUT, button, chart_titles, charts, has_metric, number_input, open_page, run_until, texts
 from flexjoint.files.presets import load_preset, scenario_to_toml
-
-
-def chart_titles(at) -> list[str]:
-    """The title text of every Vega-Lite chart on the page."""
-    out = []
-    for chart in charts(at):
-        title = json.loads(chart.proto.spec).get("title", "")
-        out.append(title.get("text", "") if isinstance(title, dict) else str(title))
-    return out
 
 
 def solve_preset(name):

@@ -214,3 +214,31 @@ def test_certify_of_a_solve_that_fails_exits_1_and_says_why(run_cli):
     assert code == 1
     assert "status: " in out and "converged (" not in out
     assert "no certificate: the solve did not converge" in err
+
+
+# --- the charts ---------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_the_charts_draw_H_in_its_band_and_shade_each_arc(riding):
+    from flexjoint.files import certificate_charts
+    from flexjoint.files.charts import on_screen
+
+    def rows(spec, layer):
+        data = layer["data"]
+        return data["values"] if "values" in data else spec["datasets"][data["name"]]
+
+    cert = certify(riding["constant"])
+    H = certificate_charts.hamiltonian(cert).to_dict(validate=True)
+    band, line = H["layer"]
+    lo, hi = rows(H, band)[0]["lo"], rows(H, band)[0]["hi"]
+    domain = line["encoding"]["y"]["scale"]["domain"]
+    assert domain[0] < lo < hi < domain[1]                       # the band inside the plot
+    assert hi - lo == pytest.approx(2 * cert["hamiltonian"].tolerance * cert.H_scale)
+    assert line["encoding"]["x"]["scale"]["domain"] == [cert.t[0], cert.t[-1]]
+    for joint in range(cert.dHdu.shape[0]):
+        spec = certificate_charts.dH_du(cert, joint).to_dict(validate=True)
+        arcs = [a for a in cert.arcs if a.joint == joint]
+        assert [(r["start"], r["end"]) for r in rows(spec, spec["layer"][0])] == [(a.start, a.end) for a in arcs]
+        assert on_screen(spec, dark=True)                         # drawn for a dark page too
+    with pytest.raises(ValueError, match="joint"):
+        certificate_charts.dH_du(cert, 5)

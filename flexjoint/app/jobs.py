@@ -326,8 +326,12 @@ def _plain(exc: BaseException) -> str:
 
 
 def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
+    from flexjoint.solvers.certificate import certify
     from flexjoint.solvers.solve import solve
-    return solve(sc, time_budget=budget, cancel=stop, **options)
+    sol = solve(sc, time_budget=budget, cancel=stop, **options)
+    # Pontryagin's conditions, checked here where the collocation spline still is (it does not
+    # cross the process boundary, see portable); the certificate itself does
+    return replace(sol, certificate=certify(sol)) if sol.success else sol
 
 
 def _run_max_payload(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:

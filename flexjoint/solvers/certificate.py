@@ -45,7 +45,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexjoint.model.kernels import kernels, param_vector, saturate
-from flexjoint.model.layout import layout
 
 __all__ = ["CONDITIONS", "CANDIDATES", "Condition", "Arc", "Certificate", "certify", "certify_arrays", "samples",
            "tolerances"]
@@ -110,8 +109,9 @@ class Arc:
 class Certificate:
     """Pontryagin's conditions checked on one solution (see the module docstring).
 
-    ``t`` (m,) the checked times on ``interval``; ``H`` (m,) the Hamiltonian there; ``dHdu``
-    (n, m) ∂H/∂u per joint; ``on_bound`` (n, m) +1 upper, −1 lower, 0 inside.
+    ``t`` (m,) the checked times on ``interval``; ``H`` (m,) the Hamiltonian there and ``H_scale``
+    the scale its residual is relative to; ``dHdu`` (n, m) ∂H/∂u per joint and ``torque_scale``
+    (n,) its scale, r·τs; ``on_bound`` (n, m) +1 upper, −1 lower, 0 inside.
     """
 
     conditions: tuple[Condition, ...]
@@ -121,6 +121,8 @@ class Certificate:
     H: np.ndarray
     dHdu: np.ndarray
     on_bound: np.ndarray
+    H_scale: float = 1.0
+    torque_scale: np.ndarray | None = None
 
     @property
     def passed(self) -> bool:
@@ -253,9 +255,10 @@ def certify_arrays(scenario, model, t, Y, dY, *, u=None, ends=None, mesh=None, s
         return Condition(name, residual, tol[name], at=at, points=points)
 
     # H constant on the arc
-    H, H_scale = _hamiltonian(K, Y, u, p, r, w)
+    H, H_terms = _hamiltonian(K, Y, u, p, r, w)
     Hbar = float(np.median(H))
-    conditions.append(check("hamiltonian", np.abs(H - Hbar) / max(float(np.max(H_scale)), 1e-300), t))
+    H_scale = max(float(np.max(H_terms)), 1e-300)
+    conditions.append(check("hamiltonian", np.abs(H - Hbar) / H_scale, t))
 
     # ∂H/∂u: zero inside, pushing outward on a bound
     Hu_all = K.dHdu(Y, u, p)
@@ -282,7 +285,7 @@ def certify_arrays(scenario, model, t, Y, dY, *, u=None, ends=None, mesh=None, s
         at_bounds = np.repeat(u[:, None, :], 2, axis=1)  # (n, 2, m): joint a at its bounds
         at_bounds[a] = np.stack([lo[a], hi[a]])
         H_ends = _hamiltonian(K, np.tile(Y, 2), at_bounds.reshape(n, -1), p, r, w)[0].reshape(2, t.size)
-        exact = np.abs(H_ends - H[None, :] - change[[0, -1]]) <= 1e-9 * (1.0 + H_scale[None, :])
+        exact = np.abs(H_ends - H[None, :] - change[[0, -1]]) <= 1e-9 * (1.0 + H_terms[None, :])
         bad = ~np.all(exact, axis=0)
         if np.any(bad):
             U = np.repeat(u[:, None, bad], CANDIDATES, axis=1)
@@ -327,7 +330,7 @@ def certify_arrays(scenario, model, t, Y, dY, *, u=None, ends=None, mesh=None, s
     else:
         conditions.append(check("collocation", [], []))
     return Certificate(conditions=tuple(conditions), arcs=_arcs(t, side, kind), interval=(float(t[0]), float(t[-1])),
-                       t=t, H=H, dHdu=Hu, on_bound=side)
+                       t=t, H=H, dHdu=Hu, on_bound=side, H_scale=H_scale, torque_scale=r * tau)
 
 
 def _bvp_spline(solution):

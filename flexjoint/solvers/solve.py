@@ -186,6 +186,9 @@ class Solution:
     ramp_passes_done: int = 0        # eq. 24: re-solves made (0 without ramps)
     ramp_values: tuple | None = None  # eq. 24: (U(t1), U(t2)) of the optimal law after the last re-solve
     joints: np.ndarray | None = field(default=None, repr=False)  # (n, 2, m) ends of the links; [-1] is the tip
+    # Pontryagin's conditions checked on this solution (flexjoint.solvers.certificate.certify), when a
+    # caller asked for them; solve() itself does not
+    certificate: object = field(default=None, repr=False)
 
     @property
     def success(self) -> bool:
