@@ -407,8 +407,7 @@ def _cmd_solve(args) -> int:
               + " (" + ", ".join(f"{v:.4g}" for v in r) + " rad/s)")
         print("peak torque: " + ", ".join(f"|u{i + 1}| {v:.4g} N·m" for i, v in enumerate(u)) + " (closest approach to a bound "
               f"{s.bound_margin:.3g} N·m)")
-        print(f"vibration RMS of {'x5..x8' if sc.n == 2 else 'the deflections and their rates'}: "
-              f"{s.vibration_rms:.4g}")
+        print(f"vibration RMS of {_vibration_states(lay)}: {s.vibration_rms:.4g}")
         print(f"boundary-condition residual: {s.bc_residual:.2e} (tolerance {sc.bc_tol:g})")
         print(f"collocation residual: {s.collocation_residual:.2e} (tolerance {sc.tol:g})")
     print(f"nodes: {s.nodes}")
@@ -494,6 +493,11 @@ def _cmd_compare(args) -> int:
     for label in failed:
         _err(f"{label}: {solved[label].message}")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def _vibration_states(lay) -> str:
+    """The states of the RMS vibration: every deflection and deflection rate (``x5..x8`` for two joints)."""
+    return f"{lay.state_names[lay.deflection[0]]}..{lay.state_names[lay.deflection_rate[-1]]}"
 
 
 def _cell_text(value) -> str:
@@ -638,6 +642,7 @@ def _cmd_stiffness(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from flexjoint.files.export import table_csv
+    from flexjoint.model.layout import layout
     from flexjoint.studies.stiffness import stiffness_study
 
     sc = _scenario(args)
@@ -663,11 +668,15 @@ def _cmd_stiffness(args) -> int:
     if _budget_line(st.status, t0):
         print(_budget_line(st.status, t0) + f"; {len(st.points)} of {len(ks)} stiffness values finished")
     deg = 180.0 / math.pi
-    print(f"{'k N·m/rad':>12} {'max kg':>9} {'/rigid':>7} {'|x5| deg':>9} {'|x7| deg':>9} {'RMS x5..x8':>11}")
+    lay = layout(sc.n)  # one column per joint's deflection, named by the state layout
+    print(" ".join([f"{'k N·m/rad':>12}", f"{'max kg':>9}", f"{'/rigid':>7}"]
+                   + [f"{f'|{lay.state_names[row]}| deg':>9}" for row in lay.deflection]
+                   + [f"{'RMS ' + _vibration_states(lay):>11}"]))
     for p in st.points:
         ratio = p.max_payload / st.rigid_max_payload if st.rigid_max_payload else float("nan")
-        print(f"{p.stiffness:>12g} {p.max_payload:>9.4f} {ratio:>7.4f} {p.peak_deflection[0] * deg:>9.4f} "
-              f"{p.peak_deflection[1] * deg:>9.4f} {p.vibration_rms:>11.4g}")
+        peaks = (tuple(p.peak_deflection) + (math.nan,) * sc.n)[:sc.n]
+        print(" ".join([f"{p.stiffness:>12g}", f"{p.max_payload:>9.4f}", f"{ratio:>7.4f}"]
+                       + [f"{v * deg:>9.4f}" for v in peaks] + [f"{p.vibration_rms:>11.4g}"]))
     print(f"rigid arm: maximum {st.rigid_max_payload:.4f} kg ({_one_line(st.rigid_message)})")
     print(f"time: {st.wall_time:.2f} s")
     line = _write_csv(path, table_csv(st.table()))

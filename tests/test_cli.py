@@ -4,6 +4,7 @@ In-process through ``cli.main(argv)`` (returns the exit code), once as a subproc
 must give exit code 2 and exactly one line on stderr naming the flag or key — never a traceback;
 non-convergence exit code 1 with the plain reason. Property tests feed arbitrary ``--set`` strings
 and argument lists through paths that stop before computing (``--check``, an unwritable CSV path).
+Every command also runs on the shipped arms of 1 … 4 joints, its tables named by the state layout.
 """
 import csv
 import math
@@ -17,6 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flexjoint import cli
+from flexjoint.model.layout import layout
 from flexjoint.studies.payload import PAPER_RESULTS
 from flexjoint.files.presets import save_preset, shipped_preset_dir
 
@@ -309,3 +311,124 @@ def test_any_argument_list_never_raises(capsys, tmp_path, argv, command):
     assert "Traceback" not in err and "internal error" not in err
     if code == 2:
         _one_error_line(err)
+
+
+# ----------------------------------------------------------------------------------------------
+# every command on arms of n = 1 … 4 joints: each runs, and each printed table and CSV file has the
+# columns of the state layout of n joints (flexjoint.model.layout), never the two-joint ones written
+# in. Small budgets and grids: one stiffness value, two sweep points, three GIF frames.
+# ----------------------------------------------------------------------------------------------
+PRESETS = {1: "one_link_flexible", 2: "table1_base", 3: "three_link_flexible", 4: "four_link_flexible"}
+# beyond two joints a command's solves take seconds (four joints: a maximum payload ~2 s)
+JOINTS = [pytest.param(n, id=f"n{n}", marks=[pytest.mark.slow] if n > 2 else []) for n in PRESETS]
+BUDGET = ("--time-budget", "300")
+
+
+def _names(lay, rows):
+    return [lay.state_names[r] for r in rows]
+
+
+def _line(out, start):
+    return next(line for line in out.splitlines() if line.startswith(start))
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_stiffness_table_has_a_column_per_joint(capsys, tmp_path, n):
+    """The printed table and the CSV name each joint's deflection by the layout (one joint: |x3| and
+    x3..x4; it used to end in "internal error: IndexError" after computing every point)."""
+    lay, path = layout(n), tmp_path / "study.csv"
+    code, out, err = run(capsys, "stiffness", "--preset", PRESETS[n], "--k", "5000", "--workers", "1",
+                         "--csv", str(path), *BUDGET)
+    assert (code, err) == (0, ""), err
+    deflections = _names(lay, lay.deflection)
+    head = _line(out, f"{'k N·m/rad':>12}").split()
+    assert head[5:] == [w for name in deflections for w in (f"|{name}|", "deg")] + [
+        "RMS", f"{deflections[0]}..{lay.state_names[lay.deflection_rate[-1]]}"]
+    row = _line(out, f"{5000:>12g}").split()
+    assert len(row) == 3 + n + 1 and all(math.isfinite(float(v)) for v in row)
+    header, rows = _read_csv(path)
+    assert [c for c in header if c.startswith("peak_deflection_")] == [f"peak_deflection_{x}" for x in deflections]
+    assert [c for c in header if c.startswith("peak_rate_")] == [
+        f"peak_rate_{x}" for x in _names(lay, lay.deflection_rate)]
+    # the CSV's peak deflections are the printed ones (rad against deg)
+    printed = [float(v) for v in row[3:3 + n]]
+    written = [math.degrees(float(rows[0][header.index(f"peak_deflection_{x}")])) for x in deflections]
+    assert printed == pytest.approx(written, abs=1e-4)
+    if n == 1:
+        assert "|x3| deg" in out and "RMS x3..x4" in out and "|x5|" not in out
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_solve_prints_and_writes_the_states_of_n_joints(capsys, tmp_path, n):
+    lay, path = layout(n), tmp_path / "solve.csv"
+    code, out, err = run(capsys, "solve", "--preset", PRESETS[n], "--csv", str(path), *BUDGET)
+    assert (code, err) == (0, ""), err
+    assert _line(out, "peak deflection: ").count("|x") == n
+    for name in _names(lay, lay.deflection):
+        assert f"|{name}| " in _line(out, "peak deflection: ")
+    for name in _names(lay, lay.deflection_rate):
+        assert f"|{name}| " in _line(out, "peak deflection rate: ")
+    assert _line(out, "peak torque: ").count("|u") == n
+    assert (f"vibration RMS of {lay.state_names[lay.deflection[0]]}.."
+            f"{lay.state_names[lay.deflection_rate[-1]]}:") in out
+    header, rows = _read_csv(path)
+    assert header[1:1 + lay.n_states] == list(lay.state_names) and f"x{lay.n_states + 1}" not in header
+    assert [c for c in header if c in {f"u{i}" for i in range(1, 6)}] == list(lay.control_names)
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_max_payload_of_n_joints(capsys, tmp_path, n):
+    path = tmp_path / "history.csv"
+    code, out, err = run(capsys, "max-payload", "--preset", PRESETS[n], "--csv", str(path), *BUDGET)
+    assert (code, err) == (0, ""), err
+    assert float(_line(out, "maximum payload:").split()[2]) > 0 and "certified bracket" in out
+    header, rows = _read_csv(path)
+    assert len(rows) == sum(line.strip().startswith("step ") for line in out.splitlines()) >= 1
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_compare_of_n_joints_has_a_figure_per_joint(capsys, tmp_path, n):
+    path = tmp_path / "cmp.csv"
+    code, out, err = run(capsys, "compare", "--preset", PRESETS[n], "--vary", "payload.mass=1",
+                         "--label", "a", "--label", "b", "--csv", str(path), *BUDGET)
+    assert (code, err) == (0, ""), err
+    for start in ("peak deflection per joint (deg)", "peak torque per joint (N·m)"):
+        cells = _line(out, start)[len(start):].split()  # "v1, v2, … vn" per case
+        assert len(cells) == 2 * n
+    header, rows = _read_csv(path)
+    assert [c for c in header if c.startswith("peak_deflection_")] == [f"peak_deflection_{j}" for j in range(1, n + 1)]
+    assert [r[0] for r in rows] == ["a", "b"]
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_sweep_of_n_joints(capsys, tmp_path, n):
+    path = tmp_path / "sweep.csv"
+    code, out, err = run(capsys, "sweep", "--preset", PRESETS[n], "--key", "payload.mass", "--values", "1,2",
+                         "--metric", "peak-deflection", "--workers", "1", "--no-cache", "--csv", str(path), *BUDGET)
+    assert (code, err) == (0, ""), err
+    assert "2 of 2 points finished, 2 converged" in out
+    header, rows = _read_csv(path)
+    values = [float(r[header.index("peak_deflection")]) for r in rows]
+    assert len(values) == 2 and all(0 < v < 1 for v in values)
+
+
+@pytest.mark.parametrize("n", JOINTS)
+def test_animate_of_n_joints(capsys, tmp_path, n):
+    path = tmp_path / "arm.gif"
+    code, out, err = run(capsys, "animate", "--preset", PRESETS[n], "--gif", str(path), "--frames", "3", *BUDGET)
+    assert (code, err) == (0, ""), err
+    assert path.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+
+
+@pytest.mark.parametrize("n", [1, 3, 4])
+def test_map_of_another_n_is_refused_with_one_line_naming_the_key(capsys, n):
+    """The map's end points are tip points (inverse kinematics of two joints): any other n is bad
+    input (exit 2, one line naming arm.n), not an internal error."""
+    code, out, err = run(capsys, "map", "--preset", PRESETS[n], "--grid", "3", "--workers", "1", "--no-cache")
+    assert code == 2 and out == ""
+    _one_error_line(err, f"arm.n = {n}", "two joints only")
+
+
+def test_map_of_two_joints_is_planned(capsys):
+    code, out, err = run(capsys, "map", "--preset", PRESETS[2], "--grid", "3", "--check")
+    assert (code, err) == (0, "") and "map: 3 × 3 end points" in out

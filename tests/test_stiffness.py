@@ -131,3 +131,23 @@ def test_default_values_are_log_spaced(preset):
     k = stiffness_values(sc)
     assert k.size == sc.study_n and k[0] == pytest.approx(sc.study_k_min) and k[-1] == pytest.approx(sc.study_k_max)
     np.testing.assert_allclose(np.diff(np.log(k)), np.log(k[1] / k[0]))
+
+
+@pytest.mark.parametrize("name, n", [("one_link_flexible", 1), ("three_link_flexible", 3)])
+def test_a_point_whose_solve_failed_has_a_value_per_joint(preset, name, n):
+    """A point whose fixed-payload solve fails (here far over the arm's maximum payload) keeps one NaN
+    per joint, so the table of a one- or three-joint study names that arm's deflection states (it had
+    two NaNs and the table then named x5, x7 for any arm)."""
+    from flexjoint.model.layout import layout
+    from flexjoint.studies.stiffness import study_point
+
+    point = study_point(preset(name, study_payload=60.0, max_nodes=300), 5000.0)
+    assert not point.solve_status.success
+    assert len(point.peak_deflection) == len(point.peak_deflection_rate) == n
+    assert np.all(np.isnan(point.peak_deflection))
+    study = StiffnessStudy(stiffness=np.array([5000.0]), points=[point], rigid_max_payload=np.nan, payload=60.0,
+                           status=Status.STALLED, message="")
+    lay = layout(n)
+    assert [c for c in study.table() if c.startswith("peak_")] == (
+        [f"peak_deflection_{lay.state_names[r]}" for r in lay.deflection]
+        + [f"peak_rate_{lay.state_names[r]}" for r in lay.deflection_rate])

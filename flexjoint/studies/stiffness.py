@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexjoint.model.layout import layout
 from flexjoint.solvers.solve import solve
 from flexjoint.status import ProgressEvent, Status, message
 from flexjoint.studies.payload import _probe, robust_max_payload
@@ -90,6 +91,8 @@ class StiffnessStudy:
         # per joint (x5, x7 and x6, x8 for two): n from a flexible point (the rigid arm's are NaN)
         n = next((len(p.peak_deflection) for p in P if np.isfinite(p.stiffness)), 2)
         joint = lambda values, j: (tuple(values) + (np.nan,) * n)[j]  # noqa: E731
+        lay = layout(n)
+        name = lambda row: lay.state_names[row]  # noqa: E731
         return {
             "stiffness": [p.stiffness for p in P],
             "max_payload": [p.max_payload for p in P],
@@ -98,8 +101,10 @@ class StiffnessStudy:
             "payload_ratio_to_rigid": [p.max_payload / self.rigid_max_payload if self.rigid_max_payload else np.nan
                                        for p in P],
             "study_payload": [self.payload for _ in P],
-            **{f"peak_deflection_x{2 * n + 2 * j + 1}": [joint(p.peak_deflection, j) for p in P] for j in range(n)},
-            **{f"peak_rate_x{2 * n + 2 * j + 2}": [joint(p.peak_deflection_rate, j) for p in P] for j in range(n)},
+            **{f"peak_deflection_{name(row)}": [joint(p.peak_deflection, j) for p in P]
+               for j, row in enumerate(lay.deflection)},
+            **{f"peak_rate_{name(row)}": [joint(p.peak_deflection_rate, j) for p in P]
+               for j, row in enumerate(lay.deflection_rate)},
             "vibration_rms": [p.vibration_rms for p in P],
             "converged": [p.success and p.solve_status is Status.CONVERGED for p in P],
             "message": [p.message for p in P],
@@ -130,10 +135,11 @@ def study_point(scenario, k: float, time_budget: float | None = None, cancel=Non
     s = solve(at.replace(payload=float(scenario.study_payload)), modified_law=False, time_budget=left,
               samples=401, cancel=cancel)
     msg = mp.message if s.success else f"{mp.message}; fixed-payload solve: {s.message}"
+    nan_joints = (np.nan,) * scenario.n  # one per joint, as a converged solve's
     return StiffnessPoint(
         stiffness=float(k), max_payload=float(mp.payload), status=mp.status,
-        peak_deflection=s.peak_deflection if s.success else (np.nan, np.nan),
-        peak_deflection_rate=s.peak_deflection_rate if s.success else (np.nan, np.nan),
+        peak_deflection=tuple(s.peak_deflection) if s.success else nan_joints,
+        peak_deflection_rate=tuple(s.peak_deflection_rate) if s.success else nan_joints,
         vibration_rms=s.vibration_rms if s.success else np.nan, wall_time=time.perf_counter() - t0,
         message=msg, payload_bracket=(mp.details.get("lower_bound", np.nan), mp.details.get("upper_bound", np.nan)),
         solve_status=s.status)
@@ -196,8 +202,9 @@ def stiffness_study(scenario, k_values=None, *, executor: Executor | None = None
                                    status=res.status if res else Status.FAILED,
                                    message=res.message if res else msg)
         else:
-            point = res if res is not None else StiffnessPoint(stiffness=kv, max_payload=np.nan,
-                                                                status=Status.FAILED, message=msg)
+            point = res if res is not None else StiffnessPoint(
+                stiffness=kv, max_payload=np.nan, status=Status.FAILED, message=msg,
+                peak_deflection=(np.nan,) * scenario.n, peak_deflection_rate=(np.nan,) * scenario.n)
             points.append(point)
         found["done"] += 1
         if progress is not None:
@@ -257,8 +264,6 @@ class SpringExchange:
 
 def spring_exchange(sol) -> SpringExchange:
     """The springs' energy and torques along a flexible solution (see :class:`SpringExchange`)."""
-    from flexjoint.model.layout import layout
-
     if sol is None or sol.model != "flexible" or not np.size(sol.t):
         raise ValueError("the springs' energy needs a solved motion of the flexible arm")
     sc = sol.scenario

@@ -30,6 +30,9 @@ def map_grid(scenario, grid: int) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or not 2 <= grid <= MAX_GRID:
         raise ValueError(f"--grid {grid!r} is not allowed: the map needs a whole number of points per side "
                          f"from 2 to {MAX_GRID} (at most {MAX_POINTS:,} points)")
+    if scenario.n != 2:
+        raise ValueError(f"arm.n = {scenario.n} is not allowed for the map: its end points are tip points, which "
+                         "are solved by inverse kinematics for two joints only (arm.n = 2)")
     reach = float(sum(scenario.L[:2]))
     axis = np.linspace(-reach, reach, int(grid))
     return axis, axis.copy()
