@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import re
 import shutil
 import subprocess
 
@@ -106,7 +107,8 @@ def test_derivation_tex_is_a_complete_document():
     assert tex.startswith(r"\documentclass") and tex.rstrip().endswith(r"\end{document}")
     assert tex.count(r"\begin{document}") == 1
     assert r"\section*{Energies}" in tex and "Costate equations" in tex
-    assert tex.count(r"\fitline{") >= 5  # the long line is broken, each line fits the page
+    assert len(_display_lines(tex)) >= 4 + 4  # the long row over several lines, never scaled down
+    assert not any(word in tex for word in SHRINKING)
     assert "differs from the exact line" in tex
     assert "$g = 0$" in tex
     assert tex.count("{") == tex.count("}")
@@ -117,6 +119,48 @@ def test_derivation_tex_files_compact_and_expanded_rows_under_their_equation(der
     assert {"29-named", "29-expanded"} <= {eq for eq, _, _ in rows}
     tex = export.derivation_tex(rows, gravity=False, bounds="speed")
     assert "Equation 29" not in tex and tex.count(r"\section*{State space (eq. 29)}") == 1
+
+
+# what would shrink an expression to the page (and make the expanded forms unreadable)
+SHRINKING = (r"\resizebox", r"\scalebox", r"\fitline", "graphicx", r"\small", r"\tiny", r"\footnotesize")
+# what only structures a display line: left out when its length is measured
+_STRUCTURE = re.compile(r"\\(?:begin|end)\{(?:aligned|matrix)\}|&|\\quad")
+
+
+def _display_lines(tex):
+    """Every typeset line of every display of a document: its ``align*`` rows, and inside them the
+    lines of a matrix cell's ``aligned`` block, each without the markup that only structures it."""
+    blocks = re.findall(r"\\begin\{align\*\}\n(.*?)\n\\end\{align\*\}", tex, re.S)
+    assert blocks and tex.count(r"\begin{align*}") == len(blocks)
+    return [_STRUCTURE.sub("", line).strip() for block in blocks for line in block.split("\\\\")]
+
+
+def test_display_lines_open_a_long_term_and_keep_it_valid():
+    """A product too long for a line is opened at its longest group, a fraction's numerator broken
+    inside \\Bigl( … \\Bigr); every line keeps its braces and \\left … \\right pairs."""
+    terms = " + ".join(f"a_{{{i}}} \\left(b_{{{i}}} + c\\right)" for i in range(20))
+    latex = r"y = x_{1} - \frac{" + terms + r"}{d_{1} + d_{2}} + x_{2}"
+    lines = export.display_lines(latex, width=80)
+    assert len(lines) > 4 and all(len(line) <= 80 for line in lines)
+    assert lines[0] == r"y = x_{1} - \frac{1}{d_{1} + d_{2}}\Bigl("
+    assert all(line.startswith(r"\quad ") for line in lines[1:-1])  # the numerator, one step in
+    assert all(line.count("{") == line.count("}") and line.count(r"\left") == line.count(r"\right")
+               for line in lines)
+    expected = r"y = x_{1} - \frac{1}{d_{1} + d_{2}}\Bigl(" + terms + r"\Bigr) + x_{2}"
+    assert "".join(lines).replace(r"\quad", "").replace(" ", "") == expected.replace(" ", "")
+
+
+def test_derivation_tex_breaks_the_expanded_forms_over_lines(derivation):
+    """The paper's two joints with every expanded form (up to 12 000 characters of LaTeX each): every
+    line of every display is at most DISPLAY_WIDTH characters, and nothing is scaled down (the
+    document scaled lines of up to 5 900 characters to the page width, unreadably small)."""
+    rows = derivation.equations(gravity=True, bounds="speed")
+    assert max(len(latex) for _, _, latex in rows) > 10 * export.DISPLAY_WIDTH
+    tex = export.derivation_tex(rows, gravity=True, bounds="speed")
+    assert not any(word in tex for word in SHRINKING)
+    lines = _display_lines(tex)
+    assert max(len(line) for line in lines) <= export.DISPLAY_WIDTH, max(lines, key=len)
+    assert len(lines) > 400
 
 
 @pytest.mark.slow

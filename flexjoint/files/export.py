@@ -36,6 +36,8 @@ __all__ = [
     "derivation_tex",
     "aligned_lines",
     "latex_lines",
+    "display_lines",
+    "DISPLAY_WIDTH",
     "aligned",
     "tex_text",
 ]
@@ -179,9 +181,6 @@ def scenario_toml(scenario: Any) -> bytes:
 _TEX_PREAMBLE = r"""\documentclass[10pt]{article}
 \usepackage[a4paper,margin=1.5cm,landscape]{geometry}
 \usepackage{amsmath,amssymb}
-\usepackage{graphicx}
-%% an expression scaled down to the line width when it is wider (never scaled up)
-\newcommand{\fitline}[1]{\resizebox{\ifdim\width>\linewidth\linewidth\else\width\fi}{!}{$\displaystyle #1$}}
 \allowdisplaybreaks
 \setlength{\emergencystretch}{3em}
 \title{%(title)s}
@@ -262,10 +261,9 @@ def derivation_tex(rows: Sequence[tuple[str, str, str]], *, gravity: bool, bound
     n : the number of joints of the arm the rows are of (the paper's two by default; eq. 33 is
         printed, and compared, for two joints only).
 
-    Long expressions are broken at top-level ``+``/``-`` into the lines of a ``gather*``
-    and every line is scaled down to the page width if it is still wider, so that the
-    document compiles with plain ``pdflatex`` (amsmath, amssymb, graphicx, geometry) and
-    nothing runs off the page.
+    Long expressions are broken over the lines of an ``align*`` (:func:`display_lines`), never
+    scaled down, so that the document compiles with plain ``pdflatex`` (amsmath, amssymb,
+    geometry), every line is typeset at the text's size and nothing runs off the page.
     """
     differs = dict(differs or {})
     arm = "two-link" if n == 2 else f"{n}-link"
@@ -348,12 +346,189 @@ def _aligned_block(broken) -> str:
     return r"\begin{aligned}" + r"\\ ".join(out) + r"\end{aligned}"
 
 
+#: Characters of LaTeX source on one line of the LaTeX document (landscape A4 at 10 pt: ~150 symbols).
+DISPLAY_WIDTH = 200
+_INDENT = r"\quad "
+# \left / \right delimiters and the fixed-size ones that may stand on different lines of an align
+_OPEN = {"(": r"\Bigl(", "[": r"\Bigl[", r"\{": r"\Bigl\{", "|": r"\Bigl|", ".": ""}
+_CLOSE = {")": r"\Bigr)", "]": r"\Bigr]", r"\}": r"\Bigr\}", "|": r"\Bigr|", ".": ""}
+
+
+def display_lines(latex: str, width: int = DISPLAY_WIDTH) -> list[str]:
+    """One expression as the lines of a display, each at most ``width`` characters of LaTeX where
+    the expression allows it (a line is longer only when it is one symbol, or one product of
+    symbols, that long).
+
+    A sum is broken before its top-level ``+`` / ``-`` (:func:`latex_lines`); a term still too long
+    is opened at its longest top-level group — ``\\frac{N}{D}`` becomes ``\\frac{1}{D}\\Bigl( N \\Bigr)``
+    (or ``\\Bigl( N \\Bigr) \\Big/ \\Bigl( D \\Bigr)`` when D is long too), ``\\left( X \\right)``
+    becomes ``\\Bigl( X \\Bigr)`` — and what is inside is broken the same way, one ``\\quad``
+    further in. A matrix keeps its cells, each long cell an ``aligned`` block of broken lines.
+    Every line is valid LaTeX on its own within an ``align*`` row (the ``\\Bigl`` / ``\\Bigr``
+    delimiters need no partner on the same line).
+    """
+    return [_INDENT * level + text for level, text in _break(latex.strip(), int(width), 0)]
+
+
+def _break(latex: str, width: int, level: int) -> list[tuple[int, str]]:
+    room = max(width - len(_INDENT) * level, width // 3)
+    out = []
+    for line in latex_lines(latex, room):
+        opened = _open_group(line.strip(), width, level) if len(line) > room else None
+        out = _joined(out, opened if opened is not None else [(level, line.strip())], width)
+    return out
+
+
+def _open_group(text: str, width: int, level: int) -> list[tuple[int, str]] | None:
+    """``text`` opened at its longest top-level group (see :func:`display_lines`); None if it has none."""
+    groups = _top_level_groups(text)
+    if not groups:
+        return None
+    start, end, kind, parts = max(groups, key=lambda g: g[1] - g[0])
+    head, tail = text[:start], text[end:]
+    if kind == "matrix":  # one line, its long cells broken inside: \left[ … \right] stay together
+        opening, body, closing = parts
+        return [(level, head + r"\left" + opening + _matrix(body, width) + r"\right" + closing + tail)]
+    if kind == "frac":
+        num, den = parts
+        if len(den) <= width // 2:
+            inner = [(head + r"\frac{1}{" + den + r"}\Bigl(", num, r"\Bigr)")]
+        else:
+            inner = [(head + r"\Bigl(", num, r"\Bigr) \Big/"), (r"\Bigl(", den, r"\Bigr)")]
+    else:
+        opening, body, closing = parts
+        inner = [(head + _OPEN[opening], body, _CLOSE[closing])]
+    out = []
+    for i, (before, body, after) in enumerate(inner):
+        lines = _break(body, width, level + 1)
+        if before.strip():
+            lines = _joined(_break(before, width, level), lines, width)
+        out += lines
+        if i + 1 < len(inner):
+            out = _joined(out, [(level + 1, after)], width)
+    end = inner[-1][2] + tail
+    return _joined(out, _break(end, width, level), width) if end.strip() else out
+
+
+def _joined(first: list, second: list, width: int) -> list:
+    """``first`` then ``second``, the last line of one and the first of the other as one line when
+    it fits (an opening delimiter and its first term, a last term and its closing delimiter)."""
+    if first and second:
+        (level, a), (_, b) = first[-1], second[0]
+        if len(_INDENT) * level + len(a) + 1 + len(b) <= width:
+            return first[:-1] + [(level, f"{a} {b}")] + second[1:]
+    return first + second
+
+
+def _matrix(latex: str, width: int) -> str:
+    """A ``matrix`` environment whose long cells are ``aligned`` blocks of broken lines."""
+    body = latex[len(r"\begin{matrix}"):-len(r"\end{matrix}")]
+    rows = [_split_at(row, "&") for row in _split_at(body, r"\\")]
+    cols = max(len(r) for r in rows)
+    cell_width = max(width // cols - 10, 40)
+
+    def cell(text):
+        lines = display_lines(text, cell_width)
+        return text if len(lines) <= 1 else r"\begin{aligned}&" + r"\\&".join(lines) + r"\end{aligned}"
+
+    return r"\begin{matrix}" + r"\\".join(" & ".join(cell(c) for c in r) for r in rows) + r"\end{matrix}"
+
+
+def _top_level_groups(text: str) -> list[tuple[int, int, str, tuple]]:
+    """The groups of ``text`` outside every brace: ``\\frac{N}{D}`` (kind "frac", parts (N, D)),
+    ``\\left( X \\right)`` (kind "left", parts (opening, X, closing)), and a ``\\left[`` bracket
+    around one ``matrix`` (kind "matrix", parts (opening, the environment, closing)); (start, end,
+    kind, parts) each."""
+    groups, i, depth = [], 0, 0
+    while i < len(text):
+        if text.startswith(r"\frac{", i) and depth == 0:
+            num_end = _closing_brace(text, i + 5)
+            den_end = _closing_brace(text, num_end + 1) if text.startswith("{", num_end + 1) else -1
+            if num_end > 0 and den_end > 0:
+                groups.append((i, den_end + 1, "frac", (text[i + 6:num_end], text[num_end + 2:den_end])))
+                i = den_end + 1
+                continue
+        if text.startswith(r"\left", i) and depth == 0:
+            found = _left_group(text, i)
+            if found is not None:
+                end, opening, body, closing = found
+                inner = body.strip()
+                if inner.startswith(r"\begin{matrix}") and inner.endswith(r"\end{matrix}") \
+                        and inner.count(r"\begin{matrix}") == 1:
+                    groups.append((i, end, "matrix", (opening, inner, closing)))
+                elif r"\begin{" not in body:
+                    groups.append((i, end, "left", (opening, body, closing)))
+                i = end
+                continue
+        ch = text[i]
+        depth += ch == "{"
+        depth -= ch == "}"
+        i += 1
+    return groups
+
+
+def _delimiter(text: str, i: int) -> str:
+    """The delimiter after ``\\left`` / ``\\right`` at ``i`` (one character or ``\\{`` ``\\}``)."""
+    return text[i:i + 2] if text.startswith(("\\{", "\\}"), i) else text[i:i + 1]
+
+
+def _left_group(text: str, i: int):
+    """The ``\\left … \\right`` pair opening at ``i``: (end, opening, body, closing), or None."""
+    opening = _delimiter(text, i + 5)
+    if opening not in _OPEN:
+        return None
+    j, lr = i + 5 + len(opening), 1
+    while j < len(text):
+        if text.startswith(r"\left", j):
+            lr += 1
+            j += 5
+        elif text.startswith(r"\right", j):
+            lr -= 1
+            if lr == 0:
+                closing = _delimiter(text, j + 6)
+                if closing not in _CLOSE:
+                    return None
+                return j + 6 + len(closing), opening, text[i + 5 + len(opening):j], closing
+            j += 6
+        else:
+            j += 1
+    return None
+
+
+def _closing_brace(text: str, i: int) -> int:
+    """The index of the ``}`` closing the ``{`` at ``i`` (-1 if there is none)."""
+    depth = 0
+    for j in range(i, len(text)):
+        depth += text[j] == "{"
+        depth -= text[j] == "}"
+        if depth == 0:
+            return j
+    return -1
+
+
+def _split_at(text: str, sep: str) -> list[str]:
+    """``text`` split at ``sep`` outside braces and nested environments."""
+    parts, start, depth, env, i = [], 0, 0, 0, 0
+    while i < len(text):
+        if text.startswith(r"\begin{", i):
+            env += 1
+        elif text.startswith(r"\end{", i):
+            env -= 1
+        elif text.startswith(sep, i) and depth == 0 and env == 0:
+            parts.append(text[start:i])
+            i = start = i + len(sep)
+            continue
+        depth += text[i] == "{"
+        depth -= text[i] == "}"
+        i += 1
+    return parts + [text[start:]]
+
+
 def _display(latex: str) -> str:
-    """A display of one expression: broken at top-level ``+``/``-`` into lines of about
-    :data:`_BREAK_EVERY` characters, each line scaled down if still wider than the page."""
-    lines = latex_lines(latex) if len(latex) > _BREAK_EVERY else [latex]
-    body = "\\\\\n".join(f"\\fitline{{{line}}}" for line in lines)
-    return f"\\begin{{gather*}}\n{body}\n\\end{{gather*}}\n"
+    """A display of one expression: the lines of :func:`display_lines` in an ``align*``, each
+    left-aligned, continuations indented."""
+    body = "\\\\\n".join("& " + line for line in display_lines(latex))
+    return f"\\begin{{align*}}\n{body}\n\\end{{align*}}\n"
 
 
 def _split_top_level(latex: str) -> list[str]:
