@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Run the test suite on a fresh Debian machine with Python 3.11 (no browser needed).
 # Usage: bash scripts/test.sh [pytest arguments...]
+#   bash scripts/test.sh                    # everything, as CI runs it (about 10 min on a quiet 2-core machine)
+#   bash scripts/test.sh -m "not quiet"     # on a busy machine: leaves out what needs a quiet one
 set -euo pipefail
 cd "$(dirname "$0")/.."
 

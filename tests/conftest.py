@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -31,6 +32,50 @@ def pytest_sessionstart(session):
     if importlib.util.find_spec("playwright") is None:
         raise pytest.UsageError("CI: playwright is missing, the browser and load tests would be skipped "
                                 "(it is in the 'test' extra: pip install -e '.[test]')")
+
+
+#: Kernels the session makes once, before its first test (:func:`pytest_collection_finish`): (n, form)
+#: of every arm of 1 … 4 joints, and the named form of two joints (compared with the expanded one).
+KERNELS = ((1, None), (2, None), (3, None), (4, None), (2, "named"))
+_KERNEL_ERRORS: dict[tuple, str] = {}
+
+
+def pytest_collection_finish(session):
+    """The kernels of :data:`KERNELS`, made once for the session before its first test when a
+    collected test asks for :func:`kernels_of`: from the disk cache in seconds, derived when it is
+    cold (four joints: sympy and code generation, 1–2 min on a quiet 2-core machine and 5 min or
+    more at load 20). Outside every test's timeout: a test that timed out deriving them left nothing
+    cached, so each later test of four joints derived them again until its own 600 s ran out."""
+    if session.config.option.collectonly or not any(
+            "kernels_of" in getattr(item, "fixturenames", ()) for item in session.items):
+        return
+    from flexjoint.model.kernels import kernels
+
+    report = session.config.pluginmanager.get_plugin("terminalreporter")
+    for n, form in KERNELS:
+        t0 = time.perf_counter()
+        try:
+            kernels(n, form)
+        except Exception as exc:  # every test of these kernels then fails at once, naming it
+            _KERNEL_ERRORS[n, form] = f"{type(exc).__name__}: {exc}"
+        if report is not None and time.perf_counter() - t0 > 5:
+            report.write_line(f"flexjoint: the kernels of {n} joints{f' ({form} form)' if form else ''}, made "
+                              f"before the first test, took {time.perf_counter() - t0:.0f} s")
+
+
+@pytest.fixture(scope="session")
+def kernels_of():
+    """``kernels_of(n, form=None)`` — ``kernels(n, form)`` of an arm of n = 1 … 4 joints (:data:`KERNELS`),
+    made once for the session before the first test (:func:`pytest_collection_finish`); a test that
+    needs them fails at once, with the reason, when they could not be made."""
+    from flexjoint.model.kernels import kernels
+
+    def get(n: int, form: str | None = None):
+        if (n, form) in _KERNEL_ERRORS:
+            pytest.fail(f"the kernels of {n} joints could not be made for this session: {_KERNEL_ERRORS[n, form]}")
+        return kernels(n, form)
+
+    return get
 
 
 @pytest.fixture(scope="session")

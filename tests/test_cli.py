@@ -324,6 +324,13 @@ JOINTS = [pytest.param(n, id=f"n{n}", marks=[pytest.mark.slow] if n > 2 else [])
 BUDGET = ("--time-budget", "300")
 
 
+@pytest.fixture(params=JOINTS)
+def n(request, kernels_of):
+    """The number of joints; its kernels made once for the session, before the first test."""
+    kernels_of(request.param)
+    return request.param
+
+
 def _names(lay, rows):
     return [lay.state_names[r] for r in rows]
 
@@ -332,7 +339,6 @@ def _line(out, start):
     return next(line for line in out.splitlines() if line.startswith(start))
 
 
-@pytest.mark.parametrize("n", JOINTS)
 def test_stiffness_table_has_a_column_per_joint(capsys, tmp_path, n):
     """The printed table and the CSV name each joint's deflection by the layout (one joint: |x3| and
     x3..x4; it used to end in "internal error: IndexError" after computing every point)."""
@@ -358,7 +364,6 @@ def test_stiffness_table_has_a_column_per_joint(capsys, tmp_path, n):
         assert "|x3| deg" in out and "RMS x3..x4" in out and "|x5|" not in out
 
 
-@pytest.mark.parametrize("n", JOINTS)
 def test_solve_prints_and_writes_the_states_of_n_joints(capsys, tmp_path, n):
     lay, path = layout(n), tmp_path / "solve.csv"
     code, out, err = run(capsys, "solve", "--preset", PRESETS[n], "--csv", str(path), *BUDGET)
@@ -376,7 +381,6 @@ def test_solve_prints_and_writes_the_states_of_n_joints(capsys, tmp_path, n):
     assert [c for c in header if c in {f"u{i}" for i in range(1, 6)}] == list(lay.control_names)
 
 
-@pytest.mark.parametrize("n", JOINTS)
 def test_max_payload_of_n_joints(capsys, tmp_path, n):
     path = tmp_path / "history.csv"
     code, out, err = run(capsys, "max-payload", "--preset", PRESETS[n], "--csv", str(path), *BUDGET)
@@ -386,7 +390,6 @@ def test_max_payload_of_n_joints(capsys, tmp_path, n):
     assert len(rows) == sum(line.strip().startswith("step ") for line in out.splitlines()) >= 1
 
 
-@pytest.mark.parametrize("n", JOINTS)
 def test_compare_of_n_joints_has_a_figure_per_joint(capsys, tmp_path, n):
     path = tmp_path / "cmp.csv"
     code, out, err = run(capsys, "compare", "--preset", PRESETS[n], "--vary", "payload.mass=1",
@@ -400,7 +403,6 @@ def test_compare_of_n_joints_has_a_figure_per_joint(capsys, tmp_path, n):
     assert [r[0] for r in rows] == ["a", "b"]
 
 
-@pytest.mark.parametrize("n", JOINTS)
 def test_sweep_of_n_joints(capsys, tmp_path, n):
     path = tmp_path / "sweep.csv"
     code, out, err = run(capsys, "sweep", "--preset", PRESETS[n], "--key", "payload.mass", "--values", "1,2",
@@ -412,7 +414,6 @@ def test_sweep_of_n_joints(capsys, tmp_path, n):
     assert len(values) == 2 and all(0 < v < 1 for v in values)
 
 
-@pytest.mark.parametrize("n", JOINTS)
 def test_animate_of_n_joints(capsys, tmp_path, n):
     path = tmp_path / "arm.gif"
     code, out, err = run(capsys, "animate", "--preset", PRESETS[n], "--gif", str(path), "--frames", "3", *BUDGET)

@@ -13,7 +13,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = Path("/usr/bin/chromium")
 
-pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.timeout(330)]
+# quiet: five Chromium sessions, a Streamlit server and a search share the machine; on a busy one
+# their 240 s run past the timeout (skip it there with -m "not quiet")
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.quiet, pytest.mark.timeout(330)]
 
 
 def load_test_module():

@@ -42,14 +42,14 @@ def params(n, rng, g=9.81, mp=1.3):
 
 
 @pytest.fixture(scope="module", params=NS, ids=lambda n: f"n{n}")
-def arm(request):
+def arm(request, kernels_of):
     n = request.param
-    return n, K.kernels(n)
+    return n, kernels_of(n)
 
 
 @pytest.mark.slow
-def test_named_form_equals_expanded_form_for_two_joints():
-    expanded, named = K.kernels(2), K.kernels(2, "named")
+def test_named_form_equals_expanded_form_for_two_joints(kernels_of):
+    expanded, named = kernels_of(2), kernels_of(2, "named")
     rng = np.random.default_rng(0)
     _, p = params(2, rng)
     m = 7
@@ -221,11 +221,14 @@ def test_control_law_and_payload_derivative(arm):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n", [3, 4])
-def test_generated_kernels_equal_sympy_substitution_of_the_named_form(n):
+@pytest.mark.parametrize("n", [3, pytest.param(4, marks=pytest.mark.quiet)])
+def test_generated_kernels_equal_sympy_substitution_of_the_named_form(n, kernels_of):
     """The printed code of the named form against sympy: every definition evaluated in order by
-    substitution, then the right-hand side, the control law and the maximum-payload right-hand side."""
-    der, ker = derive(n), K.kernels(n)
+    substitution, then the right-hand side, the control law and the maximum-payload right-hand side.
+
+    Four joints need the sympy derivation itself (the kernels come from the disk cache): 304 s on
+    a 2-core machine at load 22 (three joints 63 s), hence ``quiet``."""
+    der, ker = derive(n), kernels_of(n)
     rng = np.random.default_rng(50 + n)
     v, p = params(n, rng)
     Y = rng.normal(scale=0.5, size=8 * n)
@@ -248,3 +251,13 @@ def test_generated_kernels_equal_sympy_substitution_of_the_named_form(n):
     Fml = [float(e.xreplace(ml_values)) for e in prob["F"]]
     got = ker["flex"].maxload["speed"]["rhs"](np.append(Y, z)[:, None], p + (eps,))[0][:, 0]
     np.testing.assert_allclose(got, Fml, rtol=1e-9, atol=1e-8 * max(1.0, np.max(np.abs(Fml))))
+
+
+def test_the_kernels_of_every_arm_are_made_once_before_the_first_test(kernels_of):
+    """conftest makes the kernels of n = 1 … 4 before the session's first test, outside every test's
+    timeout: asking for them again computes nothing (no cache miss)."""
+    misses = K._kernels.cache_info().misses
+    for n in NS:
+        assert kernels_of(n)["flex"].n == 8 * n and K.kernels(n) is kernels_of(n)
+    assert K.kernels(2, "named") is kernels_of(2, "named")
+    assert K._kernels.cache_info().misses == misses

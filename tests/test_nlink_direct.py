@@ -18,7 +18,7 @@ import pytest
 casadi = pytest.importorskip("casadi")
 
 from flexjoint.files.presets import load_preset  # noqa: E402
-from flexjoint.model.kernels import kernels, param_vector  # noqa: E402
+from flexjoint.model.kernels import param_vector  # noqa: E402
 from flexjoint.model.layout import layout  # noqa: E402
 from flexjoint.solvers import direct  # noqa: E402
 from flexjoint.solvers.solve import boundary_states  # noqa: E402
@@ -66,9 +66,9 @@ def _random_arm(n, rng, g=9.81):
 
 # -- the hand-written dynamics -----------------------------------------------------------------------
 @pytest.mark.parametrize("n", [1, 3, 4])
-def test_dynamics_equal_the_derivation(n):
+def test_dynamics_equal_the_derivation(n, kernels_of):
     """x' of the transcription = the sympy-derived kernel (the named form for n > 2), with gravity."""
-    flex = kernels(n)["flex"]
+    flex = kernels_of(n)["flex"]
     rng = np.random.default_rng(11 + n)
     lay = layout(n)
     scale = np.ones(4 * n)

@@ -18,7 +18,8 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module", params=sorted(PRESETS), ids=lambda n: f"n{n}")
-def arm(request):
+def arm(request, kernels_of):
+    kernels_of(request.param)  # made once for the session, before its first test
     return request.param, load_preset(PRESETS[request.param])
 
 
