@@ -13,9 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = Path("/usr/bin/chromium")
 
-# quiet: five Chromium sessions, a Streamlit server and a search share the machine; on a busy one
-# their 240 s run past the timeout (skip it there with -m "not quiet")
-pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.quiet, pytest.mark.timeout(330)]
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 
 def load_test_module():
@@ -26,6 +24,11 @@ def load_test_module():
     return module
 
 
+# quiet: five Chromium sessions, a Streamlit server and a search share the machine; on a busy one
+# their 240 s run past the timeout (skip it there with -m "not quiet"); its own timeout: the 240 s
+# of the run and the server's start and stop
+@pytest.mark.quiet
+@pytest.mark.timeout(330)
 def test_five_sessions_and_a_search_all_finish_with_the_server_healthy(tmp_path, capsys):
     if not CHROMIUM.exists():
         # local runs only: under CI (set by .ci/run) conftest.py fails the session instead
