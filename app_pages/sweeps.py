@@ -4,7 +4,7 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import editors, figures, job_widgets, router, state, text
+from flexjoint.app import editors, figures, job_widgets, jobs, router, state, text
 from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import FIELD_SPECS
@@ -110,13 +110,12 @@ else:
         tf=ltr(f"tf = {sc.tf:g} s")))
     options = dict(mode="map", grid=int(grid), elbow=elbow)
 
-with st.expander(_("Run on a Dask cluster (optional)")):
-    scheduler = st.text_input(_("scheduler address"), key=K + "scheduler", placeholder="tcp://host:8786",
-                              help=_("empty: the points run on this server's worker. The workers of the "
-                                     "cluster need flexjoint installed (pip install 'flexjoint[cluster]')."))
-
-if options is not None and scheduler.strip():
-    options["scheduler"] = scheduler.strip()
+# The cluster is the operator's choice (FLEXJOINT_SCHEDULER), never an address a visitor types.
+cluster = jobs.operator_scheduler()
+if cluster and st.checkbox(_("Run on this server's Dask cluster"), key=K + "cluster",
+                           help=_("The points run on the Dask cluster this server's operator set up, "
+                                  "instead of one of the server's workers.")) and options is not None:
+    options["scheduler"] = cluster
 
 
 def start():
@@ -147,7 +146,8 @@ def point_rows(points):
 
 if job is None:
     st.info(_("Press **Run**. Each point is a maximum-payload search (about 0.3 s) or one solve; the points "
-              "run one after another on one of the server's workers, or on the cluster given above."))
+              "run one after another on one of the server's workers, or on the server's Dask cluster when "
+              "one is set up."))
     st.stop()
 
 st.header(_("Progress"))

@@ -96,3 +96,24 @@ def solved_rigid(compiled, preset):
     from flexjoint.solvers.solve import solve_rigid
 
     return _memoised(solve_rigid, preset)
+
+
+@pytest.fixture
+def silent_scheduler():
+    """``tcp://127.0.0.1:<port>`` (a port of 8670–8679) where a socket listens and never answers: the kernel
+    completes the TCP connect from its backlog, and no byte ever comes back.  Closed at the end."""
+    import socket
+    for port in range(8670, 8680):
+        s = socket.socket()
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            s.close()
+            continue
+        s.listen(16)
+        try:
+            yield f"tcp://127.0.0.1:{port}"
+        finally:
+            s.close()
+        return
+    pytest.skip("no free port in 8670-8679")

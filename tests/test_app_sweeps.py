@@ -28,3 +28,26 @@ def test_a_value_outside_the_keys_range_is_named_before_anything_runs():
     at.number_input(key="fj.sweeps.first.lo.motion.tf").set_value(-1.0).run()
     assert "motion.tf" in texts(at.error) and "final time must be" in texts(at.error)
     assert not [b for b in at.button if b.label == "Run"]
+
+
+def test_a_visitor_cannot_name_a_scheduler(monkeypatch):
+    """No field for an address (any visitor could make the server connect to any host and port); without
+    the operator's FLEXJOINT_SCHEDULER there is no cluster choice at all."""
+    monkeypatch.delenv("FLEXJOINT_SCHEDULER", raising=False)
+    at = open_page("sweeps")
+    assert not list(at.text_input), [t.label for t in at.text_input]
+    assert not [c for c in at.checkbox if "Dask" in c.label]
+
+
+@pytest.mark.slow
+def test_the_operators_silent_cluster_ends_the_job_with_the_reason(monkeypatch, silent_scheduler):
+    """The operator's scheduler accepts and never answers: the sweep ends FAILED within the 5 s limit with the
+    reason (it held the search worker for good, and every other visitor's searches behind it)."""
+    monkeypatch.setenv("FLEXJOINT_SCHEDULER", silent_scheduler)
+    at = open_page("sweeps")
+    at.number_input(key="fj.sweeps.first.n.motion.tf").set_value(2).run()
+    [box] = [c for c in at.checkbox if c.label == "Run on this server's Dask cluster"]
+    box.check().run()
+    button(at, "Run").click().run()
+    run_until(at, lambda a: "did not answer within 5 s" in texts(a.error), timeout=60)
+    assert "The sweep failed" in texts(at.error)

@@ -79,3 +79,50 @@ def test_cli_scheduler_that_does_not_answer(capsys):
     assert rc == 2 and time.perf_counter() - t0 < 10.0
     err = capsys.readouterr().err
     assert "--scheduler" in err and "did not answer" in err
+
+
+# --- a scheduler address that accepts a connection and never answers (issue 29, point 6) -----------------
+def test_silent_scheduler_is_refused_in_time(silent_scheduler):
+    """The connect succeeds, the handshake never ends: ``distributed.Client(timeout=5)`` used to wait for good.
+    Run in a thread, so a hang fails the test at 30 s instead of holding the run."""
+    import threading
+    outcome = []
+
+    def connect():
+        try:
+            with cluster_executor(silent_scheduler):
+                outcome.append("connected")
+        except ClusterError as exc:
+            outcome.append(exc)
+
+    t = threading.Thread(target=connect, daemon=True)
+    t.start()
+    t.join(30)
+    assert not t.is_alive(), "cluster_executor still waiting on a silent scheduler after 30 s"
+    assert len(outcome) == 1 and isinstance(outcome[0], ClusterError), outcome
+    assert "did not answer within 5 s" in str(outcome[0])
+
+
+def _cli(*argv, timeout=60):
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, "-m", "flexjoint", *argv], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_cli_map_on_a_silent_scheduler_ends_with_an_error(silent_scheduler):
+    """``map --scheduler`` on a port that never answers: exit 2 with the reason (it was still hanging at 400 s;
+    the subprocess's 60 s limit fails the test instead)."""
+    r = _cli("map", "--preset", CASE, "--grid", "3", "--no-cache", "--scheduler", silent_scheduler)
+    assert r.returncode == 2, (r.returncode, r.stderr[-2000:])
+    assert "--scheduler" in r.stderr and "did not answer within" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("address", ["hello world", "tcp://", "tcp://host:99999", "http://127.0.0.1:8786"])
+def test_cli_scheduler_that_is_no_address_is_one_clean_error(address):
+    """Refused before any connection, one message and no ``Client.__del__`` traceback after it."""
+    r = _cli("map", "--preset", CASE, "--grid", "3", "--no-cache", "--scheduler", address)
+    assert r.returncode == 2, (r.returncode, r.stderr[-2000:])
+    assert "--scheduler: the scheduler address" in r.stderr and "give it like tcp://host:8786" in r.stderr
+    assert "Traceback" not in r.stderr and "Exception ignored" not in r.stderr, r.stderr

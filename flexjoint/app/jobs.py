@@ -361,6 +361,18 @@ def _run_explain(sc: Any, options: dict, budget: float, events: Any, stop: Calla
 
 
 # -- sweeps and maps (flexjoint.studies.sweep / .workspace; pages/sweeps.py) ------------------------
+#: The environment variable by which the server's operator gives the app a Dask cluster.
+SCHEDULER_ENV = "FLEXJOINT_SCHEDULER"
+
+
+def operator_scheduler() -> str | None:
+    """The Dask scheduler the server's operator chose (``FLEXJOINT_SCHEDULER``, e.g. ``tcp://host:8786``),
+    or None.  The app offers no other: a visitor may run a sweep on this cluster, never name an address
+    (that would let any visitor make the server connect to any host and port)."""
+    address = os.environ.get(SCHEDULER_ENV, "").strip()
+    return address or None
+
+
 def _run_sweep(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     """A sweep (``mode="sweep"``: key, values, key2, values2, metric, log, check_direct) or a workspace
     map (``mode="map"``: grid, elbow).  Its points run one after another in this worker, or on the Dask

@@ -50,6 +50,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import tempfile
 import time
 from collections import OrderedDict
@@ -596,24 +597,85 @@ def local_executor(workers: int = 2) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(max_workers=max(1, int(workers)))
 
 
+#: ``scheme://host:port`` of a scheduler: tcp or tls, a host name or IPv4 address (or [IPv6]), a port.
+_ADDRESS = re.compile(r"(?:(tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]{0,252}[A-Za-z0-9])?):"
+                      r"([0-9]{1,5})")
+
+
+def scheduler_address(address) -> str:
+    """``address`` (``tcp://host:8786``, ``tls://host:8786`` or ``host:8786``) as ``scheme://host:port``;
+    :class:`ClusterError` naming what is wrong when it is not one (checked before any connection)."""
+    text = address.strip() if isinstance(address, str) else ""
+    if not text:
+        raise ClusterError("the scheduler address is empty: give it like tcp://host:8786")
+    match = _ADDRESS.fullmatch(text)
+    if match is None or not 1 <= int(match.group(3)) <= 65535:
+        shown = text if len(text) <= 80 else text[:77] + "..."
+        raise ClusterError(f"the scheduler address {shown!r} is not usable: give it like tcp://host:8786 "
+                           "(tcp or tls, a host name or address, a port from 1 to 65535)")
+    return f"{match.group(1) or 'tcp'}://{match.group(2)}:{int(match.group(3))}"
+
+
+_CLIENTS: dict = {}
+
+
+def _bounded_client_class(distributed):
+    """``distributed.Client`` whose start, handshake included, ends within its ``timeout``: the
+    library's own bounds the TCP connect but not the handshake read after it, so a port that accepts
+    and never answers held ``Client()`` for good.  A start that fails closes the client and its loop
+    thread at once (else its ``__del__`` waited 10 s on a half-made client and printed a traceback)."""
+    if "class" not in _CLIENTS:
+        import asyncio
+
+        from dask.utils import parse_timedelta
+
+        class BoundedClient(distributed.Client):
+            async def _start(self, timeout=None, **kwargs):
+                limit = parse_timedelta(timeout, "s") if isinstance(timeout, (str, int, float)) else None
+                started = super()._start(timeout=timeout, **kwargs)
+                return await (started if limit is None else asyncio.wait_for(started, limit))
+
+            def start(self, **kwargs):
+                try:
+                    super().start(**kwargs)
+                except BaseException:
+                    self._abandon()
+                    raise
+
+            def _abandon(self):
+                try:
+                    self.close(timeout=2)
+                except Exception:  # noqa: BLE001 - what is left of a client that never started
+                    pass
+                runner = getattr(self, "_loop_runner", None)
+                if runner is not None:
+                    try:
+                        runner.stop()
+                    except Exception:  # noqa: BLE001
+                        pass
+
+        _CLIENTS["class"] = BoundedClient
+    return _CLIENTS["class"]
+
+
 @contextmanager
 def cluster_executor(address: str, timeout: float = 5.0) -> Iterator[Executor]:
     """A ``concurrent.futures`` executor on the Dask cluster whose scheduler is at ``address``
     (``tcp://host:8786``): ``distributed.Client(address).get_executor()``.
 
-    Raises :class:`ClusterError` when ``distributed`` is missing (the ``cluster`` extra) or the scheduler
-    does not answer within ``timeout`` seconds.  The client is closed on exit.
+    Raises :class:`ClusterError` when ``distributed`` is missing (the ``cluster`` extra), the address is
+    not one (checked before connecting), or the scheduler does not answer within ``timeout`` seconds —
+    connection and handshake alike, so a port that accepts and stays silent is refused in time too.
+    The client is closed on exit (within ``2 × timeout``).
     """
+    address = scheduler_address(address)
     try:
         import distributed
     except ImportError:
         raise ClusterError("running on a cluster needs Dask's distributed package: "
                            "pip install 'flexjoint[cluster]'") from None
-    if not isinstance(address, str) or not address.strip():
-        raise ClusterError("the scheduler address is empty: give it like tcp://host:8786")
-    address = address.strip()
     try:
-        client = distributed.Client(address, timeout=f"{float(timeout)}s", set_as_default=False)
+        client = _bounded_client_class(distributed)(address, timeout=f"{float(timeout)}s", set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise ClusterError(
             f"the Dask scheduler at {address} did not answer within {timeout:g} s ({type(exc).__name__}): "
@@ -624,7 +686,10 @@ def cluster_executor(address: str, timeout: float = 5.0) -> Iterator[Executor]:
     try:
         yield client.get_executor(pure=False)
     finally:
-        client.close()
+        try:
+            client.close(timeout=2 * float(timeout))
+        except Exception:  # noqa: BLE001 - a scheduler gone silent: the client is dropped all the same
+            pass
 
 
 @contextmanager
