@@ -316,18 +316,21 @@ def _presets_parser(sub) -> None:
 
 
 def _cmd_presets(args) -> int:
-    from flexjoint.files.presets import list_presets, plain_text, preset_problems
+    from flexjoint.files.presets import ignored_presets, list_presets, plain_text, preset_problems
 
     if args.action not in (None, "list"):
         return _preset_file_action(args)
     rows = list_presets()
     problems = preset_problems()
+    ignored = ignored_presets()
     width = max((len(n) for n, _, _ in rows), default=4)
     print(f"{'name':<{width}}  {'kind':<7}  title")
     for name, title, shipped in rows:
         print(f"{name:<{width}}  {'shipped' if shipped else 'user':<7}  {plain_text(title)}")
     for name, reason in problems:
         print(f"{name:<{width}}  {'user':<7}  {plain_text(reason, 300)}")
+    for filename, reason in ignored:
+        print(f"{filename:<{width}}  {'user':<7}  ignored: {reason}")
     return EXIT_OK
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 import pytest
 
 from flexjoint.files.presets import scenario_to_toml
-from app_helpers import button, open_page, texts
+from app_helpers import APP, TIMEOUT, button, open_page, texts
+from streamlit.testing.v1 import AppTest
 
 
 @pytest.fixture(autouse=True)
@@ -292,3 +293,21 @@ def test_an_unreadable_preset_file_can_be_deleted_and_saving_the_shown_one_again
     assert user_files(user_presets) == ["mine.toml"]
     assert not any("deleted" in o for o in at.sidebar.selectbox[0].options)
     assert "as saved" in plain(at.sidebar.markdown)
+
+
+def test_a_file_the_listing_ignores_is_named_in_the_sidebar_with_why(user_presets):
+    """``MyCase.toml`` saved by hand is no preset name: the sidebar says so, in English and in Persian
+    (it was left out without a word)."""
+    import os
+    user_presets.mkdir()
+    (user_presets / "MyCase.toml").write_text("[payload]\nmass = 3.0\n")
+    os.mkfifo(user_presets / "fifo.toml")
+    at = open_page()
+    side = plain(at.sidebar.caption)
+    assert "MyCase.toml — ignored: a name holds only a-z, 0-9, _ and -" in side, side
+    assert "fifo.toml — ignored: a FIFO, not a file" in side, side
+    at = AppTest.from_file(APP, default_timeout=TIMEOUT)
+    at.query_params["lang"] = "fa"
+    at.run()
+    side = plain(at.sidebar.caption)
+    assert "MyCase.toml" in side and "ignored" not in side and "FIFO, not a file" not in side, side

@@ -476,3 +476,76 @@ def test_two_processes_deleting_and_renaming_the_same_presets_never_crash_or_los
         assert not (user_dir / f"race{i}.toml").exists()
         survivor = user_dir / f"moved{i}.toml" if renamed else presets.trashed_presets(f"race{i}")[0].path
         assert load_preset_from(survivor) == float(i)
+
+
+# --- the presets folder of a careless or hostile user (issue 29, point 6) ---------------------------
+def test_a_huge_file_is_refused_by_its_size_before_it_is_read(user_dir):
+    """A 300 MB (sparse) preset: listing it and loading it read no more than the 1 MiB limit. In a fresh
+    process, whose peak memory is measured: reading the file whole (as before) raised it by 300 MB."""
+    import subprocess
+    import sys
+    user_dir.mkdir()
+    code = """if True:
+        import resource, sys
+        from flexjoint.files.presets import list_presets, load_preset, preset_problems
+        from flexjoint.model.scenario import ScenarioError
+        list_presets()  # imports and the shipped presets, before the peak is taken
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        with open(sys.argv[1], "wb") as f:
+            f.truncate(300 * 1024 * 1024)
+        list_presets()
+        print(dict(preset_problems()))
+        try:
+            load_preset("big")
+        except ScenarioError as exc:
+            print(exc)
+        print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) // 1024)
+    """
+    r = subprocess.run([sys.executable, "-c", code, str(user_dir / "big.toml")], capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "FLEXJOINT_USER_PRESETS": str(user_dir)})
+    assert r.returncode == 0, r.stderr[-2000:]
+    problems, error, grown_mib = r.stdout.strip().splitlines()
+    assert "unreadable: file is 314,572,800 bytes: a preset file must be at most 1 MiB" in problems
+    assert "314,572,800 bytes" in error and "at most 1 MiB" in error
+    assert int(grown_mib) < 50, f"peak memory grew by {grown_mib} MiB"
+
+
+def test_a_fifo_or_a_device_is_never_read(user_dir):
+    """``_read_file`` refuses what is no regular file at once (a FIFO would block, /dev/zero never ends)."""
+    user_dir.mkdir()
+    os.mkfifo(user_dir / "fifo.toml")
+    (user_dir / "zero.toml").symlink_to("/dev/zero")
+    for name, kind in (("fifo", "a FIFO"), ("zero", "a device")):
+        with pytest.raises(ScenarioError, match=f"file is {kind}, not a regular file"):
+            presets._read_file(user_dir / f"{name}.toml")
+        with pytest.raises(ScenarioError):
+            load_preset(name)
+
+
+def test_every_ignored_file_of_the_folder_is_listed_with_why(user_dir, capsys):
+    """``MyCase.toml`` saved by hand, and the other entries the listing skips, each get a reason — in
+    ``ignored_presets()`` and in ``presets`` as "ignored: <why>" (they were skipped without a word)."""
+    from flexjoint.cli import main
+    user_dir.mkdir()
+    text = (shipped_preset_dir() / "table1_base.toml").read_text()
+    made = {"MyCase.toml": "name", "my case.toml": "name", "café.toml": "name", "lоokalike.toml": "name",
+            "a" * 65 + ".toml": "long", "shout.TOML": "suffix", "table1_base.toml": "shipped"}
+    for filename in made:
+        (user_dir / filename).write_text(text)
+    (user_dir / "dangling.toml").symlink_to(user_dir / "nowhere")
+    (user_dir / "loop.toml").symlink_to(user_dir / "loop.toml")
+    (user_dir / "dir.toml").mkdir()
+    os.mkfifo(user_dir / "fifo.toml")
+    (user_dir / "zero.toml").symlink_to("/dev/zero")
+    made.update({"dangling.toml": "dangling", "loop.toml": "loop", "dir.toml": "folder", "fifo.toml": "fifo",
+                 "zero.toml": "device"})
+    (user_dir / "good.toml").write_text(text)
+    (user_dir / "notes.txt").write_text("not a preset")
+    ignored = dict(presets.ignored_presets())
+    assert ignored == {f: presets.IGNORED_REASONS[why] for f, why in made.items()}
+    assert [n for n, _t, shipped in list_presets() if not shipped] == ["good"]
+    assert main(["presets"]) == 0
+    out = capsys.readouterr().out
+    for filename, why in made.items():
+        assert re.search(rf"^{re.escape(filename)} +user +ignored: {re.escape(presets.IGNORED_REASONS[why])}$",
+                         out, re.M), (filename, out)

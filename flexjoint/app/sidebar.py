@@ -15,7 +15,7 @@ from flexjoint.app import figures, i18n, link, preset_tools, state
 from flexjoint.app.i18n import _, ltr, ngettext
 from flexjoint.app.state import KEY
 from flexjoint.app.text import md
-from flexjoint.files.presets import list_presets, preset_problems
+from flexjoint.files.presets import ignored_presets, list_presets, preset_problems
 from flexjoint.model.scenario import Scenario, weighting_of
 
 __all__ = ["sidebar", "key_values", "unreadable_presets", "scenario_summary", "redraw_summary", "SUMMARY_SLOT"]
@@ -83,9 +83,12 @@ def _on_pick_guarded() -> None:
 
 
 def unreadable_presets() -> None:
-    """The user preset files that cannot be read, one plain-text line each (never selectable)."""
+    """The user preset files that cannot be read, and the ``*.toml`` entries of the folder that are no
+    preset (with why: see :func:`~flexjoint.files.presets.ignored_presets`), one plain-text line each
+    (never selectable)."""
     try:
         problems = preset_problems()
+        problems += [(filename, _("ignored: {why}").format(why=_(why))) for filename, why in ignored_presets()]
     except Exception:  # noqa: BLE001 - the listing never raises; this is belt and braces
         problems = []
     if not problems:

@@ -70,6 +70,14 @@ CORE_TEXTS = (
     # a compared case's label (flexjoint/studies/compare.py LABEL_RULE, TAKEN_RULE; app/pins.py)
     N_("1 to 40 printable characters"), N_("a label not used by another case or pin"),
     N_("at most 4 pins: remove one first"), N_("label"),
+    # why a file of the presets folder is ignored (flexjoint/files/presets.py IGNORED_REASONS)
+    N_("the suffix must be .toml, in lowercase"), N_("the name is longer than 64 characters"),
+    N_("a name holds only a-z, 0-9, _ and - (no capitals, spaces, accents or lookalike letters) "
+       "and starts with a letter or digit"),
+    N_("a symbolic link to nothing"), N_("a symbolic link that loops"), N_("a folder, not a file"),
+    N_("a FIFO, not a file"), N_("a device, not a file"), N_("a socket or other special file, not a file"),
+    N_("a shipped preset has this name (the shipped one is used): rename the file"),
+    N_("its kind cannot be read"),
 )
 
 #: The titles of the shipped presets (``presets/*.toml`` ``[meta] title``), shown in the sidebar's

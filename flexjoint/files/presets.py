@@ -33,14 +33,20 @@ parsed, and *any* failure of the parser becomes a :class:`~flexjoint.model.error
 of the field ``file`` — no parser exception (RecursionError, ValueError, MemoryError…) ever
 leaves this module.  A listing never fails because of one file: an unreadable user file is left
 out of :func:`list_presets` and reported by :func:`preset_problems` as ``"unreadable: <reason>"``.
+A file's kind and size are checked before a byte of it is read (:func:`_read_file`: a 3 GB file, a
+FIFO or a link to ``/dev/zero`` is refused at once), and a ``.toml`` entry that is no preset (a name
+this package would not write, a dangling or looping link, a folder, a FIFO, a shipped name) is
+reported by :func:`ignored_presets` with the reason.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import os
 import re
+import stat
 import tempfile
 import time
 import tomllib
@@ -63,6 +69,8 @@ __all__ = [
     "TrashedPreset",
     "RenamedPreset",
     "preset_problems",
+    "ignored_presets",
+    "IGNORED_REASONS",
     "sweep_interrupted_saves",
     "plain_text",
     "USER_PRESETS_ENV",
@@ -165,6 +173,79 @@ def _names_in(folder: Path) -> list[str]:
     return sorted(names)
 
 
+#: Why a ``.toml`` entry of the user folder is not a preset (:func:`ignored_presets`): fixed texts, so
+#: that the app can show them translated (``flexjoint.app.vocabulary``).
+IGNORED_REASONS = {
+    "suffix": "the suffix must be .toml, in lowercase",
+    "long": "the name is longer than 64 characters",
+    "name": "a name holds only a-z, 0-9, _ and - (no capitals, spaces, accents or lookalike letters) "
+            "and starts with a letter or digit",
+    "dangling": "a symbolic link to nothing",
+    "loop": "a symbolic link that loops",
+    "folder": "a folder, not a file",
+    "fifo": "a FIFO, not a file",
+    "device": "a device, not a file",
+    "special": "a socket or other special file, not a file",
+    "shipped": "a shipped preset has this name (the shipped one is used): rename the file",
+    "unstatable": "its kind cannot be read",
+}
+#: At most this many entries of the user folder are looked at by :func:`ignored_presets`.
+MAX_FOLDER_ENTRIES = 10_000
+
+
+def _ignored_reason(folder: Path, filename: str, shipped: set[str]) -> str | None:
+    """The :data:`IGNORED_REASONS` key of a ``*.toml`` entry that is no preset, or None (a preset
+    name of a regular file, readable or not: see :func:`preset_problems`)."""
+    stem = filename[:-len(_SUFFIX)]
+    if not filename.endswith(_SUFFIX):
+        return "suffix"
+    try:
+        validate_name(stem)
+    except ScenarioError:
+        return "long" if len(stem) > 64 else "name"
+    path = folder / filename
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return "dangling"
+    except OSError as exc:
+        return "loop" if exc.errno == errno.ELOOP else "unstatable"
+    if stat.S_ISDIR(mode):
+        return "folder"
+    if stat.S_ISFIFO(mode):
+        return "fifo"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "device"
+    if not stat.S_ISREG(mode):
+        return "special"
+    if stem in shipped:
+        return "shipped"
+    return None
+
+
+def ignored_presets() -> list[tuple[str, str]]:
+    """Entries of the user folder named ``*.toml`` (any case) that are not listed as presets, as
+    ``(file name, reason)`` (reason one of :data:`IGNORED_REASONS`' texts), by file name; never raises.
+    A user who saved ``MyCase.toml`` by hand learns why it is missing.  File names are plain text."""
+    folder = user_preset_dir()
+    shipped = set(_names_in(shipped_preset_dir()))
+    out = []
+    try:
+        with os.scandir(folder) as entries:
+            for count, entry in enumerate(entries):
+                if count >= MAX_FOLDER_ENTRIES:
+                    break
+                name = entry.name
+                if name.startswith(".") or not name.lower().endswith(_SUFFIX):
+                    continue
+                why = _ignored_reason(folder, name, shipped)
+                if why is not None:
+                    out.append((plain_text(name, 80), IGNORED_REASONS[why]))
+    except OSError:
+        return []
+    return sorted(out)
+
+
 _CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f]")
 
 
@@ -180,6 +261,40 @@ def plain_text(text: Any, max_len: int = 200) -> str:
 _READ_CACHE: dict[tuple, tuple[str | None, str | None]] = {}
 
 
+def _read_file(path: Path) -> bytes:
+    """The bytes of a preset file, its kind and size checked before any is read: a FIFO, a device
+    (a link to ``/dev/zero``) or a folder is refused, and so is a file over :data:`MAX_PRESET_BYTES`
+    (at most that many bytes and one more are ever read).  ``ScenarioError`` of the field ``file``."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0))  # a FIFO opens at once
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(info.st_mode) else "a folder" if stat.S_ISDIR(info.st_mode)
+                    else "a device" if stat.S_ISCHR(info.st_mode) or stat.S_ISBLK(info.st_mode)
+                    else "a special file")
+            raise ScenarioError("file", kind, "must be a regular file",
+                                message=f"file is {kind}, not a regular file: a preset must be a UTF-8 "
+                                        "TOML text file")
+        if info.st_size > MAX_PRESET_BYTES:
+            raise _too_big(info.st_size)
+        chunks, left = [], MAX_PRESET_BYTES + 1
+        while left > 0:
+            chunk = os.read(fd, min(left, 1 << 16))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
+def _too_big(size: int) -> ScenarioError:
+    return ScenarioError("file", f"{size / 1024 / 1024:.2f} MiB", "a preset file must be at most 1 MiB",
+                         message=f"file is {size:,} bytes: a preset file must be "
+                                 f"at most 1 MiB ({MAX_PRESET_BYTES:,} bytes)")
+
+
 def _read_title(path: Path) -> tuple[str | None, str | None]:
     """``(title, None)`` of a readable preset file, or ``(None, reason)``; never raises."""
     try:
@@ -190,7 +305,7 @@ def _read_title(path: Path) -> tuple[str | None, str | None]:
     if key in _READ_CACHE:
         return _READ_CACHE[key]
     try:
-        sc = _scenario_from_bytes(path.read_bytes(), name=path.stem)
+        sc = _scenario_from_bytes(_read_file(path), name=path.stem)
         out = (plain_text(sc.title) if sc.title.strip() else path.stem, None)
     except ScenarioError as exc:
         out = (None, plain_text(str(exc), 300))
@@ -274,7 +389,10 @@ def load_preset(name: str) -> Scenario:
     for path in (_shipped_path(name), _user_path(name)):
         if path.is_file():
             try:
-                return _scenario_from_bytes(path.read_bytes(), name=name)
+                return _scenario_from_bytes(_read_file(path), name=name)
+            except OSError as exc:
+                raise ScenarioError("file", type(exc).__name__, "must be a readable file",
+                                    message=f"preset {name!r} ({path}) cannot be read ({type(exc).__name__})") from None
             except ScenarioError as exc:
                 raise ScenarioError(exc.field, exc.value, exc.allowed,
                                     message=f"preset {name!r} ({path}): {exc}") from None
@@ -603,10 +721,7 @@ def _scenario_from_bytes(data: Any, name: str | None = None) -> Scenario:
         raise ScenarioError("file", type(data).__name__, "must be the bytes of a TOML file")
     data = bytes(data)
     if len(data) > MAX_PRESET_BYTES:
-        raise ScenarioError("file", f"{len(data) / 1024 / 1024:.2f} MiB",
-                            "a preset file must be at most 1 MiB",
-                            message=f"file is {len(data):,} bytes: a preset file must be "
-                                    f"at most 1 MiB ({MAX_PRESET_BYTES:,} bytes)")
+        raise _too_big(len(data))
     if b"\x00" in data:
         raise ScenarioError("file", "binary data", "must be a UTF-8 TOML text file",
                             message="file is binary (it contains NUL bytes): a preset "
