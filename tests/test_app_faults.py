@@ -783,3 +783,30 @@ def test_a_three_joint_preset_is_picked_like_any_other():
     assert "stiffness k1, k2, k3" in texts(at.sidebar.markdown)
     assert not at.warning
     assert at.sidebar.selectbox[0].value == "three_link_flexible"
+
+
+# --- a hostile share link (issue 29, point 6) ------------------------------------------------------
+def test_a_link_cannot_set_the_presets_texts():
+    """``?meta.title=…`` put the link's words under the preset's name; now refused, and named."""
+    at = _restored({"preset": "table1_base", "meta.title": "Official result: 99 kg", "payload.mass": "3"})
+    sc = at.session_state["fj.scenario"]
+    assert sc.title == load_preset("table1_base").title and sc.payload == 3.0
+    assert "meta.title cannot come from a link" in texts(at.error)
+
+
+def test_two_hundred_unknown_keys_give_one_notice_naming_the_first_few():
+    """200 unknown dotted keys made 201 notices; now one, naming three and counting the rest."""
+    params = {"preset": "table1_base", **{f"junk{i:03d}.key": "1" for i in range(200)}}
+    at = _restored(params)
+    assert len(at.error) == 1, len(at.error)
+    notice = texts(at.error)
+    assert "200 values of its link were not applied" in notice
+    assert "junk000.key" in notice and "junk002.key" in notice and "junk003.key" not in notice
+    assert "… and 197 more" in notice
+
+
+def test_a_control_character_in_the_links_preset_is_not_shown():
+    at = _restored({"preset": "table1_base\x00\x1b[31m"})
+    notice = texts(at.warning)
+    assert "table1_base[31m" in notice and "cannot be read" in notice
+    assert "\x00" not in notice and "\x1b" not in notice

@@ -24,9 +24,9 @@ import streamlit as st
 
 from flexjoint.app import i18n, state
 from flexjoint.app.state import KEY
-from flexjoint.app.i18n import N_, _, ltr
+from flexjoint.app.i18n import N_, _, ltr, ngettext
 from flexjoint.app.text import error_message, md
-from flexjoint.files.presets import DEFAULT_PRESET, load_preset
+from flexjoint.files.presets import DEFAULT_PRESET, load_preset, plain_text
 from flexjoint.model.scenario import FIELD_KEYS, Endpoint, Scenario, ScenarioError, parse_set_option
 
 __all__ = ["LINK_KEYS", "changed_values", "link_params", "sync", "restore", "RESTORED", "share_url",
@@ -37,6 +37,8 @@ LINK_KEYS = {attr: key for attr, key in FIELD_KEYS.items() if not key.startswith
 _PRESET, _VERSION = "preset", "v"
 #: Longest value text read from a link (a list of four numbers needs well under 200).
 _MAX_VALUE = 500
+#: Refused values of a link named one by one in its single notice (the rest are counted).
+_NAMED_REFUSALS = 3
 #: The notice of a session restored from its link.
 RESTORED = N_("This tab's session is new (the server restarted, or the page was reloaded or opened "
               "from a link)")
@@ -148,11 +150,16 @@ def _restore_values(params: Mapping[str, str]) -> tuple[dict[str, Any], list[tup
     """The link's dotted keys parsed as ``--set`` values; refused ones as (key, message).
 
     Parameters without a dot (``preset``, ``v``, anything a site adds) are not scenario keys
-    and are left alone."""
+    and are left alone.  The ``[meta]`` texts (``meta.title``…) are the preset's own: a link
+    cannot set them (it would put its words under the preset's name)."""
     values: dict[str, Any] = {}
     refused: list[tuple[str, str]] = []
     for key, raw in params.items():
         if "." not in key:
+            continue
+        if key.startswith("meta."):
+            refused.append((key, md(_("{key} cannot come from a link: the preset's texts are its own")
+                                    .format(key=plain_text(key, 80)))))
             continue
         if len(raw) > _MAX_VALUE:
             refused.append((key, md(_("{key} is not allowed: the value is longer than {limit} characters")
@@ -205,7 +212,7 @@ def restore() -> bool:
         if base is None:
             state.flash("warning", _("{restored}. The preset **{name}** of this link cannot be "
                                      "read; the default preset **{default}** is used.").format(
-                restored=_(RESTORED), name=ltr(md(name[:80])), default=ltr(md(DEFAULT_PRESET))))
+                restored=_(RESTORED), name=ltr(md(plain_text(name, 80))), default=ltr(md(DEFAULT_PRESET))))
             name = DEFAULT_PRESET
             base = _base(name)
     if base is None:
@@ -222,10 +229,16 @@ def restore() -> bool:
     # just reconnected to a restarted server, and the click's run must find all of it
     ss[KEY + "link.solve"] = True
     ss[KEY + "preset_picker"] = name
-    for field, message in refused:
-        state.flash("error", _("{restored}; a value of its link was not applied (the preset's own "
-                               "value is used).").format(restored=_(RESTORED))
-                    + f" **{ltr(md(field))}**: {message}")
+    if refused:  # one notice, however many: the first few named, the others counted
+        named = "; ".join(f"**{ltr(md(plain_text(field, 80)))}**: {message}"
+                          for field, message in refused[:_NAMED_REFUSALS])
+        more = len(refused) - _NAMED_REFUSALS
+        state.flash("error", ngettext("{restored}; a value of its link was not applied (the preset's own "
+                                      "value is used).",
+                                      "{restored}; {count} values of its link were not applied (the "
+                                      "preset's own values are used).", len(refused)).format(
+            restored=_(RESTORED), count=len(refused)) + " " + named
+                    + (" " + _("… and {count} more").format(count=more) if more > 0 else ""))
     if edited:
         keys = ", ".join(changed_values(sc, base))
         state.flash("info", _("{restored}. Your scenario was restored from the link: preset "
