@@ -810,3 +810,17 @@ def test_a_control_character_in_the_links_preset_is_not_shown():
     notice = texts(at.warning)
     assert "table1_base[31m" in notice and "cannot be read" in notice
     assert "\x00" not in notice and "\x1b" not in notice
+
+
+def test_a_warm_up_that_fails_never_stops_the_first_page(monkeypatch):
+    """``router.warm_up()`` ran unguarded: a worker start failing ("Uncaught app execution …
+    BrokenPipeError") and the first page never finished.  Now it is logged and the page is drawn."""
+    from flexjoint.app.jobs import JobRunner
+
+    def broken(self):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(JobRunner, "warm_up", broken)
+    at = open_page()
+    assert [t for t in at.title if t.value], "the home page's title"
+    assert at.sidebar.selectbox, "the sidebar's preset picker"

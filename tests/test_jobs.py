@@ -385,3 +385,21 @@ def test_stop_during_a_running_direct_check_ends_it_cancelled(runner):
     assert res.status is Status.CANCELLED and res.value is not None, res.message
     assert res.value.solver_status == "User_Requested_Stop"
 
+
+
+def test_a_warm_up_whose_worker_cannot_start_is_tried_again(monkeypatch):
+    """A worker start that fails (BrokenPipeError) left the runner marked warm for good; it is tried
+    again at the next call.  No process is started: the pool is a stand-in that fails."""
+    r = JobRunner(workers=1, search_workers=0)
+    calls = []
+
+    def broken(lane="solve"):
+        calls.append(lane)
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(r, "_executor", broken)
+    for _ in range(2):
+        with pytest.raises(BrokenPipeError):
+            r.warm_up()
+    assert calls == ["solve", "solve"]
+    r.shutdown()

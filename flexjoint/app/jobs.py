@@ -771,11 +771,15 @@ class JobRunner:
             if self._warmed or self._closed:
                 return
             self._warmed = True
-            pools = [(self._executor(lane), size) for lane, size in
-                     (("solve", self.workers), ("search", self.search_workers)) if size]
-        for pool, size in pools:
-            for _ in range(size):
-                pool.submit(os.getpid)
+            try:
+                pools = [(self._executor(lane), size) for lane, size in
+                         (("solve", self.workers), ("search", self.search_workers)) if size]
+                for pool, size in pools:
+                    for _ in range(size):
+                        pool.submit(os.getpid)
+            except Exception:
+                self._warmed = False  # a worker that could not start: the next call (or job) tries again
+                raise
         threading.Thread(target=self._start_manager_quietly, name="flexjoint-manager", daemon=True).start()
 
     # -- jobs

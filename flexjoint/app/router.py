@@ -11,6 +11,7 @@ run, from the first request on, goes through ``app.py`` and ``st.navigation`` be
 """
 from __future__ import annotations
 
+import logging
 import threading
 
 import streamlit as st
@@ -38,9 +39,13 @@ _routing = threading.local()
 
 def warm_up() -> None:
     """Start the worker processes, and derive the model for the derivation page's default view,
-    in the background (cheap after the first call)."""
-    job_widgets.runner().warm_up()
-    derivation_cache.derive_in_background()
+    in the background (cheap after the first call).  Neither may stop the page: a failure (a worker
+    that cannot start, BrokenPipeError) is logged, and the first job starts its pool itself."""
+    for step in (lambda: job_widgets.runner().warm_up(), derivation_cache.derive_in_background):
+        try:
+            step()
+        except Exception:  # noqa: BLE001 - a head start only; the page runs without it
+            logging.getLogger("flexjoint.app").warning("flexjoint: the warm-up failed", exc_info=True)
 
 
 @state.whole_run
