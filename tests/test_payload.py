@@ -338,3 +338,32 @@ def test_cancel_after_two_steps_returns_partial_results(preset, method):
 def test_unknown_method_is_a_value_error(preset):
     with pytest.raises(ValueError, match="method"):
         max_payload(preset(CASE_A), method="guess")
+
+
+def test_the_paper_search_keeps_to_its_time_budget_from_the_call(preset, monkeypatch):
+    """``--time-budget 2`` on case 4-2's paper search "ran out after 3.7 s": the step guard's robust
+    estimate ran first, outside the budget, and the trials then had the whole budget again.  Now the
+    estimate gets at most a quarter, and no solve is given more than what is left of the call's 2 s."""
+    import time
+
+    import flexjoint.studies.payload as payload
+    real_solve, real_robust = payload.solve, payload.robust_max_payload
+    solves, estimates = [], []
+
+    def solve(sc, **kw):
+        solves.append((time.perf_counter(), kw.get("time_budget")))
+        return real_solve(sc, **kw)
+
+    def robust(sc, **kw):
+        estimates.append(kw.get("time_budget"))
+        return real_robust(sc, **kw)
+
+    monkeypatch.setattr(payload, "solve", solve)
+    monkeypatch.setattr(payload, "robust_max_payload", robust)
+    t_call = time.perf_counter()
+    r = max_payload(preset(CASE_A), method="paper", time_budget=2.0)
+    assert r.status is Status.BUDGET, r.message
+    assert estimates and all(b <= 0.5 for b in estimates), estimates
+    assert solves
+    for at, budget in solves:
+        assert (at - t_call) + budget <= 2.0 + 0.02, (at - t_call, budget)

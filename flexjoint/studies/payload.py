@@ -768,11 +768,13 @@ def _check_paper_steps(scenario, time_budget, cancel) -> None:
 
 
 def _paper(scenario, *, progress, cancel, time_budget, trial_budget=None, max_nodes=None):
-    check_mesh_memory(scenario, max_nodes)
-    cancel = _probe(cancel)
-    _check_paper_steps(scenario, time_budget, cancel)
+    # the budget is the whole call's: the estimate of the step guard (at most a quarter of it) and
+    # every trial (each solve gets what is left) come out of it
     t_start = time.perf_counter()
     deadline = None if time_budget is None else t_start + float(time_budget)
+    check_mesh_memory(scenario, max_nodes)
+    cancel = _probe(cancel)
+    _check_paper_steps(scenario, None if time_budget is None else float(time_budget) / 4, cancel)
     state = {"guess": None, "best": None}
 
     def feasible(mp):
