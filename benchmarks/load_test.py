@@ -17,7 +17,7 @@ What it does, bounded in count and time:
    session), choose the robust method and press *Find the maximum payload*, and wait for the
    ``maximum payload found`` metric;
 5. meanwhile a separate process polls the health endpoint every 0.5 s (a check fails if no
-   answer comes within 2 s), and a thread samples the server's resident memory (its child
+   answer comes within ``--health-timeout``, default 2 s), and a thread samples the server's resident memory (its child
    processes — the solver workers — included) and the CPU time of the server and of the
    browsers every 0.5 s.  In class the browsers run on the students' laptops; here
    they share the server's two cores, so they run at a lower priority (``--browser-nice``,
@@ -508,7 +508,7 @@ def run(args) -> dict:
         if not wait_healthy(f"{base}/_stcore/health", proc, min(120.0, args.timeout)):
             raise SystemExit(f"the server did not become healthy (log: {log_path})")
         startup = time.monotonic() - t_start
-        probe = HealthProbe(f"{base}/_stcore/health", tmp / "health.txt")
+        probe = HealthProbe(f"{base}/_stcore/health", tmp / "health.txt", timeout=args.health_timeout)
         mon = Monitor(proc.pid, browser_nice=args.browser_nice, exclude=(probe.proc.pid,))
         mon.origin = probe.origin
         mon.start()
@@ -545,6 +545,8 @@ def parse_args(argv=None):
                    help="scheduling niceness of the browser processes (default 10: on this one machine the\n"
                         "browsers, which in class run on the students' laptops, yield the CPU to the server;\n"
                         "0 = same priority as the server)")
+    p.add_argument("--health-timeout", type=float, default=2.0,
+                   help="a health check fails if no answer comes within this many s (default 2)")
     p.add_argument("--json", default="", help="also write the summary and every session to this JSON file")
     p.add_argument("--server-log", default="", help="write the server's output here (default: a temporary file)")
     args = p.parse_args(argv)
@@ -554,6 +556,8 @@ def parse_args(argv=None):
         p.error("--searches must be from 0 to --sessions")
     if not 10 <= args.timeout <= 3600:
         p.error("--timeout must be from 10 to 3600 s")
+    if not 0.1 <= args.health_timeout <= 60:
+        p.error("--health-timeout must be from 0.1 to 60 s")
     if args.concurrency < 1 or args.open_concurrency < 1:
         p.error("--concurrency and --open-concurrency must be at least 1")
     return args

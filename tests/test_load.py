@@ -1,6 +1,13 @@
 """A small load test in CI: 5 real browser sessions and 1 robust search against ``streamlit run``.
 
-The full test (30 sessions) is ``benchmarks/load_test.py``; this runs the same code, smaller.
+The full test (30 sessions) is ``benchmarks/load_test.py``; this runs the same code, smaller.  It
+checks that nothing fails and that the server stays healthy, with limits that a busy shared
+machine meets (its five sessions all timed out at 240 s on one): two sessions solve at a time, the
+whole run may take 15 minutes, a health check may take 10 s, and the browsers keep their ordinary
+priority.  The benchmark lowers the browsers' scheduling group to nice 10 so that its figures measure
+the server; beside other users' work (each in a group of its own, at nice 0) that group got 37 s of
+CPU in 15 minutes and no page opened within 640 s.  How fast it all is (times to result, memory, the
+2 s health limit) is the benchmark's to measure, not this test's.
 """
 from __future__ import annotations
 
@@ -13,7 +20,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 CHROMIUM = Path("/usr/bin/chromium")
 
-pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.timeout(330)]
+#: Seconds the whole load test may take (its own hard limit), and pytest's, a minute beyond.
+LOAD_TIMEOUT = 900
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.timeout(LOAD_TIMEOUT + 60)]
 
 
 def load_test_module():
@@ -30,7 +39,9 @@ def test_five_sessions_and_a_search_all_finish_with_the_server_healthy(tmp_path,
         pytest.skip("Debian's Chromium is not installed at /usr/bin/chromium (apt-get install chromium)")
     pytest.importorskip("playwright.async_api", reason="playwright is not installed (the 'test' extra)")
     lt = load_test_module()
-    args = lt.parse_args(["--sessions", "5", "--searches", "1", "--timeout", "240",
+    args = lt.parse_args(["--sessions", "5", "--searches", "1", "--timeout", str(LOAD_TIMEOUT),
+                          "--concurrency", "2", "--open-concurrency", "2", "--health-timeout", "10",
+                          "--browser-nice", "0",
                           "--json", str(tmp_path / "load.json"), "--server-log", str(tmp_path / "server.log")])
     r = lt.run(args)
     report = capsys.readouterr().out
