@@ -233,8 +233,8 @@ def restore() -> bool:
         named = "; ".join(f"**{ltr(md(plain_text(field, 80)))}**: {message}"
                           for field, message in refused[:_NAMED_REFUSALS])
         more = len(refused) - _NAMED_REFUSALS
-        state.flash("error", ngettext("{restored}; a value of its link was not applied (the preset's own "
-                                      "value is used).",
+        state.flash("error", ngettext("{restored}; {count} value of its link was not applied (the preset's "
+                                      "own value is used).",
                                       "{restored}; {count} values of its link were not applied (the "
                                       "preset's own values are used).", len(refused)).format(
             restored=_(RESTORED), count=len(refused)) + " " + named
