@@ -365,6 +365,18 @@ def _run_explain(sc: Any, options: dict, budget: float, events: Any, stop: Calla
 
 
 # -- sweeps and maps (flexjoint.studies.sweep / .workspace; pages/sweeps.py) ------------------------
+#: The environment variable by which the server's operator gives the app a Dask cluster.
+SCHEDULER_ENV = "FLEXJOINT_SCHEDULER"
+
+
+def operator_scheduler() -> str | None:
+    """The Dask scheduler the server's operator chose (``FLEXJOINT_SCHEDULER``, e.g. ``tcp://host:8786``),
+    or None.  The app offers no other: a visitor may run a sweep on this cluster, never name an address
+    (that would let any visitor make the server connect to any host and port)."""
+    address = os.environ.get(SCHEDULER_ENV, "").strip()
+    return address or None
+
+
 def _run_sweep(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     """A sweep (``mode="sweep"``: key, values, key2, values2, metric, log, check_direct) or a workspace
     map (``mode="map"``: grid, elbow).  Its points run one after another in this worker, or on the Dask
@@ -763,11 +775,15 @@ class JobRunner:
             if self._warmed or self._closed:
                 return
             self._warmed = True
-            pools = [(self._executor(lane), size) for lane, size in
-                     (("solve", self.workers), ("search", self.search_workers)) if size]
-        for pool, size in pools:
-            for _ in range(size):
-                pool.submit(os.getpid)
+            try:
+                pools = [(self._executor(lane), size) for lane, size in
+                         (("solve", self.workers), ("search", self.search_workers)) if size]
+                for pool, size in pools:
+                    for _ in range(size):
+                        pool.submit(os.getpid)
+            except Exception:
+                self._warmed = False  # a worker that could not start: the next call (or job) tries again
+                raise
         threading.Thread(target=self._start_manager_quietly, name="flexjoint-manager", daemon=True).start()
 
     # -- jobs
