@@ -94,7 +94,7 @@ __all__ = [
     "link_terms",
     "dynamics_expr",
     "torque_bounds",
-    "interval_defects",
+    "interval_defects", "costate_difference",
     "vibration_steps",
 ]
 
@@ -553,6 +553,11 @@ class DirectResult:
         scheme's own quadrature (Simpson for Hermite–Simpson, trapezoidal otherwise).
     scenario : Scenario
         The scenario solved (payload field unchanged).
+    costate, costate_t : ndarray, shape (4n, N) and (N,), or None
+        Estimates of the costates ψ (x9 … x16 for n = 2) at the interval midpoints, from the NLP's
+        multipliers of its defect constraints (:func:`_costate_estimates`). For the paper's cost at a
+        fixed payload they estimate the indirect method's costates; for the maximum payload, the
+        costates of that problem. Hermite–Simpson only (None for the trapezoidal scheme).
     """
 
     status: Status
@@ -574,6 +579,8 @@ class DirectResult:
     u_mid: np.ndarray | None = field(repr=False, default=None)
     cost: float = float("nan")
     scenario: object = field(repr=False, default=None)
+    costate: np.ndarray | None = field(repr=False, default=None)
+    costate_t: np.ndarray | None = field(repr=False, default=None)
 
     @property
     def success(self) -> bool:
@@ -711,6 +718,26 @@ def _rigid_torque(scenario, q, qd, qdd, mp):
     return np.vstack([tj + J[j] * qdd[j] for j, tj in enumerate(_to_joints(absolute))])
 
 
+def _costate_estimates(lam_g, ns, N, s_x, scheme):
+    """The costates at the interval midpoints from the multipliers of the defect constraints.
+
+    CasADi's multipliers ``λ`` belong to the Lagrangian ``J + λᵀ g``. The defect of interval k,
+    ``x_{k+1} − x_k − h·(quadrature of f)`` (Simpson's for Hermite–Simpson, the trapezoid
+    otherwise), enters ``g`` divided by the state scales ``s_x``. As the mesh is refined,
+    ``Σ_k λ_kᵀ defect_k / s_x`` tends to ``∫ (λ/s_x)ᵀ (x' − f) dt``, and stationarity in ``x`` then
+    gives ``(λ/s_x)' = ∂L/∂x − (∂f/∂x)ᵀ (λ/s_x)``. That is Pontryagin's ``ψ' = −∂H/∂x`` for
+    ``ψ = −λ/s_x``, the value over interval k, i.e. at its midpoint. The defect rows come after
+    Hermite–Simpson's midpoint rows (which carry ``O(h)`` multipliers); each block is ``ca.vec`` of
+    a (4n, N) matrix, so interval by interval. ``None`` for the trapezoidal scheme.
+    """
+    if scheme != "hermite-simpson":
+        # the trapezoidal scheme's multipliers oscillate on the stiff deflection states (39 % of the
+        # costate's peak for the one-link arm at 200 intervals): no estimate rather than a wrong one
+        return None
+    nu = np.asarray(lam_g, float).ravel()[ns * N:2 * ns * N].reshape(N, ns).T
+    return -nu / np.asarray(s_x, float)[:, None]
+
+
 def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, max_iter, tol, cancel=None):
     """One NLP solve. mode "max": maximise mp; "feasible": mp fixed, min effort ∫(u/τs)²;
     "paper": mp fixed, min the paper's cost ½∫(uᵀRu + xᵀWx) dt.  ``cancel`` is asked after every
@@ -784,6 +811,8 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
         iterations=int(stats.get("iter_count", 0)), wall_time=wall,
         max_defect=float(defects.max()), defect_by_state=defects.max(axis=1),
         u_lower=lo, u_upper=hi, x_mid=Xc, u_mid=Uc, cost=cost, scenario=scenario,
+        costate=_costate_estimates(sol["lam_g"], X.shape[0], N, s_x, scheme),
+        costate_t=0.5 * (t[1:] + t[:-1]) if scheme == "hermite-simpson" else None,
     )
 
 
@@ -856,6 +885,24 @@ def trajectory_difference(solution, result) -> dict:
             "cost_rel": float(result.cost) / cost - 1.0 if cost else float("nan"),
             "torque_max": du, "torque_rel": du / float(np.max(np.abs(solution.u))),
             "state_rel": float(state[worst]), "state_worst": f"x{worst + 1}"}
+
+
+def costate_difference(solution, result) -> np.ndarray:
+    """The largest difference between a :class:`DirectResult`'s costate estimates and an indirect
+    :class:`~flexjoint.solvers.solve.Solution`'s costates (its collocation spline at the interval
+    midpoints, else its output grid interpolated), relative to each costate's peak: shape (4n,).
+    ``ValueError`` for a result without estimates (the trapezoidal scheme)."""
+    if result.costate is None:
+        raise ValueError(f"the {result.scheme} result has no costate estimates (Hermite–Simpson only)")
+    t = np.asarray(result.costate_t, float)
+    spline = getattr(getattr(solution.sol, "bvp", solution.sol), "sol", None)
+    h = solution.x.shape[0]
+    if spline is not None and solution.sol is not None and callable(getattr(solution.sol, "sol", None)):
+        psi = solution.sol.sol(t)[h:]
+    else:
+        psi = np.vstack([np.interp(t, solution.t, row) for row in solution.costate])
+    peaks = np.maximum(np.max(np.abs(solution.costate), axis=1), 1e-300)
+    return np.max(np.abs(result.costate - psi), axis=1) / peaks
 
 
 def _fixed_payload_result(r, scenario, payload, solved_text, undecided_suffix):
