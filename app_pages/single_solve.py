@@ -225,8 +225,7 @@ shown_labels = [_(label) for label in solutions]
 pins.controls({label: sol for label, sol in solutions.items() if sol.success}, result["scenario"],
               "fj.solve.pins", taken=[*solutions, *shown_labels])
 st.caption(_("Metrics above: **{label}**. All cases:").format(label=_(first_label)))
-st.table(metrics_table({**solutions, **{_("{label} (pinned)").format(label=label): sol
-                                        for label, sol in pins.pinned().items()}}))
+st.table(metrics_table(pins.with_pins(solutions, _("{label} (pinned)"))))
 
 
 def vibration_note(solutions):
@@ -402,7 +401,7 @@ for i, (label, sol) in enumerate(shown.items()):
 if pins.pinned():
     st.caption(_("With pins:"))
     figures.download(_("CSV: comparison, every case and pin side by side (one row each)"),
-                     lambda: export.records_csv(compare.comparison_rows({**shown, **pins.pinned()})),
+                     lambda cases=pins.with_pins(shown): export.records_csv(compare.comparison_rows(cases)),
                      "comparison.csv", "text/csv", key="csv.compare")
 with cols[-1]:
     figures.download(_("Scenario (TOML)"), lambda: export.scenario_toml(result["scenario"]),

@@ -107,3 +107,54 @@ def replay_as_browser(at: AppTest, tree: dict | None = None) -> dict:
         applied += 1
     tree["applied"] = applied
     return tree
+
+
+class Downloads:
+    """The files of the app's download buttons, made as the server makes them.
+
+    A button given a callable (``st.download_button(data=callable)``) registers it with the
+    runtime's media file manager, and the server calls it when the button is clicked: in a thread
+    of its own, outside the script run, where ``st.session_state`` and the session's language are
+    not there.  ``Downloads`` records every callable (while it is entered, as a context manager) by
+    its file name; :meth:`file` calls the last one registered under that name from the test's
+    thread, which has no script run either, so a file that reads the session gets what the server
+    would give."""
+
+    def __enter__(self) -> "Downloads":
+        from streamlit.runtime.media_file_manager import MediaFileManager
+        self.made: dict[str, object] = {}
+        self._real = real = MediaFileManager.add_deferred
+        made = self.made
+
+        def add_deferred(mgr, data_callable, mimetype, coordinates, file_name=None, **kw):
+            made[file_name] = data_callable
+            return real(mgr, data_callable, mimetype, coordinates, file_name, **kw)
+
+        MediaFileManager.add_deferred = add_deferred
+        return self
+
+    def __exit__(self, *exc) -> None:
+        from streamlit.runtime.media_file_manager import MediaFileManager
+        MediaFileManager.add_deferred = self._real
+
+    def file(self, file_name: str) -> bytes:
+        """The bytes of the file ``file_name`` as a click on its button gives them now; fails
+        when making it asks for the script run (Streamlit's "missing ScriptRunContext" warning:
+        the file read the session, where the server has none)."""
+        import logging
+        assert file_name in self.made, f"no download {file_name!r}; downloads: {sorted(self.made)}"
+        seen: list[str] = []
+        handler = logging.Handler()
+        handler.emit = lambda record: seen.append(record.getMessage())
+        loggers = [logging.getLogger(name) for name in (
+            "streamlit.runtime.scriptrunner_utils.script_run_context",
+            "streamlit.runtime.state.session_state_proxy")]
+        for logger in loggers:
+            logger.addHandler(handler)
+        try:
+            data = self.made[file_name]()
+        finally:
+            for logger in loggers:
+                logger.removeHandler(handler)
+        assert not seen, f"{file_name} was made from the session: {seen}"
+        return data.encode() if isinstance(data, str) else bytes(data)

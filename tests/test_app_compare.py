@@ -1,6 +1,7 @@
 """AppTest: pin a result under a label and overlay it on later solves (issue 13, point 4)."""
 from __future__ import annotations
 
+import pytest
 from app_helpers import button, charts, number_input, open_page, texts
 
 from flexjoint.app.pins import MAX_PINS
@@ -121,3 +122,35 @@ def test_the_label_rules_the_package_gives_are_in_the_catalog():
     from flexjoint.studies import compare
     for rule in (compare.LABEL_RULE, compare.TAKEN_RULE, pins.PINS_RULE):
         assert rule in vocabulary.CORE_TEXTS
+
+
+def test_the_comparison_csv_holds_every_pin_and_the_current_case():
+    """Issue 26, point 2: Solve, pin "A", payload 4, Solve, pin "B", payload 6, Solve: the
+    comparison CSV, made as the server makes it (outside the script run), has a row for each pin
+    and for the current case, the same cases as the table."""
+    import csv
+    import io
+
+    from app_helpers import Downloads
+    with Downloads() as downloads:
+        at = open_page("single_solve")
+        button(at, "Solve").click().run()
+        for label, payload in (("A", 4.0), ("B", 6.0)):
+            _label_input(at).set_value(label)
+            button(at, "Pin").click().run()
+            number_input(at, "payload (kg)").set_value(payload)
+            button(at, "Solve").click().run()
+            assert not at.exception
+        assert list(at.session_state[PINS]) == ["A", "B"]
+        assert list(at.table[0].value.columns) == ["least effort", "A (pinned)", "B (pinned)"]
+        rows = list(csv.DictReader(io.StringIO(downloads.file("comparison.csv").decode())))
+        # the page's other tables and the scenario are made without the session too
+        for name in [n for n in downloads.made if n.endswith((".csv", ".toml"))]:
+            assert downloads.file(name)
+    assert [r["label"] for r in rows] == ["least effort", "A (pinned)", "B (pinned)"]
+    assert [float(r["payload"]) for r in rows] == [6.0, 2.0, 4.0]
+    # the figures are those of the table's columns
+    table = at.table[0].value
+    for row, column in zip(rows, table.columns):
+        assert float(row["peak_deflection_1"]) == pytest.approx(
+            float(table.loc["peak deflection |x5| (deg)", column]), rel=1e-3)

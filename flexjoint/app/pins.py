@@ -21,7 +21,7 @@ from flexjoint.app.i18n import _, ltr, ngettext
 from flexjoint.model.errors import ScenarioError
 from flexjoint.studies.compare import LABEL_MAX, check_label, compatible, differences, suggest_label
 
-__all__ = ["KEY", "MAX_PINS", "pinned", "add", "remove", "token", "overlay", "controls"]
+__all__ = ["KEY", "MAX_PINS", "pinned", "add", "remove", "token", "overlay", "with_pins", "controls"]
 
 KEY = "fj.pins"
 #: Pins a session keeps: with the current cases (up to three) a chart stays readable.
@@ -72,6 +72,13 @@ def overlay(cases: Mapping[str, Any], shown: Any, tr=lambda s: s) -> tuple[dict[
         else:
             skipped.append(label)
     return out, skipped
+
+
+def with_pins(cases: Mapping[str, Any], pinned_label: str = "{label} (pinned)") -> dict[str, Any]:
+    """``cases`` and after them every pin, under ``pinned_label`` (``{label}``: the pin's): the
+    cases of the page's table and of its comparison CSV.  The CSV's cases are taken here, in the
+    script run: a download's callable runs outside it, where the session has no pins."""
+    return {**cases, **{pinned_label.format(label=label): sol for label, sol in pinned().items()}}
 
 
 def _pin(key: str, label_key: str, candidates: Mapping[str, Any], taken: tuple[str, ...]) -> None:
