@@ -1,7 +1,7 @@
 """Home: what the paper does, what each page shows, how to cite, the printed equations' defects."""
 import streamlit as st
 
-from flexjoint.app import editors, router, text
+from flexjoint.app import editors, job_widgets, router, text
 from flexjoint.app.i18n import _
 
 router.require_router()
@@ -40,23 +40,10 @@ st.markdown(_(
     "the whole app in Persian."))
 
 
-@st.cache_resource(show_spinner=False)
-def home_picture() -> bytes | None:
-    """Five instants of case 4-1 (a), the paper's arm, drawn once per server (None if it fails)."""
-    from flexjoint.files.animation import arm_picture
-    from flexjoint.files.presets import load_preset
-    from flexjoint.solvers.solve import solve
-
-    sol = solve(load_preset("case41a_least_effort"), modified_law=False, time_budget=20)
-    return arm_picture(sol, instants=5, size=420) if sol.success else None
-
-
 st.subheader(_("Start here"))
 left, right = st.columns([1, 2])
 with left:
-    picture = home_picture()
-    if picture is not None:
-        st.image(picture, caption=_("The paper's arm moving its tip from (1, 0) m to (0, 1.73) m in "
+    job_widgets.show_home_picture(_("The paper's arm moving its tip from (1, 0) m to (0, 1.73) m in "
                                     "1 s: five instants of the least-effort motion, faint to solid."))
 with right:
     st.markdown(_(

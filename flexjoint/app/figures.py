@@ -196,12 +196,18 @@ def chart_grid(specs: Mapping[str, Any], names: list[str], key: str, columns: in
 
 
 @functools.lru_cache(maxsize=1)
+def _fonts_registered() -> bool:
+    """Make the app's fonts known to vl-convert, once per process (a missing folder is no error);
+    a failure raises, so that it is not cached and the next file tries again."""
+    import vl_convert
+    if FONT_DIR.is_dir():
+        vl_convert.register_font_directory(str(FONT_DIR))
+    return True
+
+
 def _register_fonts() -> None:
-    """Make the app's fonts known to vl-convert (once per process; a missing folder is no error)."""
     try:
-        import vl_convert
-        if FONT_DIR.is_dir():
-            vl_convert.register_font_directory(str(FONT_DIR))
+        _fonts_registered()
     except Exception:  # noqa: BLE001 - without them a file still renders, Persian letters aside
         pass
 

@@ -29,7 +29,7 @@ from flexjoint.model.scenario import Scenario
 from flexjoint.status import Status
 
 __all__ = ["SOLVE_BUDGET", "PAYLOAD_BUDGET", "STUDY_BUDGET", "runner", "Solved",
-           "solve_many", "direct_check", "HINTS", "show_status", "shown", "start_payload_job",
+           "solve_many", "direct_check", "HOME_CASE", "HOME_WAIT", "HOME_POLL", "home_picture", "show_home_picture", "HINTS", "show_status", "shown", "start_payload_job",
            "start_study_job", "session_job", "stop_job", "job_buttons", "follow_job"]
 
 #: Seconds one single solve may take before it stops (status 5, "time budget").
@@ -77,6 +77,61 @@ def direct_check(sc: Scenario) -> Solved:
     (:func:`flexjoint.solvers.direct.optimal_direct`, 200 intervals); identical scenarios are shared."""
     res = runner().submit("direct_check", sc, owner=_session_id(), intervals=200).result()
     return Solved(res.value, res.status, res.message)
+
+
+#: The home page's picture: this preset solved without the ramps of eq. 24 (case 4-1 (a), the
+#: paper's arm); the seconds a page view waits for that solve, and then how often it looks again.
+HOME_CASE = "case41a_least_effort"
+HOME_WAIT = 20.0
+HOME_POLL = 2.0
+
+
+class _NotDrawn(Exception):
+    """The home picture is not there this time: its solve is still running after the wait, or it
+    did not converge.  Raised out of the cached function, so that it is never cached."""
+
+
+@st.cache_resource(show_spinner=False)
+def _home_picture(_wait: float) -> bytes:
+    from flexjoint.files.animation import arm_picture
+    from flexjoint.files.presets import load_preset
+    res = runner().submit("solve", load_preset(HOME_CASE), modified_law=False).result(timeout=_wait)
+    if res is None:
+        raise _NotDrawn(f"still solving after {_wait:g} s")
+    if res.value is None or not res.value.success:
+        raise _NotDrawn(res.message)
+    return arm_picture(res.value, instants=5, size=420)
+
+
+def home_picture(wait: float | None = None) -> bytes | None:
+    """The home page's picture (PNG): five instants of :data:`HOME_CASE`, drawn once per server, or
+    None when it is not there yet.  The solve runs on the workers, shared as every solve; this
+    waits for it at most ``wait`` s (:data:`HOME_WAIT`).  Only a drawn picture is kept: a solve
+    still running after the wait goes on (a later call gets its picture), a failed one is solved
+    again by the next call (the runner never shares a failed or timed-out job)."""
+    try:
+        return _home_picture(HOME_WAIT if wait is None else wait)
+    except _NotDrawn:
+        return None
+
+
+def show_home_picture(caption: str) -> None:
+    """The home picture with its caption; while its solve still runs after :data:`HOME_WAIT` s (a
+    cold or busy server), a line saying so, and a look every :data:`HOME_POLL` s that shows the
+    picture once it is drawn.  A solve that failed is tried again at the next look."""
+    picture = home_picture()
+    if picture is not None:
+        st.image(picture, caption=caption)
+        return
+
+    @st.fragment(run_every=HOME_POLL)
+    def waiting() -> None:
+        if home_picture(wait=0.0) is not None:
+            st.rerun(scope="app")
+        st.caption(_("The picture of the paper's arm is being drawn; it appears here when its solve "
+                     "is done."))
+
+    waiting()
 
 
 def explain_failures(scenarios: Mapping[str, Scenario], solved: Mapping[str, Solved]) -> dict[str, Any]:
