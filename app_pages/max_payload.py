@@ -82,13 +82,7 @@ def progress_of(job, p):
         return 0.02, _("starting … {seconds}").format(seconds=ltr(f"{elapsed:.0f} s"))
     last = steps[-1]
     if method == "paper":
-        s0, e = job_sc.search_step, job_sc.search_accuracy
-        step = last.step if math.isfinite(last.step) and last.step > 0 else s0
-        frac = math.log(s0 / step) / math.log(s0 / e) if s0 > e else 1.0
-        text = _("step {index}: {payload} {outcome}; step size {step} (stops below {e}) — {seconds}").format(
-            index=last.index, payload=ltr(f"{last.payload:.3f} kg"),
-            outcome=_("converged") if last.converged else _("did not converge"),
-            step=ltr(f"{step:.3g} kg"), e=ltr(f"{e:g}"), seconds=ltr(f"{elapsed:.0f} s"))
+        frac, text = job_widgets.paper_search_progress(steps, job_sc, elapsed)
     elif method == "robust":
         ub = getattr(last, "upper_bound", float("nan"))
         if math.isfinite(ub) and last.payload > 0:

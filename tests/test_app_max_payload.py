@@ -75,3 +75,45 @@ def test_stop_cancels_a_running_search():
     assert not button(at, "Find the maximum payload").disabled
     table = at.table[0].value
     assert list(table.columns) == ["paper's algorithm"] and table.loc["status"].iloc[0] == "cancelled"
+
+
+class _RunningSearch:
+    """A paper's search that is running, at the steps it reported so far (what the page reads of
+    a :class:`~flexjoint.app.jobs.Job`)."""
+
+    key, kind, cancel_requested = "paper-search-9", "max_payload", False
+    options = {"method": "paper"}
+
+    def __init__(self, steps):
+        from flexjoint.app.jobs import Progress
+        self.progress = Progress(state="running", steps=tuple(steps), elapsed=10.0)
+
+    def done(self):
+        return False
+
+
+@pytest.mark.parametrize("lang", ["en", "fa"])
+def test_the_paper_search_bar_follows_its_trials(lang):
+    """Issue 26, point 6: at trial 9 of case 4-2's search (made-up physics: converges up to
+    11.3 kg; start 0 kg, step 1 kg, e = 0.01 kg, 20 trials in all) the bar stood at 2 %; it shows
+    9 of at least 17 trials (the failure to come and 7 halvings), and says so."""
+    from flexjoint.status import Status
+    from flexjoint.studies.payload import paper_search
+    sc = load_preset(CASE).replace(search_start=0.0, search_step=1.0, search_accuracy=0.01)
+    _, _, _, history = paper_search(lambda mp: (mp <= 11.3, {"status": Status.CONVERGED if mp <= 11.3
+                                                              else Status.STALLED}), 0.0, 1.0, 0.01)
+    assert len(history) == 20
+    at = open_page("max_payload", sc)
+    if lang == "fa":
+        at.radio(key="fj.lang.picker").set_value("fa").run()
+    at.session_state["fj.job.payload"] = _RunningSearch(history[:9])
+    at.session_state["fj.job.payload.scenario"] = sc
+    at.run()
+    assert not at.exception, [e.value for e in at.exception]
+    bar = at.get("progress")[0].proto
+    assert bar.value == 52                     # 9 / 17 (the old bar: 2)
+    if lang == "en":
+        assert bar.text.startswith("trial 9 of at least 17: ")
+        assert "8.000 kg" in bar.text and "until a solve fails" in bar.text
+    else:
+        assert "آزمون 9 از دست‌کم 17" in bar.text and "\u20668.000\xa0kg\u2069" in bar.text

@@ -338,3 +338,46 @@ def test_cancel_after_two_steps_returns_partial_results(preset, method):
 def test_unknown_method_is_a_value_error(preset):
     with pytest.raises(ValueError, match="method"):
         max_payload(preset(CASE_A), method="guess")
+
+
+@pytest.mark.parametrize("limit, start, step, accuracy", [(11.3, 0.0, 1.0, 0.01), (7.37, 0.0, 1.0, 0.1),
+                                                          (3.7, 0.5, 0.25, 0.001)])
+def test_paper_progress_grows_with_the_trials_done(limit, start, step, accuracy):
+    """Issue 26, point 6: the share of the paper's search done, from its progress events, follows
+    the trials done against the trials it takes (case 4-2 at 11.3 kg: 20 trials, of which 13
+    climb); while it climbs the trials left are at least the failing one and the halvings after."""
+    from flexjoint.studies.payload import paper_progress
+    feasible, _ = _stand_in(limit)
+    records, seen = [], []
+
+    def progress(event):        # as the app's page reads them: every step so far
+        records.append(event.record)
+        seen.append(paper_progress(records, accuracy))
+
+    _, status, _, history = paper_search(feasible, start, step, accuracy, progress=progress)
+    assert status is Status.CONVERGED
+    total = len(history)
+    fractions = [p.fraction for p in seen]
+    assert [p.done for p in seen] == list(range(1, total + 1))
+    assert all(b >= a for a, b in zip(fractions, fractions[1:])), fractions      # never goes back
+    assert fractions[-1] == 1.0 and seen[-1].phase == "finished"
+    # roughly the trials done against the trials the search took
+    assert max(abs(f - (i + 1) / total) for i, f in enumerate(fractions)) < 0.25, fractions
+    climb = next(i for i, h in enumerate(history) if not h.converged)
+    assert all(p.phase == "climbing" and p.expected <= total for p in seen[:climb])
+    assert all(p.phase in ("bracketing", "finished") and p.expected == total for p in seen[climb:])
+    if (limit, accuracy) == (11.3, 0.01):
+        assert total == 20 and seen[8].expected == 17 and 0.5 < fractions[8] < 0.55   # trial 9: 9 of at least 17
+
+
+def test_paper_progress_of_a_restart_from_zero():
+    """A failed start above 0 kg: the method starts again from 0 kg; its trials follow on."""
+    from flexjoint.studies.payload import paper_progress
+    feasible, _ = _stand_in(2.5)
+    _, _, _, failed = paper_search(feasible, 5.0, 1.0, 0.1)
+    _, _, _, again = paper_search(feasible, 0.0, 1.0, 0.1)
+    p = paper_progress(failed, 0.1)
+    assert p.phase == "restarting" and p.done == 1 and 0 < p.fraction < 0.5
+    done = paper_progress([*failed, *again], 0.1)
+    assert done.phase == "finished" and done.fraction == 1.0 and done.expected == 1 + len(again)
+    assert paper_progress([*failed, *again[:2]], 0.1).phase == "climbing"

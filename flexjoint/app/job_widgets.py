@@ -30,7 +30,7 @@ from flexjoint.status import Status
 
 __all__ = ["SOLVE_BUDGET", "PAYLOAD_BUDGET", "STUDY_BUDGET", "runner", "Solved",
            "solve_many", "direct_check", "HOME_CASE", "HOME_WAIT", "HOME_POLL", "home_picture", "show_home_picture", "HINTS", "show_status", "shown", "start_payload_job",
-           "start_study_job", "session_job", "stop_job", "job_buttons", "follow_job"]
+           "start_study_job", "session_job", "stop_job", "job_buttons", "follow_job", "paper_search_progress"]
 
 #: Seconds one single solve may take before it stops (status 5, "time budget").
 SOLVE_BUDGET = float(os.environ.get("FLEXJOINT_SOLVE_BUDGET", "120"))
@@ -323,3 +323,28 @@ def follow_job(job: Job, progress: Callable[[Job, Any], tuple[float, str]],
 
     live()
     st.stop()
+
+
+def paper_search_progress(steps: Sequence[Any], sc: Scenario, elapsed: float) -> tuple[float, str]:
+    """The progress bar of the paper's search (Fig. 3) on ``sc``: the share of its trials done
+    (:func:`flexjoint.studies.payload.paper_progress`: the trials so far against those still to
+    come from the step and the bracket) and what it is doing, in words."""
+    from flexjoint.studies.payload import paper_progress
+    p = paper_progress(steps, sc.search_accuracy)
+    last = steps[-1]
+    words = dict(done=p.done, expected=p.expected, payload=ltr(f"{last.payload:.3f} kg"),
+                 outcome=_("converged") if last.converged else _("did not converge"),
+                 e=ltr(f"{sc.search_accuracy:g} kg"), seconds=ltr(f"{elapsed:.0f} s"))
+    if p.phase == "climbing":
+        text = _("trial {done} of at least {expected}: {payload} {outcome}; raising the payload by {step} "
+                 "until a solve fails, then halving the step down to {e} — {seconds}").format(
+            step=ltr(f"{p.step:.3g} kg"), **words)
+    elif p.phase == "restarting":
+        text = _("trial {done}: {payload} {outcome}; starting again from 0 kg — {seconds}").format(**words)
+    elif p.failed is not None:
+        text = _("trial {done} of {expected}: {payload} {outcome}; the maximum is between {low} and {high}, "
+                 "halving the step down to {e} — {seconds}").format(
+            low=ltr(f"{p.best:.3f}"), high=ltr(f"{p.failed:.3f} kg"), **words)
+    else:
+        text = _("trial {done}: {payload} {outcome} — {seconds}").format(**words)
+    return p.fraction, text

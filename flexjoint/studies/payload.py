@@ -52,7 +52,7 @@ from flexjoint.solvers.solve import (CODE_MESSAGES, CODE_STATUS, ControlLaw, Sol
 from flexjoint.status import CancelProbe, ProgressEvent, Status, cancelled, message
 
 __all__ = ["SearchStep", "PayloadResult", "max_payload", "paper_search", "robust_max_payload",
-           "paper_trials", "PAPER_RESULTS", "METHODS", "PAPER_MAX_TRIALS"]
+           "paper_trials", "SearchProgress", "paper_progress", "PAPER_RESULTS", "METHODS", "PAPER_MAX_TRIALS"]
 
 #: The paper's published maxima for case 4-2 (kg), by weighting.
 PAPER_RESULTS = {"least effort": 11.3, "least vibration": 11.1}
@@ -228,6 +228,74 @@ def paper_search(feasible: Callable[[float], tuple[bool, dict]], start: float, s
     detail = (f"the step fell below e = {accuracy:g} kg: the solver converges at {best:.3f} kg; the last failure "
               f"was at {last_fail.payload:.3f} kg ({last_fail.message})")
     return best, Status.CONVERGED, detail, history
+
+
+def _halvings(width: float, accuracy: float) -> int:
+    """Trials that halve a bracket ``width`` wide until it is at most ``accuracy`` (each trial of
+    :func:`paper_search` after its first failure halves the bracket)."""
+    return max(math.ceil(math.log2(width / accuracy)), 0) if width > accuracy else 0
+
+
+@dataclass(frozen=True)
+class SearchProgress:
+    """How far :func:`paper_search` has come, from its trials so far (:func:`paper_progress`).
+
+    ``phase``: ``"climbing"`` (raising the payload by its step; no failure yet, so the trials
+    left are a lower bound: the failure to come and the halvings after it), ``"bracketing"`` (the
+    maximum lies between ``best`` and ``failed``; every trial halves that bracket, so ``left`` is
+    exact), ``"restarting"`` (the first trial failed above 0 kg: the method starts again from
+    0 kg) or ``"finished"``.  ``step``: the step of the next trial."""
+
+    done: int
+    left: int
+    phase: str
+    best: float | None = None
+    failed: float | None = None
+    step: float = float("nan")
+
+    @property
+    def expected(self) -> int:
+        """The trials the search takes, as far as they are known now."""
+        return self.done + self.left
+
+    @property
+    def fraction(self) -> float:
+        """``done / expected``: the share of the search's trials done (1 when finished)."""
+        return self.done / self.expected if self.expected else 1.0
+
+
+def paper_progress(history, accuracy: float) -> SearchProgress:
+    """The progress of the paper's search (Fig. 3, :func:`paper_search`) from the
+    :class:`SearchStep` records so far (``history``, oldest first, as its progress events bring
+    them; a restart from 0 kg after a failed start, as :func:`max_payload` makes it, included).
+
+    While it climbs, the trials left are at least the failing one and then
+    ``ceil(log2(step / accuracy))`` halvings; once a payload failed, each trial halves the bracket
+    between the best payload and the failure, down to ``accuracy``."""
+    steps = list(history)
+    done = len(steps)
+    if not steps:
+        return SearchProgress(0, 1, "climbing")
+    first = steps[0]
+    step0 = float(first.step)
+    if not first.converged and len(steps) > 1:
+        steps = steps[1:]          # a restart from 0 kg: a fresh search after the failed start
+        first = steps[0]
+    if not first.converged:
+        if first.payload > 0 and first.status is not Status.CANCELLED:
+            return SearchProgress(done, 1 + 1 + _halvings(step0, accuracy), "restarting", step=step0)
+        return SearchProgress(done, 0, "finished")
+    best, failed = float(first.payload), None
+    for h in steps[1:]:
+        if h.converged:
+            best = max(best, float(h.payload))
+        elif h.status is not Status.CANCELLED:
+            failed = float(h.payload) if failed is None else min(failed, float(h.payload))
+    if failed is None:
+        return SearchProgress(done, 1 + _halvings(step0, accuracy), "climbing", best=best, step=step0)
+    left = _halvings(failed - best, accuracy)
+    return SearchProgress(done, left, "bracketing" if left else "finished", best=best, failed=failed,
+                          step=(failed - best) / 2)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -737,7 +805,7 @@ def paper_trials(start: float, step: float, accuracy: float, limit: float) -> in
     """Trials the paper's search (Fig. 3) needs to climb from ``start`` to ``limit`` kg by ``step``
     and then halve the step down to ``accuracy``."""
     climb = math.ceil(max(limit - start, 0.0) / step) + 1
-    return climb + max(math.ceil(math.log2(max(step / accuracy, 1.0))), 0) + 1
+    return climb + _halvings(step, accuracy) + 1
 
 
 def _check_paper_steps(scenario, time_budget, cancel) -> None:
