@@ -9,6 +9,29 @@ router.require_router()
 st.title(_("Flexjoint: optimal motion of robot arms with flexible joints"))
 editors.scenario_panel()
 
+st.subheader(_("Start here"))
+if st.button(_("Solve the paper's arm: open the single-solve page"), key="fj.home.start", type="primary",
+             icon=":material/play_arrow:"):
+    st.switch_page("app_pages/single_solve.py")
+left, right = st.columns([1, 2])
+with right:
+    st.markdown(_(
+        """
+1. **Model derivation** — how the equations come out of the energies, and where the printed
+   eq. 33 differs.
+2. **Single solve** — press *Solve* on the default preset; watch *The arm, moving* and the
+   deflections (Fig. 5); switch to least-vibration weights and compare; turn on *Live mode* and
+   drag the payload.
+3. **Maximum payload** — the heaviest payload for this motion, by the paper's search, the robust
+   search and the direct method side by side.
+4. **Stiffness study** — what joint stiffness does against the rigid arm, and why the curve is not
+   monotone.
+5. **Sweeps and maps** — any parameter over a grid, and the load capacity over the workspace.
+"""
+    ))
+    st.caption(_("Anywhere on the single-solve page: *Pin* a result, change a value, solve again — "
+                 "the pin stays on the charts for comparison."))
+
 st.markdown(_(
     """
 This app reproduces **M. Salehi, A. Nikoobin, "Optimal trajectory planning of flexible joint
@@ -39,29 +62,6 @@ st.markdown(_(
     "to compare with later ones; sweeps and workspace maps, on a Dask cluster if you have one; and "
     "the whole app in Persian."))
 
-
-st.subheader(_("Start here"))
-left, right = st.columns([1, 2])
-with left:
-    job_widgets.show_home_picture(_("The paper's arm moving its tip from (1, 0) m to (0, 1.73) m in "
-                                    "1 s: five instants of the least-effort motion, faint to solid."))
-with right:
-    st.markdown(_(
-        """
-1. **Model derivation** — how the equations come out of the energies, and where the printed
-   eq. 33 differs.
-2. **Single solve** — press *Solve* on the default preset; watch *The arm, moving* and the
-   deflections (Fig. 5); switch to least-vibration weights and compare; turn on *Live mode* and
-   drag the payload.
-3. **Maximum payload** — the heaviest payload for this motion, by the paper's search, the robust
-   search and the direct method side by side.
-4. **Stiffness study** — what joint stiffness does against the rigid arm, and why the curve is not
-   monotone.
-5. **Sweeps and maps** — any parameter over a grid, and the load capacity over the workspace.
-"""
-    ))
-    st.caption(_("Anywhere on the single-solve page: *Pin* a result, change a value, solve again — "
-                 "the pin stays on the charts for comparison."))
 
 st.subheader(_("The pages"))
 st.markdown(_(
@@ -123,3 +123,7 @@ with citation:
 st.markdown(_("This software: *Flexjoint — optimal trajectories of flexible-joint arms (a "
               "reproduction of Salehi & Nikoobin)*, with the version you used and the "
               "scenario file (download it from the *Scenario and presets* panel)."))
+
+with left:     # last: its solve (the first time on a server) holds up none of the text above
+    job_widgets.show_home_picture(_("The paper's arm moving its tip from (1, 0) m to (0, 1.73) m in "
+                                    "1 s: five instants of the least-effort motion, faint to solid."))
