@@ -207,10 +207,21 @@ def _scenario(args):
     try:
         values = parse_set_options(args.set)
         if values:
-            sc = sc.with_values(values)
+            before, sc = sc, sc.with_values(values)
+            _note_resized(before, sc, values)
     except ScenarioError as exc:
         raise UsageError(f"--set: {exc}") from None
     return sc
+
+
+def _note_resized(before, sc, values) -> None:
+    """Say which per-joint lists a new arm.n resized (those not given beside it)."""
+    if sc.n == before.n:
+        return
+    how = (f"extended to {sc.n} entries by repeating joint {before.n}'s values" if sc.n > before.n else
+           f"cut to {sc.n} entr{'y' if sc.n == 1 else 'ies'}")
+    print(f"note: arm.n = {sc.n}: the per-joint lists not given with --set (and the start and end joint "
+          f"angles) were {how}; W1 and W2 half by half")
 
 
 def _csv_path(args) -> Path | None:
@@ -249,9 +260,10 @@ def _write_csv(path: Path | None, data: bytes, flag: str = "--csv") -> str:
 
 def _announce(args, sc) -> tuple[float, float]:
     """Print the scenario; return the time budget and the start time of the computation."""
+    budget = _budget(args)  # a refused budget is said before anything is printed
     for line in _scenario_lines(sc):
         print(line)
-    return _budget(args), time.perf_counter()
+    return budget, time.perf_counter()
 
 
 def _scenario_lines(sc) -> list[str]:
@@ -287,6 +299,7 @@ def _list(v):
 
 
 def _check_only(args, sc, extra=()):
+    _budget(args)
     for line in _scenario_lines(sc) + list(extra):
         print(line)
     print("check: inputs are valid; nothing computed (--check)")
@@ -428,6 +441,7 @@ def _cmd_solve(args) -> int:
 def _compare_cases(args) -> dict:
     """The cases of ``compare``, label -> scenario (every --preset, then every --vary)."""
     from flexjoint.files.presets import DEFAULT_PRESET
+    from flexjoint.model.errors import _show
     from flexjoint.model.scenario import ScenarioError, parse_set_options
     from flexjoint.studies.compare import check_label, suggest_label
 
@@ -439,7 +453,7 @@ def _compare_cases(args) -> dict:
         try:
             scenarios.append(scenarios[0].with_values(parse_set_options(text.split())))
         except ScenarioError as exc:
-            raise UsageError(f"--vary {text!r}: {exc}") from None
+            raise UsageError(f"--vary {_show(text)}: {exc}") from None
     if len(scenarios) < 2:
         raise UsageError("compare needs at least two cases: give --preset twice or more, or --vary")
     if len(scenarios) > 12:

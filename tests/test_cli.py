@@ -213,6 +213,41 @@ def test_bad_input_exits_2_with_one_clear_line(capsys, argv, words):
     _one_error_line(err, *words)
 
 
+HOSTILE_SET = [
+    (["solve", "--check", "--set", "payload.mass=" + "7" * 5000], ["--set", "payload.mass", "5,000 digits", "30"]),
+    (["solve", "--check", "--set", "arm.k=" + "[" * 5000 + "1" + "]" * 5000], ["--set", "arm.k", "8 levels"]),
+    (["compare", "--vary", "arm.k=" + "9" * 5000], ["--vary", "arm.k", "5,000 digits"]),
+    (["compare", "--vary", "payload.mass=" + "{a=" * 5000 + "1" + "}" * 5000], ["--vary", "payload.mass", "8 levels"]),
+    (["solve", "--time-budget", "-1"], ["--time-budget", "604800"]),
+    (["solve", "--check", "--time-budget", "-1"], ["--time-budget", "604800"]),
+]
+
+
+@pytest.mark.parametrize("argv,words", HOSTILE_SET, ids=[a[-1][:24] + f"-{i}" for i, (a, _) in enumerate(HOSTILE_SET)])
+def test_hostile_set_values_name_the_key_and_nothing_is_printed_first(capsys, argv, words):
+    """A 5000-digit integer or brackets 5000 deep in --set / --vary are refused by the preset files'
+    bounds, naming the key (they were 'internal error: ValueError / RecursionError'); a refused
+    --time-budget is said before the scenario is printed."""
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == "", out
+    _one_error_line(err, *words)
+    assert len(err) < 800
+
+
+@pytest.mark.parametrize("n", [1, 3, 4])
+def test_set_arm_n_resizes_the_lists_as_the_editor_does(capsys, n):
+    """--set arm.n=3 on a two-joint preset resizes every per-joint list not given (it was refused
+    naming arm.L) and says so; a list given beside it is taken as given."""
+    code, out, err = run(capsys, "solve", "--check", "--set", f"arm.n={n}")
+    assert code == 0, err
+    assert f"note: arm.n = {n}" in out and f"arm: {n} joint" in out
+    assert "k = (" + ", ".join(["10000"] * n) + ")" in out
+    ks = "[" + ", ".join(str(5000 + i) for i in range(n)) + "]"
+    code, out, err = run(capsys, "solve", "--check", "--set", f"arm.n={n}", "--set", f"arm.k={ks}")
+    assert code == 0, err
+    assert "k = (" + ", ".join(str(5000 + i) for i in range(n)) + ")" in out
+
+
 def test_help_exits_0(capsys):
     code, out, _ = run(capsys, "solve", "--help")
     assert code == 0 and "--preset" in out and "--set" in out and "--csv" in out

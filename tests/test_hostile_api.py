@@ -20,7 +20,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from flexjoint.app import jobs
@@ -106,11 +106,21 @@ def test_hostile_number_gives_valid_scenario_or_error_naming_the_field(item):
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.dictionaries(st.sampled_from(NUMERIC_KEYS), st.just(None), min_size=2, max_size=4)
        .flatmap(lambda d: st.fixed_dictionaries({k: value_for(k) for k in d})))
+@example({"environment.g": math.nan, "motion.ramp": math.nan, "arm.n": 1})  # found by hypothesis (issue 26)
 def test_several_hostile_values_name_one_of_them(values):
     try:
         BASE.with_values(values)
     except ScenarioError as e:
         assert any(names(e.field, k) for k in values), (values, e.field)
+
+
+def test_a_new_number_of_joints_beside_bad_values_names_a_bad_value():
+    """arm.n = 1 beside NaNs: the lists not given are resized to one joint, so the error names one of
+    the NaNs (it named arm.L, which was not given: still two entries long)."""
+    values = {"environment.g": math.nan, "motion.ramp": math.nan, "arm.n": 1}
+    with pytest.raises(ScenarioError) as e:
+        load_preset("table1_base").with_values(values)
+    assert e.value.field in ("environment.g", "motion.ramp"), str(e.value)
 
 
 @pytest.mark.parametrize("key, value, field", [

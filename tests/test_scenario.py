@@ -376,9 +376,8 @@ _VALUES = st.recursive(
 #: A field whose allowed range depends on another: setting it may be refused by naming the other.
 _CONSTRAINS = {"arm.L": ("arm.Lc",), "motion.tf": ("motion.ramp",), "solver.max_nodes": ("solver.nodes",),
                "study.k_max": ("study.k_min",),
-               # the number of joints sets the length of every per-joint list and of the poses
-               "arm.n": tuple(k for k, spec in FIELD_SPECS.items() if spec.per) + ("motion.start.joints_deg",
-                                                                                     "motion.end.joints_deg")}
+               # a new number of joints resizes the poses: cut, they may become equal
+               "arm.n": ("motion.start", "motion.end")}
 
 
 def _names(field, key) -> bool:
@@ -494,3 +493,20 @@ def test_parse_set_option_gives_pair_or_scenario_error(text):
         assert key == left and key and raw
         if isinstance(value, str) and value != raw:
             assert tomllib.loads(f"v = {raw}")["v"] == value
+
+
+@pytest.mark.parametrize("n", [1, 3, 4])
+def test_a_new_number_of_joints_resizes_the_lists_not_given(n):
+    """``with_values({"arm.n": n})`` resizes every per-joint list as the editor does (:func:`resized`:
+    cut, or the last joint repeated); a list given beside it is taken as given."""
+    from flexjoint.model.scenario import resized
+    base = Scenario()
+    sc = base.with_values({"arm.n": n})
+    assert sc == resized(base, n) and sc.n == n
+    assert sc.k == (10000.0,) * n and len(sc.W2) == 2 * n and len(sc.start.joints_deg) == n
+    assert sc.start.joints_deg == ((60.0, -120.0) + (-120.0,) * 2)[:n]
+    given = base.with_values({"arm.n": n, "arm.k": [5000.0 + i for i in range(n)], "payload.mass": 3})
+    assert given.k == tuple(5000.0 + i for i in range(n)) and given.L == (1.0,) * n and given.payload == 3
+    with pytest.raises(ScenarioError) as e:
+        base.with_values({"arm.n": n, "arm.k": [5000.0, 5000.0]})
+    assert e.value.field == "arm.k" and f"a list of {n} numbers" in str(e.value)

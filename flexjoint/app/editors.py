@@ -24,7 +24,7 @@ from flexjoint.files import export
 from flexjoint.files.presets import (MAX_PRESET_BYTES, PresetExistsError, save_preset,
                                      scenario_from_toml_bytes)
 from flexjoint.model.layout import MAX_JOINTS
-from flexjoint.model.scenario import (FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError,
+from flexjoint.model.scenario import (FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError, resized,
                                       weighting_of, with_weighting)
 
 __all__ = ["field_inputs", "endpoint_inputs", "resized", "TIP_TWO_JOINTS", "quick_editor", "solve_kept",
@@ -384,33 +384,6 @@ _FULL_GROUPS = (
     (N_("Maximum-payload search (Fig. 3)"), ("search.start", "search.step", "search.accuracy")),
     (N_("Stiffness study"), ("study.k_min", "study.k_max", "study.n", "study.payload")),
 )
-
-
-def resized(sc: Scenario, n: int) -> Scenario:
-    """``sc`` as an arm of ``n`` joints: every per-joint list (L, m, I, Lc, J, k, τs, ωs, R, the start
-    and end joint angles) is cut to ``n`` entries or extended by repeating its last joint's value;
-    W1 and W2 (the angle half and the rate half, see :mod:`flexjoint.model.layout`) likewise, half by
-    half.  A tip point becomes its joint angles.  Raises ScenarioError if the result is refused
-    (e.g. start and end poses that become equal)."""
-    def fit(values: Any) -> list[float]:
-        values = list(values)
-        return values[:n] + [values[-1]] * (n - len(values))
-
-    def halves(values: Any) -> list[float]:
-        half = len(values) // 2
-        return fit(values[:half]) + fit(values[half:])
-
-    out: dict[str, Any] = {"arm.n": n}
-    for key, spec in FIELD_SPECS.items():
-        if spec.per:
-            value = getattr(sc, _ATTR_OF_KEY[key])
-            out[key] = fit(value) if spec.per == "joint" else halves(value)
-    for which in ("start", "end"):
-        ep = getattr(sc, which)
-        deg = (list(ep.joints_deg) if ep.kind == "joints" else
-               [math.degrees(a) for a in getattr(sc, f"{which}_joints")()])
-        out[f"motion.{which}"] = {"kind": "joints", "joints_deg": fit(deg), "elbow": ep.elbow}
-    return sc.with_values(out)
 
 
 def _resize_text(sc: Scenario, n: int) -> str:

@@ -52,6 +52,7 @@ from typing import IO, Any, NamedTuple
 import tomli_w
 
 from flexjoint.model.scenario import Scenario, ScenarioError, validate_name
+from flexjoint.model.toml_limits import READ_LIMITS, check_shape
 
 __all__ = [
     "DEFAULT_PRESET",
@@ -82,10 +83,6 @@ __all__ = [
 
 DEFAULT_PRESET = "table1_base"
 MAX_PRESET_BYTES = 1024 * 1024  # 1 MiB, the same as the app's upload limit
-#: What a preset file may hold, checked before and while it is parsed. A real preset has depth 2
-#: ([motion.start]), about 60 values, integers of a few digits and texts of at most 5000 characters.
-READ_LIMITS = {"bytes": MAX_PRESET_BYTES, "depth": 8, "values": 10_000, "integer_digits": 30,
-               "string_length": 20_000}
 USER_PRESETS_ENV = "FLEXJOINT_USER_PRESETS"
 _SHIPPED_DIR = Path(__file__).resolve().parents[2] / "presets"
 _SUFFIX = ".toml"
@@ -636,36 +633,13 @@ def _scenario_from_bytes(data: Any, name: str | None = None) -> Scenario:
     return Scenario.from_toml_dict(d)
 
 
-# strings and comments of TOML, removed before the structure is measured (brackets inside them
-# are text); the multi-line forms first
-_TOML_TEXT = re.compile(r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*',
-                        re.DOTALL)
-_BRACKETS = re.compile(r"[\[\]{}]")
-_LONG_INTEGER = re.compile(r"(?<![\w.])[+-]?\d(?:_?\d)*")
-
-
 def _refuse(what: str, limit: str) -> ScenarioError:
     return ScenarioError("file", what, limit, message=f"file is not a preset: {what} ({limit})")
 
 
 def _check_shape(text: str) -> None:
     """Bounds checked before parsing: nesting depth, number of values, digits of an integer."""
-    lim = READ_LIMITS
-    bare = _TOML_TEXT.sub('""', text)
-    depth = deepest = 0
-    for m in _BRACKETS.finditer(bare):
-        depth += 1 if m.group() in "[{" else -1
-        deepest = max(deepest, depth)
-        if deepest > lim["depth"]:
-            raise _refuse(f"arrays or tables nested more than {lim['depth']} deep",
-                          f"a preset has at most {lim['depth']} levels")
-    values = bare.count(",") + bare.count("=")
-    if values > lim["values"]:
-        raise _refuse(f"about {values:,} values", f"a preset has at most {lim['values']:,}")
-    for m in _LONG_INTEGER.finditer(bare):
-        if len(m.group()) > lim["integer_digits"]:
-            raise _refuse(f"a number of {len(m.group()):,} digits",
-                          f"numbers have at most {lim['integer_digits']} digits")
+    check_shape(text, _refuse)
 
 
 def _check_values(d: Any) -> None:

@@ -43,6 +43,7 @@ import tomli_w
 from flexjoint.model.errors import ScenarioError, _num, _show
 from flexjoint.model.kinematics import inverse_kinematics
 from flexjoint.model.layout import MAX_JOINTS
+from flexjoint.model.toml_limits import check_shape
 
 __all__ = [
     "ScenarioError",
@@ -52,6 +53,7 @@ __all__ = [
     "FIELD_KEYS",
     "FIELD_SPECS",
     "validate_name",
+    "resized",
     "parse_set_option",
     "parse_set_options",
 ]
@@ -655,7 +657,13 @@ class Scenario:
         """
         if not isinstance(values, Mapping):
             raise ScenarioError("values", values, "must be a mapping of dotted keys to values")
-        d = self.to_toml_dict()
+        try:
+            n = _number("arm.n", values["arm.n"], FIELD_SPECS["arm.n"]) if "arm.n" in values else self.n
+        except ScenarioError:
+            n = self.n  # refused below, naming arm.n
+        # a new number of joints: the lists not given are resized first, as the editor does (else
+        # the first list of the old length, arm.L, would be refused though it was not given)
+        d = _resized_toml(self, n) if n != self.n else self.to_toml_dict()
         for key, value in values.items():
             _set_dotted(d, key, value)
         return Scenario.from_toml_dict(d)
@@ -726,6 +734,44 @@ class Scenario:
 
 
 _ATTR_OF_KEY = {key: attr for attr, key in FIELD_KEYS.items()}
+
+
+def _resized_toml(sc: Scenario, n: int) -> dict[str, Any]:
+    """The TOML dict of ``sc`` as an arm of ``n`` joints (not validated: see :func:`resized`)."""
+    def fit(values: Any) -> list[float]:
+        values = list(values)
+        return values[:n] + [values[-1]] * (n - len(values))
+
+    def halves(values: Any) -> list[float]:
+        half = len(values) // 2
+        return fit(values[:half]) + fit(values[half:])
+
+    d = sc.to_toml_dict()
+    d["arm"]["n"] = n
+    for key, spec in FIELD_SPECS.items():
+        if spec.per:
+            table, leaf = key.split(".")
+            value = getattr(sc, _ATTR_OF_KEY[key])
+            d[table][leaf] = fit(value) if spec.per == "joint" else halves(value)
+    for which in ("start", "end"):
+        ep = getattr(sc, which)
+        deg = (list(ep.joints_deg) if ep.kind == "joints" else
+               [math.degrees(a) for a in getattr(sc, f"{which}_joints")()])
+        d["motion"][which] = {"kind": "joints", "joints_deg": fit(deg), "elbow": ep.elbow}
+    return d
+
+
+def resized(sc: Scenario, n: int) -> Scenario:
+    """``sc`` as an arm of ``n`` joints: every per-joint list (L, m, I, Lc, J, k, τs, ωs, R, the start
+    and end joint angles) is cut to ``n`` entries or extended by repeating its last joint's value;
+    W1 and W2 (the angle half and the rate half, see :mod:`flexjoint.model.layout`) likewise, half by
+    half.  A tip point becomes its joint angles.  :meth:`Scenario.with_values` does the same to the
+    lists it is not given when it is given a new ``arm.n``.  Raises ScenarioError if the result is
+    refused (e.g. start and end poses that become equal)."""
+    _number("arm.n", n, FIELD_SPECS["arm.n"])
+    return Scenario.from_toml_dict(_resized_toml(sc, int(n)))
+
+
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scenario)}
 
 
@@ -829,9 +875,12 @@ def parse_set_option(text: str) -> tuple[str, Any]:
         raise ScenarioError("--set", text, allowed)
     if raw == "":
         raise ScenarioError(key, raw, "a value is needed after '='")
-    value = _toml_value(raw)
+    # the bounds of a preset file's text (a 5000-digit integer, brackets 5000 deep): tomllib would
+    # raise a ValueError or RecursionError
+    check_shape(raw, lambda what, limit: ScenarioError(key, raw, f"{what}: {limit}"), unit="a value")
+    value = _toml_value(key, raw)
     if value is _NOT_TOML and "," in raw:
-        items = [_toml_value(s.strip()) for s in raw.split(",")]
+        items = [_toml_value(key, s.strip()) for s in raw.split(",")]
         value = [s.strip() if v is _NOT_TOML else v for v, s in zip(items, raw.split(","))]
     elif value is _NOT_TOML:
         value = raw
@@ -846,11 +895,13 @@ def parse_set_options(texts: Any) -> dict[str, Any]:
 _NOT_TOML = object()
 
 
-def _toml_value(raw: str) -> Any:
+def _toml_value(key: str, raw: str) -> Any:
     try:
         return tomllib.loads(f"v = {raw}")["v"]
     except (tomllib.TOMLDecodeError, KeyError):
         return _NOT_TOML
+    except Exception as exc:  # noqa: BLE001 - beyond the bounds checked before: never an internal error
+        raise ScenarioError(key, raw, f"must be a readable value ({type(exc).__name__})") from None
 
 
 # ------------------------------------------------------------------ the paper's weightings
