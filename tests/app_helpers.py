@@ -45,9 +45,38 @@ def texts(elements) -> str:
     return re.sub(r"\\(.)", r"\1", "\n".join(str(e.value) for e in elements))
 
 
-def number_input(at: AppTest, label: str, index: int = 0):
-    matches = [n for n in at.number_input if n.label == label]
-    assert matches, f"no number input {label!r}; inputs: {[n.label for n in at.number_input]}"
+class NumberField:
+    """A number field handled as a number: the editors' fields are text inputs (the browser's number
+    input reads "2,5" as 25, see ``flexjoint/app/fields.py``), so ``set_value`` writes a number as its
+    text and ``value`` reads the text as a number (or gives the text when it is not one)."""
+
+    def __init__(self, widget):
+        self.widget = widget
+
+    def __getattr__(self, name):
+        return getattr(self.widget, name)
+
+    @property
+    def value(self):
+        value = self.widget.value
+        try:
+            return float(value) if isinstance(value, str) else value
+        except ValueError:
+            return value
+
+    def set_value(self, value):
+        text = value if isinstance(value, str) or self.widget.type != "text_input" else format(value, ".15g")
+        return self.widget.set_value(text)
+
+
+def number_inputs(at: AppTest) -> list[NumberField]:
+    """Every number field on the page: the editors' text inputs and the pages' number inputs."""
+    return [NumberField(w) for w in (*at.text_input, *at.number_input)]
+
+
+def number_input(at: AppTest, label: str, index: int = 0) -> NumberField:
+    matches = [n for n in number_inputs(at) if n.label == label]
+    assert matches, f"no number field {label!r}; fields: {[n.label for n in number_inputs(at)]}"
     return matches[index]
 
 

@@ -30,7 +30,7 @@ import psutil
 import pytest
 from streamlit.testing.v1 import AppTest
 
-from app_helpers import APP, TIMEOUT, button, open_page, texts
+from app_helpers import APP, TIMEOUT, button, number_inputs, open_page, texts
 from flexjoint.app import link
 from flexjoint.app.jobs import CHANNEL_LOST, JobRunner
 from flexjoint.app.router import PAGES
@@ -271,7 +271,7 @@ def test_a_new_session_restores_the_scenario_from_the_link_and_says_so():
     assert "server restarted" in notice and "restored from the link" in notice
     assert "payload.mass" in notice and "arm.k" in notice
     # the editors show the restored values
-    assert [n for n in at.number_input if n.value == 5.0 and "payload" in n.label]
+    assert [n for n in number_inputs(at) if n.value == 5.0 and "payload" in n.label]
 
 
 def test_a_refused_value_in_the_link_is_named_and_the_preset_value_is_kept():

@@ -187,7 +187,8 @@ def test_a_result_message_is_translated_by_its_status(persian):
 
 def test_in_english_errors_and_messages_read_as_the_core_wrote_them():
     exc = ScenarioError("payload.mass", 2000.0, "≥ 0 and ≤ 1000 kg")
-    assert re.sub(r"\\(.)", r"\1", text.error_text(exc)) == f"**payload.mass**: {exc}"
+    # the field as the editors label it in bold, then the core's message, which names the key
+    assert re.sub(r"\\(.)", r"\1", text.error_text(exc)) == f"**payload (kg)**: {exc}"
     assert text.message_text("converged: fine", markdown=False) == "converged: fine"
 
 

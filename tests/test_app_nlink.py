@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from app_helpers import TIMEOUT, button, charts, has_metric, number_input, open_page, run_until, texts
+from app_helpers import TIMEOUT, button, charts, has_metric, number_input, number_inputs, open_page, run_until, texts
 from flexjoint.files.presets import load_preset, scenario_to_toml
 
 
@@ -60,7 +60,7 @@ def check_single_solve(at, n):
     # a tip point is for two joints only: its inputs are off, and the form says why
     assert number_input(at, "tip x (m)").disabled and number_input(at, "tip y (m)").disabled
     assert "two joints only" in texts(at.caption)
-    angles = {n_.label for n_ in at.number_input if n_.label.startswith("θ")}  # start and end poses
+    angles = {n_.label for n_ in number_inputs(at) if n_.label.startswith("θ")}  # start and end poses
     assert angles == {f"θ{2 * i + 1} (deg)" for i in range(n)}
 
 
@@ -129,7 +129,7 @@ def test_changing_the_number_of_joints_resizes_every_list():
     assert "3 flexible joints" in texts(at.sidebar.markdown)
     # rows per joint in the editor; a value of the new joint is applied like any other
     full_editor(at)
-    inputs = {n.label: n for n in at.number_input}
+    inputs = {n.label: n for n in number_inputs(at)}
     assert "stiffness, joint 3 (N·m/rad)" in inputs and "W1: w11 on x11" in inputs
     inputs["stiffness, joint 3 (N·m/rad)"].set_value(4000.0)
     button(at, "Apply").click().run()

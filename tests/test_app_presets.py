@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from flexjoint.files.presets import scenario_to_toml
-from app_helpers import button, open_page, texts
+from app_helpers import button, number_inputs, open_page, texts
 
 
 @pytest.fixture(autouse=True)
@@ -114,13 +114,13 @@ def test_bad_upload_is_rejected_with_the_field_named(content, field):
 
 def test_edit_every_field_applies_or_names_the_refused_value():
     at = tool(open_page(), "Edit every field")
-    inputs = {n.label: n for n in at.number_input}
+    inputs = {n.label: n for n in number_inputs(at)}
     assert "stiffness, joint 1 (N·m/rad)" in inputs and "maximum number of mesh nodes" in inputs
     inputs["motor inertia, joint 2 (kg·m²)"].set_value(0.0)
     button(at, "Apply").click().run()
     assert "arm.J[1]" in texts(at.error) and "> 0" in texts(at.error)
     assert at.session_state["fj.scenario"].J == (2.0, 2.0)
-    inputs = {n.label: n for n in at.number_input}
+    inputs = {n.label: n for n in number_inputs(at)}
     inputs["motor inertia, joint 2 (kg·m²)"].set_value(3.0)
     button(at, "Apply").click().run()
     assert at.session_state["fj.scenario"].J == (2.0, 3.0)

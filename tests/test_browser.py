@@ -207,7 +207,7 @@ def test_a_pinned_result_is_drawn_under_a_later_solve(server, page):
     label.press("Enter")
     page.get_by_role("button", name="Pin", exact=True).click()
     page.get_by_text("1 pinned result, drawn on the charts below:").wait_for(timeout=60_000)
-    payload = page.get_by_role("spinbutton", name="payload (kg)")
+    payload = page.get_by_role("textbox", name="payload (kg)")   # a text input (flexjoint/app/fields.py)
     payload.fill("5")      # (Enter would submit the form at once: the click below is the Solve)
     page.get_by_role("button", name="Solve", exact=True).click()
     page.get_by_text("payload.mass: 2 → 5").wait_for(timeout=180_000)

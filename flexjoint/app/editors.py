@@ -1,8 +1,9 @@
 """The scenario editors: the single-solve form, every field, the paper's weightings, and the
 "Scenario and presets" panel (save, reset, download, upload, rename or delete) of every page.
 
-No limits are set on the number widgets: the scenario's validation judges every value, so
-that a wrong one is refused with a message that names the field and its allowed range.
+The number fields are text inputs read by :mod:`flexjoint.app.fields` ("2,5" is 2.5, a letter is
+refused); no limits are set on them: the scenario's validation judges every value, so that a wrong
+one is refused with a message that names the field as labelled, its key and its allowed range.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from typing import Any
 import streamlit as st
 
 from flexjoint.app import state
+from flexjoint.app.fields import angle_names, element_labels, number_label, read_inputs, shown
 from flexjoint.app.guard import guarded
 from flexjoint.app.i18n import N_, _, labelled, ltr, ngettext
 from flexjoint.app.preset_tools import DELETED, rename_delete_tool
@@ -24,7 +26,8 @@ from flexjoint.files import export
 from flexjoint.files.presets import (MAX_PRESET_BYTES, PresetExistsError, save_preset,
                                      scenario_from_toml_bytes)
 from flexjoint.model.layout import MAX_JOINTS
-from flexjoint.model.scenario import (FIELD_KEYS, FIELD_SPECS, Scenario, ScenarioError, resized,
+from flexjoint.model.scenario import (_ANGLE_SPEC, _POINT_SPEC, FIELD_KEYS, FIELD_SPECS, Scenario,
+                                      ScenarioError, resized,
                                       weighting_of, with_weighting)
 
 __all__ = ["field_inputs", "endpoint_inputs", "resized", "TIP_TWO_JOINTS", "quick_editor", "solve_kept",
@@ -34,56 +37,13 @@ __all__ = ["field_inputs", "endpoint_inputs", "resized", "TIP_TWO_JOINTS", "quic
 #: Scenario attribute of each dotted key (``"arm.k"`` -> ``"k"``).
 _ATTR_OF_KEY = {key: attr for attr, key in FIELD_KEYS.items()}
 
-#: Step of each number widget's +/- buttons.
-_STEPS = {
-    "arm.L": 0.1, "arm.m": 0.5, "arm.I": 0.01, "arm.Lc": 0.05, "arm.J": 0.1, "arm.k": 1000.0,
-    "payload.mass": 0.5, "environment.g": 0.5, "bounds.tau_s": 1.0, "bounds.omega_s": 0.1,
-    "weights.W1": 1.0, "weights.W2": 1.0, "weights.R": 0.001, "weights.Wp": 1.0,
-    "weights.Wv": 1.0, "motion.tf": 0.1, "motion.ramp": 0.01, "solver.tol": 1e-4,
-    "solver.bc_tol": 1e-7, "solver.max_nodes": 1000, "solver.nodes": 10, "search.start": 0.5,
-    "search.step": 0.5, "search.accuracy": 0.01, "study.k_min": 100.0, "study.k_max": 1000.0,
-    "study.n": 1, "study.payload": 0.5,
-}
 
-def _weight_labels(key: str, n: int) -> list[str] | None:
-    """Labels of the weights of an ``n``-joint arm: W1 on the odd states x1, x3, …, W2 on the even
-    ones, R on the torques (for two joints: "w1 on x1" … "w7 on x7", "r1 on u1", "r2 on u2")."""
-    if key == "weights.W1":
-        return [f"w{i} on x{i}" for i in range(1, 4 * n, 2)]
-    if key == "weights.W2":
-        return [f"w{i} on x{i}" for i in range(2, 4 * n + 1, 2)]
-    if key == "weights.R":
-        return [f"r{i} on u{i}" for i in range(1, n + 1)]
-    return None
-
-
-def _weight_label(key: str, label: str) -> str:
-    """``"W1: w1 on x1"``: the matrix, the weight and the state it weights (``label``)."""
-    weight, state = label.split(" on ")
-    return ltr(key.split(".")[1]) + ": " + _("{weight} on {state}").format(weight=ltr(weight),
-                                                                          state=ltr(state))
-
-
-def _element_labels(key: str, n: int = 2) -> list[str]:
-    weights = _weight_labels(key, n)
-    if weights is not None:
-        return weights
-    spec = FIELD_SPECS[key].sized(n)
-    if not spec.size:
-        return [""]
-    inner = spec.labels.strip("()").split(", ")
-    if len(inner) == spec.size:
-        return inner
-    return [str(i + 1) for i in range(spec.size)]
-
-
-def _number_widget(label: str, value: float | int, key: str, spec: Any, help_text: str,
-                   widget_key: str) -> Any:
-    if spec.integer:
-        return st.number_input(label, value=int(value), step=max(int(_STEPS.get(key, 1)), 1),
-                               key=widget_key, help=help_text)
-    return st.number_input(label, value=float(value), step=float(_STEPS.get(key, 0.1)),
-                           format="%g", key=widget_key, help=help_text)
+def _number_widget(label: str, value: float | int, spec: Any, help_text: str, widget_key: str,
+                   disabled: bool = False) -> str:
+    """A number field: a text input (the browser's number input reads "2,5" as 25 and drops letters
+    unseen, see :mod:`flexjoint.app.fields`), read by :func:`~flexjoint.app.fields.read_inputs`."""
+    return st.text_input(label, value=shown(value, spec.integer), key=widget_key, help=help_text,
+                         disabled=disabled)
 
 
 def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str = "quick") -> Any:
@@ -95,22 +55,18 @@ def field_inputs(key: str, sc: Scenario, columns: int | None = None, scope: str 
     """
     spec = FIELD_SPECS[key].sized(sc.n)
     value = getattr(sc, _ATTR_OF_KEY[key])
-    unit = " " + ltr(f"({spec.unit})") if spec.unit else ""
     what = _(spec.what)
     help_text = _("{what}: allowed {range}. Preset key: {key}").format(
         what=what, range=allowed_text(spec.range_text()), key=ltr(key))
     base = _field_key(key, scope)
     if not spec.size:
-        return _number_widget(f"{what}{unit}", value, key, spec, help_text, base)
-    labels = _element_labels(key, sc.n)
-    weights = _weight_labels(key, sc.n) is not None
+        return _number_widget(number_label(key, sc.n), value, spec, help_text, base)
     cols = st.columns(columns or spec.size)
     out = []
-    for i, (label, v) in enumerate(zip(labels, value)):
+    for i, v in enumerate(value[:len(element_labels(key, sc.n))]):
         with cols[i % len(cols)]:
-            text = (_weight_label(key, label) if weights
-                    else _("{what}, {label}").format(what=what, label=_(label)) + unit)
-            out.append(_number_widget(text, v, key, spec, f"{help_text}{ltr(f'[{i}]')}", f"{base}[{i}]"))
+            out.append(_number_widget(number_label(key, sc.n, i), v, spec, f"{help_text}{ltr(f'[{i}]')}",
+                                      f"{base}[{i}]"))
     return out
 
 
@@ -149,13 +105,8 @@ def _read_field(key: str, sc: Scenario, scope: str = "quick") -> Any:
     ss = st.session_state
     if not spec.size:
         return ss[base]
-    return [ss[f"{base}[{i}]"] for i in range(min(len(_element_labels(key, sc.n)),
+    return [ss[f"{base}[{i}]"] for i in range(min(len(element_labels(key, sc.n)),
                                                  len(getattr(sc, _ATTR_OF_KEY[key]))))]
-
-
-def _angle_names(n: int) -> list[str]:
-    """The paper's names of the joint angles of an ``n``-joint arm: θ1, θ3, θ5, … (link angles)."""
-    return [f"θ{2 * i + 1}" for i in range(n)]
 
 
 #: Why the tip inputs are off for an arm of other than two joints (the scenario refuses a tip point).
@@ -171,7 +122,7 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
     n = sc.n
     tip_ok = n == 2
     prefix = _endpoint_key(which, scope)
-    names = _angle_names(n)
+    names = angle_names(n)
     st.markdown(_("**Start pose** (at rest, eq. 37)") if which == "start"
                 else _("**End pose** (at rest, eq. 37)"))
     relative = (_("{first} (link 1 from the x axis) and {rest}").format(
@@ -203,14 +154,13 @@ def endpoint_inputs(which: str, sc: Scenario, scope: str = "quick") -> dict[str,
     angles = []
     for i, (name, value) in enumerate(zip(names, deg)):
         with angle_cols[i % 2]:
-            angles.append(st.number_input(_("{angle} (deg)").format(angle=name), value=float(value),
-                                          step=5.0, format="%g",
-                                          key=f"{prefix}.th{2 * i + 1}", help=help_j))
+            angles.append(_number_widget(_("{angle} (deg)").format(angle=name), value, _ANGLE_SPEC, help_j,
+                                         f"{prefix}.th{2 * i + 1}"))
     c1, c2 = st.columns(2)
-    px = c1.number_input(_("tip x (m)"), value=float(point[0]), step=0.05, format="%g",
-                         key=prefix + ".px", help=help_p, disabled=not tip_ok)
-    py = c2.number_input(_("tip y (m)"), value=float(point[1]), step=0.05, format="%g",
-                         key=prefix + ".py", help=help_p, disabled=not tip_ok)
+    with c1:
+        px = _number_widget(_("tip x (m)"), point[0], _POINT_SPEC, help_p, prefix + ".px", disabled=not tip_ok)
+    with c2:
+        py = _number_widget(_("tip y (m)"), point[1], _POINT_SPEC, help_p, prefix + ".py", disabled=not tip_ok)
     elbow = st.radio(_("elbow branch (for a tip point)"), ["down", "up"],
                      index=0 if ep.elbow == "down" else 1, key=prefix + ".elbow", horizontal=True,
                      disabled=not tip_ok, format_func=labelled(["down", "up"], key=prefix + ".elbow"),
@@ -243,7 +193,7 @@ def _read_endpoint(which: str, sc: Scenario, scope: str = "quick") -> dict[str, 
 def _apply(values: Mapping[str, Any], where: Any = None) -> Scenario | None:
     """Validate edits against the current scenario; store and return it, or show the error."""
     try:
-        sc = scenario().with_values(values)
+        sc = scenario().with_values(read_inputs(values))
     except ScenarioError as exc:
         show_error(exc, where, prefix=_("Not applied (nothing was solved or saved). "))
         return None
@@ -294,7 +244,7 @@ def _on_quick_solve() -> None:
     sc = scenario()
     generation = _generation("quick")
     try:
-        new = sc.with_values(_read_quick(sc))
+        new = sc.with_values(read_inputs(_read_quick(sc)))
     except (ScenarioError, KeyError):
         return
     if new != sc and set_scenario(new, edited=True):

@@ -19,6 +19,7 @@ from typing import Any
 
 import streamlit as st
 
+from flexjoint.app.fields import field_label
 from flexjoint.app.i18n import _, is_rtl, ltr
 from flexjoint.model.scenario import ScenarioError
 from flexjoint.status import Status
@@ -67,26 +68,40 @@ def allowed_text(allowed: str) -> str:
     return md(known) if known is not None else ltr(md(allowed))
 
 
-def error_text(exc: BaseException) -> str:
-    """A :class:`ScenarioError` as the app shows it: the key in bold, then the message in the
-    session's language (Markdown-safe).  Other errors: their kind and message."""
+def error_text(exc: BaseException, n: int | None = None) -> str:
+    """A :class:`ScenarioError` as the app shows it: the field in bold as the editors label it
+    (:func:`flexjoint.app.fields.field_label`, for an arm of ``n`` joints, by default the session's),
+    or its key when it has no field of its own, then the message in the session's language, which
+    names the key (Markdown-safe).  Other errors: their kind and message."""
     if not isinstance(exc, ScenarioError):
         return f"{md(type(exc).__name__)}: {ltr(md(exc))}"
-    head = f"**{ltr(md(exc.field))}**"
-    template = getattr(exc, "template", None)
-    if template is None:
-        known = _known(str(exc))
-        return f"{head}: {md(known) if known is not None else ltr(md(exc))}"
-    params = exc.params
-    # the template is the catalog's text (no user text): its braces must stay, so it is not escaped
-    return head + ": " + _(template).format(
-        field=ltr(md(params["field"])), value=ltr(md(params["value"])),
-        allowed=allowed_text(str(params["allowed"])))
+    label = field_label(exc.field, _joints() if n is None else n)
+    head = f"**{md(label)}**" if label else f"**{ltr(md(exc.field))}**"
+    return f"{head}: {error_message(exc)}"
+
+
+def _joints() -> int:
+    """The number of joints of the session's scenario (2 outside a session)."""
+    from streamlit.runtime.scriptrunner import get_script_run_ctx
+    if get_script_run_ctx(suppress_warning=True) is None:
+        return 2  # no session (a test, a script): the paper's arm
+    from flexjoint.app.state import scenario  # the state shows errors by this module: imported late
+    return scenario().n
 
 
 def error_message(exc: BaseException) -> str:
-    """:func:`error_text` without the key in front (Markdown-safe)."""
-    return error_text(exc).split(": ", 1)[-1]
+    """:func:`error_text` without the field in front: the message, naming the key (Markdown-safe)."""
+    if not isinstance(exc, ScenarioError):
+        return ltr(md(exc))
+    template = getattr(exc, "template", None)
+    if template is None:
+        known = _known(str(exc))
+        return md(known) if known is not None else ltr(md(exc))
+    params = exc.params
+    extra = {"reason": md(_(params["reason"]))} if "reason" in params else {}
+    # the template is the catalog's text (no user text): its braces must stay, so it is not escaped
+    return _(template).format(field=ltr(md(params["field"])), value=ltr(md(params["value"])),
+                              allowed=allowed_text(str(params["allowed"])), **extra)
 
 
 def show_error(exc: BaseException, where: Any = None, prefix: str = "") -> None:
