@@ -47,3 +47,20 @@ def test_no_ramps_no_jump_text():
     at = open_page("single_solve")
     button(at, "Solve").click().run()
     assert "The torque jump of the printed law (eq. 24)" not in [e.label for e in at.expander]
+
+
+def test_a_soft_joint_is_explained_in_english_and_persian(monkeypatch):
+    """Issue 29, point 5: the explanation of a solve that diverges on a joint too soft for the motion,
+    in both languages, with its numbers as left-to-right islands."""
+    from flexjoint.app import i18n, job_widgets
+    from flexjoint.studies.explain import explain_failure
+
+    for n, name in enumerate(("one_link_flexible", "table1_base", "three_link_flexible", "four_link_flexible"), 1):
+        e = explain_failure(load_preset(name).replace(k=(10.0,) * n))
+        assert e.reason == "soft_joint"
+        english = re.sub(r"\\(.)", r"\1", job_widgets.explanation_text(e))
+        assert english.startswith("joint 1 is too soft for this motion") and "k ≥ 79 N·m/rad" in english
+    monkeypatch.setattr(i18n, "current", lambda: "fa")
+    shown = re.sub(r"\\(.)", r"\1", job_widgets.explanation_text(e)).replace("\u00a0", " ")
+    assert shown.startswith("مفصل 1") and "too soft" not in shown
+    assert "\u2066k ≥ 79 N·m/rad\u2069" in shown and "\u2066tf ≥ 2.81 s\u2069" in shown

@@ -118,7 +118,7 @@ def test_edit_every_field_applies_or_names_the_refused_value():
     assert "stiffness, joint 1 (N·m/rad)" in inputs and "maximum number of mesh nodes" in inputs
     inputs["motor inertia, joint 2 (kg·m²)"].set_value(0.0)
     button(at, "Apply").click().run()
-    assert "arm.J[1]" in texts(at.error) and "> 0" in texts(at.error)
+    assert "arm.J[1]" in texts(at.error) and "≥ 0.0001" in texts(at.error)
     assert at.session_state["fj.scenario"].J == (2.0, 2.0)
     inputs = {n.label: n for n in number_inputs(at)}
     inputs["motor inertia, joint 2 (kg·m²)"].set_value(3.0)

@@ -185,7 +185,7 @@ def test_non_convergence_exits_1_with_the_plain_reason(capsys, tmp_path):
 BAD_INPUT = [
     (["solve", "--preset", "no_such_preset"], ["--preset", "no_such_preset", "table1_base"]),
     (["solve", "--preset", "Bad Name!"], ["--preset", "meta.name"]),
-    (["solve", "--set", "arm.k[1]=-5"], ["--set", "arm.k[1]", "> 0", "1e9"]),
+    (["solve", "--set", "arm.k[1]=-5"], ["--set", "arm.k[1]", "≥ 1 and", "1e9"]),
     (["solve", "--set", "payload.mass=heavy"], ["--set", "payload.mass", "1000 kg"]),
     (["solve", "--set", "no-equals-sign"], ["--set", "key=value"]),
     (["solve", "--set", "arm.colour=red"], ["--set", "arm.colour"]),

@@ -68,7 +68,8 @@ def test_two_decimals_never_claims_more_than_the_bracket():
 def test_every_reason_has_words():
     for reason in REASONS:
         e = Explanation(reason=reason, asked=3.0, maximum=2.5, bracket=(2.5, 2.6), method="robust",
-                        status=Status.CONVERGED if reason != "unknown" else Status.STALLED, tf=1.0)
+                        status=Status.CONVERGED if reason != "unknown" else Status.STALLED, tf=1.0,
+                        joint=1, k=10.0, J=2.0, period=2.81, k_needed=79.0)
         assert e.text and "None" not in e.text and "nan" not in e.text.lower()
 
 
@@ -83,3 +84,42 @@ def test_cli_solve_no_explain_skips_the_search(capsys):
     code = cli.main(["solve", "--set", "payload.mass=15", "--no-explain"])
     out, _ = capsys.readouterr()
     assert code == 1 and "explanation:" not in out
+
+
+@pytest.mark.parametrize("name, k, joint", [("one_link_flexible", (10.0,), 1), ("table1_base", (10.0, 10.0), 1),
+                                            ("three_link_flexible", (5000.0, 5000.0, 3.0), 3),
+                                            ("four_link_flexible", (5000.0, 20.0, 5000.0, 5000.0), 2)])
+def test_a_joint_too_soft_for_the_motion_is_named_without_a_search(monkeypatch, name, k, joint):
+    """Issue 29, point 5: on a joint whose spring swings once more slowly than the motion takes
+    (k = 10 N·m/rad on J = 2 kg·m², 2.81 s against tf = 1 s) the solve diverges ("NaN"); the explanation
+    names the joint and says what would do, at once (the search is never started: it took 25 s)."""
+    import flexjoint.studies.explain as explain
+
+    def no_search(*args, **kwargs):
+        raise AssertionError("the maximum-payload search was started")
+
+    monkeypatch.setattr(explain, "_search", no_search)
+    sc = load_preset(name).replace(k=k)
+    e = explain_failure(sc, "failed: the integration produced NaN")
+    J, tf = sc.J[joint - 1], sc.tf
+    assert e.reason == "soft_joint" and e.joint == joint and e.k == k[joint - 1]
+    assert e.period == pytest.approx(2 * math.pi * math.sqrt(J / k[joint - 1]))
+    assert e.k_needed == pytest.approx(4 * math.pi ** 2 * J / tf ** 2)
+    assert f"joint {joint} is too soft" in e.text and f"tf ≥ {e.period:.3g} s" in e.text
+
+
+def test_the_advice_for_a_soft_joint_is_sound():
+    """What the explanation advises converges: the motion in the spring's period, or k ≥ 4π²J/tf²."""
+    from flexjoint.solvers.solve import solve
+    sc = load_preset("table1_base").replace(k=(10.0, 10.0))
+    assert not solve(sc, time_budget=30).success
+    e = explain_failure(sc)
+    assert solve(sc.replace(tf=round(e.period + 0.1, 1)), time_budget=60).success
+    assert solve(sc.replace(k=(math.ceil(e.k_needed),) * 2), time_budget=60).success
+
+
+def test_cli_solve_says_which_joint_is_too_soft(capsys):
+    code = cli.main(["solve", "--set", "arm.k=10,10"])
+    out, err = capsys.readouterr()
+    assert code == 1 and "Traceback" not in err
+    assert "explanation: joint 1 is too soft for this motion" in out and "k ≥ 79 N·m/rad" in out

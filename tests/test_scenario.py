@@ -161,7 +161,7 @@ def test_error_message_format():
 
 # Each rule: (values for with_values, field named in the error, text in the message)
 REJECTIONS = [
-    ({"arm.k[0]": 0}, "arm.k[0]", "> 0"),
+    ({"arm.k[0]": 0}, "arm.k[0]", "≥ 1 and"),
     ({"arm.k": [1e10, 1]}, "arm.k[0]", "1e9"),
     ({"arm.k": [5000]}, "arm.k", "2 numbers"),
     ({"arm.k": [1, 2, 3]}, "arm.k", "2 numbers"),
@@ -170,12 +170,12 @@ REJECTIONS = [
     ({"arm.k": [True, 1]}, "arm.k[0]", "number"),
     ({"arm.k": [float("nan"), 1]}, "arm.k[0]", "finite"),
     ({"arm.k": [float("inf"), 1]}, "arm.k[0]", "finite"),
-    ({"arm.L[1]": 0}, "arm.L[1]", "> 0"),
+    ({"arm.L[1]": 0}, "arm.L[1]", "≥ 0.01 and"),
     ({"arm.L[0]": 11}, "arm.L[0]", "≤ 10 m"),
     ({"arm.m[0]": -1}, "arm.m[0]", "kg"),
     ({"arm.I[1]": -0.1}, "arm.I[1]", "≥ 0"),
     ({"arm.Lc[1]": 1.5}, "arm.Lc[1]", "L2 = 1 m"),
-    ({"arm.J[0]": 0}, "arm.J[0]", "> 0"),
+    ({"arm.J[0]": 0}, "arm.J[0]", "≥ 0.0001 and"),
     ({"payload.mass": -0.1}, "payload.mass", "≥ 0"),
     ({"payload.mass": 1001}, "payload.mass", "1000 kg"),
     ({"payload.mass": True}, "payload.mass", "number"),
@@ -184,14 +184,14 @@ REJECTIONS = [
     ({"payload.mass": 10 ** 400}, "payload.mass", "finite"),
     ({"environment.g": -9.81}, "environment.g", "≥ 0"),
     ({"bounds.kind": "linear"}, "bounds.kind", '"constant" or "speed"'),
-    ({"bounds.tau_s[0]": 0}, "bounds.tau_s[0]", "> 0"),
+    ({"bounds.tau_s[0]": 0}, "bounds.tau_s[0]", "≥ 0.01 and"),
     ({"bounds.omega_s": [5.6, float("-inf")]}, "bounds.omega_s[1]", "finite"),
     ({"weights.W1": [1, 1, 1]}, "weights.W1", "4 numbers"),
     ({"weights.W2[3]": -1}, "weights.W2[3]", "≥ 0"),
-    ({"weights.R[1]": 0}, "weights.R[1]", "> 0"),
+    ({"weights.R[1]": 0}, "weights.R[1]", "≥ 1e-8 and"),
     ({"weights.Wp": -1}, "weights.Wp", "≥ 0"),
     ({"weights.Wv": float("nan")}, "weights.Wv", "finite"),
-    ({"motion.tf": 0}, "motion.tf", "> 0"),
+    ({"motion.tf": 0}, "motion.tf", "≥ 0.01 and"),
     ({"motion.ramp": 0.5}, "motion.ramp", "< tf/2 = 0.5 s"),
     ({"motion.ramp": -0.01}, "motion.ramp", "≥ 0"),
     ({"motion.tf": 0.08, "motion.ramp": 0.05}, "motion.ramp", "tf/2"),
@@ -215,8 +215,8 @@ REJECTIONS = [
     ({"solver.nodes": 101.5}, "solver.nodes", "whole number"),
     ({"solver.nodes": True}, "solver.nodes", "whole number"),
     ({"solver.nodes": 500, "solver.max_nodes": 100}, "solver.nodes", "solver.max_nodes"),
-    ({"search.step": 0}, "search.step", "> 0"),
-    ({"search.accuracy": -1}, "search.accuracy", "> 0"),
+    ({"search.step": 0}, "search.step", "≥ 0.001 and"),
+    ({"search.accuracy": -1}, "search.accuracy", "≥ 0.0001 and"),
     ({"search.start": -1}, "search.start", "≥ 0"),
     ({"study.n": 1}, "study.n", "≥ 2"),
     ({"study.n": 65}, "study.n", "64"),
@@ -510,3 +510,25 @@ def test_a_new_number_of_joints_resizes_the_lists_not_given(n):
     with pytest.raises(ScenarioError) as e:
         base.with_values({"arm.n": n, "arm.k": [5000.0, 5000.0]})
     assert e.value.field == "arm.k" and f"a list of {n} numbers" in str(e.value)
+
+
+#: The least value of each field whose range was only "> 0" (issue 29, point 5): 1e-300 was accepted
+#: (``--set arm.k=1e-300`` ended after 25 s with "the integration produced NaN").
+PHYSICAL_MINIMA = {"arm.L": 0.01, "arm.m": 0.01, "arm.J": 1e-4, "arm.k": 1.0, "bounds.tau_s": 0.01,
+                   "bounds.omega_s": 0.01, "weights.R": 1e-8, "motion.tf": 0.01, "search.step": 1e-3,
+                   "search.accuracy": 1e-4, "study.k_min": 1.0}
+
+
+@pytest.mark.parametrize("key", list(PHYSICAL_MINIMA))
+def test_every_field_has_a_physical_range_said_in_the_message(key):
+    spec, least = FIELD_SPECS[key], PHYSICAL_MINIMA[key]
+    tiny = [1e-300] * spec.size if spec.size else 1e-300
+    with pytest.raises(ScenarioError) as e:
+        BASE.with_values({key: tiny})
+    assert e.value.field == (f"{key}[0]" if spec.size else key)
+    assert f"≥ {least:g} and".replace("e-08", "e-8") in str(e.value), str(e.value)
+    ok = [least] * spec.size if spec.size else least
+    values = {key: ok, "arm.Lc": [0.0, 0.0]} if key == "arm.L" else {key: ok}
+    if key == "motion.tf":
+        values["motion.ramp"] = 0.0
+    BASE.with_values(values)          # the least value itself is allowed

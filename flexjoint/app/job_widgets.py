@@ -117,6 +117,9 @@ _EXPLANATIONS = {
                       "nodes, or the least-effort weighting first)"),
     "no_motion": N_("not even the arm without a payload can move from start to end in {tf} within these "
                     "torque and speed bounds: allow more time or larger bounds"),
+    "soft_joint": N_("joint {joint} is too soft for this motion: its spring ({k} on a motor of {J}) swings "
+                     "once in {period}, longer than the whole motion ({tf}), so the motor cannot steer the "
+                     "link and the solve diverges; stiffen it to {k_needed} or allow {tf_needed}"),
 }
 
 
@@ -127,9 +130,13 @@ def explanation_text(e: Any) -> str:
         return md(e.text)
     from flexjoint.studies.explain import _two_decimals
     lo, hi = e.bracket
+    soft = {"joint": getattr(e, "joint", 0), "k": ltr(f"k = {getattr(e, 'k', 0):g} N·m/rad"),
+            "J": ltr(f"J = {getattr(e, 'J', 0):g} kg·m²"), "period": ltr(f"{getattr(e, 'period', 0):.3g} s"),
+            "k_needed": ltr(f"k ≥ {getattr(e, 'k_needed', 0):.3g} N·m/rad"),
+            "tf_needed": ltr(f"tf ≥ {getattr(e, 'period', 0):.3g} s")}
     return md(_(template).format(most=ltr(f"{_two_decimals(e.maximum, hi):.2f} kg"), tf=ltr(f"{e.tf:g} s"),
                                  asked=ltr(f"{e.asked:g} kg"), method=_(str(e.method)),
-                                 low=ltr(f"{lo:.4f} kg"), high=ltr(f"{hi:.4f} kg")))
+                                 low=ltr(f"{lo:.4f} kg"), high=ltr(f"{hi:.4f} kg"), **soft))
 
 
 #: What to try when a solve does not converge, by its collocation code (``Solution.code``,

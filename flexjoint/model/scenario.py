@@ -139,28 +139,31 @@ def _joint_labels(n: int) -> str:
 _PAIR = _joint_labels(2)
 _J = dict(size=2, labels=_PAIR, per="joint")
 #: Dotted TOML key and allowed range of every numeric Scenario field (list sizes for n = 2;
-#: :meth:`FieldSpec.sized` gives them for n joints).
+#: :meth:`FieldSpec.sized` gives them for n joints).  The ranges are physical, not only positive: a
+#: link of 1 cm to 10 m and 10 g to 1 t, a motor inertia from 1e-4 kg·m², a joint from 1 N·m/rad
+#: (softer, the integration diverges: k = 1e-300 was accepted and ended in NaN), a stall torque and a
+#: no-load speed from 0.01, a torque weight from 1e-8, a motion of 10 ms to 100 s.
 FIELD_SPECS: dict[str, FieldSpec] = {
     "arm.n": FieldSpec("number of joints", "", 1, MAX_JOINTS, integer=True),
-    "arm.L": FieldSpec("link length", "m", 0, 10, lo_open=True, **_J),
-    "arm.m": FieldSpec("link mass", "kg", 0, 1000, lo_open=True, **_J),
+    "arm.L": FieldSpec("link length", "m", 0.01, 10, **_J),
+    "arm.m": FieldSpec("link mass", "kg", 0.01, 1000, **_J),
     "arm.I": FieldSpec("link inertia about the centre of mass", "kg·m²", 0, 1000, **_J),
     "arm.Lc": FieldSpec("centre-of-mass distance from the joint", "m", 0, 10, **_J),
-    "arm.J": FieldSpec("motor inertia", "kg·m²", 0, 1000, lo_open=True, **_J),
-    "arm.k": FieldSpec("stiffness", "N·m/rad", 0, 1e9, lo_open=True, **_J),
+    "arm.J": FieldSpec("motor inertia", "kg·m²", 1e-4, 1000, **_J),
+    "arm.k": FieldSpec("stiffness", "N·m/rad", 1, 1e9, **_J),
     "payload.mass": FieldSpec("payload", "kg", 0, 1000),
     "environment.g": FieldSpec("gravity", "m/s²", 0, 20),
-    "bounds.tau_s": FieldSpec("stall torque", "N·m", 0, 1e6, lo_open=True, **_J),
-    "bounds.omega_s": FieldSpec("no-load motor speed", "rad/s", 0, 1e4, lo_open=True, **_J),
+    "bounds.tau_s": FieldSpec("stall torque", "N·m", 0.01, 1e6, **_J),
+    "bounds.omega_s": FieldSpec("no-load motor speed", "rad/s", 0.01, 1e4, **_J),
     "weights.W1": FieldSpec("state weights W1 on the odd states (x1, x3, x5, x7 for two joints)", "", 0, 1e8,
                             size=4, labels="(w1, w3, w5, w7)", per="joint2"),
     "weights.W2": FieldSpec("state weights W2 on the even states (x2, x4, x6, x8 for two joints)", "", 0, 1e8,
                             size=4, labels="(w2, w4, w6, w8)", per="joint2"),
-    "weights.R": FieldSpec("control weights R", "", 0, 1e8, lo_open=True, size=2,
+    "weights.R": FieldSpec("control weights R", "", 1e-8, 1e8, size=2,
                            labels="(r1, r2)", per="joint"),
     "weights.Wp": FieldSpec("end-position error weight Wp", "", 0, 1e8),
     "weights.Wv": FieldSpec("end-velocity error weight Wv", "", 0, 1e8),
-    "motion.tf": FieldSpec("final time", "s", 0, 100, lo_open=True),
+    "motion.tf": FieldSpec("final time", "s", 0.01, 100),
     "motion.ramp": FieldSpec("ramp length", "s", 0, 50, hi_open=True),
     "motion.ramp_passes": FieldSpec("most re-solves of eq. 24 (1 = as printed)", "", 1, 100, integer=True),
     "solver.tol": FieldSpec("collocation tolerance", "", 1e-8, 1e-1),
@@ -169,12 +172,10 @@ FIELD_SPECS: dict[str, FieldSpec] = {
                                   integer=True),
     "solver.nodes": FieldSpec("initial number of mesh nodes", "", 3, 100_000, integer=True),
     "search.start": FieldSpec("search start payload", "kg", 0, 1000),
-    "search.step": FieldSpec("search initial step", "kg", 0, 1000, lo_open=True),
-    "search.accuracy": FieldSpec("search accuracy e", "kg", 0, 100, lo_open=True),
-    "study.k_min": FieldSpec("smallest stiffness of the study", "N·m/rad", 0, 1e9,
-                             lo_open=True),
-    "study.k_max": FieldSpec("largest stiffness of the study", "N·m/rad", 0, 1e9,
-                             lo_open=True),
+    "search.step": FieldSpec("search initial step", "kg", 1e-3, 1000),
+    "search.accuracy": FieldSpec("search accuracy e", "kg", 1e-4, 100),
+    "study.k_min": FieldSpec("smallest stiffness of the study", "N·m/rad", 1, 1e9),
+    "study.k_max": FieldSpec("largest stiffness of the study", "N·m/rad", 1, 1e9),
     "study.n": FieldSpec("number of stiffness values", "", 2, 64, integer=True),
     "study.payload": FieldSpec("payload of the stiffness study", "kg", 0, 1000),
 }

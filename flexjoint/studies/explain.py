@@ -13,6 +13,9 @@ compares the payload asked for with that maximum and says which of these it is:
 ``"at_limit"``      the payload lies in the maximum's bracket, at the edge of what is possible
 ``"not_payload"``   the payload is within reach: the solver failed for another reason
 ``"no_motion"``     not even the arm without payload can make the motion within the bounds
+``"soft_joint"``    a joint's spring swings once more slowly than the whole motion takes (its period
+                    2π√(J/k) longer than tf): said at once, without a search (on such an arm a
+                    solve diverges, e.g. k = 10 N·m/rad on J = 2 kg·m² in 1 s: "NaN")
 ``"unknown"``       the maximum could not be found either (its status says why)
 ==================  ===========================================================================
 
@@ -29,7 +32,7 @@ from flexjoint.studies.payload import max_payload
 
 __all__ = ["Explanation", "REASONS", "explain_failure"]
 
-REASONS = ("too_heavy", "at_limit", "not_payload", "no_motion", "unknown")
+REASONS = ("too_heavy", "at_limit", "not_payload", "no_motion", "soft_joint", "unknown")
 
 
 @dataclass(frozen=True)
@@ -40,7 +43,8 @@ class Explanation:
     end of the certified bracket; NaN when none was found), ``bracket`` (lower, upper) kg;
     ``method`` the search that found it ("robust" or "direct"), ``status`` that search's status,
     ``reason`` one of :data:`REASONS`, ``tf`` the motion time (s), ``detail`` the failed solve's
-    own message.
+    own message; for ``"soft_joint"``: ``joint`` (1-based), its ``k`` (N·m/rad) and ``J`` (kg·m²),
+    ``period`` = 2π√(J/k) (s) and ``k_needed`` = 4π²J/tf² (N·m/rad), the stiffness whose period is tf.
     """
 
     reason: str
@@ -51,6 +55,11 @@ class Explanation:
     status: Status
     tf: float
     detail: str = ""
+    joint: int = 0
+    k: float = math.nan
+    J: float = math.nan
+    period: float = math.nan
+    k_needed: float = math.nan
 
     @property
     def message(self) -> str:
@@ -73,6 +82,11 @@ class Explanation:
             return (f"this arm can carry up to {at_most:.2f} kg from start to end in {self.tf:g} s, so "
                     f"{self.asked:g} kg is within reach: the solver failed for another reason "
                     "(try a looser tolerance, more mesh nodes, or the least-effort weighting first)")
+        if self.reason == "soft_joint":
+            return (f"joint {self.joint} is too soft for this motion: its spring (k = {self.k:g} N·m/rad on a "
+                    f"motor of J = {self.J:g} kg·m²) swings once in {self.period:.3g} s, longer than the whole "
+                    f"motion ({self.tf:g} s), so the motor cannot steer the link and the solve diverges; "
+                    f"stiffen it to k ≥ {self.k_needed:.3g} N·m/rad or allow tf ≥ {self.period:.3g} s")
         if self.reason == "no_motion":
             return (f"not even the arm without a payload can move from start to end in {self.tf:g} s "
                     "within these torque and speed bounds: allow more time or larger bounds")
@@ -107,6 +121,14 @@ def _search(scenario, time_budget, cancel):
     return d if d.success else r
 
 
+def _softest_joint(scenario) -> tuple[int, float] | None:
+    """``(index, period)`` of the joint whose spring's period 2π√(J/k) is the longest, if it is longer
+    than the motion's tf; else None."""
+    periods = [2 * math.pi * math.sqrt(J / k) for J, k in zip(scenario.J, scenario.k)]
+    i = max(range(len(periods)), key=periods.__getitem__)
+    return (i, periods[i]) if periods[i] > scenario.tf else None
+
+
 def explain_failure(scenario, detail: str = "", *, time_budget: float | None = 60.0,
                     cancel=None) -> Explanation:
     """Explain why ``scenario`` could not be solved: compare its payload with the maximum.
@@ -115,6 +137,13 @@ def explain_failure(scenario, detail: str = "", *, time_budget: float | None = 6
     maximum-payload search (seconds); ``cancel`` stops it.  Never raises for a valid scenario.
     """
     asked = float(scenario.payload)
+    soft = _softest_joint(scenario)
+    if soft is not None:
+        i, period = soft
+        k, J, tf = float(scenario.k[i]), float(scenario.J[i]), float(scenario.tf)
+        return Explanation(reason="soft_joint", asked=asked, maximum=math.nan, bracket=(math.nan, math.nan),
+                           method="", status=Status.FAILED, tf=tf, detail=detail, joint=i + 1, k=k, J=J,
+                           period=period, k_needed=4 * math.pi ** 2 * J / tf ** 2)
     r = _search(scenario, time_budget, cancel)
     lo = float(r.details.get("lower_bound", r.payload))
     hi = float(r.details.get("upper_bound", r.payload))
