@@ -638,11 +638,14 @@ def _cmd_max_payload(args) -> int:
 def _stiffness_values(args, sc):
     from flexjoint.studies.stiffness import stiffness_values
 
+    from flexjoint.model.scenario import FIELD_SPECS
+
+    spec = FIELD_SPECS["arm.k"]  # the range of a joint's stiffness, as --set arm.k
     if args.k is not None:
         for k in args.k:
-            if not (math.isfinite(k) and 0 < k <= _K_MAX):
-                raise UsageError(f"--k {k:g} is not allowed: stiffness must be a finite number > 0 and "
-                                 "≤ 1e9 N·m/rad")
+            if not (math.isfinite(k) and spec.contains(k)):
+                raise UsageError(f"--k {k:g} is not allowed: stiffness must be a finite number "
+                                 f"{spec.range_text()}")
     if not 1 <= args.workers <= 64:
         raise UsageError(f"--workers {args.workers} is not allowed: must be an integer from 1 to 64")
     return stiffness_values(sc, args.k)

@@ -532,3 +532,15 @@ def test_every_field_has_a_physical_range_said_in_the_message(key):
     if key == "motion.tf":
         values["motion.ramp"] = 0.0
     BASE.with_values(values)          # the least value itself is allowed
+
+
+def test_a_scenario_error_survives_pickling_as_from_a_worker_process():
+    """A ScenarioError raised in a worker reaches the caller as itself (it could not be unpickled:
+    the process pool broke, 'stiffness --k 0.5' ended in BrokenProcessPool)."""
+    import pickle
+    with pytest.raises(ScenarioError) as e:
+        BASE.with_values({"arm.k": [0.5, 0.5]})
+    back = pickle.loads(pickle.dumps(e.value))
+    assert type(back) is ScenarioError and str(back) == str(e.value)
+    assert (back.field, back.allowed, back.params, back.template) == \
+        (e.value.field, e.value.allowed, e.value.params, e.value.template)

@@ -43,6 +43,18 @@ class ScenarioError(ValueError):
             message = self.TEMPLATE.format(**self.params)
         super().__init__(message)
 
+    def __reduce__(self):
+        # picklable whatever a subclass's __init__ takes: an error raised in a worker process reaches
+        # the caller as itself (unpickling by __init__(message) failed and broke the process pool)
+        return _restore, (type(self), self.args, self.__dict__)
+
+
+def _restore(cls: type, args: tuple, state: dict) -> ScenarioError:
+    exc = cls.__new__(cls)
+    Exception.__init__(exc, *args)
+    exc.__dict__.update(state)
+    return exc
+
 
 def _show(value: Any) -> str:
     """Short printable form of a user value for error messages (never raises)."""
