@@ -5,7 +5,7 @@ import math
 import pandas as pd
 import streamlit as st
 
-from flexjoint.app import editors, figures, i18n, job_widgets, router, state, text
+from flexjoint.app import editors, fields, figures, i18n, job_widgets, router, state, text
 from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
@@ -200,13 +200,15 @@ if job is not None:
             method=_(result.method), payload=ltr(f"{result.solution.payload:.3f} kg")))
     default = math.floor(max(found, 0.0) * 100) / 100 if result.success else job_sc.payload
     c1, c2 = st.columns([1, 2])
-    payload = c1.number_input(_("payload for both weightings (kg)"), value=float(default),
-                              step=0.05, format="%g", key=f"fj.payload.at.{job.key[-12:]}",
-                              help=_("Solves least effort and least vibration at this payload. "
-                                     "Right at the limit a solve may not converge: try a little "
-                                     "less."))
+    # a text field read by the editors' rule ("2,5" is 2.5; a letter is refused, naming payload.mass)
+    typed = c1.text_input(_("payload for both weightings (kg)"), value=fields.shown(default),
+                          key=f"fj.payload.at.{job.key[-12:]}",
+                          help=_("Solves least effort and least vibration at this payload. "
+                                 "Right at the limit a solve may not converge: try a little "
+                                 "less."))
     if c2.button(_("Solve both weightings at this payload"), key="fj.payload.both"):
         try:
+            payload = fields.read_inputs({"payload.mass": typed})["payload.mass"]
             base = job_sc.replace(payload=payload)
         except Exception as exc:  # a ScenarioError naming payload.mass
             text.show_error(exc)

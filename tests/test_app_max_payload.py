@@ -43,8 +43,12 @@ def test_robust_search_and_both_weightings_at_the_maximum():
     assert at.dataframe, "the step log is shown"
     assert any(d.label == "CSV: search steps" for d in at.get("download_button"))
     assert button(at, "Stop").disabled and not button(at, "Find the maximum payload").disabled
-    payload = [n for n in at.number_input if n.label.startswith("payload for both")][0]
-    payload.set_value(round(found * 0.98, 2)).run()
+    payload = [n for n in at.text_input if n.label.startswith("payload for both")][0]
+    payload.set_value("x").run()                              # a letter: refused, naming the field
+    button(at, "Solve both weightings at this payload").click().run(timeout=TIMEOUT)
+    assert "**payload (kg)**" in texts(at.error) and "payload.mass = 'x' is not a number" in texts(at.error)
+    payload = [n for n in at.text_input if n.label.startswith("payload for both")][0]
+    payload.set_value(f"{round(found * 0.98, 2):.2f}".replace(".", ",")).run()   # a decimal comma
     button(at, "Solve both weightings at this payload").click().run(timeout=TIMEOUT)
     assert not at.exception
     assert "least effort" in texts(at.success) and "least vibration" in texts(at.success)
