@@ -20,7 +20,7 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from flexjoint.app import jobs
@@ -106,11 +106,21 @@ def test_hostile_number_gives_valid_scenario_or_error_naming_the_field(item):
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.dictionaries(st.sampled_from(NUMERIC_KEYS), st.just(None), min_size=2, max_size=4)
        .flatmap(lambda d: st.fixed_dictionaries({k: value_for(k) for k in d})))
+@example({"environment.g": math.nan, "motion.ramp": math.nan, "arm.n": 1})  # found by hypothesis (issue 26)
 def test_several_hostile_values_name_one_of_them(values):
     try:
         BASE.with_values(values)
     except ScenarioError as e:
         assert any(names(e.field, k) for k in values), (values, e.field)
+
+
+def test_a_new_number_of_joints_beside_bad_values_names_a_bad_value():
+    """arm.n = 1 beside NaNs: the lists not given are resized to one joint, so the error names one of
+    the NaNs (it named arm.L, which was not given: still two entries long)."""
+    values = {"environment.g": math.nan, "motion.ramp": math.nan, "arm.n": 1}
+    with pytest.raises(ScenarioError) as e:
+        load_preset("table1_base").with_values(values)
+    assert e.value.field in ("environment.g", "motion.ramp"), str(e.value)
 
 
 @pytest.mark.parametrize("key, value, field", [
@@ -151,8 +161,8 @@ EXTREMES = {
     "tf = 0.01 s": {"tf": 0.01},
     "stiffness 1e9": {"k": (1e9, 1e9)},
     "all three": {"payload": 1000.0, "tf": 0.01, "k": (1e9, 1e9)},
-    "stiffness 1e-3": {"k": (1e-3, 1e-3)},
-    "stall torque 1e-3 N·m": {"tau_s": (1e-3, 1e-3)},
+    "stiffness 1 (the lowest allowed)": {"k": (1.0, 1.0)},
+    "stall torque 0.01 N·m (the lowest allowed)": {"tau_s": (0.01, 0.01)},
     "weights 1e8": {"W1": (1e8,) * 4, "W2": (1e8,) * 4},
     "tf = 100 s": {"tf": 100.0},
     "coarse mesh cap": {"max_nodes": 10, "nodes": 3},

@@ -43,6 +43,7 @@ import tomli_w
 from flexjoint.model.errors import ScenarioError, _num, _show
 from flexjoint.model.kinematics import inverse_kinematics
 from flexjoint.model.layout import MAX_JOINTS
+from flexjoint.model.toml_limits import check_shape
 
 __all__ = [
     "ScenarioError",
@@ -52,6 +53,7 @@ __all__ = [
     "FIELD_KEYS",
     "FIELD_SPECS",
     "validate_name",
+    "resized",
     "parse_set_option",
     "parse_set_options",
 ]
@@ -137,28 +139,31 @@ def _joint_labels(n: int) -> str:
 _PAIR = _joint_labels(2)
 _J = dict(size=2, labels=_PAIR, per="joint")
 #: Dotted TOML key and allowed range of every numeric Scenario field (list sizes for n = 2;
-#: :meth:`FieldSpec.sized` gives them for n joints).
+#: :meth:`FieldSpec.sized` gives them for n joints).  The ranges are physical, not only positive: a
+#: link of 1 cm to 10 m and 10 g to 1 t, a motor inertia from 1e-4 kg·m², a joint from 1 N·m/rad
+#: (softer, the integration diverges: k = 1e-300 was accepted and ended in NaN), a stall torque and a
+#: no-load speed from 0.01, a torque weight from 1e-8, a motion of 10 ms to 100 s.
 FIELD_SPECS: dict[str, FieldSpec] = {
     "arm.n": FieldSpec("number of joints", "", 1, MAX_JOINTS, integer=True),
-    "arm.L": FieldSpec("link length", "m", 0, 10, lo_open=True, **_J),
-    "arm.m": FieldSpec("link mass", "kg", 0, 1000, lo_open=True, **_J),
+    "arm.L": FieldSpec("link length", "m", 0.01, 10, **_J),
+    "arm.m": FieldSpec("link mass", "kg", 0.01, 1000, **_J),
     "arm.I": FieldSpec("link inertia about the centre of mass", "kg·m²", 0, 1000, **_J),
     "arm.Lc": FieldSpec("centre-of-mass distance from the joint", "m", 0, 10, **_J),
-    "arm.J": FieldSpec("motor inertia", "kg·m²", 0, 1000, lo_open=True, **_J),
-    "arm.k": FieldSpec("stiffness", "N·m/rad", 0, 1e9, lo_open=True, **_J),
+    "arm.J": FieldSpec("motor inertia", "kg·m²", 1e-4, 1000, **_J),
+    "arm.k": FieldSpec("stiffness", "N·m/rad", 1, 1e9, **_J),
     "payload.mass": FieldSpec("payload", "kg", 0, 1000),
     "environment.g": FieldSpec("gravity", "m/s²", 0, 20),
-    "bounds.tau_s": FieldSpec("stall torque", "N·m", 0, 1e6, lo_open=True, **_J),
-    "bounds.omega_s": FieldSpec("no-load motor speed", "rad/s", 0, 1e4, lo_open=True, **_J),
+    "bounds.tau_s": FieldSpec("stall torque", "N·m", 0.01, 1e6, **_J),
+    "bounds.omega_s": FieldSpec("no-load motor speed", "rad/s", 0.01, 1e4, **_J),
     "weights.W1": FieldSpec("state weights W1 on the odd states (x1, x3, x5, x7 for two joints)", "", 0, 1e8,
                             size=4, labels="(w1, w3, w5, w7)", per="joint2"),
     "weights.W2": FieldSpec("state weights W2 on the even states (x2, x4, x6, x8 for two joints)", "", 0, 1e8,
                             size=4, labels="(w2, w4, w6, w8)", per="joint2"),
-    "weights.R": FieldSpec("control weights R", "", 0, 1e8, lo_open=True, size=2,
+    "weights.R": FieldSpec("control weights R", "", 1e-8, 1e8, size=2,
                            labels="(r1, r2)", per="joint"),
     "weights.Wp": FieldSpec("end-position error weight Wp", "", 0, 1e8),
     "weights.Wv": FieldSpec("end-velocity error weight Wv", "", 0, 1e8),
-    "motion.tf": FieldSpec("final time", "s", 0, 100, lo_open=True),
+    "motion.tf": FieldSpec("final time", "s", 0.01, 100),
     "motion.ramp": FieldSpec("ramp length", "s", 0, 50, hi_open=True),
     "motion.ramp_passes": FieldSpec("most re-solves of eq. 24 (1 = as printed)", "", 1, 100, integer=True),
     "solver.tol": FieldSpec("collocation tolerance", "", 1e-8, 1e-1),
@@ -167,12 +172,10 @@ FIELD_SPECS: dict[str, FieldSpec] = {
                                   integer=True),
     "solver.nodes": FieldSpec("initial number of mesh nodes", "", 3, 100_000, integer=True),
     "search.start": FieldSpec("search start payload", "kg", 0, 1000),
-    "search.step": FieldSpec("search initial step", "kg", 0, 1000, lo_open=True),
-    "search.accuracy": FieldSpec("search accuracy e", "kg", 0, 100, lo_open=True),
-    "study.k_min": FieldSpec("smallest stiffness of the study", "N·m/rad", 0, 1e9,
-                             lo_open=True),
-    "study.k_max": FieldSpec("largest stiffness of the study", "N·m/rad", 0, 1e9,
-                             lo_open=True),
+    "search.step": FieldSpec("search initial step", "kg", 1e-3, 1000),
+    "search.accuracy": FieldSpec("search accuracy e", "kg", 1e-4, 100),
+    "study.k_min": FieldSpec("smallest stiffness of the study", "N·m/rad", 1, 1e9),
+    "study.k_max": FieldSpec("largest stiffness of the study", "N·m/rad", 1, 1e9),
     "study.n": FieldSpec("number of stiffness values", "", 2, 64, integer=True),
     "study.payload": FieldSpec("payload of the stiffness study", "kg", 0, 1000),
 }
@@ -655,7 +658,13 @@ class Scenario:
         """
         if not isinstance(values, Mapping):
             raise ScenarioError("values", values, "must be a mapping of dotted keys to values")
-        d = self.to_toml_dict()
+        try:
+            n = _number("arm.n", values["arm.n"], FIELD_SPECS["arm.n"]) if "arm.n" in values else self.n
+        except ScenarioError:
+            n = self.n  # refused below, naming arm.n
+        # a new number of joints: the lists not given are resized first, as the editor does (else
+        # the first list of the old length, arm.L, would be refused though it was not given)
+        d = _resized_toml(self, n) if n != self.n else self.to_toml_dict()
         for key, value in values.items():
             _set_dotted(d, key, value)
         return Scenario.from_toml_dict(d)
@@ -726,6 +735,44 @@ class Scenario:
 
 
 _ATTR_OF_KEY = {key: attr for attr, key in FIELD_KEYS.items()}
+
+
+def _resized_toml(sc: Scenario, n: int) -> dict[str, Any]:
+    """The TOML dict of ``sc`` as an arm of ``n`` joints (not validated: see :func:`resized`)."""
+    def fit(values: Any) -> list[float]:
+        values = list(values)
+        return values[:n] + [values[-1]] * (n - len(values))
+
+    def halves(values: Any) -> list[float]:
+        half = len(values) // 2
+        return fit(values[:half]) + fit(values[half:])
+
+    d = sc.to_toml_dict()
+    d["arm"]["n"] = n
+    for key, spec in FIELD_SPECS.items():
+        if spec.per:
+            table, leaf = key.split(".")
+            value = getattr(sc, _ATTR_OF_KEY[key])
+            d[table][leaf] = fit(value) if spec.per == "joint" else halves(value)
+    for which in ("start", "end"):
+        ep = getattr(sc, which)
+        deg = (list(ep.joints_deg) if ep.kind == "joints" else
+               [math.degrees(a) for a in getattr(sc, f"{which}_joints")()])
+        d["motion"][which] = {"kind": "joints", "joints_deg": fit(deg), "elbow": ep.elbow}
+    return d
+
+
+def resized(sc: Scenario, n: int) -> Scenario:
+    """``sc`` as an arm of ``n`` joints: every per-joint list (L, m, I, Lc, J, k, τs, ωs, R, the start
+    and end joint angles) is cut to ``n`` entries or extended by repeating its last joint's value;
+    W1 and W2 (the angle half and the rate half, see :mod:`flexjoint.model.layout`) likewise, half by
+    half.  A tip point becomes its joint angles.  :meth:`Scenario.with_values` does the same to the
+    lists it is not given when it is given a new ``arm.n``.  Raises ScenarioError if the result is
+    refused (e.g. start and end poses that become equal)."""
+    _number("arm.n", n, FIELD_SPECS["arm.n"])
+    return Scenario.from_toml_dict(_resized_toml(sc, int(n)))
+
+
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(Scenario)}
 
 
@@ -829,9 +876,12 @@ def parse_set_option(text: str) -> tuple[str, Any]:
         raise ScenarioError("--set", text, allowed)
     if raw == "":
         raise ScenarioError(key, raw, "a value is needed after '='")
-    value = _toml_value(raw)
+    # the bounds of a preset file's text (a 5000-digit integer, brackets 5000 deep): tomllib would
+    # raise a ValueError or RecursionError
+    check_shape(raw, lambda what, limit: ScenarioError(key, raw, f"{what}: {limit}"), unit="a value")
+    value = _toml_value(key, raw)
     if value is _NOT_TOML and "," in raw:
-        items = [_toml_value(s.strip()) for s in raw.split(",")]
+        items = [_toml_value(key, s.strip()) for s in raw.split(",")]
         value = [s.strip() if v is _NOT_TOML else v for v, s in zip(items, raw.split(","))]
     elif value is _NOT_TOML:
         value = raw
@@ -846,11 +896,13 @@ def parse_set_options(texts: Any) -> dict[str, Any]:
 _NOT_TOML = object()
 
 
-def _toml_value(raw: str) -> Any:
+def _toml_value(key: str, raw: str) -> Any:
     try:
         return tomllib.loads(f"v = {raw}")["v"]
     except (tomllib.TOMLDecodeError, KeyError):
         return _NOT_TOML
+    except Exception as exc:  # noqa: BLE001 - beyond the bounds checked before: never an internal error
+        raise ScenarioError(key, raw, f"must be a readable value ({type(exc).__name__})") from None
 
 
 # ------------------------------------------------------------------ the paper's weightings
