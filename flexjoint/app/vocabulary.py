@@ -99,6 +99,8 @@ CHART_TEXTS = (
     N_("link 2 speed"),
     N_("maximum payload mp (kg)"), N_("time t (s)"), N_("joint stiffness k (N·m/rad, log scale)"),
     N_("start (t = 0)"), N_("end (t = tf)"), N_("base joint"), N_("joint"),
+    # the workspace map's markers (flexjoint.files.charts._MAP_KINDS)
+    N_("start pose: the arm and its tip"), N_("no converged answer"), N_("unreachable (outside the reach)"),
 )
 
 #: The titles of the derivation's rows (:meth:`flexjoint.model.derivation.Derivation.equations`,

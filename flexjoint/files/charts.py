@@ -561,18 +561,21 @@ def _marker_shapes(tr: Translator) -> dict:
     return dict(domain=[tr(m) for m in _MARKER_NAMES], range=["circle", "square", "triangle-up"])
 
 
-def _workspace_axes(reach: float) -> tuple[alt.X, alt.Y]:
+def _workspace_axes(reach: float, half: float | None = None, fields: tuple[str, str] = ("x", "y")
+                    ) -> tuple[alt.X, alt.Y]:
     """x and y at one scale, whatever the plot's size: the shorter side spans ±1.05 of the reach
-    and the longer one as much more as it is longer (Vega's ``width`` and ``height`` signals are
-    the plot's size as drawn, also when the page fits the chart to its column)."""
-    r = reach * 1.05
+    (or ±``half``) and the longer one as much more as it is longer (Vega's ``width`` and ``height``
+    signals are the plot's size as drawn, also when the page fits the chart to its column).
+    ``fields``: the data's columns for x and y."""
+    r = reach * 1.05 if half is None else float(half)
     x_half = f"{r!r} * max(1, width / height)"
     y_half = f"{r!r} * max(1, height / width)"
     axis = alt.Axis(labelOverlap="greedy", tickMinStep=0.5)   # a wide plot: no crowded ticks
-    return (alt.X("x:Q", title="x (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{x_half}"),
-                                                                   domainMax=alt.ExprRef(x_half), nice=False)),
-            alt.Y("y:Q", title="y (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{y_half}"),
-                                                                   domainMax=alt.ExprRef(y_half), nice=False)))
+    fx, fy = fields
+    return (alt.X(f"{fx}:Q", title="x (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{x_half}"),
+                                                                       domainMax=alt.ExprRef(x_half), nice=False)),
+            alt.Y(f"{fy}:Q", title="y (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{y_half}"),
+                                                                       domainMax=alt.ExprRef(y_half), nice=False)))
 
 
 def _circle_frame(reach: float) -> pd.DataFrame:
@@ -580,9 +583,10 @@ def _circle_frame(reach: float) -> pd.DataFrame:
     return pd.DataFrame({"x": reach * np.cos(a), "y": reach * np.sin(a), "order": np.arange(a.size)})
 
 
-def _reach_circle(reach: float, circle: Any = None) -> alt.Chart:
-    """The reach circle, dashed (its points: ``circle``, by default :func:`_circle_frame`)."""
-    x, y = _workspace_axes(reach)
+def _reach_circle(reach: float, circle: Any = None, half: float | None = None) -> alt.Chart:
+    """The reach circle, dashed (its points: ``circle``, by default :func:`_circle_frame`; ``half``:
+    as for :func:`_workspace_axes`)."""
+    x, y = _workspace_axes(reach, half)
     return (alt.Chart(_circle_frame(reach) if circle is None else circle)
             .mark_line(color="#bbbbbb", strokeDash=[3, 3], strokeWidth=1)
             .encode(x=x, y=y, order="order:Q"))
@@ -1099,48 +1103,103 @@ def sweep_heatmap(result: Any, column: str | None = None, tr: Translator = _iden
     return style(chart)
 
 
-def workspace_map(result: Any, size: int = 460, tr: Translator = _identity) -> alt.Chart:
-    """The load-capacity map: the maximum payload from the start pose to each end point (colour), drawn
-    over the workspace at equal x/y scale with the arm in its start pose; unreachable points as grey
-    crosses, points without a converged answer as open squares."""
+#: What the map's markers and outlined cells mean (its second legend, in this order).
+_MAP_KINDS = ("start pose: the arm and its tip", "no converged answer", "unreachable (outside the reach)")
+
+
+def _fit_title(text: str, px_per_char: float = 10.0) -> alt.ExprRef:
+    """A title that wraps to the plot's width (Vega's ``width`` signal): the whole text on one line
+    where it fits, else broken at spaces into lines that do (``px_per_char``: the font's width of a
+    character, generous for a 17 px bold title)."""
+    import json
+    import textwrap
+
+    def lines(chars: int) -> str:
+        return json.dumps(textwrap.wrap(text, max(int(chars), 12)) or [text], ensure_ascii=False)
+
+    expr = lines(16)
+    for chars in sorted({c for c in (20, 26, 34, 44, 56) if c < len(text)} | {len(text)}):
+        expr = f"width >= {chars * px_per_char:g} ? {lines(chars)} : ({expr})"
+    return alt.ExprRef(expr)
+
+
+def _wrapped(text: str, chars: int = 40) -> list[str]:
+    """``text`` broken at spaces into lines of at most ``chars`` characters (a subtitle that fits a
+    phone's plot)."""
+    import textwrap
+    return textwrap.wrap(text, chars) or [text]
+
+
+def workspace_map(result: Any, size: int = 640, tr: Translator = _identity) -> alt.Chart:
+    """The load-capacity map: the maximum payload from the start pose to each end point of the grid.
+
+    The plot fills its column, ``size`` px high, with x and y at one scale at any width (the reach
+    circles round): each grid point is a cell one grid step wide and high, coloured by its payload
+    in kg (a colour scale with its legend), outlined red where the search gave no converged answer;
+    points outside the reachable annulus (its circles dashed) are small grey dots; the arm is drawn
+    in its start pose.  A second legend names the markers.
+    """
     title = tr("Maximum payload from the start pose to each end point")
     sc = result.scenario
     L = tuple(sc.L[:2])
-    reach = float(L[0] + L[1])
+    r_min, r_max = (float(v) for v in result.details.get("reach", (abs(L[0] - L[1]), L[0] + L[1])))
     data = _sweep_frame(result, "max_payload")
     if data.empty:
         return _empty(title, tr)
-    x, y = _workspace_axes(reach)
-    grid = int(result.details.get("grid", len(result.axes[0])))
-    cell = max(20.0, (size / (grid + 1)) ** 2 * 0.8)
-    ok = data[np.isfinite(data["value"]) & (data["status"] == "converged")]
-    not_ok = data[(data["status"] != "converged") & (data["status"] != "unreachable")]
+    axis_values = np.asarray(result.axes[0], float)
+    step = float(axis_values[1] - axis_values[0]) if axis_values.size > 1 else 2.0 * r_max
+    half = max(r_max, float(np.max(np.abs(data[["x", "y"]].to_numpy())))) + step / 2.0 + 0.03 * r_max
+    x, y = _workspace_axes(r_max, half)
+    x0, y0 = _workspace_axes(r_max, half, ("x0", "y0"))
+    data = data.assign(x0=data["x"] - step / 2, x1=data["x"] + step / 2,
+                       y0=data["y"] - step / 2, y1=data["y"] + step / 2)
+    converged = data[np.isfinite(data["value"]) & (data["status"] == "converged")]
     unreachable = data[data["status"] == "unreachable"]
-    layers = [_reach_circle(reach)]
-    if not unreachable.empty:
-        layers.append(alt.Chart(unreachable).mark_point(shape="cross", color="#c8c8c8", size=cell * 0.25,
-                                                        filled=True)
-                      .encode(x=x, y=y, tooltip=["status:N", alt.Tooltip("x:Q", format=".3f"),
-                                                 alt.Tooltip("y:Q", format=".3f")]))
-    if not ok.empty:
-        layers.append(alt.Chart(ok).mark_square(size=cell, opacity=0.95).encode(
-            x=x, y=y, color=alt.Color("value:Q", title=tr("max payload (kg)"), scale=alt.Scale(scheme="viridis")),
-            tooltip=[alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f"),
-                     alt.Tooltip("value:Q", title=tr("max payload (kg)"), format=".3f")]))
-    if not not_ok.empty:
-        layers.append(alt.Chart(not_ok).mark_square(size=cell, filled=False, color="#c0392b", strokeWidth=1.5)
-                      .encode(x=x, y=y, tooltip=["status:N", "message:N"]))
+    failed = data[~data.index.isin(converged.index) & ~data.index.isin(unreachable.index)]
+    kinds = [tr(k) for k in _MAP_KINDS]
+    kg = tr("maximum payload mp (kg)")
+    where = [alt.Tooltip("x:Q", title="x (m)", format=".3f"), alt.Tooltip("y:Q", title="y (m)", format=".3f")]
+    layers = []
+    if not converged.empty:
+        layers.append(alt.Chart(converged).mark_rect(stroke="#ffffff", strokeWidth=0.5).encode(
+            x=x0, x2="x1:Q", y=y0, y2="y1:Q",
+            color=alt.Color("value:Q", title=kg, scale=alt.Scale(scheme="viridis"),
+                            legend=alt.Legend(orient="top", direction="horizontal", gradientLength=220,
+                                              titleLimit=400, format=".3~g")),
+            tooltip=[*where, alt.Tooltip("value:Q", title=kg, format=".3f")]))
+    if not failed.empty:
+        inset = failed.assign(x0=failed["x"] - 0.42 * step, x1=failed["x"] + 0.42 * step,
+                              y0=failed["y"] - 0.42 * step, y1=failed["y"] + 0.42 * step)
+        layers.append(alt.Chart(inset).mark_rect(fill="#c0392b", fillOpacity=0.12, stroke="#c0392b",
+                                                 strokeWidth=1.5).encode(
+            x=x0, x2="x1:Q", y=y0, y2="y1:Q", tooltip=[*where, "status:N", "message:N"]))
+    # the reachable annulus over the cells: its outer circle (and the inner one, when L1 ≠ L2)
+    layers += [_reach_circle(r, half=half).mark_line(color="#888888", strokeDash=[4, 3], strokeWidth=1.5)
+               for r in (r_max, r_min) if r > 1e-9]
     th1, th3 = sc.start_joints()
     from flexjoint.model.kinematics import forward_kinematics
     elbow, tip = forward_kinematics(th1, th3, L)
     arm = pd.DataFrame({"x": [0.0, float(elbow[0]), float(tip[0])], "y": [0.0, float(elbow[1]), float(tip[1])],
                         "order": [0, 1, 2]})
-    layers.append(alt.Chart(arm).mark_line(color="#222222", strokeWidth=5,
-                                           point=alt.OverlayMarkDef(color="#222222", size=90, filled=True))
+    layers.append(alt.Chart(arm).mark_line(color="#222222", strokeWidth=5, opacity=0.85,
+                                           point=alt.OverlayMarkDef(color="#222222", size=70, filled=True))
                   .encode(x=x, y=y, order="order:Q"))
-    subtitle = [tr("the arm in its start pose (the thick line); end poses by inverse kinematics, elbow {elbow}; {tf}")
-                .format(elbow=tr(str(result.details.get("elbow", ""))), tf=f"tf = {sc.tf:g} s"),
-                tr("grey crosses: unreachable; red squares: no converged answer")]
-    chart = (alt.layer(*layers, title=alt.Title(title, subtitle=subtitle))
-             .properties(width=size, height=size))
+    marks = pd.concat([
+        pd.DataFrame({"x": [float(tip[0])], "y": [float(tip[1])], "kind": [kinds[0]], "status": [""]}),
+        failed[["x", "y", "status"]].assign(kind=kinds[1]),
+        unreachable[["x", "y", "status"]].assign(kind=kinds[2])], ignore_index=True)
+    layers.append(alt.Chart(marks).mark_point(filled=True, opacity=1, size=70).encode(
+        x=x, y=y,
+        color=alt.Color("kind:N", title=None, scale=alt.Scale(domain=kinds, range=["#222222", "#c0392b", "#999999"]),
+                        legend=alt.Legend(orient="bottom", direction="vertical", labelLimit=400)),
+        shape=alt.Shape("kind:N", title=None,
+                        scale=alt.Scale(domain=kinds, range=["diamond", "cross", "circle"])),
+        size=alt.Size("kind:N", legend=None, scale=alt.Scale(domain=kinds, range=[150, 60, 18])),
+        tooltip=["kind:N", *where, "status:N"]))
+    subtitle = _wrapped(tr("end poses by inverse kinematics, elbow {elbow}; {tf}; cells one grid step "
+                           "({step}) wide; dashed: the limits of the reach").format(elbow=tr(str(result.details.get("elbow", ""))),
+                                                  tf=f"tf = {sc.tf:g} s", step=f"{step:.3g} m"))
+    chart = (alt.layer(*layers, title=alt.Title(_fit_title(title), subtitle=subtitle))
+             .resolve_scale(color="independent", shape="independent")
+             .properties(width="container", height=size))
     return style(chart)
