@@ -195,8 +195,8 @@ def test_charts_take_a_translator_and_stay_english_by_default():
     from flexjoint.files import charts
     from flexjoint.status import Status
     from flexjoint.studies.payload import PayloadResult, SearchStep
-    steps = [SearchStep(index=0, payload=1.0, step=1.0, status=Status.CONVERGED, code=0, message="m",
-                        end_error=0.0, nodes=10, wall_time=0.1)]
+    steps = [SearchStep(index=i, payload=p, step=1.0, status=Status.CONVERGED, code=0, message="m",
+                        end_error=0.0, nodes=10, wall_time=0.1) for i, p in enumerate((0.5, 1.0))]
     result = PayloadResult(method="paper", status=Status.CONVERGED, payload=1.0, message="converged",
                            history=steps)
     english = charts.search_history(result).to_dict()

@@ -9,6 +9,7 @@ import re
 
 import numpy as np
 import pytest
+from test_charts import base  # noqa: F401 - the shared solve of the default preset
 
 from flexjoint.files import charts
 from flexjoint.model.kinematics import is_reachable
@@ -120,3 +121,95 @@ def test_the_maps_marks_stand_out_on_a_dark_page(annulus):
     fixed += [c for c in json.dumps(spec["layer"]).split('"') if re.fullmatch(r"#[0-9a-fA-F]{6}", c)]
     assert fixed
     assert all(contrast(c, "#0e1117") >= 3 for c in fixed), sorted(set(fixed))
+
+
+# ------------------------------------------------------------------ time axes (point 5)
+def _x_labels(svg: str) -> list[tuple[float, str]]:
+    """The x axis's tick labels: (position in px from the plot's left, text)."""
+    axes = re.findall(r'aria-label="X-axis[^"]*".*?role-axis-label[^>]*>(.*?)</g>', svg, flags=re.S)
+    assert axes, "no x axis"
+    return [(float(x), text) for x, text in
+            re.findall(r'<text[^>]*transform="translate\((-?[0-9.]+),[^)]*\)"[^>]*>([^<]+)</text>', axes[0])]
+
+
+def _round(value: float, step: float) -> bool:
+    return abs(value / step - round(value / step)) < 1e-6
+
+
+def _time_charts(sol, projector: bool):
+    from flexjoint.studies.stiffness import spring_exchange
+
+    out = {"deflection": charts.time_series(sol, "deflection", 1), "torque": charts.torque(sol, 2),
+           "costate": charts.costate_panel(sol, 0),
+           "energy": charts.spring_energy({"k = 10,000": spring_exchange(sol)})}
+    specs = {name: c.to_dict() for name, c in out.items()}
+    return {name: charts.projector(s) if projector else s for name, s in specs.items()}
+
+
+@pytest.mark.parametrize("tf", [0.85, 1.0, 2.5])
+def test_time_axes_run_from_0_to_tf_with_round_ticks_that_never_collide(base, tf):  # noqa: F811
+    import dataclasses
+
+    sol = dataclasses.replace(base, t=base.t * (tf / base.t[-1]))   # the same motion in tf seconds
+    for projector in (False, True):
+        for name, spec in _time_charts(sol, projector).items():
+            font = spec["config"]["axis"]["labelFontSize"]
+            for width in (240, 330, 600, 900, 1400):
+                labels = _x_labels(_svg(spec, width))
+                where = f"{name}, tf = {tf}, {width} px, {font} px labels: {labels}"
+                values = [float(t) for _, t in labels]
+                assert len(values) >= 2, where
+                step = values[1] - values[0]
+                mantissa = step / 10 ** np.floor(np.log10(step))
+                assert any(abs(mantissa - m) < 1e-6 for m in (1, 2, 2.5, 5)), where      # round steps
+                assert all(_round(v, step) for v in values), where
+                # the domain is exactly [0, tf]: 0 at the left edge, tf at the right one
+                px = np.array([p for p, _ in labels])
+                np.testing.assert_allclose(px, np.array(values) / tf * width, atol=0.6, err_msg=where)
+                assert values[0] == 0 and values[-1] <= tf + 1e-9, where
+                # far enough apart for their labels (a digit is about 0.6 of the font size wide)
+                widest = max(len(t) for _, t in labels) * 0.6 * font
+                assert np.min(np.diff(px)) >= widest + 8, where
+
+
+# ------------------------------------------------------------------ the direct method's history (point 7)
+def test_the_direct_methods_history_draws_its_ipopt_iterations(preset):
+    pytest.importorskip("casadi")
+    from flexjoint.studies.payload import max_payload
+
+    result = max_payload(preset("case42a_max_payload_least_effort"), "direct", intervals=30)
+    assert result.success, result.message
+    direct = result.details["result"]
+    # what the direct result records: the payload and the constraint violation of every iterate
+    assert direct.iterations >= 3
+    assert direct.iterate_payload.shape == direct.iterate_infeasibility.shape == (direct.iterations + 1,)
+    assert direct.iterate_payload[-1] == pytest.approx(result.payload, rel=1e-6)
+    assert direct.iterate_infeasibility[-1] < 1e-6
+    spec = charts.search_history(result, {"least effort (paper)": 11.3}).to_dict()
+    rows = [d for ds in spec["datasets"].values() for d in ds if "iteration" in d]
+    assert [d["iteration"] for d in rows] == list(range(direct.iterations + 1))      # no one-point history
+    np.testing.assert_allclose([d["payload"] for d in rows], direct.iterate_payload)
+    assert {"constraints met", "constraints not yet met"} >= {d["outcome"] for d in rows}
+    assert rows[-1]["outcome"] == "constraints met"
+    (x,) = {json.dumps(e) for e in (layer["encoding"]["x"] for layer in spec["layer"] if "x" in layer.get("encoding", {}))}
+    assert json.loads(x)["title"] == "IPOPT iteration" and json.loads(x)["axis"]["format"] == "d"
+    labels = {d["label"] for ds in spec["datasets"].values() for d in ds if "label" in d}
+    assert labels == {f"found: {result.payload:.2f} kg", "least effort (paper): 11.3 kg"}
+
+
+def test_a_history_of_one_trial_is_not_drawn_as_one_dot():
+    from flexjoint.studies.payload import PayloadResult, SearchStep
+
+    one = [SearchStep(index=0, payload=2.0, step=float("nan"), status=Status.STALLED, code=1, message="m",
+                      end_error=0.0, nodes=10, wall_time=0.1)]
+    for method in ("paper", "direct"):     # a direct result without its iterations (made before they were kept)
+        result = PayloadResult(method=method, status=Status.STALLED, payload=float("nan"), message="stalled: m",
+                               history=one)
+        spec = charts.search_history(result).to_dict()
+        assert spec["mark"]["type"] == "text", method       # the placeholder, saying why
+        (row,) = data_of_spec(spec)
+        assert row["text"] != "no converged result to show"
+
+
+def data_of_spec(spec):
+    return next(iter(spec["datasets"].values()))

@@ -96,6 +96,21 @@ def _identity(text: str) -> str:
 Translator = Callable[[str], str]
 
 
+#: Pixels of plot width per tick of a time axis: d3's round steps (1, 2, 5 × 10^k) give at most
+#: about 1.4 times the ticks asked for, so labels of up to four digits stay apart even at 20 px.
+_PX_PER_TIME_TICK = 90
+
+
+def _time_x(tr: Translator, field: str = "t:Q") -> alt.X:
+    """The time axis of a chart: its domain exactly [0, tf] (the data's first and last instant, not
+    rounded out past tf), ticks at round values, as many as the plot's width holds apart (a Vega
+    expression of ``width``: the plot as drawn, also when the page fits it to a column), the end
+    labels inside the plot."""
+    return alt.X(field, title=tr(_TIME_TITLE), scale=alt.Scale(nice=False, zero=False),
+                 axis=alt.Axis(tickCount=alt.ExprRef(f"max(2, floor(width / {_PX_PER_TIME_TICK}))"),
+                               labelFlush=True, labelOverlap=True))
+
+
 def _joint_symbols(n: int) -> dict[str, tuple[str, ...]]:
     """Per quantity, the axis symbol of each joint of an ``n``-joint arm (the paper's numbering:
     link i is θ_{2i−1}, motor i θ_{2i}; rows from :mod:`flexjoint.model.layout`)."""
@@ -380,14 +395,15 @@ def _draw_empty(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.Ch
     return style(chart)
 
 
-def _empty_parts(title: str, tr: Translator = _identity) -> ChartParts:
-    return _parts("empty", (title,), [pd.DataFrame({"text": [tr("no converged result to show")]})],
+def _empty_parts(title: str, tr: Translator = _identity, text: str | None = None) -> ChartParts:
+    return _parts("empty", (title,), [pd.DataFrame({"text": [text or tr("no converged result to show")]})],
                   _draw_empty, tr)
 
 
-def _empty(title: str, tr: Translator = _identity) -> alt.Chart:
-    """A chart saying that there is nothing to show (keeps page layout stable)."""
-    return _empty_parts(title, tr).chart()
+def _empty(title: str, tr: Translator = _identity, text: str | None = None) -> alt.Chart:
+    """A chart saying that there is nothing to show (keeps page layout stable); ``text``: why
+    (default: no converged result)."""
+    return _empty_parts(title, tr, text).chart()
 
 
 def joints_of(cases: Any) -> int:
@@ -459,7 +475,7 @@ def _draw_time_series(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> 
     labels = list(labels)
     chart = (alt.Chart(data["data-0"], title=alt.Title(title))
              .mark_line(strokeWidth=2.5)
-             .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+             .encode(x=_time_x(tr),
                      y=alt.Y("value:Q", title=y_title),
                      color=_color(labels),
                      strokeDash=alt.StrokeDash("case:N", legend=None,
@@ -515,7 +531,7 @@ def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.L
     title, y_title, labels = shape
     labels = list(labels)
     base = alt.Chart(data["data-0"]).encode(
-        x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+        x=_time_x(tr),
         y=alt.Y("value:Q", title=y_title),
         color=_color(labels),
         detail="series:N",
@@ -758,7 +774,7 @@ def _costates_title(sol: Any, tr: Translator) -> str:
 def _costate_line(data: pd.DataFrame, tr: Translator) -> alt.Chart:
     return (alt.Chart(data)
             .mark_line(strokeWidth=2, color=CASE_COLORS[0])
-            .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+            .encode(x=_time_x(tr),
                     y=alt.Y("value:Q", title=tr("costate")),
                     tooltip=[alt.Tooltip("costate:N"), alt.Tooltip("t:Q", format=".3f"),
                              alt.Tooltip("value:Q", format=".4g")]))
@@ -811,21 +827,93 @@ def _history_frame(result: Any, tr: Translator = _identity) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["step", "payload", "outcome", "message"])
 
 
+def _reference_rules(result: Any, paper: Mapping[str, float] | None, tr: Translator) -> list[alt.Chart]:
+    """Dashed horizontal rules at the payload found and, when given, the paper's values."""
+    refs = []
+    found = getattr(result, "payload", None)
+    if found is not None and np.isfinite(found):
+        refs.append({"label": tr("found: {payload}").format(payload=f"{found:.2f} kg"), "payload": float(found)})
+    for label, value in (paper or {}).items():
+        refs.append({"label": f"{label}: {value:g} kg", "payload": float(value)})
+    if not refs:
+        return []
+    return [alt.Chart(pd.DataFrame(refs)).mark_rule(strokeDash=[6, 4], strokeWidth=1.5).encode(
+        y="payload:Q",
+        stroke=alt.Stroke("label:N", title=tr("reference"),
+                          scale=alt.Scale(range=["#1f5fa8", "#7570b3", "#e7298a"])))]
+
+
+#: IPOPT's primal infeasibility below which an iterate counts as meeting the constraints (its
+#: acceptable constraint violation, ``constr_viol_tol``'s default order).
+_IPOPT_FEASIBLE = 1e-4
+
+
+def _direct_history(result: Any, direct: Any, paper: Mapping[str, float] | None,
+                    tr: Translator) -> alt.Chart:
+    """The direct method's search: the payload of IPOPT's iterate at each iteration, marked by
+    whether the iterate met the constraints (the path the NLP took to its maximum)."""
+    title = tr("Direct method: the payload at each IPOPT iteration")
+    payload = np.asarray(direct.iterate_payload, float)
+    infeasibility = np.asarray(getattr(direct, "iterate_infeasibility", None)
+                               if getattr(direct, "iterate_infeasibility", None) is not None
+                               else np.full(payload.size, np.nan), float)
+    outcomes = [tr("constraints met"), tr("constraints not yet met")]
+    data = pd.DataFrame({"iteration": np.arange(payload.size), "payload": payload,
+                         "infeasibility": infeasibility[:payload.size],
+                         "outcome": np.where(infeasibility[:payload.size] <= _IPOPT_FEASIBLE,
+                                             outcomes[0], outcomes[1])})
+    data = data[np.isfinite(data["payload"])]
+    x = alt.X("iteration:Q", title=tr("IPOPT iteration"), scale=alt.Scale(nice=False),
+              axis=alt.Axis(tickMinStep=1, format="d"))
+    y = alt.Y("payload:Q", title=tr("payload of the iterate mp (kg)"))
+    line = alt.Chart(data).mark_line(color="#999999", strokeWidth=1.5).encode(x=x, y=y)
+    points = alt.Chart(data).mark_point(size=70, filled=True, opacity=1).encode(
+        x=x, y=y,
+        color=alt.Color("outcome:N", title=tr("the iterate"),
+                        scale=alt.Scale(domain=outcomes, range=["#1b9e77", "#c0392b"])),
+        shape=alt.Shape("outcome:N", title=tr("the iterate"),
+                        scale=alt.Scale(domain=outcomes, range=["circle", "cross"])),
+        tooltip=[alt.Tooltip("iteration:Q", title=tr("IPOPT iteration")),
+                 alt.Tooltip("payload:Q", title=tr("payload (kg)"), format=".3f"),
+                 alt.Tooltip("infeasibility:Q", title=tr("primal infeasibility"), format=".2e"), "outcome:N"])
+    subtitle = tr("{n} iterations from the guess to the maximum; an iterate meets the constraints when "
+                  "IPOPT's primal infeasibility is at most {tol}").format(n=payload.size - 1,
+                                                                         tol=f"{_IPOPT_FEASIBLE:g}")
+    chart = (alt.layer(line, points, *_reference_rules(result, paper, tr),
+                       title=alt.Title(title, subtitle=_wrapped(subtitle, 60)))
+             .resolve_scale(color="independent", shape="independent")
+             .properties(width="container", height=_HEIGHT))
+    return style(chart)
+
+
 def search_history(result: Any, paper: Mapping[str, float] | None = None,
                    tr: Translator = _identity) -> alt.Chart:
     """Payload tried at each step of the search (Fig. 3), green if the BVP converged.
 
-    Horizontal rules mark the maximum found and, when given, the paper's values.
+    Horizontal rules mark the maximum found and, when given, the paper's values.  The direct
+    method (one NLP, not a sequence of trials) draws the payload of IPOPT's iterate at each
+    iteration instead (:func:`_direct_history`); a search of a single trial draws no chart of one
+    dot but says so.
     """
     title = tr("Maximum-payload search: payload tried at each step")
+    if getattr(result, "method", None) == "direct":
+        direct = (getattr(result, "details", None) or {}).get("result")
+        path = getattr(direct, "iterate_payload", None)
+        if path is not None and np.isfinite(np.asarray(path, float)).sum() >= 2:
+            return _direct_history(result, direct, paper, tr)
+        return _empty(tr("Direct method: the payload at each IPOPT iteration"), tr,
+                      tr("no IPOPT iterations recorded for this result"))
     data = _history_frame(result, tr)
     if data.empty:
         return _empty(title, tr)
+    if len(data) < 2:
+        return _empty(title, tr, tr("one trial only: {payload}, {outcome}").format(
+            payload=f"{data['payload'].iloc[0]:g} kg", outcome=data["outcome"].iloc[0]))
     outcomes = [tr("converged"), tr("did not converge")]
     outcome = alt.Color("outcome:N", title=tr("BVP at this payload"),
                         scale=alt.Scale(domain=outcomes, range=["#1b9e77", "#c0392b"]))
     line = alt.Chart(data).mark_line(color="#999999", strokeWidth=1.5).encode(
-        x=alt.X("step:Q", title=tr("search step"), axis=alt.Axis(tickMinStep=1)),
+        x=alt.X("step:Q", title=tr("search step"), axis=alt.Axis(tickMinStep=1, format="d")),
         y=alt.Y("payload:Q", title=tr("payload mp (kg)")))
     points = alt.Chart(data).mark_point(size=110, filled=True, opacity=1).encode(
         x="step:Q", y="payload:Q", color=outcome,
@@ -833,20 +921,7 @@ def search_history(result: Any, paper: Mapping[str, float] | None = None,
                         scale=alt.Scale(domain=outcomes, range=["circle", "cross"])),
         tooltip=["step:Q", alt.Tooltip("payload:Q", title=tr("payload (kg)"), format=".3f"),
                  "outcome:N", "message:N"])
-    refs = []
-    found = getattr(result, "payload", None)
-    if found is not None and np.isfinite(found):
-        refs.append({"label": tr("found: {payload}").format(payload=f"{found:.2f} kg"), "payload": float(found)})
-    for label, value in (paper or {}).items():
-        refs.append({"label": f"{label}: {value:g} kg", "payload": float(value)})
-    layers = [line, points]
-    if refs:
-        rules = pd.DataFrame(refs)
-        layers.append(alt.Chart(rules).mark_rule(strokeDash=[6, 4], strokeWidth=1.5).encode(
-            y="payload:Q",
-            stroke=alt.Stroke("label:N", title=tr("reference"),
-                              scale=alt.Scale(range=["#1f5fa8", "#7570b3", "#e7298a"]))))
-    chart = (alt.layer(*layers, title=alt.Title(title))
+    chart = (alt.layer(line, points, *_reference_rules(result, paper, tr), title=alt.Title(title))
              .resolve_scale(color="independent", shape="independent")
              .properties(width="container", height=_HEIGHT))
     return style(chart)
@@ -1015,7 +1090,7 @@ def spring_energy(exchanges: Mapping[str, Any], tr: Translator = _identity) -> a
                       for label, e in exchanges.items()], ignore_index=True)
     labels = list(exchanges)
     chart = (alt.Chart(data).mark_line(strokeWidth=2.5)
-             .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+             .encode(x=_time_x(tr),
                      y=alt.Y("energy:Q", title="½ Σ kᵢ δᵢ² (J)"),
                      color=_color(labels, tr("stiffness")),
                      tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)", format=".3f"),

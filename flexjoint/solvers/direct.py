@@ -553,6 +553,13 @@ class DirectResult:
         scheme's own quadrature (Simpson for Hermite–Simpson, trapezoidal otherwise).
     scenario : Scenario
         The scenario solved (payload field unchanged).
+    iterate_payload : ndarray, shape (iterations + 1,), or None
+        The maximum-payload NLP (``max_payload_direct``): the payload of IPOPT's iterate at each
+        iteration, 0 (the guess) to the last, kg (from IPOPT's objective −mp/s_mp; the effort's
+        tie-break moves it by < 1e-9 relative).  None for a fixed payload.  After a restart from
+        the 0 kg feasibility solve: the restarted NLP's iterations.
+    iterate_infeasibility : ndarray, shape (iterations + 1,), or None
+        IPOPT's primal infeasibility (largest scaled constraint violation) at each iteration.
     """
 
     status: Status
@@ -574,6 +581,8 @@ class DirectResult:
     u_mid: np.ndarray | None = field(repr=False, default=None)
     cost: float = float("nan")
     scenario: object = field(repr=False, default=None)
+    iterate_payload: np.ndarray | None = field(repr=False, default=None)
+    iterate_infeasibility: np.ndarray | None = field(repr=False, default=None)
 
     @property
     def success(self) -> bool:
@@ -774,6 +783,10 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     lo, hi = torque_bounds(scenario, X)
     defects = np.abs(interval_defects(scenario, scheme, t, X, U, Uc, max(mp, 0.0)))
     solver_status = str(stats.get("return_status", "unknown"))
+    iterations = stats.get("iterations") or {}
+    objective = np.asarray(iterations.get("obj", []), float)
+    iterate_payload = -objective * s_mp if mode == "max" else None
+    iterate_infeasibility = np.asarray(iterations.get("inf_pr", []), float)
     r_w, x_w = np.asarray(scenario.R, float), np.asarray(scenario.state_weights, float)
     cost = float(_quadrature(np.sum, scenario.tf / N, running_cost(X, U, r_w, x_w),
                              None if Xc is None else running_cost(Xc, Uc, r_w, x_w)))
@@ -784,6 +797,7 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
         iterations=int(stats.get("iter_count", 0)), wall_time=wall,
         max_defect=float(defects.max()), defect_by_state=defects.max(axis=1),
         u_lower=lo, u_upper=hi, x_mid=Xc, u_mid=Uc, cost=cost, scenario=scenario,
+        iterate_payload=iterate_payload, iterate_infeasibility=iterate_infeasibility,
     )
 
 
