@@ -1,7 +1,6 @@
 """Sweeps and maps: any one or two scenario keys over a grid, and the workspace load-capacity map."""
 import math
 
-import pandas as pd
 import streamlit as st
 
 from flexjoint.app import editors, figures, job_widgets, router, state, text
@@ -133,16 +132,18 @@ job, job_sc = job_widgets.session_job("sweep")
 
 
 def point_rows(points):
+    keys = ("x", "y") if job.options.get("mode") == "map" else [k for k in (job.options.get("key"),
+                                                                           job.options.get("key2")) if k]
     rows = []
     for p in sorted(points, key=lambda p: p.index):
-        row = {_("value {n}").format(n=n + 1): v for n, v in enumerate(p.values)}
+        row = {charts.key_title(k, _): v for k, v in zip(keys, p.values)}
         row.update({_("max payload (kg)"): p.max_payload, _("cost"): p.cost,
                     _("peak deflection (rad)"): p.peak_deflection, _("RMS vibration"): p.vibration_rms,
                     _("peak torque (N·m)"): p.peak_torque, _("status"): _(str(p.state)),
                     _("cached"): p.cached, _("time (s)"): p.wall_time,
                     _("message"): text.message_text(p.message, markdown=False)})
         rows.append(row)
-    return pd.DataFrame(rows).style.format(na_rep="—", precision=4)
+    return figures.table(rows)
 
 
 if job is None:

@@ -2,6 +2,8 @@
 CSV, and a bad grid refused with the key named before anything runs."""
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from app_helpers import button, charts, open_page, run_until, texts
@@ -16,10 +18,16 @@ def test_a_sweep_of_the_final_time_draws_its_line_table_and_csv():
     button(at, "Run").click().run()
     run_until(at, lambda a: any(h.value == "Results" for h in a.header))
     assert not at.exception
-    assert charts(at), "the sweep's line chart"
+    (chart,) = charts(at)
+    # the swept key with its quantity and unit, on the axis and over the table's column (issue 26.10)
+    spec = json.loads(chart.proto.spec)
+    assert spec["encoding"]["x"]["title"] == "final time (motion.tf, s)"
     table = at.dataframe[-1].value
-    assert len(table) == 2 and {"value 1", "cost", "status"} <= set(table.columns)
+    assert len(table) == 2 and {"final time (motion.tf, s)", "cost", "status"} <= set(table.columns)
     assert list(table["status"]) == ["converged", "converged"]
+    # no column of nothing: a sweep of the cost has no maximum payload, and shows no "None" for it
+    assert "max payload (kg)" not in table.columns
+    assert not table.isna().any().any(), table
     assert [d for d in at.get("download_button") if "one row per point" in str(d.proto.label)]
 
 
@@ -28,3 +36,18 @@ def test_a_value_outside_the_keys_range_is_named_before_anything_runs():
     at.number_input(key="fj.sweeps.first.lo.motion.tf").set_value(-1.0).run()
     assert "motion.tf" in texts(at.error) and "final time must be" in texts(at.error)
     assert not [b for b in at.button if b.label == "Run"]
+
+
+def test_a_sweeps_table_shows_no_column_of_nothing_and_no_none():
+    """The grid writes "None" for a missing number: a column computed nowhere is left out, and a
+    column missing at some points shows "—" there (issue 26.10)."""
+    from flexjoint.app import figures
+
+    nan = float("nan")
+    rows = [{"final time (motion.tf, s)": 0.8, "max payload (kg)": 4.67153, "cost": nan, "status": "converged"},
+            {"final time (motion.tf, s)": 1.2, "max payload (kg)": None, "cost": nan, "status": "stalled"}]
+    table = figures.table(rows).data
+    assert list(table.columns) == ["final time (motion.tf, s)", "max payload (kg)", "status"]
+    assert list(table["max payload (kg)"]) == ["4.6715", "—"]
+    assert list(table["final time (motion.tf, s)"]) == [0.8, 1.2]      # a full column stays numeric
+    assert not table.isna().any().any()

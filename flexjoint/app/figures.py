@@ -24,7 +24,8 @@ FONT_DIR = APP_ROOT / "static" / "fonts"
 #: Arabic-script-only cut), Latin ones in the default sans-serif.
 RTL_CHART_FONT = "Vazirmatn, sans-serif"
 
-__all__ = ["ChartSpec", "prepare_chart", "show_chart", "chart_pair", "chart_specs", "download", "dark_theme"]
+__all__ = ["ChartSpec", "prepare_chart", "show_chart", "chart_pair", "chart_specs", "download", "dark_theme",
+           "table"]
 
 
 def download(label: str, data: Callable[[], bytes] | bytes, file_name: str, mime: str,
@@ -32,6 +33,29 @@ def download(label: str, data: Callable[[], bytes] | bytes, file_name: str, mime
     """A download button; a callable ``data`` is produced only when clicked (no rerun)."""
     st.download_button(label, data=data, file_name=file_name, mime=mime, key=key,
                         on_click="ignore", icon=icon)
+
+
+def table(rows: list[dict], decimals: int = 4) -> Any:
+    """Rows (one dict each) as a table for ``st.dataframe``, numbers to ``decimals`` places.
+
+    A column missing at every row is left out (a sweep of the maximum payload computes no cost); in a
+    column missing at some rows the numbers are shown as text and the missing ones as "—" (the grid
+    writes "None" for a missing number whatever the styler says)."""
+    import math
+
+    import pandas as pd
+
+    def missing(v: Any) -> bool:
+        return v is None or (isinstance(v, float) and math.isnan(v))
+
+    frame = pd.DataFrame(rows)
+    frame = frame[[c for c in frame.columns if not frame[c].map(missing).all()]]
+    for column in frame.columns:
+        gaps = frame[column].map(missing)
+        if gaps.any():
+            frame[column] = ["—" if gap else f"{v:.{decimals}f}" if isinstance(v, float) else str(v)
+                             for v, gap in zip(frame[column], gaps)]
+    return frame.style.format(precision=decimals)
 
 
 def _spec_json(chart: Any) -> str:

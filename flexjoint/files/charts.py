@@ -70,6 +70,7 @@ __all__ = [
     "costates",
     "costate_panel",
     "search_history",
+    "key_title",
     "payload_vs_stiffness",
     "deflection_vs_stiffness",
     "vibration_vs_stiffness",
@@ -1080,6 +1081,19 @@ def _sweep_labels(result: Any) -> dict[str, str]:
             "vibration_rms": f"RMS vibration of x{2 * n + 1}..x{4 * n}"}
 
 
+def key_title(key: str, tr: Translator = _identity) -> str:
+    """An axis or column title of a swept scenario key: its quantity, the key and its unit, e.g.
+    "final time (motion.tf, s)"; a map's end point "x (m)", "y (m)"."""
+    from flexjoint.model.scenario import FIELD_SPECS
+
+    spec = FIELD_SPECS.get(key)
+    if spec is None:
+        return f"{key} (m)" if key in ("x", "y") else key
+    if spec.unit:
+        return tr("{what} ({key}, {unit})").format(what=tr(spec.what), key=key, unit=spec.unit)
+    return tr("{what} ({key})").format(what=tr(spec.what), key=key)
+
+
 def spring_energy(exchanges: Mapping[str, Any], tr: Translator = _identity) -> alt.Chart:
     """Energy held by the joint springs over the motion, ½ Σ k_i δ_i² (J), one line per case
     (``{label: SpringExchange}``, :func:`flexjoint.studies.stiffness.spring_exchange`)."""
@@ -1135,9 +1149,9 @@ def sweep_line(result: Any, column: str | None = None, tr: Translator = _identit
     data = data.rename(columns={key: field})
     chart = (alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=80, filled=True, color=CASE_COLORS[0]),
                                        strokeWidth=2.5, color=CASE_COLORS[0])
-             .encode(x=alt.X(f"{field}:Q", title=key, scale=_axis_scale(result.axes[0])),
+             .encode(x=alt.X(f"{field}:Q", title=key_title(key, tr), scale=_axis_scale(result.axes[0])),
                      y=alt.Y("value:Q", title=label, scale=alt.Scale(zero=False)),
-                     tooltip=[alt.Tooltip(f"{field}:Q", title=key, format=".4g"),
+                     tooltip=[alt.Tooltip(f"{field}:Q", title=key_title(key, tr), format=".4g"),
                               alt.Tooltip("value:Q", title=column, format=".4f"), "status:N", "message:N"])
              .properties(title=alt.Title(title, subtitle=tr("points: converged grid points")),
                          width="container", height=_HEIGHT))
@@ -1160,13 +1174,14 @@ def sweep_heatmap(result: Any, column: str | None = None, tr: Translator = _iden
     data[f2 + "_label"] = [f"{v:.4g}" for v in data[f2]]
     order1 = [f"{v:.4g}" for v in result.axes[0]]
     order2 = [f"{v:.4g}" for v in result.axes[1]][::-1]
-    base = alt.Chart(data).encode(x=alt.X(f"{f1}_label:O", title=k1, sort=order1),
-                                  y=alt.Y(f"{f2}_label:O", title=k2, sort=order2))
+    base = alt.Chart(data).encode(x=alt.X(f"{f1}_label:O", title=key_title(k1, tr), sort=order1),
+                                  y=alt.Y(f"{f2}_label:O", title=key_title(k2, tr), sort=order2))
     ok = data[np.isfinite(data["value"])]
     bad = data[~np.isfinite(data["value"])]
     layers = [base.mark_rect().encode(
         color=alt.Color("value:Q", title=label, scale=alt.Scale(scheme="viridis")),
-        tooltip=[alt.Tooltip(f"{f1}:Q", title=k1, format=".4g"), alt.Tooltip(f"{f2}:Q", title=k2, format=".4g"),
+        tooltip=[alt.Tooltip(f"{f1}:Q", title=key_title(k1, tr), format=".4g"),
+                 alt.Tooltip(f"{f2}:Q", title=key_title(k2, tr), format=".4g"),
                  alt.Tooltip("value:Q", title=column, format=".4f"), "status:N"]).transform_filter(
         "isFinite(datum.value)")]
     if not bad.empty:
