@@ -90,7 +90,7 @@ def has_first_pass(sol):
 def first_cases(shown, with_first_pass):
     """The cases of the time-series charts: the solutions, and their first passes without the
     ramps of eq. 24 when asked for."""
-    out = {chart_text(label): sol for label, sol in shown.items()}
+    out = {charts.case_label(label, sol.scenario, chart_text): sol for label, sol in shown.items()}
     if with_first_pass:
         for label, sol in shown.items():
             if has_first_pass(sol):
@@ -101,7 +101,7 @@ def first_cases(shown, with_first_pass):
 def figure_cases(shown, plot_cases, result_token, with_first_pass, as_printed):
     """(cases of the arm, of the time series, of the tip path, the figures' token): with the pins
     drawn over by this result (the same number of joints only)."""
-    shown_cases = {chart_text(label): sol for label, sol in shown.items()}
+    shown_cases = {charts.case_label(label, sol.scenario, chart_text): sol for label, sol in shown.items()}
     plot_cases, _skipped = pins.overlay(plot_cases, next(iter(shown.values())), tr=i18n.rtl)
     path_cases, _skipped = pins.overlay(shown_cases, next(iter(shown.values())), tr=i18n.rtl)
     token = (result_token + ("|first" if with_first_pass else "") + ("|printed" if as_printed else "")

@@ -23,6 +23,9 @@ def test_solve_shows_metrics_and_the_papers_figures():
         assert row in table.index
     # Figs. 5–8 for both joints, link angles, arm, path; the costates are drawn when opened
     assert len(charts(at)) == 12
+    # the case's legend entry says which values it was solved at (issue 26.10)
+    legend = "least effort (mp = 2 kg, k = 10000 N·m/rad, tf = 1 s)"
+    assert json.loads(charts(at)[0].proto.spec)["encoding"]["color"]["scale"]["domain"] == [legend]
     downloads = [d.label for d in at.get("download_button")]
     assert downloads.count("PNG") == 12 and downloads.count("SVG") == 12
     assert any(label.startswith("CSV: least effort") for label in downloads)

@@ -213,3 +213,13 @@ def test_a_history_of_one_trial_is_not_drawn_as_one_dot():
 
 def data_of_spec(spec):
     return next(iter(spec["datasets"].values()))
+
+
+# ------------------------------------------------------------------ the legend's case (point 10)
+def test_a_cases_legend_entry_says_which_values(base):  # noqa: F811
+    label = charts.case_label("least effort", base.scenario)
+    assert label == "least effort (mp = 2 kg, k = 10000 N·m/rad, tf = 1 s)"
+    spec = charts.time_series({label: base}, "deflection", 1).to_dict()
+    assert spec["encoding"]["color"]["scale"]["domain"] == [label]
+    soft = base.scenario.replace(k=(5000.0, 8000.0), payload=3.5)
+    assert charts.case_label("custom weights", soft) == "custom weights (mp = 3.5 kg, k = 5000/8000 N·m/rad, tf = 1 s)"

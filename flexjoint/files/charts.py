@@ -55,6 +55,7 @@ __all__ = [
     "joints_of",
     "CASE_COLORS",
     "as_cases",
+    "case_label",
     "ChartParts",
     "time_series",
     "time_series_parts",
@@ -264,6 +265,18 @@ def as_cases(cases: Any) -> dict[str, Any]:
     if not isinstance(cases, Mapping):
         cases = {"this scenario": cases}
     return {str(k): s for k, s in cases.items() if s is not None and np.size(s.t) > 0}
+
+
+def case_label(label: str, scenario: Any, tr: Translator = _identity) -> str:
+    """A case's legend entry with the values it was solved at, e.g. "least effort (mp = 2 kg,
+    k = 10000 N·m/rad, tf = 1 s)": beside pinned results of other values the weighting alone does
+    not say which case is which (the stiffness per joint when the joints differ)."""
+    if scenario is None:
+        return tr(label)
+    k = tuple(scenario.k)
+    stiffness = f"{k[0]:g}" if len(set(k)) == 1 else "/".join(f"{v:g}" for v in k)
+    values = f"mp = {scenario.payload:g} kg, k = {stiffness} N·m/rad, tf = {scenario.tf:g} s"
+    return tr("{case} ({values})").format(case=tr(label), values=values)
 
 
 def _color(labels: list[str], title: str | None = None) -> alt.Color:
