@@ -2,6 +2,8 @@
 paper's 11.3 / 11.1 kg, trajectories at the maximum for both weightings, and Stop."""
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from flexjoint.files.presets import load_preset
@@ -57,6 +59,11 @@ def test_robust_search_and_both_weightings_at_the_maximum():
     assert list(table.columns) == ["robust", "direct (IPOPT)"]
     r, d = (float(table.loc["maximum payload (kg)", c]) for c in table.columns)
     assert abs(r - d) <= 3e-4 * d and float(table.loc["time (s)", "direct (IPOPT)"]) > 0
+    # its search history: IPOPT's iterations, not one dot at step 0 (issue 26.7)
+    history = json.loads(charts(at)[0].proto.spec)
+    assert history["title"]["text"] == "Direct method: the payload at each IPOPT iteration"
+    assert {layer["encoding"]["x"]["title"] for layer in history["layer"] if "x" in layer.get("encoding", {})} \
+        == {"IPOPT iteration"}
 
 
 def test_stop_cancels_a_running_search():

@@ -223,3 +223,20 @@ def test_a_cases_legend_entry_says_which_values(base):  # noqa: F811
     assert spec["encoding"]["color"]["scale"]["domain"] == [label]
     soft = base.scenario.replace(k=(5000.0, 8000.0), payload=3.5)
     assert charts.case_label("custom weights", soft) == "custom weights (mp = 3.5 kg, k = 5000/8000 N·m/rad, tf = 1 s)"
+
+
+# ------------------------------------------------------------------ the sweep's axis (point 10, and 5's ticks)
+@pytest.mark.parametrize("width", [240, 330, 600, 900, 1400])
+def test_a_sweeps_x_axis_has_its_unit_spans_the_grid_and_its_labels_never_collide(width):
+    axis = np.linspace(0.8, 1.2, 5)
+    points = [SweepPoint((i,), (v,), Status.CONVERGED, "converged", max_payload=4 + 30 * (v - 0.8))
+              for i, v in enumerate(axis)]
+    result = SweepResult(kind="sweep", keys=("motion.tf",), axes=(axis,), metric="max-payload", points=points,
+                         status=Status.CONVERGED, message="converged")
+    spec = charts.sweep_line(result).to_dict()
+    assert spec["encoding"]["x"]["title"] == "final time (motion.tf, s)"
+    labels = _x_labels(_svg(spec, width))
+    values, px = [float(t) for _, t in labels], np.array([p for p, _ in labels])
+    np.testing.assert_allclose(px, (np.array(values) - 0.8) / 0.4 * width, atol=0.6)   # the domain: 0.8 … 1.2
+    widest = max(len(t) for _, t in labels) * 0.6 * spec["config"]["axis"]["labelFontSize"]
+    assert len(values) >= 2 and np.min(np.diff(px)) >= widest + 8, labels

@@ -108,9 +108,14 @@ def _time_x(tr: Translator, field: str = "t:Q") -> alt.X:
     rounded out past tf), ticks at round values, as many as the plot's width holds apart (a Vega
     expression of ``width``: the plot as drawn, also when the page fits it to a column), the end
     labels inside the plot."""
-    return alt.X(field, title=tr(_TIME_TITLE), scale=alt.Scale(nice=False, zero=False),
-                 axis=alt.Axis(tickCount=alt.ExprRef(f"max(2, floor(width / {_PX_PER_TIME_TICK}))"),
-                               labelFlush=True, labelOverlap=True))
+    return alt.X(field, title=tr(_TIME_TITLE), scale=alt.Scale(nice=False, zero=False), axis=_spaced_axis())
+
+
+def _spaced_axis() -> alt.Axis:
+    """An x axis whose ticks sit at round values, one per :data:`_PX_PER_TIME_TICK` px of the plot's
+    width at most (so that their labels never collide), the end labels inside the plot."""
+    return alt.Axis(tickCount=alt.ExprRef(f"max(2, floor(width / {_PX_PER_TIME_TICK}))"),
+                    labelFlush=True, labelOverlap=True)
 
 
 def _joint_symbols(n: int) -> dict[str, tuple[str, ...]]:
@@ -1143,7 +1148,7 @@ def _axis_scale(values: Any) -> alt.Scale:
     if v.size >= 3 and v[0] > 0 and np.allclose(np.diff(np.log(v)), np.log(v[1] / v[0]), rtol=1e-6) \
             and not np.allclose(np.diff(v), v[1] - v[0], rtol=1e-6):
         return alt.Scale(type="log")
-    return alt.Scale(zero=False)
+    return alt.Scale(zero=False, nice=False)
 
 
 def sweep_line(result: Any, column: str | None = None, tr: Translator = _identity) -> alt.Chart:
@@ -1162,7 +1167,8 @@ def sweep_line(result: Any, column: str | None = None, tr: Translator = _identit
     data = data.rename(columns={key: field})
     chart = (alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=80, filled=True, color=CASE_COLORS[0]),
                                        strokeWidth=2.5, color=CASE_COLORS[0])
-             .encode(x=alt.X(f"{field}:Q", title=key_title(key, tr), scale=_axis_scale(result.axes[0])),
+             .encode(x=alt.X(f"{field}:Q", title=key_title(key, tr), scale=_axis_scale(result.axes[0]),
+                             axis=_spaced_axis()),
                      y=alt.Y("value:Q", title=label, scale=alt.Scale(zero=False)),
                      tooltip=[alt.Tooltip(f"{field}:Q", title=key_title(key, tr), format=".4g"),
                               alt.Tooltip("value:Q", title=column, format=".4f"), "status:N", "message:N"])
