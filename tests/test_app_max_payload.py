@@ -61,7 +61,7 @@ def test_robust_search_and_both_weightings_at_the_maximum():
     assert abs(r - d) <= 3e-4 * d and float(table.loc["time (s)", "direct (IPOPT)"]) > 0
     # its search history: IPOPT's iterations, not one dot at step 0 (issue 26.7)
     history = json.loads(charts(at)[0].proto.spec)
-    assert history["title"]["text"] == "Direct method: the payload at each IPOPT iteration"
+    assert "Direct method: the payload at each IPOPT iteration" in json.dumps(history["title"])
     assert {layer["encoding"]["x"]["title"] for layer in history["layer"] if "x" in layer.get("encoding", {})} \
         == {"IPOPT iteration"}
 

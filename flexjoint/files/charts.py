@@ -889,9 +889,11 @@ def _direct_history(result: Any, direct: Any, paper: Mapping[str, float] | None,
     points = alt.Chart(data).mark_point(size=70, filled=True, opacity=1).encode(
         x=x, y=y,
         color=alt.Color("outcome:N", title=tr("the iterate"),
-                        scale=alt.Scale(domain=outcomes, range=["#1b9e77", "#c0392b"])),
+                        scale=alt.Scale(domain=outcomes, range=["#1b9e77", "#c0392b"]),
+                        legend=alt.Legend(orient="bottom", direction="vertical")),   # a phone: not off the side
         shape=alt.Shape("outcome:N", title=tr("the iterate"),
-                        scale=alt.Scale(domain=outcomes, range=["circle", "cross"])),
+                        scale=alt.Scale(domain=outcomes, range=["circle", "cross"]),
+                        legend=alt.Legend(orient="bottom", direction="vertical")),
         tooltip=[alt.Tooltip("iteration:Q", title=tr("IPOPT iteration")),
                  alt.Tooltip("payload:Q", title=tr("payload (kg)"), format=".3f"),
                  alt.Tooltip("infeasibility:Q", title=tr("primal infeasibility"), format=".2e"), "outcome:N"])
@@ -899,7 +901,7 @@ def _direct_history(result: Any, direct: Any, paper: Mapping[str, float] | None,
                   "IPOPT's primal infeasibility is at most {tol}").format(n=payload.size - 1,
                                                                          tol=f"{_IPOPT_FEASIBLE:g}")
     chart = (alt.layer(line, points, *_reference_rules(result, paper, tr),
-                       title=alt.Title(title, subtitle=_wrapped(subtitle, 60)))
+                       title=alt.Title(_fit_title(title), subtitle=_wrapped(subtitle)))
              .resolve_scale(color="independent", shape="independent")
              .properties(width="container", height=_HEIGHT))
     return style(chart)
