@@ -2,6 +2,8 @@
 CSV, and a bad grid refused with the key named before anything runs."""
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from app_helpers import button, charts, open_page, run_until, texts
@@ -16,10 +18,16 @@ def test_a_sweep_of_the_final_time_draws_its_line_table_and_csv():
     button(at, "Run").click().run()
     run_until(at, lambda a: any(h.value == "Results" for h in a.header))
     assert not at.exception
-    assert charts(at), "the sweep's line chart"
+    (chart,) = charts(at)
+    # the swept key with its quantity and unit, on the axis and over the table's column (issue 26.10)
+    spec = json.loads(chart.proto.spec)
+    assert spec["encoding"]["x"]["title"] == "final time (motion.tf, s)"
     table = at.dataframe[-1].value
-    assert len(table) == 2 and {"value 1", "cost", "status"} <= set(table.columns)
+    assert len(table) == 2 and {"final time (motion.tf, s)", "cost", "status"} <= set(table.columns)
     assert list(table["status"]) == ["converged", "converged"]
+    # no column of nothing: a sweep of the cost has no maximum payload, and shows no "None" for it
+    assert "max payload (kg)" not in table.columns
+    assert not table.isna().any().any(), table
     assert [d for d in at.get("download_button") if "one row per point" in str(d.proto.label)]
 
 
@@ -51,3 +59,18 @@ def test_the_operators_silent_cluster_ends_the_job_with_the_reason(monkeypatch, 
     button(at, "Run").click().run()
     run_until(at, lambda a: "did not answer within 5 s" in texts(a.error), timeout=60)
     assert "The sweep failed" in texts(at.error)
+
+
+def test_a_sweeps_table_shows_no_column_of_nothing_and_no_none():
+    """The grid writes "None" for a missing number: a column computed nowhere is left out, and a
+    column missing at some points shows "—" there (issue 26.10)."""
+    from flexjoint.app import figures
+
+    nan = float("nan")
+    rows = [{"final time (motion.tf, s)": 0.8, "max payload (kg)": 4.67153, "cost": nan, "status": "converged"},
+            {"final time (motion.tf, s)": 1.2, "max payload (kg)": None, "cost": nan, "status": "stalled"}]
+    table = figures.table(rows).data
+    assert list(table.columns) == ["final time (motion.tf, s)", "max payload (kg)", "status"]
+    assert list(table["max payload (kg)"]) == ["4.6715", "—"]
+    assert list(table["final time (motion.tf, s)"]) == [0.8, 1.2]      # a full column stays numeric
+    assert not table.isna().any().any()

@@ -55,6 +55,7 @@ __all__ = [
     "joints_of",
     "CASE_COLORS",
     "as_cases",
+    "case_label",
     "ChartParts",
     "time_series",
     "time_series_parts",
@@ -70,6 +71,7 @@ __all__ = [
     "costates",
     "costate_panel",
     "search_history",
+    "key_title",
     "payload_vs_stiffness",
     "deflection_vs_stiffness",
     "vibration_vs_stiffness",
@@ -94,6 +96,26 @@ def _identity(text: str) -> str:
 
 #: A translator of chart texts (see the module's text): English text in, shown text out.
 Translator = Callable[[str], str]
+
+
+#: Pixels of plot width per tick of a time axis: d3's round steps (1, 2, 5 × 10^k) give at most
+#: about 1.4 times the ticks asked for, so labels of up to four digits stay apart even at 20 px.
+_PX_PER_TIME_TICK = 90
+
+
+def _time_x(tr: Translator, field: str = "t:Q") -> alt.X:
+    """The time axis of a chart: its domain exactly [0, tf] (the data's first and last instant, not
+    rounded out past tf), ticks at round values, as many as the plot's width holds apart (a Vega
+    expression of ``width``: the plot as drawn, also when the page fits it to a column), the end
+    labels inside the plot."""
+    return alt.X(field, title=tr(_TIME_TITLE), scale=alt.Scale(nice=False, zero=False), axis=_spaced_axis())
+
+
+def _spaced_axis() -> alt.Axis:
+    """An x axis whose ticks sit at round values, one per :data:`_PX_PER_TIME_TICK` px of the plot's
+    width at most (so that their labels never collide), the end labels inside the plot."""
+    return alt.Axis(tickCount=alt.ExprRef(f"max(2, floor(width / {_PX_PER_TIME_TICK}))"),
+                    labelFlush=True, labelOverlap=True)
 
 
 def _joint_symbols(n: int) -> dict[str, tuple[str, ...]]:
@@ -250,6 +272,18 @@ def as_cases(cases: Any) -> dict[str, Any]:
     return {str(k): s for k, s in cases.items() if s is not None and np.size(s.t) > 0}
 
 
+def case_label(label: str, scenario: Any, tr: Translator = _identity) -> str:
+    """A case's legend entry with the values it was solved at, e.g. "least effort (mp = 2 kg,
+    k = 10000 N·m/rad, tf = 1 s)": beside pinned results of other values the weighting alone does
+    not say which case is which (the stiffness per joint when the joints differ)."""
+    if scenario is None:
+        return tr(label)
+    k = tuple(scenario.k)
+    stiffness = f"{k[0]:g}" if len(set(k)) == 1 else "/".join(f"{v:g}" for v in k)
+    values = f"mp = {scenario.payload:g} kg, k = {stiffness} N·m/rad, tf = {scenario.tf:g} s"
+    return tr("{case} ({values})").format(case=tr(label), values=values)
+
+
 def _color(labels: list[str], title: str | None = None) -> alt.Color:
     return alt.Color("case:N", title=title,
                      scale=alt.Scale(domain=labels, range=list(CASE_COLORS[:len(labels)])),
@@ -380,14 +414,15 @@ def _draw_empty(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.Ch
     return style(chart)
 
 
-def _empty_parts(title: str, tr: Translator = _identity) -> ChartParts:
-    return _parts("empty", (title,), [pd.DataFrame({"text": [tr("no converged result to show")]})],
+def _empty_parts(title: str, tr: Translator = _identity, text: str | None = None) -> ChartParts:
+    return _parts("empty", (title,), [pd.DataFrame({"text": [text or tr("no converged result to show")]})],
                   _draw_empty, tr)
 
 
-def _empty(title: str, tr: Translator = _identity) -> alt.Chart:
-    """A chart saying that there is nothing to show (keeps page layout stable)."""
-    return _empty_parts(title, tr).chart()
+def _empty(title: str, tr: Translator = _identity, text: str | None = None) -> alt.Chart:
+    """A chart saying that there is nothing to show (keeps page layout stable); ``text``: why
+    (default: no converged result)."""
+    return _empty_parts(title, tr, text).chart()
 
 
 def joints_of(cases: Any) -> int:
@@ -459,7 +494,7 @@ def _draw_time_series(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> 
     labels = list(labels)
     chart = (alt.Chart(data["data-0"], title=alt.Title(title))
              .mark_line(strokeWidth=2.5)
-             .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+             .encode(x=_time_x(tr),
                      y=alt.Y("value:Q", title=y_title),
                      color=_color(labels),
                      strokeDash=alt.StrokeDash("case:N", legend=None,
@@ -515,7 +550,7 @@ def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.L
     title, y_title, labels = shape
     labels = list(labels)
     base = alt.Chart(data["data-0"]).encode(
-        x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+        x=_time_x(tr),
         y=alt.Y("value:Q", title=y_title),
         color=_color(labels),
         detail="series:N",
@@ -561,18 +596,21 @@ def _marker_shapes(tr: Translator) -> dict:
     return dict(domain=[tr(m) for m in _MARKER_NAMES], range=["circle", "square", "triangle-up"])
 
 
-def _workspace_axes(reach: float) -> tuple[alt.X, alt.Y]:
+def _workspace_axes(reach: float, half: float | None = None, fields: tuple[str, str] = ("x", "y")
+                    ) -> tuple[alt.X, alt.Y]:
     """x and y at one scale, whatever the plot's size: the shorter side spans ±1.05 of the reach
-    and the longer one as much more as it is longer (Vega's ``width`` and ``height`` signals are
-    the plot's size as drawn, also when the page fits the chart to its column)."""
-    r = reach * 1.05
+    (or ±``half``) and the longer one as much more as it is longer (Vega's ``width`` and ``height``
+    signals are the plot's size as drawn, also when the page fits the chart to its column).
+    ``fields``: the data's columns for x and y."""
+    r = reach * 1.05 if half is None else float(half)
     x_half = f"{r!r} * max(1, width / height)"
     y_half = f"{r!r} * max(1, height / width)"
     axis = alt.Axis(labelOverlap="greedy", tickMinStep=0.5)   # a wide plot: no crowded ticks
-    return (alt.X("x:Q", title="x (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{x_half}"),
-                                                                   domainMax=alt.ExprRef(x_half), nice=False)),
-            alt.Y("y:Q", title="y (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{y_half}"),
-                                                                   domainMax=alt.ExprRef(y_half), nice=False)))
+    fx, fy = fields
+    return (alt.X(f"{fx}:Q", title="x (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{x_half}"),
+                                                                       domainMax=alt.ExprRef(x_half), nice=False)),
+            alt.Y(f"{fy}:Q", title="y (m)", axis=axis, scale=alt.Scale(domainMin=alt.ExprRef(f"-{y_half}"),
+                                                                       domainMax=alt.ExprRef(y_half), nice=False)))
 
 
 def _circle_frame(reach: float) -> pd.DataFrame:
@@ -580,9 +618,10 @@ def _circle_frame(reach: float) -> pd.DataFrame:
     return pd.DataFrame({"x": reach * np.cos(a), "y": reach * np.sin(a), "order": np.arange(a.size)})
 
 
-def _reach_circle(reach: float, circle: Any = None) -> alt.Chart:
-    """The reach circle, dashed (its points: ``circle``, by default :func:`_circle_frame`)."""
-    x, y = _workspace_axes(reach)
+def _reach_circle(reach: float, circle: Any = None, half: float | None = None) -> alt.Chart:
+    """The reach circle, dashed (its points: ``circle``, by default :func:`_circle_frame`; ``half``:
+    as for :func:`_workspace_axes`)."""
+    x, y = _workspace_axes(reach, half)
     return (alt.Chart(_circle_frame(reach) if circle is None else circle)
             .mark_line(color="#bbbbbb", strokeDash=[3, 3], strokeWidth=1)
             .encode(x=x, y=y, order="order:Q"))
@@ -754,7 +793,7 @@ def _costates_title(sol: Any, tr: Translator) -> str:
 def _costate_line(data: pd.DataFrame, tr: Translator) -> alt.Chart:
     return (alt.Chart(data)
             .mark_line(strokeWidth=2, color=CASE_COLORS[0])
-            .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+            .encode(x=_time_x(tr),
                     y=alt.Y("value:Q", title=tr("costate")),
                     tooltip=[alt.Tooltip("costate:N"), alt.Tooltip("t:Q", format=".3f"),
                              alt.Tooltip("value:Q", format=".4g")]))
@@ -807,21 +846,95 @@ def _history_frame(result: Any, tr: Translator = _identity) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["step", "payload", "outcome", "message"])
 
 
+def _reference_rules(result: Any, paper: Mapping[str, float] | None, tr: Translator) -> list[alt.Chart]:
+    """Dashed horizontal rules at the payload found and, when given, the paper's values."""
+    refs = []
+    found = getattr(result, "payload", None)
+    if found is not None and np.isfinite(found):
+        refs.append({"label": tr("found: {payload}").format(payload=f"{found:.2f} kg"), "payload": float(found)})
+    for label, value in (paper or {}).items():
+        refs.append({"label": f"{label}: {value:g} kg", "payload": float(value)})
+    if not refs:
+        return []
+    return [alt.Chart(pd.DataFrame(refs)).mark_rule(strokeDash=[6, 4], strokeWidth=1.5).encode(
+        y="payload:Q",
+        stroke=alt.Stroke("label:N", title=tr("reference"),
+                          scale=alt.Scale(range=["#1f5fa8", "#7570b3", "#e7298a"])))]
+
+
+#: IPOPT's primal infeasibility below which an iterate counts as meeting the constraints (its
+#: acceptable constraint violation, ``constr_viol_tol``'s default order).
+_IPOPT_FEASIBLE = 1e-4
+
+
+def _direct_history(result: Any, direct: Any, paper: Mapping[str, float] | None,
+                    tr: Translator) -> alt.Chart:
+    """The direct method's search: the payload of IPOPT's iterate at each iteration, marked by
+    whether the iterate met the constraints (the path the NLP took to its maximum)."""
+    title = tr("Direct method: the payload at each IPOPT iteration")
+    payload = np.asarray(direct.iterate_payload, float)
+    infeasibility = np.asarray(getattr(direct, "iterate_infeasibility", None)
+                               if getattr(direct, "iterate_infeasibility", None) is not None
+                               else np.full(payload.size, np.nan), float)
+    outcomes = [tr("constraints met"), tr("constraints not yet met")]
+    data = pd.DataFrame({"iteration": np.arange(payload.size), "payload": payload,
+                         "infeasibility": infeasibility[:payload.size],
+                         "outcome": np.where(infeasibility[:payload.size] <= _IPOPT_FEASIBLE,
+                                             outcomes[0], outcomes[1])})
+    data = data[np.isfinite(data["payload"])]
+    x = alt.X("iteration:Q", title=tr("IPOPT iteration"), scale=alt.Scale(nice=False),
+              axis=alt.Axis(tickMinStep=1, format="d"))
+    y = alt.Y("payload:Q", title=tr("payload of the iterate mp (kg)"))
+    line = alt.Chart(data).mark_line(color="#999999", strokeWidth=1.5).encode(x=x, y=y)
+    points = alt.Chart(data).mark_point(size=70, filled=True, opacity=1).encode(
+        x=x, y=y,
+        color=alt.Color("outcome:N", title=tr("the iterate"),
+                        scale=alt.Scale(domain=outcomes, range=["#1b9e77", "#c0392b"]),
+                        legend=alt.Legend(orient="bottom", direction="vertical")),   # a phone: not off the side
+        shape=alt.Shape("outcome:N", title=tr("the iterate"),
+                        scale=alt.Scale(domain=outcomes, range=["circle", "cross"]),
+                        legend=alt.Legend(orient="bottom", direction="vertical")),
+        tooltip=[alt.Tooltip("iteration:Q", title=tr("IPOPT iteration")),
+                 alt.Tooltip("payload:Q", title=tr("payload (kg)"), format=".3f"),
+                 alt.Tooltip("infeasibility:Q", title=tr("primal infeasibility"), format=".2e"), "outcome:N"])
+    subtitle = tr("{n} iterations from the guess to the maximum; an iterate meets the constraints when "
+                  "IPOPT's primal infeasibility is at most {tol}").format(n=payload.size - 1,
+                                                                         tol=f"{_IPOPT_FEASIBLE:g}")
+    chart = (alt.layer(line, points, *_reference_rules(result, paper, tr),
+                       title=alt.Title(_fit_title(title), subtitle=_wrapped(subtitle)))
+             .resolve_scale(color="independent", shape="independent")
+             .properties(width="container", height=_HEIGHT))
+    return style(chart)
+
+
 def search_history(result: Any, paper: Mapping[str, float] | None = None,
                    tr: Translator = _identity) -> alt.Chart:
     """Payload tried at each step of the search (Fig. 3), green if the BVP converged.
 
-    Horizontal rules mark the maximum found and, when given, the paper's values.
+    Horizontal rules mark the maximum found and, when given, the paper's values.  The direct
+    method (one NLP, not a sequence of trials) draws the payload of IPOPT's iterate at each
+    iteration instead (:func:`_direct_history`); a search of a single trial draws no chart of one
+    dot but says so.
     """
     title = tr("Maximum-payload search: payload tried at each step")
+    if getattr(result, "method", None) == "direct":
+        direct = (getattr(result, "details", None) or {}).get("result")
+        path = getattr(direct, "iterate_payload", None)
+        if path is not None and np.isfinite(np.asarray(path, float)).sum() >= 2:
+            return _direct_history(result, direct, paper, tr)
+        return _empty(tr("Direct method: the payload at each IPOPT iteration"), tr,
+                      tr("no IPOPT iterations recorded for this result"))
     data = _history_frame(result, tr)
     if data.empty:
         return _empty(title, tr)
+    if len(data) < 2:
+        return _empty(title, tr, tr("one trial only: {payload}, {outcome}").format(
+            payload=f"{data['payload'].iloc[0]:g} kg", outcome=data["outcome"].iloc[0]))
     outcomes = [tr("converged"), tr("did not converge")]
     outcome = alt.Color("outcome:N", title=tr("BVP at this payload"),
                         scale=alt.Scale(domain=outcomes, range=["#1b9e77", "#c0392b"]))
     line = alt.Chart(data).mark_line(color="#999999", strokeWidth=1.5).encode(
-        x=alt.X("step:Q", title=tr("search step"), axis=alt.Axis(tickMinStep=1)),
+        x=alt.X("step:Q", title=tr("search step"), axis=alt.Axis(tickMinStep=1, format="d")),
         y=alt.Y("payload:Q", title=tr("payload mp (kg)")))
     points = alt.Chart(data).mark_point(size=110, filled=True, opacity=1).encode(
         x="step:Q", y="payload:Q", color=outcome,
@@ -829,20 +942,7 @@ def search_history(result: Any, paper: Mapping[str, float] | None = None,
                         scale=alt.Scale(domain=outcomes, range=["circle", "cross"])),
         tooltip=["step:Q", alt.Tooltip("payload:Q", title=tr("payload (kg)"), format=".3f"),
                  "outcome:N", "message:N"])
-    refs = []
-    found = getattr(result, "payload", None)
-    if found is not None and np.isfinite(found):
-        refs.append({"label": tr("found: {payload}").format(payload=f"{found:.2f} kg"), "payload": float(found)})
-    for label, value in (paper or {}).items():
-        refs.append({"label": f"{label}: {value:g} kg", "payload": float(value)})
-    layers = [line, points]
-    if refs:
-        rules = pd.DataFrame(refs)
-        layers.append(alt.Chart(rules).mark_rule(strokeDash=[6, 4], strokeWidth=1.5).encode(
-            y="payload:Q",
-            stroke=alt.Stroke("label:N", title=tr("reference"),
-                              scale=alt.Scale(range=["#1f5fa8", "#7570b3", "#e7298a"]))))
-    chart = (alt.layer(*layers, title=alt.Title(title))
+    chart = (alt.layer(line, points, *_reference_rules(result, paper, tr), title=alt.Title(title))
              .resolve_scale(color="independent", shape="independent")
              .properties(width="container", height=_HEIGHT))
     return style(chart)
@@ -1001,6 +1101,19 @@ def _sweep_labels(result: Any) -> dict[str, str]:
             "vibration_rms": f"RMS vibration of x{2 * n + 1}..x{4 * n}"}
 
 
+def key_title(key: str, tr: Translator = _identity) -> str:
+    """An axis or column title of a swept scenario key: its quantity, the key and its unit, e.g.
+    "final time (motion.tf, s)"; a map's end point "x (m)", "y (m)"."""
+    from flexjoint.model.scenario import FIELD_SPECS
+
+    spec = FIELD_SPECS.get(key)
+    if spec is None:
+        return f"{key} (m)" if key in ("x", "y") else key
+    if spec.unit:
+        return tr("{what} ({key}, {unit})").format(what=tr(spec.what), key=key, unit=spec.unit)
+    return tr("{what} ({key})").format(what=tr(spec.what), key=key)
+
+
 def spring_energy(exchanges: Mapping[str, Any], tr: Translator = _identity) -> alt.Chart:
     """Energy held by the joint springs over the motion, ½ Σ k_i δ_i² (J), one line per case
     (``{label: SpringExchange}``, :func:`flexjoint.studies.stiffness.spring_exchange`)."""
@@ -1011,7 +1124,7 @@ def spring_energy(exchanges: Mapping[str, Any], tr: Translator = _identity) -> a
                       for label, e in exchanges.items()], ignore_index=True)
     labels = list(exchanges)
     chart = (alt.Chart(data).mark_line(strokeWidth=2.5)
-             .encode(x=alt.X("t:Q", title=tr(_TIME_TITLE)),
+             .encode(x=_time_x(tr),
                      y=alt.Y("energy:Q", title="½ Σ kᵢ δᵢ² (J)"),
                      color=_color(labels, tr("stiffness")),
                      tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)", format=".3f"),
@@ -1037,7 +1150,7 @@ def _axis_scale(values: Any) -> alt.Scale:
     if v.size >= 3 and v[0] > 0 and np.allclose(np.diff(np.log(v)), np.log(v[1] / v[0]), rtol=1e-6) \
             and not np.allclose(np.diff(v), v[1] - v[0], rtol=1e-6):
         return alt.Scale(type="log")
-    return alt.Scale(zero=False)
+    return alt.Scale(zero=False, nice=False)
 
 
 def sweep_line(result: Any, column: str | None = None, tr: Translator = _identity) -> alt.Chart:
@@ -1056,9 +1169,10 @@ def sweep_line(result: Any, column: str | None = None, tr: Translator = _identit
     data = data.rename(columns={key: field})
     chart = (alt.Chart(data).mark_line(point=alt.OverlayMarkDef(size=80, filled=True, color=CASE_COLORS[0]),
                                        strokeWidth=2.5, color=CASE_COLORS[0])
-             .encode(x=alt.X(f"{field}:Q", title=key, scale=_axis_scale(result.axes[0])),
+             .encode(x=alt.X(f"{field}:Q", title=key_title(key, tr), scale=_axis_scale(result.axes[0]),
+                             axis=_spaced_axis()),
                      y=alt.Y("value:Q", title=label, scale=alt.Scale(zero=False)),
-                     tooltip=[alt.Tooltip(f"{field}:Q", title=key, format=".4g"),
+                     tooltip=[alt.Tooltip(f"{field}:Q", title=key_title(key, tr), format=".4g"),
                               alt.Tooltip("value:Q", title=column, format=".4f"), "status:N", "message:N"])
              .properties(title=alt.Title(title, subtitle=tr("points: converged grid points")),
                          width="container", height=_HEIGHT))
@@ -1081,13 +1195,14 @@ def sweep_heatmap(result: Any, column: str | None = None, tr: Translator = _iden
     data[f2 + "_label"] = [f"{v:.4g}" for v in data[f2]]
     order1 = [f"{v:.4g}" for v in result.axes[0]]
     order2 = [f"{v:.4g}" for v in result.axes[1]][::-1]
-    base = alt.Chart(data).encode(x=alt.X(f"{f1}_label:O", title=k1, sort=order1),
-                                  y=alt.Y(f"{f2}_label:O", title=k2, sort=order2))
+    base = alt.Chart(data).encode(x=alt.X(f"{f1}_label:O", title=key_title(k1, tr), sort=order1),
+                                  y=alt.Y(f"{f2}_label:O", title=key_title(k2, tr), sort=order2))
     ok = data[np.isfinite(data["value"])]
     bad = data[~np.isfinite(data["value"])]
     layers = [base.mark_rect().encode(
         color=alt.Color("value:Q", title=label, scale=alt.Scale(scheme="viridis")),
-        tooltip=[alt.Tooltip(f"{f1}:Q", title=k1, format=".4g"), alt.Tooltip(f"{f2}:Q", title=k2, format=".4g"),
+        tooltip=[alt.Tooltip(f"{f1}:Q", title=key_title(k1, tr), format=".4g"),
+                 alt.Tooltip(f"{f2}:Q", title=key_title(k2, tr), format=".4g"),
                  alt.Tooltip("value:Q", title=column, format=".4f"), "status:N"]).transform_filter(
         "isFinite(datum.value)")]
     if not bad.empty:
@@ -1099,48 +1214,103 @@ def sweep_heatmap(result: Any, column: str | None = None, tr: Translator = _iden
     return style(chart)
 
 
-def workspace_map(result: Any, size: int = 460, tr: Translator = _identity) -> alt.Chart:
-    """The load-capacity map: the maximum payload from the start pose to each end point (colour), drawn
-    over the workspace at equal x/y scale with the arm in its start pose; unreachable points as grey
-    crosses, points without a converged answer as open squares."""
+#: What the map's markers and outlined cells mean (its second legend, in this order).
+_MAP_KINDS = ("start pose: the arm and its tip", "no converged answer", "unreachable (outside the reach)")
+
+
+def _fit_title(text: str, px_per_char: float = 10.0) -> alt.ExprRef:
+    """A title that wraps to the plot's width (Vega's ``width`` signal): the whole text on one line
+    where it fits, else broken at spaces into lines that do (``px_per_char``: the font's width of a
+    character, generous for a 17 px bold title)."""
+    import json
+    import textwrap
+
+    def lines(chars: int) -> str:
+        return json.dumps(textwrap.wrap(text, max(int(chars), 12)) or [text], ensure_ascii=False)
+
+    expr = lines(16)
+    for chars in sorted({c for c in (20, 26, 34, 44, 56) if c < len(text)} | {len(text)}):
+        expr = f"width >= {chars * px_per_char:g} ? {lines(chars)} : ({expr})"
+    return alt.ExprRef(expr)
+
+
+def _wrapped(text: str, chars: int = 40) -> list[str]:
+    """``text`` broken at spaces into lines of at most ``chars`` characters (a subtitle that fits a
+    phone's plot)."""
+    import textwrap
+    return textwrap.wrap(text, chars) or [text]
+
+
+def workspace_map(result: Any, size: int = 640, tr: Translator = _identity) -> alt.Chart:
+    """The load-capacity map: the maximum payload from the start pose to each end point of the grid.
+
+    The plot fills its column, ``size`` px high, with x and y at one scale at any width (the reach
+    circles round): each grid point is a cell one grid step wide and high, coloured by its payload
+    in kg (a colour scale with its legend), outlined red where the search gave no converged answer;
+    points outside the reachable annulus (its circles dashed) are small grey dots; the arm is drawn
+    in its start pose.  A second legend names the markers.
+    """
     title = tr("Maximum payload from the start pose to each end point")
     sc = result.scenario
     L = tuple(sc.L[:2])
-    reach = float(L[0] + L[1])
+    r_min, r_max = (float(v) for v in result.details.get("reach", (abs(L[0] - L[1]), L[0] + L[1])))
     data = _sweep_frame(result, "max_payload")
     if data.empty:
         return _empty(title, tr)
-    x, y = _workspace_axes(reach)
-    grid = int(result.details.get("grid", len(result.axes[0])))
-    cell = max(20.0, (size / (grid + 1)) ** 2 * 0.8)
-    ok = data[np.isfinite(data["value"]) & (data["status"] == "converged")]
-    not_ok = data[(data["status"] != "converged") & (data["status"] != "unreachable")]
+    axis_values = np.asarray(result.axes[0], float)
+    step = float(axis_values[1] - axis_values[0]) if axis_values.size > 1 else 2.0 * r_max
+    half = max(r_max, float(np.max(np.abs(data[["x", "y"]].to_numpy())))) + step / 2.0 + 0.03 * r_max
+    x, y = _workspace_axes(r_max, half)
+    x0, y0 = _workspace_axes(r_max, half, ("x0", "y0"))
+    data = data.assign(x0=data["x"] - step / 2, x1=data["x"] + step / 2,
+                       y0=data["y"] - step / 2, y1=data["y"] + step / 2)
+    converged = data[np.isfinite(data["value"]) & (data["status"] == "converged")]
     unreachable = data[data["status"] == "unreachable"]
-    layers = [_reach_circle(reach)]
-    if not unreachable.empty:
-        layers.append(alt.Chart(unreachable).mark_point(shape="cross", color="#c8c8c8", size=cell * 0.25,
-                                                        filled=True)
-                      .encode(x=x, y=y, tooltip=["status:N", alt.Tooltip("x:Q", format=".3f"),
-                                                 alt.Tooltip("y:Q", format=".3f")]))
-    if not ok.empty:
-        layers.append(alt.Chart(ok).mark_square(size=cell, opacity=0.95).encode(
-            x=x, y=y, color=alt.Color("value:Q", title=tr("max payload (kg)"), scale=alt.Scale(scheme="viridis")),
-            tooltip=[alt.Tooltip("x:Q", format=".3f"), alt.Tooltip("y:Q", format=".3f"),
-                     alt.Tooltip("value:Q", title=tr("max payload (kg)"), format=".3f")]))
-    if not not_ok.empty:
-        layers.append(alt.Chart(not_ok).mark_square(size=cell, filled=False, color="#c0392b", strokeWidth=1.5)
-                      .encode(x=x, y=y, tooltip=["status:N", "message:N"]))
+    failed = data[~data.index.isin(converged.index) & ~data.index.isin(unreachable.index)]
+    kinds = [tr(k) for k in _MAP_KINDS]
+    kg = tr("maximum payload mp (kg)")
+    where = [alt.Tooltip("x:Q", title="x (m)", format=".3f"), alt.Tooltip("y:Q", title="y (m)", format=".3f")]
+    layers = []
+    if not converged.empty:
+        layers.append(alt.Chart(converged).mark_rect(stroke="#ffffff", strokeWidth=0.5).encode(
+            x=x0, x2="x1:Q", y=y0, y2="y1:Q",
+            color=alt.Color("value:Q", title=kg, scale=alt.Scale(scheme="viridis"),
+                            legend=alt.Legend(orient="top", direction="horizontal", gradientLength=220,
+                                              titleLimit=400, format=".3~g")),
+            tooltip=[*where, alt.Tooltip("value:Q", title=kg, format=".3f")]))
+    if not failed.empty:
+        inset = failed.assign(x0=failed["x"] - 0.42 * step, x1=failed["x"] + 0.42 * step,
+                              y0=failed["y"] - 0.42 * step, y1=failed["y"] + 0.42 * step)
+        layers.append(alt.Chart(inset).mark_rect(fill="#c0392b", fillOpacity=0.12, stroke="#c0392b",
+                                                 strokeWidth=1.5).encode(
+            x=x0, x2="x1:Q", y=y0, y2="y1:Q", tooltip=[*where, "status:N", "message:N"]))
+    # the reachable annulus over the cells: its outer circle (and the inner one, when L1 ≠ L2)
+    layers += [_reach_circle(r, half=half).mark_line(color="#888888", strokeDash=[4, 3], strokeWidth=1.5)
+               for r in (r_max, r_min) if r > 1e-9]
     th1, th3 = sc.start_joints()
     from flexjoint.model.kinematics import forward_kinematics
     elbow, tip = forward_kinematics(th1, th3, L)
     arm = pd.DataFrame({"x": [0.0, float(elbow[0]), float(tip[0])], "y": [0.0, float(elbow[1]), float(tip[1])],
                         "order": [0, 1, 2]})
-    layers.append(alt.Chart(arm).mark_line(color="#222222", strokeWidth=5,
-                                           point=alt.OverlayMarkDef(color="#222222", size=90, filled=True))
+    layers.append(alt.Chart(arm).mark_line(color="#222222", strokeWidth=5, opacity=0.85,
+                                           point=alt.OverlayMarkDef(color="#222222", size=70, filled=True))
                   .encode(x=x, y=y, order="order:Q"))
-    subtitle = [tr("the arm in its start pose (the thick line); end poses by inverse kinematics, elbow {elbow}; {tf}")
-                .format(elbow=tr(str(result.details.get("elbow", ""))), tf=f"tf = {sc.tf:g} s"),
-                tr("grey crosses: unreachable; red squares: no converged answer")]
-    chart = (alt.layer(*layers, title=alt.Title(title, subtitle=subtitle))
-             .properties(width=size, height=size))
+    marks = pd.concat([
+        pd.DataFrame({"x": [float(tip[0])], "y": [float(tip[1])], "kind": [kinds[0]], "status": [""]}),
+        failed[["x", "y", "status"]].assign(kind=kinds[1]),
+        unreachable[["x", "y", "status"]].assign(kind=kinds[2])], ignore_index=True)
+    layers.append(alt.Chart(marks).mark_point(filled=True, opacity=1, size=70).encode(
+        x=x, y=y,
+        color=alt.Color("kind:N", title=None, scale=alt.Scale(domain=kinds, range=["#222222", "#c0392b", "#999999"]),
+                        legend=alt.Legend(orient="bottom", direction="vertical", labelLimit=400)),
+        shape=alt.Shape("kind:N", title=None,
+                        scale=alt.Scale(domain=kinds, range=["diamond", "cross", "circle"])),
+        size=alt.Size("kind:N", legend=None, scale=alt.Scale(domain=kinds, range=[150, 60, 18])),
+        tooltip=["kind:N", *where, "status:N"]))
+    subtitle = _wrapped(tr("end poses by inverse kinematics, elbow {elbow}; {tf}; cells one grid step "
+                           "({step}) wide; dashed: the limits of the reach").format(elbow=tr(str(result.details.get("elbow", ""))),
+                                                  tf=f"tf = {sc.tf:g} s", step=f"{step:.3g} m"))
+    chart = (alt.layer(*layers, title=alt.Title(_fit_title(title), subtitle=subtitle))
+             .resolve_scale(color="independent", shape="independent")
+             .properties(width="container", height=size))
     return style(chart)

@@ -558,6 +558,13 @@ class DirectResult:
         multipliers of its defect constraints (:func:`_costate_estimates`). For the paper's cost at a
         fixed payload they estimate the indirect method's costates; for the maximum payload, the
         costates of that problem. Hermite–Simpson only (None for the trapezoidal scheme).
+    iterate_payload : ndarray, shape (iterations + 1,), or None
+        The maximum-payload NLP (``max_payload_direct``): the payload of IPOPT's iterate at each
+        iteration, 0 (the guess) to the last, kg (from IPOPT's objective −mp/s_mp; the effort's
+        tie-break moves it by < 1e-9 relative).  None for a fixed payload.  After a restart from
+        the 0 kg feasibility solve: the restarted NLP's iterations.
+    iterate_infeasibility : ndarray, shape (iterations + 1,), or None
+        IPOPT's primal infeasibility (largest scaled constraint violation) at each iteration.
     """
 
     status: Status
@@ -581,6 +588,8 @@ class DirectResult:
     scenario: object = field(repr=False, default=None)
     costate: np.ndarray | None = field(repr=False, default=None)
     costate_t: np.ndarray | None = field(repr=False, default=None)
+    iterate_payload: np.ndarray | None = field(repr=False, default=None)
+    iterate_infeasibility: np.ndarray | None = field(repr=False, default=None)
 
     @property
     def success(self) -> bool:
@@ -801,6 +810,10 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
     lo, hi = torque_bounds(scenario, X)
     defects = np.abs(interval_defects(scenario, scheme, t, X, U, Uc, max(mp, 0.0)))
     solver_status = str(stats.get("return_status", "unknown"))
+    iterations = stats.get("iterations") or {}
+    objective = np.asarray(iterations.get("obj", []), float)
+    iterate_payload = -objective * s_mp if mode == "max" else None
+    iterate_infeasibility = np.asarray(iterations.get("inf_pr", []), float)
     r_w, x_w = np.asarray(scenario.R, float), np.asarray(scenario.state_weights, float)
     cost = float(_quadrature(np.sum, scenario.tf / N, running_cost(X, U, r_w, x_w),
                              None if Xc is None else running_cost(Xc, Uc, r_w, x_w)))
@@ -813,6 +826,7 @@ def _solve(scenario, *, mode, payload, intervals, scheme, payload_guess, warm, m
         u_lower=lo, u_upper=hi, x_mid=Xc, u_mid=Uc, cost=cost, scenario=scenario,
         costate=_costate_estimates(sol["lam_g"], X.shape[0], N, s_x, scheme),
         costate_t=0.5 * (t[1:] + t[:-1]) if scheme == "hermite-simpson" else None,
+        iterate_payload=iterate_payload, iterate_infeasibility=iterate_infeasibility,
     )
 
 
