@@ -234,7 +234,11 @@ def test_the_charts_draw_H_in_its_band_and_shade_each_arc(riding):
     domain = line["encoding"]["y"]["scale"]["domain"]
     assert domain[0] < lo < hi < domain[1]                       # the band inside the plot
     assert hi - lo == pytest.approx(2 * cert["hamiltonian"].tolerance * cert.H_scale)
-    assert line["encoding"]["x"]["scale"]["domain"] == [cert.t[0], cert.t[-1]]
+    # the time axis runs exactly over the arc checked: not rounded out (charts.time_x), the data from
+    # its first to its last point
+    assert line["encoding"]["x"]["scale"] == {"nice": False, "zero": False}
+    ts = [row["t"] for row in rows(H, line)]
+    assert (ts[0], ts[-1]) == (cert.t[0], cert.t[-1])
     for joint in range(cert.dHdu.shape[0]):
         spec = certificate_charts.dH_du(cert, joint).to_dict(validate=True)
         arcs = [a for a in cert.arcs if a.joint == joint]

@@ -11,13 +11,12 @@ import altair as alt
 import numpy as np
 import pandas as pd
 
-from flexjoint.files.charts import CASE_COLORS, style
+from flexjoint.files.charts import CASE_COLORS, style, time_x
 
 __all__ = ["hamiltonian", "dH_du", "ARC_COLORS"]
 
 #: Shading of the bound-riding intervals: the upper and the lower bound.
 ARC_COLORS = {"upper": "#d62728", "lower": "#1f77b4"}
-_TIME = "time t (s)"
 
 
 def _identity(text: str) -> str:
@@ -46,7 +45,7 @@ def hamiltonian(cert: Any, tr=_identity) -> alt.Chart:
     band = cert["hamiltonian"].tolerance * cert.H_scale
     half = 1.25 * max(band, float(np.max(np.abs(H - Hbar))), 1e-12 * max(abs(Hbar), 1.0))
     data = pd.DataFrame({"t": cert.t[idx], "H": H[idx]})
-    x = alt.X("t:Q", title=tr(_TIME), scale=alt.Scale(domain=[float(cert.t[0]), float(cert.t[-1])], nice=False))
+    x = time_x(tr)
     y_scale = alt.Scale(domain=[Hbar - half, Hbar + half], zero=False, nice=False)
     y = alt.Y("H:Q", title=tr("H"), scale=y_scale)
     tolerance = (alt.Chart(pd.DataFrame({"lo": [Hbar - band], "hi": [Hbar + band]}))
@@ -70,7 +69,7 @@ def dH_du(cert: Any, joint: int, tr=_identity) -> alt.Chart:
     idx = _rows(cert)
     scale = float(cert.torque_scale[joint])
     data = pd.DataFrame({"t": cert.t[idx], "value": cert.dHdu[joint][idx] / scale})
-    x = alt.X("t:Q", title=tr(_TIME), scale=alt.Scale(domain=[float(cert.t[0]), float(cert.t[-1])], nice=False))
+    x = time_x(tr)
     line = (alt.Chart(data).mark_line(strokeWidth=2, color="#333333")
             .encode(x=x, y=alt.Y("value:Q", title=tr("∂H/∂u / (r·τs)")),
                     tooltip=[alt.Tooltip("t:Q", format=".3f"), alt.Tooltip("value:Q", format=".3g")]))

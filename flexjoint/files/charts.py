@@ -46,6 +46,7 @@ import pandas as pd
 from flexjoint.model import layout
 
 __all__ = [
+    "time_x",
     "projector",
     "PROJECTOR_FONTS",
     "on_screen",
@@ -103,7 +104,7 @@ Translator = Callable[[str], str]
 _PX_PER_TIME_TICK = 90
 
 
-def _time_x(tr: Translator, field: str = "t:Q") -> alt.X:
+def time_x(tr: Translator, field: str = "t:Q") -> alt.X:
     """The time axis of a chart: its domain exactly [0, tf] (the data's first and last instant, not
     rounded out past tf), ticks at round values, as many as the plot's width holds apart (a Vega
     expression of ``width``: the plot as drawn, also when the page fits it to a column), the end
@@ -494,7 +495,7 @@ def _draw_time_series(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> 
     labels = list(labels)
     chart = (alt.Chart(data["data-0"], title=alt.Title(title))
              .mark_line(strokeWidth=2.5)
-             .encode(x=_time_x(tr),
+             .encode(x=time_x(tr),
                      y=alt.Y("value:Q", title=y_title),
                      color=_color(labels),
                      strokeDash=alt.StrokeDash("case:N", legend=None,
@@ -550,7 +551,7 @@ def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.L
     title, y_title, labels = shape
     labels = list(labels)
     base = alt.Chart(data["data-0"]).encode(
-        x=_time_x(tr),
+        x=time_x(tr),
         y=alt.Y("value:Q", title=y_title),
         color=_color(labels),
         detail="series:N",
@@ -793,7 +794,7 @@ def _costates_title(sol: Any, tr: Translator) -> str:
 def _costate_line(data: pd.DataFrame, tr: Translator) -> alt.Chart:
     return (alt.Chart(data)
             .mark_line(strokeWidth=2, color=CASE_COLORS[0])
-            .encode(x=_time_x(tr),
+            .encode(x=time_x(tr),
                     y=alt.Y("value:Q", title=tr("costate")),
                     tooltip=[alt.Tooltip("costate:N"), alt.Tooltip("t:Q", format=".3f"),
                              alt.Tooltip("value:Q", format=".4g")]))
@@ -1124,7 +1125,7 @@ def spring_energy(exchanges: Mapping[str, Any], tr: Translator = _identity) -> a
                       for label, e in exchanges.items()], ignore_index=True)
     labels = list(exchanges)
     chart = (alt.Chart(data).mark_line(strokeWidth=2.5)
-             .encode(x=_time_x(tr),
+             .encode(x=time_x(tr),
                      y=alt.Y("energy:Q", title="½ Σ kᵢ δᵢ² (J)"),
                      color=_color(labels, tr("stiffness")),
                      tooltip=[alt.Tooltip("case:N"), alt.Tooltip("t:Q", title="t (s)", format=".3f"),
