@@ -111,6 +111,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("certify", help="solve, then check Pontryagin's necessary conditions on the solution "
                                        "(exit 0 when every condition holds, 1 otherwise)")
     scenario_options(p)
+    p.add_argument("--direct", action="store_true",
+                   help="also compare the costates with the direct method's estimates (its Hermite–Simpson "
+                        "multipliers) at 50, 100, 200 and 400 intervals, on the problem without the eq. 24 "
+                        "ramps (needs the direct extra)")
 
     p = sub.add_parser("compare", help="solve several cases and print their figures side by side")
     scenario_options(p, preset=False)
@@ -458,6 +462,43 @@ def _arc_lines(sc, cert) -> list[str]:
     return lines
 
 
+def _need_casadi(flag: str) -> None:
+    try:
+        import casadi  # noqa: F401 - only to give a clear message before computing
+    except ImportError:
+        raise UsageError(f"{flag} needs CasADi: install it with pip install -e '.[direct]'") from None
+
+
+#: Meshes of `certify --direct`: the difference must fall as the mesh is refined.
+DIRECT_COSTATE_INTERVALS = (50, 100, 200, 400)
+
+
+def _direct_costates(sc, s, t0, budget) -> None:
+    """`certify --direct`: the direct method's costate estimates against the indirect ones, per mesh."""
+    from flexjoint.solvers.direct import costate_difference, optimal_direct
+    from flexjoint.solvers.solve import solve
+
+    plain = sc.replace(ramp=0.0) if sc.ramp > 0 else sc
+    indirect = s if plain is sc else solve(plain, time_budget=max(budget - (time.perf_counter() - t0), 1.0))
+    note = " (the problem without the eq. 24 ramps: the direct method has none)" if plain is not sc else ""
+    if not indirect.success:
+        print(f"costates, direct vs indirect: no indirect solution without the ramps to compare with{note}")
+        return
+    names = [f"x{4 * sc.n + i + 1}" for i in range(4 * sc.n)]
+    for intervals in DIRECT_COSTATE_INTERVALS:
+        left = budget - (time.perf_counter() - t0)
+        if left <= 0:
+            print(f"  {intervals} intervals: not computed, the time budget ran out")
+            continue
+        result = optimal_direct(plain, intervals=intervals, cancel=lambda: time.perf_counter() - t0 > budget)
+        if not result.success:
+            print(f"  {intervals} intervals: the direct method did not converge ({result.message})")
+            continue
+        worst = costate_difference(indirect, result)
+        print(f"costates, direct vs indirect, {intervals} intervals: largest difference {100 * worst.max():.3g} % "
+              f"of the peak ({names[int(worst.argmax())]}){note if intervals == DIRECT_COSTATE_INTERVALS[0] else ''}")
+
+
 def _cmd_certify(args) -> int:
     from flexjoint.files.export import records_csv
     from flexjoint.solvers.certificate import certify
@@ -465,6 +506,8 @@ def _cmd_certify(args) -> int:
 
     sc = _scenario(args)
     path = _csv_path(args)
+    if args.direct:
+        _need_casadi("--direct")
     if args.check:
         return _check_only(args, sc)
     budget, t0 = _announce(args, sc)
@@ -489,6 +532,8 @@ def _cmd_certify(args) -> int:
     line = _write_csv(path, records_csv(cert.rows()))
     if line:
         print(line)
+    if args.direct:
+        _direct_costates(sc, s, t0, budget)
     if not cert.passed:
         _err("not certified: " + ", ".join(cert.failed) + " outside tolerance")
         return EXIT_FAILED

@@ -246,3 +246,18 @@ def test_the_charts_draw_H_in_its_band_and_shade_each_arc(riding):
         assert on_screen(spec, dark=True)                         # drawn for a dark page too
     with pytest.raises(ValueError, match="joint"):
         certificate_charts.dH_du(cert, 5)
+
+
+@pytest.mark.slow
+def test_certify_direct_prints_the_costate_difference_falling_with_the_mesh(run_cli):
+    pytest.importorskip("casadi")
+    code, out, err = run_cli("certify", "--preset", "one_link_flexible", "--direct")
+    assert code == 0, err
+    figures = {}
+    for line in out.splitlines():
+        if line.startswith("costates, direct vs indirect, "):
+            intervals = int(line.split(", ")[2].split()[0])
+            figures[intervals] = float(line.split("largest difference ")[1].split(" %")[0])
+    assert list(figures) == [50, 100, 200, 400]
+    assert figures[50] > figures[100] > figures[200] > figures[400]
+    assert figures[200] < 2.0
