@@ -233,3 +233,20 @@ def test_a_persian_chart_title_keeps_its_numbers_and_units_left_to_right(persian
     assert label == "\u2067یافته‌شده: \u20661.50 kg\u2069\u2069"
     nested = i18n.chart_text("joint {joint}: {what}").format(joint=1, what=i18n.chart_text("deflection"))
     assert "\u20661\u2069" in nested and "\u2067انحراف\u2069" in nested   # a translated word stays RTL
+
+
+def test_the_moving_arms_deflection_reads_in_persian(catalog):
+    """The moving arm's colour bar, its help and its caption say |deflection| in Persian (it stayed
+    English, as a left-to-right island, issue 26.10)."""
+    from flexjoint.files.animation import arm_figure
+    from flexjoint.solvers.solve import solve
+    from flexjoint.files.presets import load_preset
+
+    texts = [m for m in catalog if m.id and "|deflection|" in str(m.id)]
+    assert len(texts) >= 3
+    for m in texts:
+        assert "deflection" not in m.string and "|انحراف|" in m.string, m.string
+    fa = i18n.tr_for("fa")
+    fig = arm_figure(solve(load_preset("table1_base")), tr=lambda s: i18n.rtl(fa(s)))
+    bar = next(t for t in fig.data if t.marker.showscale).marker.colorbar.title.text
+    assert "انحراف" in bar and "deflection" not in bar
