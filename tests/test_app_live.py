@@ -40,7 +40,11 @@ def test_live_mode_solves_at_once_and_follows_the_sliders():
     _slider(at, ".payload").set_value(2.0).run()
     k = next(s for s in at.select_slider if s.key.endswith(".k"))
     k.set_value(10000.0).run()
-    assert "solved before" in texts(at.success)
+    said = texts(at.success)
+    assert "solved before" in said
+    # not "converged in 0.00 s (solved before)": the time is its own solve's (issue 26.10)
+    kept = at.session_state["fj.live.last"]
+    assert "0.00 s" not in said and f"solved before in {kept.wall_time:.2f} s" in said, said
 
 
 def test_the_browser_can_build_live_mode_from_the_messages_and_the_sidebar_follows():
@@ -100,7 +104,10 @@ def test_the_next_step_either_way_is_solved_ahead():
     assert live_solver().idle(timeout=120)
     assert all(live_solver().cached(a) is not None for a in ahead)
     _slider(at, ".payload").set_value(3.1).run()
-    assert "solved ahead" in texts(at.success), texts(at.success)
+    said = texts(at.success)
+    assert "solved ahead" in said, said
+    ahead_solution = live_solver().cached(ahead[0])
+    assert "0.00 s" not in said and f"solved ahead in {ahead_solution.wall_time:.2f} s" in said, said
     # the stiffness slider's neighbours are its own positions (4 per decade), every joint at once
     k = next_positions(sc.replace(k=(10000.0, 10000.0)), "k")
     assert sorted(x.k for x in k) == [(5620.0, 5620.0), (17800.0, 17800.0)]

@@ -245,7 +245,7 @@ def test_live_mode_slider_step_resolves_and_redraws_in_the_browser(server, page)
                            " && !document.querySelector('[data-testid=stStatusWidget]'); }",
                            arg=before, timeout=60_000)
     assert page.locator("[data-testid=stException]").count() == 0 and not page.errors, page.errors
-    assert sum(page.get_by_text(where).count() for where in ("(warm start)", "(solved before)",
+    assert sum(page.get_by_text(where).count() for where in ("(warm start)", "(solved before",
                                                                "(solved ahead")) >= 1
     assert page.locator(".vega-embed svg").count() >= 4            # deflections and torques, both joints
     # the sidebar and the link follow the sliders

@@ -40,9 +40,11 @@ QUICK_BELOW = 0.3
 AHEAD_AFTER = 0.25
 #: Time budget of one live solve (s).
 LIVE_BUDGET = 30.0
-#: Where a live solution came from.
-_WHERE = {"cache": N_("solved before"), "warm": N_("warm start"), "cold": N_("cold start"),
-          "worker": N_("on a worker"), "ahead": N_("solved ahead, while the last one was shown")}
+#: Where a live solution solved in this step came from.
+_WHERE = {"warm": N_("warm start"), "cold": N_("cold start"), "worker": N_("on a worker")}
+#: A solution shown from the memory ({s}: how long its own solve took, not this step's 0 s).
+_FROM_MEMORY = {"cache": N_("converged (solved before in {s}, shown from memory)"),
+                "ahead": N_("converged (solved ahead in {s} while the last position was shown)")}
 
 
 @st.cache_resource(show_spinner=False)
@@ -257,7 +259,7 @@ def _panel(summary: dict) -> None:
     sol, where, seconds = answer
     ss = st.session_state
     if sol is not None and sol.success:
-        status.success(_("converged in {s} ({where})").format(s=ltr(f"{seconds:.2f} s"), where=_(_WHERE[where])))
+        status.success(_converged_text(sol, where, seconds))
     else:
         reason = sol.message if sol is not None else _("the solve failed")
         status.warning(_("Not converged: {reason}. The figures below are of the last converged "
@@ -279,6 +281,14 @@ def _panel(summary: dict) -> None:
         # the next step either way of the control moved last, solved while this one is on screen
         # (after AHEAD_AFTER: this run's messages are sent first)
         live_solver().prefetch(next_positions(sc, ss.get(_K + "moved")), time_budget=5.0, delay=AHEAD_AFTER)
+
+
+def _converged_text(sol, where: str, seconds: float) -> str:
+    """The status line of a converged step: this step's solve time and where it was solved, or,
+    for an answer from the memory, how long its own solve took (this step's is none)."""
+    if where in _FROM_MEMORY:
+        return _(_FROM_MEMORY[where]).format(s=ltr(f"{sol.wall_time:.2f} s"))
+    return _("converged in {s} ({where})").format(s=ltr(f"{seconds:.2f} s"), where=_(_WHERE[where]))
 
 
 def _quick(sc) -> bool:
