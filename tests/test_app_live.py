@@ -80,6 +80,42 @@ def test_a_change_that_does_not_converge_keeps_the_last_figures():
 
 
 @pytest.mark.slow
+def test_a_payload_too_heavy_is_explained_in_numbers_and_then_not_solved_again(monkeypatch):
+    """Issue 26.4: stiffness down 3 steps, tf down 3, payload to 20 kg said only "Not converged:
+    failed: the integration produced NaN …".  Live mode now says what a normal Solve says: at most
+    X kg in tf s, you asked for Y kg; and a later step of the same motion that the search proved too
+    heavy is answered at once, without a solve."""
+    from flexjoint.app import job_widgets
+    from flexjoint.solvers.live import LiveSolver
+    from flexjoint.studies.explain import _two_decimals
+    base = load_preset("table1_base").replace(k=(1780.0, 1780.0), tf=0.85)
+    at = _live(open_page("single_solve", base))
+    assert "converged in" in texts(at.success)
+    tree = replay_as_browser(at)
+    _slider(at, ".payload").set_value(20.0).run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert replay_as_browser(at, tree)["applied"] > 20       # a rerun of the panel alone
+    assert "Not converged" in texts(at.warning)
+    said = texts(at.info)
+    assert "this arm can carry at most" in said and "in 0.85 s; you asked for 20 kg" in said, said
+    from flexjoint.app.live_view import explanations
+    most = explanations().get(at.session_state["fj.scenario"])
+    assert most.reason == "too_heavy" and most.bracket[1] < 20.0
+    assert f"at most {_two_decimals(most.maximum, most.bracket[1]):.2f} kg" in said   # the search's number
+    assert len(charts(at)) == 4 and at.session_state["fj.live.last"].payload == 2.0
+    # another payload above the maximum: explained from the memory, not solved again
+    solves = []
+    for owner, name in ((LiveSolver, "solve"), (job_widgets, "solve_many")):
+        original = getattr(owner, name)
+        monkeypatch.setattr(owner, name, lambda *a, _f=original, **k: solves.append(a) or _f(*a, **k))
+    _slider(at, ".payload").set_value(15.0).run()
+    assert not at.exception
+    assert "Not solved: more than this arm can carry" in texts(at.warning)
+    assert "you asked for 15 kg" in texts(at.info) and not solves
+    assert replay_as_browser(at, tree)["applied"] > 20
+
+
+@pytest.mark.slow
 def test_weighting_and_each_joint_in_live_mode():
     at = _live(open_page("single_solve", load_preset("table1_base")))
     at.radio(key=next(r.key for r in at.radio if r.key.endswith(".w"))).set_value("least vibration").run()

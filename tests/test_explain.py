@@ -83,3 +83,16 @@ def test_cli_solve_no_explain_skips_the_search(capsys):
     code = cli.main(["solve", "--set", "payload.mass=15", "--no-explain"])
     out, _ = capsys.readouterr()
     assert code == 1 and "explanation:" not in out
+
+
+def test_one_search_explains_every_payload_of_the_motion(base, limit):
+    """The search does not depend on the payload asked for: live mode explains each position of its
+    payload slider from one search of the motion (issue 26.4)."""
+    lo, hi = limit.details["lower_bound"], limit.details["upper_bound"]
+    e = explain_failure(base.replace(payload=0.0))
+    assert e.reason == "not_payload" and e.bracket == pytest.approx((lo, hi))
+    heavy = e.for_payload(20.0, "failed: NaN")
+    assert heavy.reason == "too_heavy" and "you asked for 20 kg" in heavy.text and heavy.detail == "failed: NaN"
+    assert heavy.maximum == e.maximum and heavy.bracket == e.bracket
+    assert e.for_payload((lo + hi) / 2).reason == "at_limit"
+    assert e.for_payload(2.0).reason == "not_payload" and e.for_payload(2.0).detail == e.detail

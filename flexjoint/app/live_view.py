@@ -13,7 +13,9 @@ ahead (:meth:`LiveSolver.prefetch <flexjoint.solvers.live.LiveSolver.prefetch>`,
 from __future__ import annotations
 
 import math
+import threading
 import time
+from collections import OrderedDict
 
 import numpy as np
 import streamlit as st
@@ -24,6 +26,7 @@ from flexjoint.files import charts
 from flexjoint.model.errors import ScenarioError
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers.live import LiveSolver
+from flexjoint.status import Status
 
 __all__ = ["show_live", "live_solver", "stiffness_steps", "next_positions", "draws_summary", "LIVE_KEY",
            "IN_PROCESS_BELOW"]
@@ -40,6 +43,8 @@ QUICK_BELOW = 0.3
 AHEAD_AFTER = 0.25
 #: Time budget of one live solve (s).
 LIVE_BUDGET = 30.0
+#: Time budget of the search for a failed step's maximum payload (s, on a worker).
+EXPLAIN_BUDGET = 20.0
 #: Where a live solution solved in this step came from.
 _WHERE = {"warm": N_("warm start"), "cold": N_("cold start"), "worker": N_("on a worker")}
 #: A solution shown from the memory ({s}: how long its own solve took, not this step's 0 s).
@@ -51,6 +56,39 @@ _FROM_MEMORY = {"cache": N_("converged (solved before in {s}, shown from memory)
 def live_solver() -> LiveSolver:
     """The server's live solver (its memory of solved scenarios is shared by every session)."""
     return LiveSolver(capacity=96)
+
+
+class _Explanations:
+    """The server's explanations of failed live steps, one per motion (the scenario without its
+    payload: the maximum-payload search does not depend on it), the last ``capacity`` kept."""
+
+    def __init__(self, capacity: int = 64):
+        self.capacity = capacity
+        self._memory: OrderedDict[str, object] = OrderedDict()
+        self._lock = threading.Lock()
+
+    @staticmethod
+    def key(sc) -> str:
+        return sc.replace(payload=0.0).canonical_toml
+
+    def get(self, sc):
+        """The explanation of ``sc``'s payload on its motion, or None when it was not searched."""
+        with self._lock:
+            known = self._memory.get(self.key(sc))
+        return None if known is None else known.for_payload(sc.payload)
+
+    def put(self, sc, explanation) -> None:
+        with self._lock:
+            self._memory[self.key(sc)] = explanation
+            self._memory.move_to_end(self.key(sc))
+            while len(self._memory) > self.capacity:
+                self._memory.popitem(last=False)
+
+
+@st.cache_resource(show_spinner=False)
+def explanations() -> _Explanations:
+    """The server's memory of live mode's explanations (shared by the sessions)."""
+    return _Explanations()
 
 
 def stiffness_steps(current) -> list[float]:
@@ -164,7 +202,10 @@ def _sliders(base):
 
 
 def _solve(sc):
-    """Solve ``sc`` in this process when quick, else on a worker: (Solution or None, where, s)."""
+    """Solve ``sc`` in this process when quick, else on a worker: (Solution or None, where, s).
+    A payload that a search of its motion proved too heavy is not solved (where: "too heavy")."""
+    if _too_heavy(sc):
+        return None, "too heavy", 0.0
     solver = live_solver()
     hit = solver.cached(sc)
     if hit is not None:
@@ -252,7 +293,7 @@ def _panel(summary: dict) -> None:
     summary["drawn"] = True
     if drawn is None or sc is None:
         return
-    status = st.empty()
+    status, why = st.empty(), st.empty()
     if not quick:
         status.info(_("solving …"), icon=":material/hourglass_top:")
         answer, specs = _solved(sc)
@@ -261,9 +302,15 @@ def _panel(summary: dict) -> None:
     if sol is not None and sol.success:
         status.success(_converged_text(sol, where, seconds))
     else:
-        reason = sol.message if sol is not None else _("the solve failed")
-        status.warning(_("Not converged: {reason}. The figures below are of the last converged "
-                         "position.").format(reason=text.md(reason)))
+        if where == "too heavy":
+            status.warning(_("Not solved: more than this arm can carry on this motion. The figures "
+                             "below are of the last converged position."))
+        else:
+            reason = text.message_text(sol.message) if sol is not None else _("the solve failed")
+            status.warning(_("Not converged: {reason}. The figures below are of the last converged "
+                             "position.").format(reason=reason))
+        if sol is None or sol.status not in (Status.BUDGET, Status.CANCELLED):
+            _explain(sc, why)
     last = ss.get(_K + "last")
     if last is None:
         return
@@ -291,8 +338,40 @@ def _converged_text(sol, where: str, seconds: float) -> str:
     return _("converged in {s} ({where})").format(s=ltr(f"{seconds:.2f} s"), where=_(_WHERE[where]))
 
 
+def _too_heavy(sc) -> bool:
+    """Whether a search of ``sc``'s motion (live mode's memory) proved its payload too heavy."""
+    known = explanations().get(sc)
+    return known is not None and known.reason == "too_heavy"
+
+
+def _explain(sc, place) -> None:
+    """Why ``sc`` failed, in numbers, in ``place``: its payload against its motion's maximum (as a
+    normal Solve says it), from the memory, else searched on a worker and then remembered.  While
+    it is searched, the panel says so; a move of a control meanwhile reruns the panel at once
+    (the search goes on, and the next step of this motion takes its answer)."""
+    known = explanations().get(sc)
+    if known is None:
+        job = job_widgets.runner().submit("explain", sc.replace(payload=0.0), time_budget=EXPLAIN_BUDGET,
+                                          owner=state.session_id())
+        res = None
+        while res is None:
+            # written again at each poll: each write lets Streamlit stop this run for a newer one
+            place.info(_("Finding how much this arm can carry on this motion …"),
+                       icon=":material/hourglass_top:")
+            res = job.result(timeout=0.1)
+        if res.value is None or res.value.status in (Status.BUDGET, Status.CANCELLED):
+            place.empty()
+            return
+        explanations().put(sc, res.value)
+        known = res.value.for_payload(sc.payload)
+    place.info(job_widgets.explanation_text(known), icon=":material/lightbulb:")
+
+
 def _quick(sc) -> bool:
-    """Whether ``sc`` is solved before (in the memory) or expected in under :data:`QUICK_BELOW`."""
+    """Whether ``sc`` is solved before (in the memory), expected in under :data:`QUICK_BELOW`, or
+    known to be too heavy (not solved)."""
+    if _too_heavy(sc):
+        return True
     solver = live_solver()
     if solver.cached(sc) is not None:
         return True

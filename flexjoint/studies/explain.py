@@ -22,7 +22,7 @@ language; :attr:`Explanation.text` is the English sentence the command line prin
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from flexjoint.status import Status
 from flexjoint.studies.payload import max_payload
@@ -51,6 +51,16 @@ class Explanation:
     status: Status
     tf: float
     detail: str = ""
+
+    def for_payload(self, asked: float, detail: str | None = None) -> "Explanation":
+        """The same motion's maximum against the payload ``asked`` (kg): the search does not depend
+        on the payload of the scenario (it starts at ``search.start``), so one search explains every
+        payload of one motion (live mode's payload slider).  ``detail``: the failed solve's message
+        (default: this one's)."""
+        asked = float(asked)
+        lo, hi = self.bracket
+        return replace(self, asked=asked, reason=_reason(asked, self.status, self.maximum, lo, hi),
+                       detail=self.detail if detail is None else detail)
 
     @property
     def message(self) -> str:
@@ -118,16 +128,21 @@ def explain_failure(scenario, detail: str = "", *, time_budget: float | None = 6
     r = _search(scenario, time_budget, cancel)
     lo = float(r.details.get("lower_bound", r.payload))
     hi = float(r.details.get("upper_bound", r.payload))
-    if r.status is Status.INFEASIBLE:
-        reason = "no_motion"
-    elif not r.success or not math.isfinite(r.payload):
-        reason = "unknown"
-    elif asked > hi * (1 + 1e-9) or (asked > r.payload and hi <= lo):
-        reason = "too_heavy"
-    elif asked > lo:
-        reason = "at_limit"
-    else:
-        reason = "not_payload"
-    return Explanation(reason=reason, asked=asked, maximum=float(r.payload) if r.success else math.nan,
+    maximum = float(r.payload) if r.success else math.nan
+    return Explanation(reason=_reason(asked, r.status, maximum, lo, hi), asked=asked, maximum=maximum,
                        bracket=(lo, hi), method=r.method, status=r.status, tf=float(scenario.tf),
                        detail=detail)
+
+
+def _reason(asked: float, status: Status, maximum: float, lo: float, hi: float) -> str:
+    """Which of :data:`REASONS`: the payload ``asked`` against the search's ``status``, its
+    ``maximum`` (NaN when it found none) and its certified bracket [``lo``, ``hi``] (kg)."""
+    if status is Status.INFEASIBLE:
+        return "no_motion"
+    if not math.isfinite(maximum):
+        return "unknown"
+    if asked > hi * (1 + 1e-9) or (asked > maximum and hi <= lo):
+        return "too_heavy"
+    if asked > lo:
+        return "at_limit"
+    return "not_payload"
