@@ -74,7 +74,8 @@ def test_a_change_that_does_not_converge_keeps_the_last_figures():
     at = _live(open_page("single_solve", load_preset("table1_base")))
     _slider(at, ".payload").set_value(15.0).run()
     assert not at.exception
-    assert "Not converged" in texts(at.warning)
+    warned = texts(at.warning)      # failed, or stopped by the search that proved it too heavy
+    assert "Not converged" in warned or "Not solved: more than this arm can carry" in warned, warned
     assert len(charts(at)) == 4                          # the last converged position stays
     assert at.session_state["fj.live.last"].payload == 2.0
 
@@ -83,8 +84,9 @@ def test_a_change_that_does_not_converge_keeps_the_last_figures():
 def test_a_payload_too_heavy_is_explained_in_numbers_and_then_not_solved_again(monkeypatch):
     """Issue 26.4: stiffness down 3 steps, tf down 3, payload to 20 kg said only "Not converged:
     failed: the integration produced NaN …".  Live mode now says what a normal Solve says: at most
-    X kg in tf s, you asked for Y kg; and a later step of the same motion that the search proved too
-    heavy is answered at once, without a solve."""
+    X kg in tf s, you asked for Y kg (the maximum searched beside a solve that takes long, which it
+    stops when the payload is proved too heavy); and a later step of the same motion that the search
+    proved too heavy is answered at once, without a solve."""
     from flexjoint.app import job_widgets
     from flexjoint.solvers.live import LiveSolver
     from flexjoint.studies.explain import _two_decimals
@@ -95,7 +97,9 @@ def test_a_payload_too_heavy_is_explained_in_numbers_and_then_not_solved_again(m
     _slider(at, ".payload").set_value(20.0).run()
     assert not at.exception, [e.value for e in at.exception]
     assert replay_as_browser(at, tree)["applied"] > 20       # a rerun of the panel alone
-    assert "Not converged" in texts(at.warning)
+    # the solve failed, or the search beside it proved the payload too heavy first and stopped it
+    warned = texts(at.warning)
+    assert "Not converged" in warned or "Not solved: more than this arm can carry" in warned, warned
     said = texts(at.info)
     assert "this arm can carry at most" in said and "in 0.85 s; you asked for 20 kg" in said, said
     from flexjoint.app.live_view import explanations

@@ -16,6 +16,7 @@ import math
 import threading
 import time
 from collections import OrderedDict
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 
 import numpy as np
 import streamlit as st
@@ -27,6 +28,7 @@ from flexjoint.model.errors import ScenarioError
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers.live import LiveSolver
 from flexjoint.status import Status
+from flexjoint.studies.explain import explain_failure
 
 __all__ = ["show_live", "live_solver", "stiffness_steps", "next_positions", "draws_summary", "LIVE_KEY",
            "IN_PROCESS_BELOW"]
@@ -43,8 +45,11 @@ QUICK_BELOW = 0.3
 AHEAD_AFTER = 0.25
 #: Time budget of one live solve (s).
 LIVE_BUDGET = 30.0
-#: Time budget of the search for a failed step's maximum payload (s, on a worker).
+#: Time budget of the search for a failed step's maximum payload (s).
 EXPLAIN_BUDGET = 20.0
+#: Seconds a live solve runs before its motion's maximum payload is searched beside it: a payload
+#: far beyond it can take the solve 20 s to fail, the search about 0.5 s.
+EXPLAIN_AFTER = QUICK_BELOW
 #: Where a live solution solved in this step came from.
 _WHERE = {"warm": N_("warm start"), "cold": N_("cold start"), "worker": N_("on a worker")}
 #: A solution shown from the memory ({s}: how long its own solve took, not this step's 0 s).
@@ -60,12 +65,16 @@ def live_solver() -> LiveSolver:
 
 class _Explanations:
     """The server's explanations of failed live steps, one per motion (the scenario without its
-    payload: the maximum-payload search does not depend on it), the last ``capacity`` kept."""
+    payload: the maximum-payload search does not depend on it), the last ``capacity`` kept, and the
+    searches of them, in a thread of the server (0.4-0.6 s on table 1 at 0.85-1 s: a worker would
+    first have to start, 15 s or more beside the other sessions)."""
 
     def __init__(self, capacity: int = 64):
         self.capacity = capacity
         self._memory: OrderedDict[str, object] = OrderedDict()
+        self._running: dict[str, Future] = {}
         self._lock = threading.Lock()
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-live-explain")
 
     @staticmethod
     def key(sc) -> str:
@@ -77,12 +86,30 @@ class _Explanations:
             known = self._memory.get(self.key(sc))
         return None if known is None else known.for_payload(sc.payload)
 
-    def put(self, sc, explanation) -> None:
+    def search(self, sc) -> Future:
+        """The search of ``sc``'s motion (one per motion at a time); its result is remembered
+        when it found an answer (not stopped by its budget)."""
+        key = self.key(sc)
         with self._lock:
-            self._memory[self.key(sc)] = explanation
-            self._memory.move_to_end(self.key(sc))
-            while len(self._memory) > self.capacity:
-                self._memory.popitem(last=False)
+            if key not in self._running:
+                self._running[key] = self._pool.submit(self._search, key, sc.replace(payload=0.0))
+            return self._running[key]
+
+    def _search(self, key: str, motion):
+        try:
+            deadline = time.monotonic() + EXPLAIN_BUDGET         # the direct fall-back has no budget
+            found = explain_failure(motion, time_budget=EXPLAIN_BUDGET,
+                                    cancel=lambda: time.monotonic() > deadline)
+            if found.status not in (Status.BUDGET, Status.CANCELLED):
+                with self._lock:
+                    self._memory[key] = found
+                    self._memory.move_to_end(key)
+                    while len(self._memory) > self.capacity:
+                        self._memory.popitem(last=False)
+            return found
+        finally:
+            with self._lock:
+                self._running.pop(key, None)
 
 
 @st.cache_resource(show_spinner=False)
@@ -213,7 +240,10 @@ def _solve(sc):
     expected = solver.expected_time(sc)
     t0 = time.perf_counter()
     if expected is None or expected < IN_PROCESS_BELOW:
-        r = solver.solve(sc, time_budget=LIVE_BUDGET)      # waits for it if it is being solved ahead
+        # waits for it if it is being solved ahead; stopped when a search beside it proves it too heavy
+        r = solver.solve(sc, time_budget=LIVE_BUDGET, cancel=_Watch(sc))
+        if r.solution.status is Status.CANCELLED and _too_heavy(sc):
+            return None, "too heavy", time.perf_counter() - t0
         where = "ahead" if solver.solved_ahead(sc) else "warm" if r.warm else "cold"
         return r.solution, where, time.perf_counter() - t0
     solved = job_widgets.solve_many({"live": sc})["live"]
@@ -344,26 +374,42 @@ def _too_heavy(sc) -> bool:
     return known is not None and known.reason == "too_heavy"
 
 
+class _Watch:
+    """The stop flag of a live solve (asked inside its collocation loop, at most every 50 ms):
+    after :data:`EXPLAIN_AFTER` s it has the maximum payload of the motion searched beside the
+    solve, unless the memory has it, and it stops the solve when that proves the payload too heavy
+    (the failure that takes longest: the solver's iterate diverging, 20 s or more)."""
+
+    def __init__(self, sc):
+        self.sc, self.start, self.search = sc, time.monotonic(), None
+
+    def __call__(self) -> bool:
+        if time.monotonic() - self.start < EXPLAIN_AFTER:
+            return False
+        if self.search is None:
+            if explanations().get(self.sc) is not None:
+                return _too_heavy(self.sc)
+            self.search = explanations().search(self.sc)
+        return self.search.done() and _too_heavy(self.sc)
+
+
 def _explain(sc, place) -> None:
     """Why ``sc`` failed, in numbers, in ``place``: its payload against its motion's maximum (as a
-    normal Solve says it), from the memory, else searched on a worker and then remembered.  While
-    it is searched, the panel says so; a move of a control meanwhile reruns the panel at once
-    (the search goes on, and the next step of this motion takes its answer)."""
+    normal Solve says it), from the memory, else searched and then remembered.  While it is
+    searched, the panel says so; a move of a control meanwhile reruns the panel at once (the
+    search goes on, and the next step of this motion takes its answer)."""
     known = explanations().get(sc)
     if known is None:
-        job = job_widgets.runner().submit("explain", sc.replace(payload=0.0), time_budget=EXPLAIN_BUDGET,
-                                          owner=state.session_id())
-        res = None
-        while res is None:
+        search = explanations().search(sc)
+        while not search.done():
             # written again at each poll: each write lets Streamlit stop this run for a newer one
             place.info(_("Finding how much this arm can carry on this motion …"),
                        icon=":material/hourglass_top:")
-            res = job.result(timeout=0.1)
-        if res.value is None or res.value.status in (Status.BUDGET, Status.CANCELLED):
+            wait([search], timeout=0.1)
+        known = explanations().get(sc)
+        if known is None:            # the search found no answer in its budget, or failed
             place.empty()
             return
-        explanations().put(sc, res.value)
-        known = res.value.for_payload(sc.payload)
     place.info(job_widgets.explanation_text(known), icon=":material/lightbulb:")
 
 
