@@ -20,8 +20,8 @@ n_states = 4 * state.scenario().n
 intro = st.empty()
 if st.toggle(_("Live mode: sliders for payload, stiffness, final time and weighting re-solve at once"),
              key=live_view.LIVE_KEY,
-             help=_("For a lecture: drag a slider and the figures follow. The full figures, the "
-                    "moving arm, the downloads and the editor of every field are in the normal mode.")):
+             help=_("For a lecture: drag a slider and the figures and the moving arm follow. The full "
+                    "figures, the downloads and the editor of every field are in the normal mode.")):
     intro.markdown(_(
         "One optimal point-to-point motion: Pontryagin's conditions ({n} states, {n} costates, "
         "eqs. 29–36) solved as a boundary value problem by collocation. In live mode every move of a "

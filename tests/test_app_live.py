@@ -47,6 +47,27 @@ def test_live_mode_solves_at_once_and_follows_the_sliders():
     assert "0.00 s" not in said and f"solved before in {kept.wall_time:.2f} s" in said, said
 
 
+def _arm_payload(at):
+    """The payload the moving arm (the live panel's Plotly figure) is drawn with, from its hover text."""
+    import json
+    import re
+    figs = [json.loads(el.proto.spec) for el in at.get("plotly_chart")]
+    assert len(figs) == 1, len(figs)
+    hover = next(t["hovertemplate"] for t in figs[0]["data"] if t.get("marker", {}).get("symbol") == "square")
+    return float(re.search(r"payload ([\d.]+) kg", hover).group(1))
+
+
+def test_live_mode_shows_the_arm_moving_and_it_follows_the_sliders():
+    """Issue 26.10: live mode had no moving arm; it is drawn for the last converged position."""
+    at = _live(open_page("single_solve", load_preset("table1_base")))
+    assert _arm_payload(at) == 2.0
+    tree = replay_as_browser(at)
+    _slider(at, ".payload").set_value(3.5).run()
+    assert not at.exception
+    assert _arm_payload(at) == 3.5
+    assert replay_as_browser(at, tree)["applied"] > 20
+
+
 def test_the_browser_can_build_live_mode_from_the_messages_and_the_sidebar_follows():
     """The run that turns live mode on, and a slider step (a rerun of the panel alone), replayed
     as the browser builds its tree from the messages in the server's order.  The sidebar used to

@@ -25,13 +25,15 @@ _MODES = (N_("ghost"), N_("side by side"))
 
 @st.cache_resource(max_entries=16, show_spinner=False)
 def _figure(token: str, labels: tuple[str, ...], exaggeration: float, font_size: int,
-            lang: str, dark: bool, _cases: Mapping[str, Any]) -> Any:
-    return animation.arm_figure(dict(_cases), exaggeration=exaggeration, font_size=font_size,
+            lang: str, dark: bool, frames: int, _cases: Mapping[str, Any]) -> Any:
+    return animation.arm_figure(dict(_cases), exaggeration=exaggeration, font_size=font_size, frames=frames,
                                 tr=lambda s: i18n.rtl(i18n.tr_for(lang)(s)), dark=dark)
 
 
 #: The exaggeration the slider starts at.
 EXAGGERATION = 20
+#: Frames of the animation (live mode draws fewer: its figure is built and sent on every step).
+FRAMES = 61
 
 
 def _drawn(cases: Mapping[str, Any]) -> dict[str, Any]:
@@ -42,25 +44,27 @@ def _font(font_size: int | None) -> int:
     return int(font_size) if font_size is not None else 20 if figures.projector_on() else 14  # projector: larger
 
 
-def _figures(cases: Mapping[str, Any], token: str, exaggeration: float, mode: str, font_size: int) -> list:
+def _figures(cases: Mapping[str, Any], token: str, exaggeration: float, mode: str, font_size: int,
+             frames: int) -> list:
     """The figures (one, or one per case side by side), built once per result and controls."""
     groups = [cases] if mode == "ghost" or len(cases) < 2 else [{label: sol} for label, sol in cases.items()]
     return [_figure(token, tuple(group), float(exaggeration), font_size, i18n.current(),
-                    figures.dark_theme(), group) for group in groups]
+                    figures.dark_theme(), int(frames), group) for group in groups]
 
 
-def prepare(cases: Mapping[str, Any], token: str, *, font_size: int | None = None) -> None:
+def prepare(cases: Mapping[str, Any], token: str, *, font_size: int | None = None, frames: int = FRAMES) -> None:
     """Build the figures :func:`show_arm` will show, with the controls as the session holds them,
     without drawing anything (a page that draws its elements in one burst builds them first)."""
     cases = _drawn(cases)
     if cases:
         ss = st.session_state
         _figures(cases, token, ss.get(f"{_K}exaggeration", EXAGGERATION), ss.get(f"{_K}mode", "ghost"),
-                 _font(font_size))
+                 _font(font_size), frames)
 
 
-def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = None) -> None:
-    """The arm, moving, for the converged ``cases`` ({label: Solution}); ``token`` names the result."""
+def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = None, frames: int = FRAMES) -> None:
+    """The arm, moving, for the converged ``cases`` ({label: Solution}); ``token`` names the result;
+    ``frames``: of the animation."""
     font_size = _font(font_size)
     cases = _drawn(cases)
     if not cases:
@@ -79,7 +83,7 @@ def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = No
                             format_func=labelled(_MODES, key=f"{_K}mode"),
                             help=_("ghost: both in one drawing, the second translucent; side by side: "
                                    "one drawing each"))
-    drawn = _figures(cases, token, exaggeration, mode, font_size)
+    drawn = _figures(cases, token, exaggeration, mode, font_size, frames)
     for i, (col, fig) in enumerate(zip(st.columns(len(drawn)), drawn)):
         with col:
             st.plotly_chart(fig, width="stretch", key=f"{_K}chart.{i}",

@@ -21,7 +21,7 @@ from concurrent.futures import Future, ThreadPoolExecutor, wait
 import numpy as np
 import streamlit as st
 
-from flexjoint.app import figures, guard, i18n, job_widgets, pins, sidebar, state, text
+from flexjoint.app import arm_view, figures, guard, i18n, job_widgets, pins, sidebar, state, text
 from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
 from flexjoint.files import charts
 from flexjoint.model.errors import ScenarioError
@@ -43,6 +43,9 @@ QUICK_BELOW = 0.3
 #: Seconds after a live answer before the next positions are solved ahead (the answer's messages,
 #: sent by the server's event loop, would otherwise share the interpreter with that solve).
 AHEAD_AFTER = 0.25
+#: Frames of the live panel's moving arm (its figure is built and sent on every step: 31 frames
+#: instead of the normal mode's 61 halve that).
+ARM_FRAMES = 31
 #: Time budget of one live solve (s).
 LIVE_BUDGET = 30.0
 #: Time budget of the search for a failed step's maximum payload (s).
@@ -268,9 +271,17 @@ def _specs(sol):
     return figures.chart_specs(f"live|{token}", build)
 
 
-def _draw_figures(specs, n):
+def _arm_cases(sol):
+    """The moving arm's cases of ``sol`` and their token (the figure is built once per position)."""
+    return {chart_text(_(weighting_of(sol.scenario))): sol}, "live|" + sol.scenario.canonical_toml
+
+
+def _draw_figures(specs, last):
+    n = last.scenario.n
     figures.chart_pair(specs, "deflection", "live_", _("Joint deflections"), joints=n)
     figures.chart_pair(specs, "torque", "live_", _("Motor torques with their bounds"), joints=n)
+    st.subheader(_("The arm, moving"))
+    arm_view.show_arm(*_arm_cases(last), frames=ARM_FRAMES)
 
 
 def show_live() -> None:
@@ -353,7 +364,7 @@ def _panel(summary: dict) -> None:
     with st.expander(_("Compare: pin this position"), expanded=bool(pins.pinned()), icon=":material/push_pin:"):
         label = weighting_of(last.scenario)
         pins.controls({label: last}, last.scenario, "fj.live.pins", taken=[label, _(label)])
-    _draw_figures(specs, n)
+    _draw_figures(specs, last)
     if sol is not None and sol.success and where != "worker":
         # the next step either way of the control moved last, solved while this one is on screen
         # (after AHEAD_AFTER: this run's messages are sent first)
@@ -434,4 +445,7 @@ def _solved(sc):
     if sol is not None and sol.success:
         ss[_K + "last"] = sol
     last = ss.get(_K + "last")
-    return answer, (_specs(last) if last is not None else None)
+    if last is None:
+        return answer, None
+    arm_view.prepare(*_arm_cases(last), frames=ARM_FRAMES)
+    return answer, _specs(last)
