@@ -259,3 +259,30 @@ def test_the_unvalidated_figure_is_what_plotly_validates(two):
     fig = A.arm_figure(dict(two), exaggeration=10, frames=7)
     checked = go.Figure(fig.to_dict())          # raises on any invalid property
     assert json.loads(pio.to_json(checked)) == json.loads(pio.to_json(fig))
+
+
+@pytest.mark.parametrize("tf", [0.85, 1.0])
+def test_the_time_slider_shows_round_times_over_exactly_0_to_tf(preset, tf):
+    """Issue 26.5: the slider's ticks sat at 0.03, 0.07, 0.13 … (every few of its 61 steps, as
+    Plotly picks them); they are round times now, few enough never to collide, and the slider runs
+    from 0 to tf exactly."""
+    from flexjoint.solvers.solve import solve
+    sol = solve(preset("table1_base", tf=tf))
+    fig = A.arm_figure(sol, exaggeration=20)
+    slider = fig.layout.sliders[0]
+    assert [slider.steps[0].label, slider.steps[-1].label] == ["0.00", f"{tf:.2f}"]
+    assert slider.font.color == "rgba(0,0,0,0)"             # the steps' own labels are not shown
+    ticks = [(float(a.text), a.x) for a in fig.layout.annotations]
+    values = [v for v, _x in ticks]
+    assert values[0] == 0 and values[-1] <= tf and 3 <= len(values) <= 6
+    step = values[1] - values[0]
+    assert any(abs(step - m * 10.0 ** e) < 1e-9 for m in (1, 2, 5) for e in range(-3, 3))   # 1, 2 or 5 × 10^k
+    assert all(abs(v - i * step) < 1e-9 for i, v in enumerate(values))
+    assert all(x == pytest.approx(v / tf) for v, x in ticks)          # at their time on the rail
+
+
+def test_round_times_for_any_final_time():
+    for tf in (0.05, 0.3, 0.85, 1.0, 1.234, 3.0, 10.0):
+        ticks = A.time_ticks(tf)
+        assert ticks[0] == 0 and ticks[-1] <= tf + 1e-12 and 2 <= len(ticks) <= 6, (tf, ticks)
+        assert all(f"{v:g}" == f"{round(v, 3):g}" for v in ticks)

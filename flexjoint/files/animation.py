@@ -247,11 +247,21 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     buttons.append(dict(label=tr("pause"), method="animate",
                         args=[[None], dict(frame=dict(duration=0, redraw=False), mode="immediate",
                                            transition=dict(duration=0))]))
-    slider = dict(active=0, x=0.0, len=1.0, y=0.0, yanchor="top", pad=dict(t=40, b=10),
+    # the steps' own labels (Plotly shows every few of them, wherever they fall: 0.03, 0.07, 0.13 …)
+    # are hidden; round times are written under the rail instead (time_ticks), and every step has
+    # the same short tick
+    slider = dict(active=0, x=0.0, len=1.0, y=0.0, yanchor="top", pad=dict(t=40, b=10, l=0, r=0),
                   currentvalue=dict(prefix="t = ", suffix=" s", font=dict(size=font_size)),
+                  font=dict(color="rgba(0,0,0,0)", size=font_size), ticklen=4, minorticklen=4,
                   steps=[dict(label=f"{t[k]:.2f}", method="animate",
                               args=[[names[k]], dict(frame=dict(duration=0, redraw=False), mode="immediate",
                                                      transition=dict(duration=0))]) for k in range(frames)])
+    span = float(t[-1] - t[0])
+    # a step's place on the rail: Plotly keeps _STEP_INSET px free at both ends of the slider
+    ticks = [dict(text=f"{v:g}", xref="paper", yref="paper", x=v / span, y=0.0, showarrow=False,
+                  xanchor="center", yanchor="top", font=dict(size=font_size),
+                  xshift=_STEP_INSET * (1.0 - 2.0 * v / span), yshift=-(40 + round(1.3 * font_size) + 10 + 25 + 6))
+             for v in time_ticks(span)] if span > 0 else []
     # two rows of buttons (the speeds; loop and pause under them), so that they fit a phone's width
     row = font_size + 20
     menus = [dict(type="buttons", direction="left", showactive=False, x=0.0, y=1.0,
@@ -274,7 +284,7 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
         font=dict(size=font_size), height=height, margin=dict(l=10, r=10, t=90 + row, b=10),
         showlegend=len(arms) > 1, legend=dict(orientation="h", y=1.02, yanchor="bottom", x=1, xanchor="right",
                                               traceorder="reversed"),
-        updatemenus=menus,
+        updatemenus=menus, annotations=ticks,
         sliders=[slider], hovermode="closest")
     # the tick and axis text at the figure's size (the page's Plotly theme has its own, smaller)
     axis_text = dict(tickfont=dict(size=font_size), title_font=dict(size=font_size))
@@ -282,6 +292,24 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     fig.update_yaxes(range=[-lim, lim], title=dict(text="y (m)"), zeroline=False, **axis_text,
                      scaleanchor="x", scaleratio=1, constrain="domain")
     return fig
+
+
+#: Pixels Plotly's slider keeps free at each end of its rail before the first and after the last step.
+_STEP_INSET = 10.0
+#: Most intervals between the round times written under the time slider: with 6 labels of up to
+#: 4 characters they never collide, down to a 300 px slider at 20 px text.
+_MOST_TICKS = 5
+
+
+def time_ticks(tf: float) -> list[float]:
+    """Round times for the time slider of a motion of ``tf`` s: multiples of 1, 2 or 5 × 10^k s from
+    0 up to ``tf``, at most :data:`_MOST_TICKS` intervals (``tf`` itself when it is one of them)."""
+    tf = float(tf)
+    if not (math.isfinite(tf) and tf > 0):
+        return []
+    step = next(m * 10.0 ** e for e in range(math.floor(math.log10(tf / _MOST_TICKS)), 400)
+                for m in (1, 2, 5) if m * 10.0 ** e >= tf / _MOST_TICKS * (1 - 1e-9))
+    return [round(i * step, 12) for i in range(int(math.floor(tf / step * (1 + 1e-9))) + 1)]
 
 
 def _title(arms: list[ArmFrames], tr: Callable[[str], str]) -> str:
