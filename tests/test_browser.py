@@ -252,3 +252,32 @@ def test_live_mode_slider_step_resolves_and_redraws_in_the_browser(server, page)
     assert "payload.mass=2.3" in page.url
     side = page.locator("[data-testid=stSidebar]").inner_text()
     assert "payload: 2.3 kg" in side, side
+
+
+#: The moving arm's plot square, its colour bar and the tool buttons against the title (px).
+_ARM_GEOMETRY = """el => { const l = el._fullLayout, r = el.getBoundingClientRect();
+  const box = s => { const b = el.querySelector(s).getBoundingClientRect(); return [b.left - r.left, b.top - r.top, b.right - r.left, b.bottom - r.top]; };
+  return {side: Math.min(l.xaxis._length, l.yaxis._length), right: l.xaxis._offset + l.xaxis._length,
+          bar: box('.colorbar'), toolbar: box('.modebar'), title: box('.gtitle'), bottom: r.bottom}; }"""
+
+
+@pytest.mark.slow
+def test_the_moving_arm_fills_its_space_at_every_size(server, page):
+    """Issue 26.8: at 1920 × 1080 the arm was a 296 px square in a 1460 px figure, its colour bar
+    1 000 px to its right; on a phone Plotly's tool buttons covered the title."""
+    for (w, h), least in (((1920, 1080), 600), ((1280, 720), 330), ((390, 844), 190)):
+        ctx = page.context.browser.new_context(viewport={"width": w, "height": h}, is_mobile=w < 500)
+        try:
+            small = ctx.new_page()
+            small.goto(f"{server}/single_solve?preset=table1_base")
+            small.wait_for_selector(".js-plotly-plot .updatemenu-button", timeout=180_000)
+            plot = small.locator(".js-plotly-plot").first
+            plot.scroll_into_view_if_needed()
+            g = plot.evaluate(_ARM_GEOMETRY)
+            assert g["side"] >= least, (w, g)                          # the square fills its figure
+            assert 0 <= g["bar"][0] - g["right"] <= 60, (w, g)          # the colour bar beside the arm
+            assert g["toolbar"][3] <= g["title"][1], (w, g)            # the tool buttons above the title
+            assert plot.bounding_box()["height"] <= h, (w, g)           # the whole figure on the screen
+            small.screenshot(path=str(artifact(f"browser_arm_{w}x{h}.png")))
+        finally:
+            ctx.close()

@@ -279,9 +279,10 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     fig = go.Figure(data=static + first, frames=fig_frames, _validate=False)
     fig.update_layout(
         # the title at the very top, the two rows of buttons between it and the plot
+        # (below the row of Plotly's tool buttons, which covered it on a phone)
         title=dict(text=_title(arms, tr), font=dict(size=font_size + 2), x=0.0, xanchor="left", xref="container",
-                   y=1.0, yanchor="top", yref="container", pad=dict(t=8, l=10)),
-        font=dict(size=font_size), height=height, margin=dict(l=10, r=10, t=90 + row, b=10),
+                   y=1.0, yanchor="top", yref="container", pad=dict(t=8 + _TOOLBAR, l=10)),
+        font=dict(size=font_size), height=height, margin=dict(l=10, r=10, t=90 + row + _TOOLBAR, b=10),
         showlegend=len(arms) > 1, legend=dict(orientation="h", y=1.02, yanchor="bottom", x=1, xanchor="right",
                                               traceorder="reversed"),
         updatemenus=menus, annotations=ticks,
@@ -294,6 +295,8 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     return fig
 
 
+#: Height of the row of Plotly's tool buttons (its mode bar) at the top right of the figure (px).
+_TOOLBAR = 26
 #: Pixels Plotly's slider keeps free at each end of its rail before the first and after the last step.
 _STEP_INSET = 10.0
 #: Most intervals between the round times written under the time slider: with 6 labels of up to
