@@ -40,7 +40,32 @@ def test_live_mode_solves_at_once_and_follows_the_sliders():
     _slider(at, ".payload").set_value(2.0).run()
     k = next(s for s in at.select_slider if s.key.endswith(".k"))
     k.set_value(10000.0).run()
-    assert "solved before" in texts(at.success)
+    said = texts(at.success)
+    assert "solved before" in said
+    # not "converged in 0.00 s (solved before)": the time is its own solve's (issue 26.10)
+    kept = at.session_state["fj.live.last"]
+    assert "0.00 s" not in said and f"solved before in {kept.wall_time:.2f} s" in said, said
+
+
+def _arm_payload(at):
+    """The payload the moving arm (the live panel's Plotly figure) is drawn with, from its hover text."""
+    import json
+    import re
+    figs = [json.loads(el.proto.spec) for el in at.get("plotly_chart")]
+    assert len(figs) == 1, len(figs)
+    hover = next(t["hovertemplate"] for t in figs[0]["data"] if t.get("marker", {}).get("symbol") == "square")
+    return float(re.search(r"payload ([\d.]+) kg", hover).group(1))
+
+
+def test_live_mode_shows_the_arm_moving_and_it_follows_the_sliders():
+    """Issue 26.10: live mode had no moving arm; it is drawn for the last converged position."""
+    at = _live(open_page("single_solve", load_preset("table1_base")))
+    assert _arm_payload(at) == 2.0
+    tree = replay_as_browser(at)
+    _slider(at, ".payload").set_value(3.5).run()
+    assert not at.exception
+    assert _arm_payload(at) == 3.5
+    assert replay_as_browser(at, tree)["applied"] > 20
 
 
 def test_the_browser_can_build_live_mode_from_the_messages_and_the_sidebar_follows():
@@ -70,9 +95,49 @@ def test_a_change_that_does_not_converge_keeps_the_last_figures():
     at = _live(open_page("single_solve", load_preset("table1_base")))
     _slider(at, ".payload").set_value(15.0).run()
     assert not at.exception
-    assert "Not converged" in texts(at.warning)
+    warned = texts(at.warning)      # failed, or stopped by the search that proved it too heavy
+    assert "Not converged" in warned or "Not solved: more than this arm can carry" in warned, warned
     assert len(charts(at)) == 4                          # the last converged position stays
     assert at.session_state["fj.live.last"].payload == 2.0
+
+
+@pytest.mark.slow
+def test_a_payload_too_heavy_is_explained_in_numbers_and_then_not_solved_again(monkeypatch):
+    """Issue 26.4: stiffness down 3 steps, tf down 3, payload to 20 kg said only "Not converged:
+    failed: the integration produced NaN …".  Live mode now says what a normal Solve says: at most
+    X kg in tf s, you asked for Y kg (the maximum searched beside a solve that takes long, which it
+    stops when the payload is proved too heavy); and a later step of the same motion that the search
+    proved too heavy is answered at once, without a solve."""
+    from flexjoint.app import job_widgets
+    from flexjoint.solvers.live import LiveSolver
+    from flexjoint.studies.explain import _two_decimals
+    base = load_preset("table1_base").replace(k=(1780.0, 1780.0), tf=0.85)
+    at = _live(open_page("single_solve", base))
+    assert "converged in" in texts(at.success)
+    tree = replay_as_browser(at)
+    _slider(at, ".payload").set_value(20.0).run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert replay_as_browser(at, tree)["applied"] > 20       # a rerun of the panel alone
+    # the solve failed, or the search beside it proved the payload too heavy first and stopped it
+    warned = texts(at.warning)
+    assert "Not converged" in warned or "Not solved: more than this arm can carry" in warned, warned
+    said = texts(at.info)
+    assert "this arm can carry at most" in said and "in 0.85 s; you asked for 20 kg" in said, said
+    from flexjoint.app.live_view import explanations
+    most = explanations().get(at.session_state["fj.scenario"])
+    assert most.reason == "too_heavy" and most.bracket[1] < 20.0
+    assert f"at most {_two_decimals(most.maximum, most.bracket[1]):.2f} kg" in said   # the search's number
+    assert len(charts(at)) == 4 and at.session_state["fj.live.last"].payload == 2.0
+    # another payload above the maximum: explained from the memory, not solved again
+    solves = []
+    for owner, name in ((LiveSolver, "solve"), (job_widgets, "solve_many")):
+        original = getattr(owner, name)
+        monkeypatch.setattr(owner, name, lambda *a, _f=original, **k: solves.append(a) or _f(*a, **k))
+    _slider(at, ".payload").set_value(15.0).run()
+    assert not at.exception
+    assert "Not solved: more than this arm can carry" in texts(at.warning)
+    assert "you asked for 15 kg" in texts(at.info) and not solves
+    assert replay_as_browser(at, tree)["applied"] > 20
 
 
 @pytest.mark.slow
@@ -100,7 +165,10 @@ def test_the_next_step_either_way_is_solved_ahead():
     assert live_solver().idle(timeout=120)
     assert all(live_solver().cached(a) is not None for a in ahead)
     _slider(at, ".payload").set_value(3.1).run()
-    assert "solved ahead" in texts(at.success), texts(at.success)
+    said = texts(at.success)
+    assert "solved ahead" in said, said
+    ahead_solution = live_solver().cached(ahead[0])
+    assert "0.00 s" not in said and f"solved ahead in {ahead_solution.wall_time:.2f} s" in said, said
     # the stiffness slider's neighbours are its own positions (4 per decade), every joint at once
     k = next_positions(sc.replace(k=(10000.0, 10000.0)), "k")
     assert sorted(x.k for x in k) == [(5620.0, 5620.0), (17800.0, 17800.0)]

@@ -13,17 +13,22 @@ ahead (:meth:`LiveSolver.prefetch <flexjoint.solvers.live.LiveSolver.prefetch>`,
 from __future__ import annotations
 
 import math
+import threading
 import time
+from collections import OrderedDict
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 
 import numpy as np
 import streamlit as st
 
-from flexjoint.app import figures, guard, i18n, job_widgets, pins, sidebar, state, text
+from flexjoint.app import arm_view, figures, guard, i18n, job_widgets, pins, sidebar, state, text
 from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr
 from flexjoint.files import charts
 from flexjoint.model.errors import ScenarioError
 from flexjoint.model.scenario import WEIGHTINGS, weighting_of, with_weighting
 from flexjoint.solvers.live import LiveSolver
+from flexjoint.status import Status
+from flexjoint.studies.explain import explain_failure
 
 __all__ = ["show_live", "live_solver", "stiffness_steps", "next_positions", "draws_summary", "LIVE_KEY",
            "IN_PROCESS_BELOW"]
@@ -38,17 +43,82 @@ QUICK_BELOW = 0.3
 #: Seconds after a live answer before the next positions are solved ahead (the answer's messages,
 #: sent by the server's event loop, would otherwise share the interpreter with that solve).
 AHEAD_AFTER = 0.25
+#: Frames of the live panel's moving arm (its figure is built and sent on every step: 31 frames
+#: instead of the normal mode's 61 halve that).
+ARM_FRAMES = 31
 #: Time budget of one live solve (s).
 LIVE_BUDGET = 30.0
-#: Where a live solution came from.
-_WHERE = {"cache": N_("solved before"), "warm": N_("warm start"), "cold": N_("cold start"),
-          "worker": N_("on a worker"), "ahead": N_("solved ahead, while the last one was shown")}
+#: Time budget of the search for a failed step's maximum payload (s).
+EXPLAIN_BUDGET = 20.0
+#: Seconds a live solve runs before its motion's maximum payload is searched beside it: a payload
+#: far beyond it can take the solve 20 s to fail, the search about 0.5 s.
+EXPLAIN_AFTER = QUICK_BELOW
+#: Where a live solution solved in this step came from.
+_WHERE = {"warm": N_("warm start"), "cold": N_("cold start"), "worker": N_("on a worker")}
+#: A solution shown from the memory ({s}: how long its own solve took, not this step's 0 s).
+_FROM_MEMORY = {"cache": N_("converged (solved before in {s}, shown from memory)"),
+                "ahead": N_("converged (solved ahead in {s} while the last position was shown)")}
 
 
 @st.cache_resource(show_spinner=False)
 def live_solver() -> LiveSolver:
     """The server's live solver (its memory of solved scenarios is shared by every session)."""
     return LiveSolver(capacity=96)
+
+
+class _Explanations:
+    """The server's explanations of failed live steps, one per motion (the scenario without its
+    payload: the maximum-payload search does not depend on it), the last ``capacity`` kept, and the
+    searches of them, in a thread of the server (0.4-0.6 s on table 1 at 0.85-1 s: a worker would
+    first have to start, 15 s or more beside the other sessions)."""
+
+    def __init__(self, capacity: int = 64):
+        self.capacity = capacity
+        self._memory: OrderedDict[str, object] = OrderedDict()
+        self._running: dict[str, Future] = {}
+        self._lock = threading.Lock()
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flexjoint-live-explain")
+
+    @staticmethod
+    def key(sc) -> str:
+        return sc.replace(payload=0.0).canonical_toml
+
+    def get(self, sc):
+        """The explanation of ``sc``'s payload on its motion, or None when it was not searched."""
+        with self._lock:
+            known = self._memory.get(self.key(sc))
+        return None if known is None else known.for_payload(sc.payload)
+
+    def search(self, sc) -> Future:
+        """The search of ``sc``'s motion (one per motion at a time); its result is remembered
+        when it found an answer (not stopped by its budget)."""
+        key = self.key(sc)
+        with self._lock:
+            if key not in self._running:
+                self._running[key] = self._pool.submit(self._search, key, sc.replace(payload=0.0))
+            return self._running[key]
+
+    def _search(self, key: str, motion):
+        try:
+            deadline = time.monotonic() + EXPLAIN_BUDGET         # the direct fall-back has no budget
+            found = explain_failure(motion, time_budget=EXPLAIN_BUDGET,
+                                    cancel=lambda: time.monotonic() > deadline)
+            if found.status not in (Status.BUDGET, Status.CANCELLED):
+                with self._lock:
+                    self._memory[key] = found
+                    self._memory.move_to_end(key)
+                    while len(self._memory) > self.capacity:
+                        self._memory.popitem(last=False)
+            return found
+        finally:
+            with self._lock:
+                self._running.pop(key, None)
+
+
+@st.cache_resource(show_spinner=False)
+def explanations() -> _Explanations:
+    """The server's memory of live mode's explanations (shared by the sessions)."""
+    return _Explanations()
 
 
 def stiffness_steps(current) -> list[float]:
@@ -162,7 +232,10 @@ def _sliders(base):
 
 
 def _solve(sc):
-    """Solve ``sc`` in this process when quick, else on a worker: (Solution or None, where, s)."""
+    """Solve ``sc`` in this process when quick, else on a worker: (Solution or None, where, s).
+    A payload that a search of its motion proved too heavy is not solved (where: "too heavy")."""
+    if _too_heavy(sc):
+        return None, "too heavy", 0.0
     solver = live_solver()
     hit = solver.cached(sc)
     if hit is not None:
@@ -170,7 +243,10 @@ def _solve(sc):
     expected = solver.expected_time(sc)
     t0 = time.perf_counter()
     if expected is None or expected < IN_PROCESS_BELOW:
-        r = solver.solve(sc, time_budget=LIVE_BUDGET)      # waits for it if it is being solved ahead
+        # waits for it if it is being solved ahead; stopped when a search beside it proves it too heavy
+        r = solver.solve(sc, time_budget=LIVE_BUDGET, cancel=_Watch(sc))
+        if r.solution.status is Status.CANCELLED and _too_heavy(sc):
+            return None, "too heavy", time.perf_counter() - t0
         where = "ahead" if solver.solved_ahead(sc) else "warm" if r.warm else "cold"
         return r.solution, where, time.perf_counter() - t0
     solved = job_widgets.solve_many({"live": sc})["live"]
@@ -195,9 +271,17 @@ def _specs(sol):
     return figures.chart_specs(f"live|{token}", build)
 
 
-def _draw_figures(specs, n):
+def _arm_cases(sol):
+    """The moving arm's cases of ``sol`` and their token (the figure is built once per position)."""
+    return {chart_text(_(weighting_of(sol.scenario))): sol}, "live|" + sol.scenario.canonical_toml
+
+
+def _draw_figures(specs, last):
+    n = last.scenario.n
     figures.chart_pair(specs, "deflection", "live_", _("Joint deflections"), joints=n)
     figures.chart_pair(specs, "torque", "live_", _("Motor torques with their bounds"), joints=n)
+    st.subheader(_("The arm, moving"))
+    arm_view.show_arm(*_arm_cases(last), frames=ARM_FRAMES)
 
 
 def show_live() -> None:
@@ -250,18 +334,24 @@ def _panel(summary: dict) -> None:
     summary["drawn"] = True
     if drawn is None or sc is None:
         return
-    status = st.empty()
+    status, why = st.empty(), st.empty()
     if not quick:
         status.info(_("solving …"), icon=":material/hourglass_top:")
         answer, specs = _solved(sc)
     sol, where, seconds = answer
     ss = st.session_state
     if sol is not None and sol.success:
-        status.success(_("converged in {s} ({where})").format(s=ltr(f"{seconds:.2f} s"), where=_(_WHERE[where])))
+        status.success(_converged_text(sol, where, seconds))
     else:
-        reason = sol.message if sol is not None else _("the solve failed")
-        status.warning(_("Not converged: {reason}. The figures below are of the last converged "
-                         "position.").format(reason=text.md(reason)))
+        if where == "too heavy":
+            status.warning(_("Not solved: more than this arm can carry on this motion. The figures "
+                             "below are of the last converged position."))
+        else:
+            reason = text.message_text(sol.message) if sol is not None else _("the solve failed")
+            status.warning(_("Not converged: {reason}. The figures below are of the last converged "
+                             "position.").format(reason=reason))
+        if sol is None or sol.status not in (Status.BUDGET, Status.CANCELLED):
+            _explain(sc, why)
     last = ss.get(_K + "last")
     if last is None:
         return
@@ -274,15 +364,71 @@ def _panel(summary: dict) -> None:
     with st.expander(_("Compare: pin this position"), expanded=bool(pins.pinned()), icon=":material/push_pin:"):
         label = weighting_of(last.scenario)
         pins.controls({label: last}, last.scenario, "fj.live.pins", taken=[label, _(label)])
-    _draw_figures(specs, n)
+    _draw_figures(specs, last)
     if sol is not None and sol.success and where != "worker":
         # the next step either way of the control moved last, solved while this one is on screen
         # (after AHEAD_AFTER: this run's messages are sent first)
         live_solver().prefetch(next_positions(sc, ss.get(_K + "moved")), time_budget=5.0, delay=AHEAD_AFTER)
 
 
+def _converged_text(sol, where: str, seconds: float) -> str:
+    """The status line of a converged step: this step's solve time and where it was solved, or,
+    for an answer from the memory, how long its own solve took (this step's is none)."""
+    if where in _FROM_MEMORY:
+        return _(_FROM_MEMORY[where]).format(s=ltr(f"{sol.wall_time:.2f} s"))
+    return _("converged in {s} ({where})").format(s=ltr(f"{seconds:.2f} s"), where=_(_WHERE[where]))
+
+
+def _too_heavy(sc) -> bool:
+    """Whether a search of ``sc``'s motion (live mode's memory) proved its payload too heavy."""
+    known = explanations().get(sc)
+    return known is not None and known.reason == "too_heavy"
+
+
+class _Watch:
+    """The stop flag of a live solve (asked inside its collocation loop, at most every 50 ms):
+    after :data:`EXPLAIN_AFTER` s it has the maximum payload of the motion searched beside the
+    solve, unless the memory has it, and it stops the solve when that proves the payload too heavy
+    (the failure that takes longest: the solver's iterate diverging, 20 s or more)."""
+
+    def __init__(self, sc):
+        self.sc, self.start, self.search = sc, time.monotonic(), None
+
+    def __call__(self) -> bool:
+        if time.monotonic() - self.start < EXPLAIN_AFTER:
+            return False
+        if self.search is None:
+            if explanations().get(self.sc) is not None:
+                return _too_heavy(self.sc)
+            self.search = explanations().search(self.sc)
+        return self.search.done() and _too_heavy(self.sc)
+
+
+def _explain(sc, place) -> None:
+    """Why ``sc`` failed, in numbers, in ``place``: its payload against its motion's maximum (as a
+    normal Solve says it), from the memory, else searched and then remembered.  While it is
+    searched, the panel says so; a move of a control meanwhile reruns the panel at once (the
+    search goes on, and the next step of this motion takes its answer)."""
+    known = explanations().get(sc)
+    if known is None:
+        search = explanations().search(sc)
+        while not search.done():
+            # written again at each poll: each write lets Streamlit stop this run for a newer one
+            place.info(_("Finding how much this arm can carry on this motion …"),
+                       icon=":material/hourglass_top:")
+            wait([search], timeout=0.1)
+        known = explanations().get(sc)
+        if known is None:            # the search found no answer in its budget, or failed
+            place.empty()
+            return
+    place.info(job_widgets.explanation_text(known), icon=":material/lightbulb:")
+
+
 def _quick(sc) -> bool:
-    """Whether ``sc`` is solved before (in the memory) or expected in under :data:`QUICK_BELOW`."""
+    """Whether ``sc`` is solved before (in the memory), expected in under :data:`QUICK_BELOW`, or
+    known to be too heavy (not solved)."""
+    if _too_heavy(sc):
+        return True
     solver = live_solver()
     if solver.cached(sc) is not None:
         return True
@@ -299,4 +445,7 @@ def _solved(sc):
     if sol is not None and sol.success:
         ss[_K + "last"] = sol
     last = ss.get(_K + "last")
-    return answer, (_specs(last) if last is not None else None)
+    if last is None:
+        return answer, None
+    arm_view.prepare(*_arm_cases(last), frames=ARM_FRAMES)
+    return answer, _specs(last)
