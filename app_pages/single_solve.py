@@ -255,7 +255,8 @@ with st.expander(_("Peak or RMS: what the vibration numbers say"), icon=":materi
 st.markdown(_(
     "**Second method.** The same problem — the paper's cost, the dynamics, the rest states at "
     "both ends and the torque bounds — transcribed directly (200 Hermite–Simpson intervals) and "
-    "solved by IPOPT, without costates. Where the two agree, the figures below are the optimum, "
+    "solved by IPOPT, without costates; the multipliers of its defect constraints estimate them "
+    "(drawn dashed in the costates' section). Where the two agree, the figures below are the optimum, "
     "not an artefact of one method. (The transcription has no eq. 24 ramps: with ramps it is "
     "compared with the first pass, the optimum without them.)"))
 if st.button(_("Check with a second method (direct transcription, IPOPT)"), key="fj.solve.check"):
@@ -281,6 +282,8 @@ if check is not None and check["token"] == result["token"]:
                 torque=ltr(f"{d['torque_max']:.3g} N·m"), share=ltr(f"{d['torque_rel']:.2%}")),
             _("largest state difference"): _("{share} of the peak of {state}").format(
                 share=ltr(f"{d['state_rel']:.2%}"), state=ltr(d["state_worst"])),
+            _("largest costate difference"): _("{share} of the peak of {state}").format(
+                share=ltr(f"{d['costate_rel']:.2%}"), state=ltr(d["costate_worst"])),
             _("direct method"): text.message_text(checked.message),
         }
     st.table(pd.DataFrame(rows))
@@ -333,11 +336,21 @@ joints = range(1, n + 1)
 build = chart_builder(plot_cases, path_cases, shown_cases, n)
 
 
+def direct_costates():
+    """The direct check's result for the first case shown, when it is of the same problem (no ramps)."""
+    label, first = next(iter(shown.items()))
+    if check is None or check["token"] != result["token"] or has_first_pass(first):
+        return None
+    checked = check["checks"].get(label)
+    ok = checked is not None and checked.solution is not None and checked.solution.success
+    return checked.solution if ok and checked.solution.costate is not None else None
+
+
 def build_costates():
     first = next(iter(shown.values()))
     out = {"costates": charts.costates(first, tr=chart_text)}        # the file: all in one figure
     for i in range(first.costate.shape[0]):
-        out[f"costate_{i}"] = charts.costate_panel(first, i, tr=chart_text)
+        out[f"costate_{i}"] = charts.costate_panel(first, i, tr=chart_text, direct=direct_costates())
     return out
 
 
@@ -387,7 +400,15 @@ with costates_box:
                      "the torques follow from {costates} (eq. 34).").format(
             label=_(next(iter(shown))),
             costates=ltr(names(4 * n + r for r in sorted(lay.motor_speed + lay.deflection_rate)))))
-        costate_specs = figures.chart_specs(token + "|costates", build_costates)
+        with_direct = direct_costates()
+        if with_direct is not None:
+            worst = direct.costate_difference(next(iter(shown.values())), with_direct)
+            st.caption(_("Dashed: the direct method's estimates, from the multipliers of its defect constraints "
+                         "({intervals} intervals); the largest difference is {share} of the peak of {state}.").format(
+                intervals=with_direct.intervals, share=ltr(f"{worst.max():.2%}"),
+                state=ltr(f"x{4 * n + int(worst.argmax()) + 1}")))
+        costate_specs = figures.chart_specs(token + ("|costates|direct" if with_direct is not None else "|costates"),
+                                            build_costates)
         figures.chart_grid(costate_specs, [f"costate_{i}" for i in range(4 * n)], "fig.costates")
         st.caption(_("All the costates in one figure:"))
         figures.file_buttons(costate_specs["costates"], "costates", "fig.costates")

@@ -81,3 +81,25 @@ def test_the_section_in_persian():
     assert "هر 8 شرط در حد تلورانس خود برقرارند." in texts(at.success)
     assert list(at.dataframe[-1].value.columns)[:4] == ["شرط", "باقیمانده", "تلورانس", "برقرار"]
     assert "All 8 conditions" not in texts(at.success)
+
+
+@pytest.mark.slow
+def test_the_second_method_shows_its_costates_dashed_over_the_indirect_ones():
+    """Issue 27, part 2: after 'Check with a second method' the table gives the largest costate
+    difference, and the costates' panels draw the direct method's estimates dashed."""
+    at = _solved("table1_base")
+    button(at, "Check with a second method (direct transcription, IPOPT)").click().run()
+    assert not at.exception, [e.value for e in at.exception]
+    table = at.table[-1].value if "largest costate difference" in at.table[-1].value.index else at.table[0].value
+    cell = table.loc["largest costate difference"].iloc[0]
+    share = float(cell.split("%")[0].strip("\u2066\u2069 "))
+    assert share < 2.0, cell                                 # 200 intervals: within 2 % of the peak
+    at.session_state["fj.solve.costates"] = True
+    at.run()
+    assert not at.exception, [e.value for e in at.exception]
+    assert "Dashed: the direct method's estimates" in texts(at.caption)
+    panels = [json.loads(c.proto.spec) for c in charts(at)
+              if "(costate of x" in str(json.loads(c.proto.spec).get("title", ""))]
+    assert len(panels) == 8
+    for spec in panels:
+        assert spec["encoding"]["strokeDash"]["field"] == "method"

@@ -61,3 +61,19 @@ def test_the_trapezoidal_scheme_gives_no_estimate_rather_than_a_wrong_one(indire
     assert result.success and result.costate is None and result.costate_t is None
     with pytest.raises(ValueError, match="no costate estimates"):
         costate_difference(sol, result)
+
+
+def test_a_costate_panel_draws_the_direct_estimates_dashed(indirect):
+    from flexjoint.files import charts
+
+    sol = indirect("one_link_flexible")
+    result = optimal_direct(sol.scenario, intervals=100)
+    spec = charts.costate_panel(sol, 1, direct=result).to_dict(validate=True)
+    assert spec["encoding"]["strokeDash"]["scale"]["range"] == [[1, 0], [6, 3]]
+    rows = spec["datasets"][spec["data"]["name"]]
+    methods = {r["method"] for r in rows}
+    assert methods == {"indirect (this solution)", "direct method (its multipliers)"}
+    assert sum(r["method"].startswith("direct") for r in rows) == 100
+    # without estimates, the plain panel
+    plain = charts.costate_panel(sol, 1).to_dict()
+    assert "strokeDash" not in plain.get("encoding", {})

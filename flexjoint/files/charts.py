@@ -823,18 +823,36 @@ def costates(sol: Any, columns: int = 2, width: int = 330, tr: Translator = _ide
     return style(chart)
 
 
-def costate_panel(sol: Any, i: int, height: int = 200, tr: Translator = _identity) -> alt.Chart:
+def costate_panel(sol: Any, i: int, height: int = 200, tr: Translator = _identity, direct: Any = None) -> alt.Chart:
     """Costate ``i`` (0-based: x9 is 0 for two joints) of ``sol`` alone, as wide as its column: the
-    page lays the panels out in columns that stack on a phone."""
+    page lays the panels out in columns that stack on a phone.
+
+    ``direct``: a :class:`~flexjoint.solvers.direct.DirectResult` of the same problem whose costate
+    estimates (its defect multipliers, at the interval midpoints) are drawn dashed over the line.
+    """
     if sol is None or np.size(sol.t) == 0:
         return _empty(_costates_title(sol, tr), tr)
     names = _costate_names(sol, tr)
     if not 0 <= int(i) < len(names):
         raise ValueError(f"i = {i!r} is not allowed: must be 0 … {len(names) - 1} (one of the {len(names)} costates)")
     data = pd.DataFrame({"t": sol.t, "value": sol.costate[i], "costate": names[i]})
-    chart = (_costate_line(data, tr)
-             .properties(width="container", height=height,
-                         title=alt.Title(names[i], fontSize=14, fontWeight="normal")))
+    title = alt.Title(names[i], fontSize=14, fontWeight="normal")
+    if direct is None or getattr(direct, "costate", None) is None:
+        return style(_costate_line(data, tr).properties(width="container", height=height, title=title))
+    methods = [tr("indirect (this solution)"), tr("direct method (its multipliers)")]
+    both = pd.concat([data.assign(method=methods[0]),
+                      pd.DataFrame({"t": direct.costate_t, "value": direct.costate[i], "costate": names[i],
+                                    "method": methods[1]})], ignore_index=True)
+    chart = (alt.Chart(both).mark_line(strokeWidth=2)
+             .encode(x=time_x(tr), y=alt.Y("value:Q", title=tr("costate")),
+                     color=alt.Color("method:N", title=None, sort=methods,
+                                     scale=alt.Scale(domain=methods, range=[CASE_COLORS[0], CASE_COLORS[1]]),
+                                     legend=alt.Legend(orient="top", direction="vertical")),
+                     strokeDash=alt.StrokeDash("method:N", sort=methods, legend=None,
+                                               scale=alt.Scale(domain=methods, range=[[1, 0], [6, 3]])),
+                     tooltip=[alt.Tooltip("method:N"), alt.Tooltip("t:Q", format=".3f"),
+                              alt.Tooltip("value:Q", format=".4g")])
+             .properties(width="container", height=height, title=title))
     return style(chart)
 
 

@@ -885,7 +885,9 @@ def trajectory_difference(solution, result) -> dict:
 
     Returns a dict: ``cost_indirect``, ``cost_direct``, ``cost_rel`` (direct / indirect − 1),
     ``torque_max`` (max |Δu|, N·m), ``torque_rel`` (that over the indirect peak torque),
-    ``state_rel`` (max over states of max |Δx_i| / max |x_i|) and ``state_worst`` ("x5" …).
+    ``state_rel`` (max over states of max |Δx_i| / max |x_i|) and ``state_worst`` ("x5" …), and, when the
+    result has costate estimates, ``costate_rel`` (:func:`costate_difference`, its largest) and
+    ``costate_worst`` ("x9" …; NaN and "" without estimates).
     """
     t = result.t
     u = np.vstack([np.interp(t, solution.t, row) for row in solution.u])
@@ -898,7 +900,16 @@ def trajectory_difference(solution, result) -> dict:
     return {"cost_indirect": cost, "cost_direct": float(result.cost),
             "cost_rel": float(result.cost) / cost - 1.0 if cost else float("nan"),
             "torque_max": du, "torque_rel": du / float(np.max(np.abs(solution.u))),
-            "state_rel": float(state[worst]), "state_worst": f"x{worst + 1}"}
+            "state_rel": float(state[worst]), "state_worst": f"x{worst + 1}",
+            **_costate_figures(solution, result)}
+
+
+def _costate_figures(solution, result) -> dict:
+    if getattr(result, "costate", None) is None:
+        return {"costate_rel": float("nan"), "costate_worst": ""}
+    rel = costate_difference(solution, result)
+    worst = int(np.argmax(rel))
+    return {"costate_rel": float(rel[worst]), "costate_worst": f"x{solution.x.shape[0] + worst + 1}"}
 
 
 def costate_difference(solution, result) -> np.ndarray:
