@@ -400,7 +400,7 @@ def _preset_file_action(args) -> int:
 def _cmd_solve(args) -> int:
     from flexjoint.files.export import table_csv
     from flexjoint.model.layout import layout
-    from flexjoint.solvers.solve import solve
+    from flexjoint.solvers.direct import solve_with_direct_start
 
     sc = _scenario(args)
     path = _csv_path(args)
@@ -412,13 +412,17 @@ def _cmd_solve(args) -> int:
         return _check_only(args, sc)
     budget, t0 = _announce(args, sc)
     try:
-        s = solve(sc, modified_law=modified, time_budget=budget)
+        # a cold start that does not converge is tried again from the direct method's answer
+        s = solve_with_direct_start(sc, modified_law=modified, time_budget=budget)
     except ValueError as exc:  # invalid argument combinations are the only errors solve raises
         raise UsageError(str(exc)) from None
     if _budget_line(s.status, t0):
         print(_budget_line(s.status, t0))
     print(f"law: {_law_line(sc, s) if modified else 'optimal (eqs. 22/35)'}")
     print(f"status: {s.status} (collocation code {s.code}) — {s.message}")
+    if s.started_from == "direct":
+        print("solved by the indirect method from the direct solution (the cold start did not converge; "
+              "the direct method's mesh, states and costate estimates did)")
     if s.t.size:
         deg = 180.0 / math.pi
         d, r, u = s.peak_deflection, s.peak_deflection_rate, s.peak_torque

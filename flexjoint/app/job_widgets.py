@@ -214,7 +214,10 @@ def show_status(label: str, solved: Solved) -> None:
     if sol is None:
         st.error(f"**{md(label)}**: {message_text(solved.message)}")
     elif sol.success:
-        st.success(f"**{md(label)}**: {message_text(sol.message)}.")
+        how = (" " + _("Solved by the indirect method from the direct solution: the cold start did not "
+                       "converge, the direct method's answer (its mesh, states and costates) did.")
+               if getattr(sol, "started_from", "cold") == "direct" else "")
+        st.success(f"**{md(label)}**: {message_text(sol.message)}.{how}")
     else:
         last = (" " + _("The curves below are the solver's last iterate, not an optimum.")
                 if sol.t.size else "")

@@ -327,8 +327,9 @@ def _plain(exc: BaseException) -> str:
 
 def _run_solve(sc: Any, options: dict, budget: float, events: Any, stop: Callable[[], bool]) -> Any:
     from flexjoint.solvers.certificate import certify
-    from flexjoint.solvers.solve import solve
-    sol = solve(sc, time_budget=budget, cancel=stop, **options)
+    from flexjoint.solvers.direct import solve_with_direct_start
+    # a cold start that does not converge is tried again from the direct method's answer
+    sol = solve_with_direct_start(sc, time_budget=budget, cancel=stop, **options)
     # Pontryagin's conditions, checked here where the collocation spline still is (it does not
     # cross the process boundary, see portable); the certificate itself does
     return replace(sol, certificate=certify(sol)) if sol.success else sol

@@ -94,7 +94,7 @@ __all__ = [
     "link_terms",
     "dynamics_expr",
     "torque_bounds",
-    "interval_defects", "costate_difference",
+    "interval_defects", "costate_difference", "solve_with_direct_start",
     "vibration_steps",
 ]
 
@@ -928,6 +928,45 @@ def costate_difference(solution, result) -> np.ndarray:
         psi = np.vstack([np.interp(t, solution.t, row) for row in solution.costate])
     peaks = np.maximum(np.max(np.abs(solution.costate), axis=1), 1e-300)
     return np.max(np.abs(result.costate - psi), axis=1) / peaks
+
+
+def solve_with_direct_start(scenario, *, time_budget=None, cancel=None, intervals=100, **options):
+    """The indirect solve of ``scenario``, and when a cold start does not converge (not for a time
+    budget or a stop) while the direct method finds the motion, the indirect solve again from the
+    direct answer (its mesh, states and costate estimates; :func:`flexjoint.solvers.solve.solve`'s
+    ``guess``). The answer says how it was found (``Solution.started_from``: "cold" or "direct").
+
+    The time budget is the whole call's; ``options`` go to both indirect solves. Returns the cold
+    solution when the direct method fails too, or when the retry from it does not converge either.
+    """
+    from dataclasses import replace
+
+    from flexjoint.solvers.solve import solve
+    from flexjoint.status import Status
+
+    start = time.perf_counter()
+    deadline = None if time_budget is None else start + float(time_budget)
+    asked = cancel if cancel is None or callable(cancel) else cancel.is_set
+
+    def left():
+        return None if deadline is None else deadline - time.perf_counter()
+
+    def stop():
+        return (deadline is not None and time.perf_counter() > deadline) or (asked is not None and bool(asked()))
+
+    cold = solve(scenario, time_budget=time_budget, cancel=cancel, **options)
+    if cold.success or cold.status in (Status.BUDGET, Status.CANCELLED) or stop():
+        return cold
+    try:
+        _casadi()
+    except ImportError:
+        return cold
+    plain = scenario.replace(ramp=0.0) if scenario.ramp > 0 else scenario
+    found = optimal_direct(plain, intervals=intervals, cancel=stop)
+    if not found.success or stop():
+        return cold
+    warm = solve(scenario, guess=found, time_budget=left(), cancel=cancel, **options)
+    return replace(warm, started_from="direct") if warm.success else cold
 
 
 def _fixed_payload_result(r, scenario, payload, solved_text, undecided_suffix):

@@ -189,6 +189,9 @@ class Solution:
     # Pontryagin's conditions checked on this solution (flexjoint.solvers.certificate.certify), when a
     # caller asked for them; solve() itself does not
     certificate: object = field(default=None, repr=False)
+    # "direct" when this solution was found from a direct transcription's answer as its guess, after a
+    # cold start did not converge (flexjoint.solvers.direct.solve_with_direct_start)
+    started_from: str = "cold"
 
     @property
     def success(self) -> bool:
@@ -609,6 +612,15 @@ def _run(model, scenario, *, guess, law, time_budget, samples, tol=None, max_nod
         tp = guess.sol.x * (tf / guess.sol.x[-1])
         mesh = np.unique(np.concatenate([[ta, tb], tp[(tp > ta) & (tp < tb)]]))
         Y0 = guess.sol.sol(mesh * (guess.sol.x[-1] / tf))
+    elif guess is not None and getattr(guess, "costate", None) is not None and model == "flexible":
+        # a direct transcription's answer (flexjoint.solvers.direct.DirectResult): its mesh, its
+        # states at the nodes and its costate estimates (at the interval midpoints) moved to the nodes
+        tg = np.asarray(guess.t, float) * (tf / float(guess.t[-1]))
+        tc = np.asarray(guess.costate_t, float) * (tf / float(guess.t[-1]))
+        psi = np.vstack([np.interp(tg, tc, row) for row in guess.costate])
+        g = (tg, np.vstack([np.asarray(guess.x, float), psi]))
+        mesh = np.unique(np.concatenate([[ta, tb], tg[(tg > ta) & (tg < tb)]]))
+        Y0 = _interp_columns(g[0], g[1], mesh)
     else:
         g = None
         if model == "flexible":
@@ -696,7 +708,9 @@ def solve(scenario, *, guess: Solution | None = None,
     ----------
     scenario : :class:`flexjoint.model.scenario.Scenario` (validated): exactly what is solved; vary it
         with ``scenario.replace(payload=…, k=…)``.
-    guess : a previous :class:`Solution` to warm-start from (its mesh and all 16 unknowns).
+    guess : a previous :class:`Solution` to warm-start from (its mesh and all 16 unknowns), or a
+        :class:`~flexjoint.solvers.direct.DirectResult` of the same problem (its mesh, states and
+        costate estimates).
     modified_law : use the modified control law of eq. 24 (default: on when ``scenario.ramp > 0``).
     ramp : ramp length in s for eq. 24 (default ``scenario.ramp``, 0.05 s in the paper).
     ramp_passes : most re-solves with the ramps (default ``scenario.ramp_passes``, 20). The paper does
