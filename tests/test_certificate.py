@@ -261,3 +261,27 @@ def test_certify_direct_prints_the_costate_difference_falling_with_the_mesh(run_
     assert list(figures) == [50, 100, 200, 400]
     assert figures[50] > figures[100] > figures[200] > figures[400]
     assert figures[200] < 2.0
+
+
+@pytest.mark.slow
+def test_the_torque_charts_shade_where_the_certificate_says_a_bound_is_ridden(riding):
+    """Issue 27, part 1: the same intervals shaded on the torque charts as on ∂H/∂u's."""
+    import dataclasses
+
+    from flexjoint.files import charts
+
+    sol = riding["constant"]
+    cert = certify(sol)
+    with_cert = dataclasses.replace(sol, certificate=cert)
+    for joint in (1, 2):
+        parts = charts.torque_parts({"least effort": with_cert}, joint)
+        spec = parts.chart().to_dict(validate=True)
+        rects = [layer for layer in spec["layer"] if layer.get("mark", {}).get("type") == "rect"]
+        assert len(rects) == 2                                  # upper and lower, under the lines
+        shaded = parts.frames["data-1"]
+        assert [(r.start, r.end) for r in shaded.itertuples()] == \
+            [(a.start, a.end) for a in cert.arcs if a.joint == joint - 1]
+    # without a certificate: no shading, the chart as before
+    plain = charts.torque_parts({"least effort": sol}, 1)
+    assert not [layer for layer in plain.chart().to_dict()["layer"] if layer.get("mark", {}).get("type") == "rect"]
+    assert plain.shape != charts.torque_parts({"least effort": with_cert}, 1).shape

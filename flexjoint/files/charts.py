@@ -544,11 +544,23 @@ def torque_parts(cases: Any, joint: int, figure: str | None = None,
             frames.append(pd.DataFrame({"t": sol.t[idx], "value": values[idx], "case": label,
                                         "series": series}))
     data = pd.concat(frames, ignore_index=True)
-    return _parts("torque", (title, f"u{joint} (N·m)", tuple(cases)), [data], _draw_torque, tr, lines=(0,))
+    arcs = _bound_arcs(next(iter(cases.values())), j)
+    return _parts("torque", (title, f"u{joint} (N·m)", tuple(cases), arcs is not None),
+                  [data] + ([arcs] if arcs is not None else []), _draw_torque, tr, lines=(0,))
+
+
+def _bound_arcs(sol: Any, j: int) -> pd.DataFrame | None:
+    """Where the torque of joint ``j`` rides a bound, from the solution's Pontryagin certificate
+    (:mod:`flexjoint.solvers.certificate`): rows start, end, side; None without a certificate."""
+    cert = getattr(sol, "certificate", None)
+    if cert is None:
+        return None
+    rows = [{"start": a.start, "end": a.end, "side": a.side} for a in cert.arcs if a.joint == j]
+    return pd.DataFrame(rows, columns=["start", "end", "side"])
 
 
 def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.LayerChart:
-    title, y_title, labels = shape
+    title, y_title, labels, shaded = shape
     labels = list(labels)
     base = alt.Chart(data["data-0"]).encode(
         x=time_x(tr),
@@ -561,8 +573,19 @@ def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.L
     torques = base.transform_filter(alt.datum.series == "torque").mark_line(strokeWidth=2.5)
     bounds = (base.transform_filter(alt.datum.series != "torque")
               .mark_line(strokeWidth=1.5, strokeDash=[6, 4], opacity=0.8))
-    chart = alt.layer(bounds, torques, title=alt.Title(
-        title, subtitle=tr("solid: torque; dashed: lower and upper bound"))).properties(
+    layers = [bounds, torques]
+    subtitle = tr("solid: torque; dashed: lower and upper bound")
+    if shaded:
+        # the intervals on which the torque rides a bound (Pontryagin's certificate), under the lines
+        names = {"upper": tr("rides its upper bound"), "lower": tr("rides its lower bound")}
+        for side, colour in (("upper", "#d62728"), ("lower", "#1f77b4")):
+            layers.insert(0, alt.Chart(data["data-1"]).transform_filter(alt.datum.side == side)
+                          .mark_rect(opacity=0.12, color=colour)
+                          .encode(x="start:Q", x2="end:Q",
+                                  tooltip=[alt.Tooltip("start:Q", title=names[side], format=".3f"),
+                                           alt.Tooltip("end:Q", title="…", format=".3f")]))
+        subtitle = tr("solid: torque; dashed: its bounds; shaded: where it rides one")
+    chart = alt.layer(*layers, title=alt.Title(title, subtitle=subtitle)).properties(
         width="container", height=_HEIGHT)
     return style(chart)
 
