@@ -544,11 +544,23 @@ def torque_parts(cases: Any, joint: int, figure: str | None = None,
             frames.append(pd.DataFrame({"t": sol.t[idx], "value": values[idx], "case": label,
                                         "series": series}))
     data = pd.concat(frames, ignore_index=True)
-    return _parts("torque", (title, f"u{joint} (N·m)", tuple(cases)), [data], _draw_torque, tr, lines=(0,))
+    arcs = _bound_arcs(next(iter(cases.values())), j)
+    return _parts("torque", (title, f"u{joint} (N·m)", tuple(cases), arcs is not None),
+                  [data] + ([arcs] if arcs is not None else []), _draw_torque, tr, lines=(0,))
+
+
+def _bound_arcs(sol: Any, j: int) -> pd.DataFrame | None:
+    """Where the torque of joint ``j`` rides a bound, from the solution's Pontryagin certificate
+    (:mod:`flexjoint.solvers.certificate`): rows start, end, side; None without a certificate."""
+    cert = getattr(sol, "certificate", None)
+    if cert is None:
+        return None
+    rows = [{"start": a.start, "end": a.end, "side": a.side} for a in cert.arcs if a.joint == j]
+    return pd.DataFrame(rows, columns=["start", "end", "side"])
 
 
 def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.LayerChart:
-    title, y_title, labels = shape
+    title, y_title, labels, shaded = shape
     labels = list(labels)
     base = alt.Chart(data["data-0"]).encode(
         x=time_x(tr),
@@ -561,8 +573,19 @@ def _draw_torque(shape: tuple, tr: Translator, data: Mapping[str, Any]) -> alt.L
     torques = base.transform_filter(alt.datum.series == "torque").mark_line(strokeWidth=2.5)
     bounds = (base.transform_filter(alt.datum.series != "torque")
               .mark_line(strokeWidth=1.5, strokeDash=[6, 4], opacity=0.8))
-    chart = alt.layer(bounds, torques, title=alt.Title(
-        title, subtitle=tr("solid: torque; dashed: lower and upper bound"))).properties(
+    layers = [bounds, torques]
+    subtitle = tr("solid: torque; dashed: lower and upper bound")
+    if shaded:
+        # the intervals on which the torque rides a bound (Pontryagin's certificate), under the lines
+        names = {"upper": tr("rides its upper bound"), "lower": tr("rides its lower bound")}
+        for side, colour in (("upper", "#d62728"), ("lower", "#1f77b4")):
+            layers.insert(0, alt.Chart(data["data-1"]).transform_filter(alt.datum.side == side)
+                          .mark_rect(opacity=0.12, color=colour)
+                          .encode(x="start:Q", x2="end:Q",
+                                  tooltip=[alt.Tooltip("start:Q", title=names[side], format=".3f"),
+                                           alt.Tooltip("end:Q", title="…", format=".3f")]))
+        subtitle = tr("solid: torque; dashed: its bounds; shaded: where it rides one")
+    chart = alt.layer(*layers, title=alt.Title(title, subtitle=subtitle)).properties(
         width="container", height=_HEIGHT)
     return style(chart)
 
@@ -823,18 +846,36 @@ def costates(sol: Any, columns: int = 2, width: int = 330, tr: Translator = _ide
     return style(chart)
 
 
-def costate_panel(sol: Any, i: int, height: int = 200, tr: Translator = _identity) -> alt.Chart:
+def costate_panel(sol: Any, i: int, height: int = 200, tr: Translator = _identity, direct: Any = None) -> alt.Chart:
     """Costate ``i`` (0-based: x9 is 0 for two joints) of ``sol`` alone, as wide as its column: the
-    page lays the panels out in columns that stack on a phone."""
+    page lays the panels out in columns that stack on a phone.
+
+    ``direct``: a :class:`~flexjoint.solvers.direct.DirectResult` of the same problem whose costate
+    estimates (its defect multipliers, at the interval midpoints) are drawn dashed over the line.
+    """
     if sol is None or np.size(sol.t) == 0:
         return _empty(_costates_title(sol, tr), tr)
     names = _costate_names(sol, tr)
     if not 0 <= int(i) < len(names):
         raise ValueError(f"i = {i!r} is not allowed: must be 0 … {len(names) - 1} (one of the {len(names)} costates)")
     data = pd.DataFrame({"t": sol.t, "value": sol.costate[i], "costate": names[i]})
-    chart = (_costate_line(data, tr)
-             .properties(width="container", height=height,
-                         title=alt.Title(names[i], fontSize=14, fontWeight="normal")))
+    title = alt.Title(names[i], fontSize=14, fontWeight="normal")
+    if direct is None or getattr(direct, "costate", None) is None:
+        return style(_costate_line(data, tr).properties(width="container", height=height, title=title))
+    methods = [tr("indirect (this solution)"), tr("direct method (its multipliers)")]
+    both = pd.concat([data.assign(method=methods[0]),
+                      pd.DataFrame({"t": direct.costate_t, "value": direct.costate[i], "costate": names[i],
+                                    "method": methods[1]})], ignore_index=True)
+    chart = (alt.Chart(both).mark_line(strokeWidth=2)
+             .encode(x=time_x(tr), y=alt.Y("value:Q", title=tr("costate")),
+                     color=alt.Color("method:N", title=None, sort=methods,
+                                     scale=alt.Scale(domain=methods, range=[CASE_COLORS[0], CASE_COLORS[1]]),
+                                     legend=alt.Legend(orient="top", direction="vertical")),
+                     strokeDash=alt.StrokeDash("method:N", sort=methods, legend=None,
+                                               scale=alt.Scale(domain=methods, range=[[1, 0], [6, 3]])),
+                     tooltip=[alt.Tooltip("method:N"), alt.Tooltip("t:Q", format=".3f"),
+                              alt.Tooltip("value:Q", format=".4g")])
+             .properties(width="container", height=height, title=title))
     return style(chart)
 
 
