@@ -43,7 +43,10 @@ VEGA_JS = """() => [...document.querySelectorAll('.vega-embed')].map(e => {
 
 #: The moving arm (Plotly): its paper, its texts, its buttons, the motors' rings.
 PLOTLY_JS = """() => [...document.querySelectorAll('.js-plotly-plot')].map(el => {
+  // text drawn fully transparent (the slider's own step labels, hidden for the round times under
+  // its rail) is seen by nobody: left out
   const texts = [...el.querySelectorAll('text')].filter(t => t.textContent.trim() && t.getClientRects().length)
+    .filter(t => parseFloat(getComputedStyle(t).fillOpacity) > 0 && !/rgba\(.*, 0\)$/.test(getComputedStyle(t).fill))
     .map(t => [getComputedStyle(t).fill, t.textContent, t.closest('g[class]') ? t.closest('g[class]').getAttribute('class') : '']);
   const buttons = [...el.querySelectorAll('g.updatemenu-button')].map(b => [
       getComputedStyle(b.querySelector('rect')).fill, getComputedStyle(b.querySelector('text')).fill]);
@@ -115,6 +118,8 @@ def test_the_page_and_every_chart_follow_the_browsers_scheme(browser, server, sc
             assert _contrast(paper, background) < 1.1, (paper, background)
             low = [(c, t) for c, t, _ in arm["texts"] if _contrast(c, paper) < 4.5]
             assert arm["texts"] and not low, low
+            # the slider's readout of the time is seen (it inherited the hidden labels' transparent font)
+            assert any(t.startswith("t = ") for _, t, _ in arm["texts"]), arm["texts"]
             assert arm["buttons"] and all(_contrast(text, rect) >= 4.5 for rect, text in arm["buttons"]), arm["buttons"]
             assert arm["motors"] and all(_contrast(c, paper) >= 3 for c in arm["motors"]), arm["motors"]
         page.locator(".vega-embed").first.scroll_into_view_if_needed()

@@ -47,8 +47,8 @@ CASE_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd")
 #: needs a light ring), the payload and its edge, the reach circle, the play buttons and the time
 #: slider (Plotly draws those light by default).  Text and background follow the page's theme.
 ARM_INK = {
-    False: dict(outline="#222222", payload="#333333", edge="#ffffff", reach="#aaaaaa"),
-    True: dict(outline="#e6e6e6", payload="#d0d0d0", edge="#0e1117", reach="#8a8f98",
+    False: dict(outline="#222222", payload="#333333", edge="#ffffff", reach="#aaaaaa", text="#31333f"),
+    True: dict(outline="#e6e6e6", payload="#d0d0d0", edge="#0e1117", reach="#8a8f98", text="#fafafa",
                button="#262730", border="#6b6f78", rail="#3a3d45", grip="#c8ccd4"),
 }
 _MIN_GIF_DELAY = 0.02  # s: browsers show shorter GIF frame delays as 0.1 s
@@ -251,7 +251,8 @@ def arm_figure(cases: Mapping[str, Any] | Any, *, exaggeration: float = 1.0, fra
     # are hidden; round times are written under the rail instead (time_ticks), and every step has
     # the same short tick
     slider = dict(active=0, x=0.0, len=1.0, y=0.0, yanchor="top", pad=dict(t=40, b=10, l=0, r=0),
-                  currentvalue=dict(prefix="t = ", suffix=" s", font=dict(size=font_size)),
+                  # its own colour: it would inherit the hidden labels' transparent font
+                  currentvalue=dict(prefix="t = ", suffix=" s", font=dict(size=font_size, color=ink["text"])),
                   font=dict(color="rgba(0,0,0,0)", size=font_size), ticklen=4, minorticklen=4,
                   steps=[dict(label=f"{t[k]:.2f}", method="animate",
                               args=[[names[k]], dict(frame=dict(duration=0, redraw=False), mode="immediate",
