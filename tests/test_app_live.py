@@ -1,6 +1,8 @@
 """AppTest: live mode of the single-solve page — sliders re-solve at once, warm from a neighbour."""
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from app_helpers import charts, open_page, replay_as_browser, texts
@@ -19,7 +21,8 @@ def _slider(at, suffix):
 
 def test_live_mode_solves_at_once_and_follows_the_sliders():
     at = _live(open_page("single_solve", load_preset("table1_base")))
-    assert "converged in" in texts(at.success)
+    # solved now, or (an earlier test of this process solved the same scenario) from the memory
+    assert re.search(r"converged (in|\(solved (before|ahead) in) ", texts(at.success)), texts(at.success)
     assert len(charts(at)) == 4                          # deflection and torque, both joints
     intro = texts(at.markdown)
     assert "every move of a slider solves at once" in intro and "press Solve" not in intro

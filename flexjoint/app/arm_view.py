@@ -30,19 +30,6 @@ def _figure(token: str, labels: tuple[str, ...], exaggeration: float, font_size:
                                 tr=lambda s: i18n.rtl(i18n.tr_for(lang)(s)), dark=dark)
 
 
-#: The moving arm fills the space it is given (the app's fixed CSS, no user text): its figure is
-#: as tall as its width allows a square plot (the title, the buttons and the time slider take about
-#: 250 px of its height, the axis and the colour bar about 150 px of its width), at most the window's
-#: height less Streamlit's header, and no wider than that square needs, so that the colour bar stays
-#: beside the arm (it sat 1 000 px to its right at 1920 × 1080).
-_SIZE_CSS = """<style>
-[class*="st-key-fj-arm-figure-"] { container-type: inline-size; width: min(100%, calc(100vh - 190px));
-  margin-inline: auto; }
-div.stVerticalBlock[class*="st-key-fj-arm-figure-"] > div.stElementContainer.element-container[data-testid="stElementContainer"],
-[class*="st-key-fj-arm-figure-"] [data-testid="stFullScreenFrame"],
-[class*="st-key-fj-arm-figure-"] [data-testid="stPlotlyChart"] {
-  height: max(360px, min(calc(100cqw + 130px), calc(100vh - 90px))) !important; flex: 0 0 auto !important; }
-</style>"""
 #: The exaggeration the slider starts at.
 EXAGGERATION = 20
 #: Frames of the animation (live mode draws fewer: its figure is built and sent on every step).
@@ -97,7 +84,20 @@ def show_arm(cases: Mapping[str, Any], token: str, *, font_size: int | None = No
                             help=_("ghost: both in one drawing, the second translucent; side by side: "
                                    "one drawing each"))
     drawn = _figures(cases, token, exaggeration, mode, font_size, frames)
-    st.html(_SIZE_CSS)
+    # The moving arm fills the space it is given (the app's fixed CSS, no user text): its figure is
+    # as tall as its width allows a square plot (the title, the buttons and the time slider take about
+    # 250 px of its height, the axis and the colour bar about 150 px of its width), at most the window's
+    # height less Streamlit's header, and no wider than that square needs, so that the colour bar stays
+    # beside the arm (it sat 1 000 px to its right at 1920 × 1080). A literal here: st.html gets no
+    # other text (tests/test_no_user_code.py)
+    st.html("""<style>
+[class*="st-key-fj-arm-figure-"] { container-type: inline-size; width: min(100%, calc(100vh - 190px));
+  margin-inline: auto; }
+div.stVerticalBlock[class*="st-key-fj-arm-figure-"] > div.stElementContainer.element-container[data-testid="stElementContainer"],
+[class*="st-key-fj-arm-figure-"] [data-testid="stFullScreenFrame"],
+[class*="st-key-fj-arm-figure-"] [data-testid="stPlotlyChart"] {
+  height: max(360px, min(calc(100cqw + 130px), calc(100vh - 90px))) !important; flex: 0 0 auto !important; }
+</style>""")
     for i, (col, fig) in enumerate(zip(st.columns(len(drawn)), drawn)):
         with col, st.container(key=f"fj-arm-figure-{i}"):
             st.plotly_chart(fig, width="stretch", key=f"{_K}chart.{i}",
