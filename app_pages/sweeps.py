@@ -3,7 +3,7 @@ import math
 
 import streamlit as st
 
-from flexjoint.app import editors, figures, job_widgets, jobs, router, state, text
+from flexjoint.app import editors, fields, figures, job_widgets, jobs, router, state, text
 from flexjoint.app.i18n import N_, _, chart_text, labelled, ltr, ngettext
 from flexjoint.files import charts, export
 from flexjoint.model.scenario import FIELD_SPECS
@@ -54,10 +54,16 @@ def axis_inputs(which, default_key):
     st.caption(_spec_help(key))
     now = _current(key)
     c1, c2, c3 = st.columns(3)
-    lo = c1.number_input(_("from"), value=round(0.8 * now, 6), key=K + which + f".lo.{key}", format="%g")
-    hi = c2.number_input(_("to"), value=round(1.2 * now, 6), key=K + which + f".hi.{key}", format="%g")
-    n = c3.number_input(_("points"), min_value=1, max_value=30, value=5, step=1, key=K + which + f".n.{key}")
-    return key, f"{lo}:{hi}:{int(n)}"
+    # text fields read as the editors' number fields are (a decimal comma, Persian digits; what is not
+    # one number is refused naming the key): the browser's number input took "2,5" for 25
+    lo = c1.text_input(_("from"), value=fields.shown(round(0.8 * now, 6)), key=K + which + f".lo.{key}")
+    hi = c2.text_input(_("to"), value=fields.shown(round(1.2 * now, 6)), key=K + which + f".hi.{key}")
+    n = c3.slider(_("points"), min_value=1, max_value=30, value=5, step=1, key=K + which + f".n.{key}")
+    spec = FIELD_SPECS[key.split("[")[0]]
+    try:
+        return key, f"{fields.read_number(lo, key, spec)}:{fields.read_number(hi, key, spec)}:{int(n)}"
+    except fields.NumberTextError as exc:
+        return key, exc
 
 
 options = None
@@ -78,6 +84,9 @@ if mode.startswith("Sweep"):
     direct = c3.checkbox(_("check by the direct method"), key=K + "direct", disabled=metric != "max-payload",
                          help=_("also the direct transcription's maximum (IPOPT) at every point"))
     try:
+        for typed in (values, values2):
+            if isinstance(typed, fields.NumberTextError):
+                raise typed
         _plan, axes, _shape = plan_sweep(sc, key, values, key2, values2, log=log)
         problem = None
     except ValueError as exc:

@@ -268,7 +268,7 @@ def test_a_sweep_of_the_stiffness_of_three_joints():
     at = open_page("sweeps", load_preset("three_link_flexible"))
     at.selectbox(key="fj.sweeps.first.key").set_value("arm.k").run()
     assert "(every joint alike)" in texts(at.caption)
-    at.number_input(key="fj.sweeps.first.n.arm.k").set_value(2).run()
+    at.slider(key="fj.sweeps.first.n.arm.k").set_value(2).run()
     at.selectbox(key="fj.sweeps.metric").set_value("peak-deflection").run()
     button(at, "Run").click().run()
     run_until(at, lambda a: any(h.value == "Results" for h in a.header))

@@ -12,7 +12,7 @@ from app_helpers import button, charts, open_page, run_until, texts
 @pytest.mark.slow
 def test_a_sweep_of_the_final_time_draws_its_line_table_and_csv():
     at = open_page("sweeps")
-    at.number_input(key="fj.sweeps.first.n.motion.tf").set_value(2).run()
+    at.slider(key="fj.sweeps.first.n.motion.tf").set_value(2).run()
     at.selectbox(key="fj.sweeps.metric").set_value("cost").run()
     assert "2 points: motion.tf = 0.8, 1.2" in texts(at.caption)
     button(at, "Run").click().run()
@@ -31,9 +31,22 @@ def test_a_sweep_of_the_final_time_draws_its_line_table_and_csv():
     assert [d for d in at.get("download_button") if "one row per point" in str(d.proto.label)]
 
 
+def test_a_decimal_comma_is_read_as_a_point_and_letters_are_refused_naming_the_key():
+    """Issue 26.9 on the sweeps page: the browser's number input took "2,5" for 25."""
+    at = open_page("sweeps")
+    at.text_input(key="fj.sweeps.first.lo.motion.tf").input("0,9").run()
+    at.text_input(key="fj.sweeps.first.hi.motion.tf").input("۱٫۱").run()     # Persian digits and separator
+    assert not at.exception and not texts(at.error)
+    caption = texts(at.caption)
+    assert "motion.tf = 0.9, 0.95, 1, 1.05, 1.1" in caption, caption
+    at.text_input(key="fj.sweeps.first.hi.motion.tf").input("1.1x").run()
+    assert "motion.tf" in texts(at.error) and "1.1x" in texts(at.error)
+    assert not [b for b in at.button if b.label == "Run"]
+
+
 def test_a_value_outside_the_keys_range_is_named_before_anything_runs():
     at = open_page("sweeps")
-    at.number_input(key="fj.sweeps.first.lo.motion.tf").set_value(-1.0).run()
+    at.text_input(key="fj.sweeps.first.lo.motion.tf").input("-1").run()
     assert "motion.tf" in texts(at.error) and "final time must be" in texts(at.error)
     assert not [b for b in at.button if b.label == "Run"]
 
@@ -43,7 +56,7 @@ def test_a_visitor_cannot_name_a_scheduler(monkeypatch):
     the operator's FLEXJOINT_SCHEDULER there is no cluster choice at all."""
     monkeypatch.delenv("FLEXJOINT_SCHEDULER", raising=False)
     at = open_page("sweeps")
-    assert not list(at.text_input), [t.label for t in at.text_input]
+    assert {t.label for t in at.text_input} == {"from", "to"}, [t.label for t in at.text_input]  # the range only
     assert not [c for c in at.checkbox if "Dask" in c.label]
 
 
@@ -53,7 +66,7 @@ def test_the_operators_silent_cluster_ends_the_job_with_the_reason(monkeypatch, 
     reason (it held the search worker for good, and every other visitor's searches behind it)."""
     monkeypatch.setenv("FLEXJOINT_SCHEDULER", silent_scheduler)
     at = open_page("sweeps")
-    at.number_input(key="fj.sweeps.first.n.motion.tf").set_value(2).run()
+    at.slider(key="fj.sweeps.first.n.motion.tf").set_value(2).run()
     [box] = [c for c in at.checkbox if c.label == "Run on this server's Dask cluster"]
     box.check().run()
     button(at, "Run").click().run()
