@@ -727,7 +727,10 @@ def test_a_server_restart_keeps_the_tabs_scenario_and_says_so(tmp_path):
             page.wait_for_selector("text=restored from the link", timeout=60_000)
             notice = page.locator("[data-testid=stAlert]").first.inner_text()
             assert "server restarted" in notice and "payload.mass" in notice
-            assert page.locator("input[aria-label='payload (kg)']").first.input_value() == "5"
+            # the notice comes before the form: the field is drawn a moment later (on a busy machine
+            # seconds later), then with the link's value
+            from playwright.sync_api import expect
+            expect(page.locator("input[aria-label='payload (kg)']").first).to_have_value("5", timeout=60_000)
             assert "5 kg" in page.locator("[data-testid=stSidebar]").inner_text()
             # a restart in the middle of a run (the restored link's solve on a cold server): the
             # tab asks the new server for that run again when it reconnects, and that run shows
