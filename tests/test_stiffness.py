@@ -103,10 +103,23 @@ def test_cancel_mid_study_returns_partial_results(preset):
     assert [p.stiffness for p in s.points] == sorted(p.stiffness for p in s.points)
 
 
-def test_time_budget_is_for_the_whole_study(preset):
+def test_time_budget_is_for_the_whole_study(preset, monkeypatch):
     """``time_budget`` is wall-clock seconds for the whole study (not per solve): with one worker
     and four stiffness values the study returns the finished points with status BUDGET soon after
-    the budget, instead of running every point."""
+    the budget, instead of running every point. Each point's search takes at least 0.6 s here, so
+    that the 1 s cannot cover the five searches (the rigid arm's and four) on any machine: a warm,
+    quiet one did them all in under 1 s and the study converged."""
+    import time
+
+    import flexjoint.studies.stiffness as study
+
+    real = study.robust_max_payload
+
+    def slow(*args, **kwargs):
+        time.sleep(0.6)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(study, "robust_max_payload", slow)
     ks = (500.0, 1000.0, 2000.0, 5000.0)
     ex = ThreadPoolExecutor(max_workers=1)
     try:
