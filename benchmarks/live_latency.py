@@ -148,7 +148,10 @@ def first_solves(browser, url: str, preset: str, n: int, start: int = 0, log: di
         page.goto(f"{url}/single_solve?preset={preset}")
         page.wait_for_selector(DRAWN, timeout=180_000)   # opened from a link: solved once
         _all_charts(page)
-        box = page.locator("[data-testid=stTextInput] input[aria-label=\"payload (kg)\"]").first
+        # the payload field: a text field now, a number field in checkouts before the text fields (so
+        # that --against can measure those too)
+        box = page.locator("[data-testid=stTextInput] input[aria-label=\"payload (kg)\"], "
+                           "[data-testid=stNumberInput] input[aria-label=\"payload (kg)\"]").first
         box.fill(f"{1.0 + 0.137 * (i + 1):.3f}")          # a payload no one solved before
         label = "peak deflection |x5|"
         before = _metric(page, label)
