@@ -148,17 +148,10 @@ def silent_scheduler():
     """``tcp://127.0.0.1:<port>`` (a port of 8670–8679) where a socket listens and never answers: the kernel
     completes the TCP connect from its backlog, and no byte ever comes back.  Closed at the end."""
     import socket
-    for port in range(8670, 8680):
-        s = socket.socket()
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            s.close()
-            continue
-        s.listen(16)
-        try:
-            yield f"tcp://127.0.0.1:{port}"
-        finally:
-            s.close()
-        return
-    pytest.skip("no free port in 8670-8679")
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))      # any free port: no run can find them all taken
+    s.listen(16)
+    try:
+        yield f"tcp://127.0.0.1:{s.getsockname()[1]}"
+    finally:
+        s.close()

@@ -172,15 +172,16 @@ def _hamiltonian(K, Y, u, p, r, w):
     return L + np.sum(psi * f, axis=0), np.abs(L) + np.sum(np.abs(psi * f), axis=0)
 
 
-def _model_rhs(K, control, Y, u, p, state_bounds):
-    """F(Y) of the boundary value problem, with the costate term of a state-dependent bound."""
+def _model_rhs(K, control, Y, u, p, state_bounds, laws=None, Hu=None):
+    """F(Y) of the boundary value problem, with the costate term of a state-dependent bound.
+    ``laws`` (the control kernel's outputs at ``Y``) and ``Hu`` (∂H/∂u) when the caller has them."""
     F = np.array(K.rhs(Y, u, p)[0], dtype=float)
     if not state_bounds:
         return F
-    u_star, _, lo, hi, dlo, dhi = control(Y, p)
+    u_star, _, lo, hi, dlo, dhi = control(Y, p) if laws is None else laws
     _, lo_act, hi_act = saturate(u_star, lo, hi)
     h = Y.shape[0] // 2
-    Hu = K.dHdu(Y, u, p)[0]
+    Hu = K.dHdu(Y, u, p)[0] if Hu is None else Hu
     for a in range(u.shape[0]):
         grad = np.where(lo_act[a][None, :], dlo[a, :h], np.where(hi_act[a][None, :], dhi[a, :h], 0.0))
         F[h:] -= Hu[a][None, :] * grad
@@ -241,7 +242,8 @@ def certify_arrays(scenario, model, t, Y, dY, *, u=None, ends=None, mesh=None, s
     Y = np.asarray(Y, float)
     dY = np.asarray(dY, float)
 
-    u_star, _, lo, hi, _, _ = control(Y, p)
+    laws = control(Y, p)
+    u_star, _, lo, hi, _, _ = laws
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     if u is None:
         u = saturate(u_star, lo, hi)[0]
@@ -298,7 +300,7 @@ def certify_arrays(scenario, model, t, Y, dY, *, u=None, ends=None, mesh=None, s
                             if np.any(admissible) else [], t[admissible]))
 
     # x' = f(x, u) and ψ' = −∂H/∂x (+ the state-bound term), each row against its own scale
-    F = _model_rhs(K, control, Y, u, p, kind == "speed")
+    F = _model_rhs(K, control, Y, u, p, kind == "speed", laws=laws, Hu=Hu)
     span = max(float(t[-1] - t[0]), 1e-300)
     row_scale = np.max(np.abs(F), axis=1) + np.max(np.abs(Y), axis=1) / span
     rel = np.abs(dY - F) / np.maximum(row_scale, 1e-300)[:, None]
@@ -323,7 +325,7 @@ def certify_arrays(scenario, model, t, Y, dY, *, u=None, ends=None, mesh=None, s
             Yq, dYq = spline(tq)
             cq = control(Yq, p)
             u_q = saturate(cq[0], cq[2], cq[3])[0]
-            Fq = _model_rhs(K, control, Yq, u_q, p, kind == "speed")
+            Fq = _model_rhs(K, control, Yq, u_q, p, kind == "speed", laws=cq)
             parts.append(np.sum(((dYq - Fq) / (1 + np.abs(Fq))) ** 2, axis=0))
         rms = np.sqrt(0.5 * (32 / 45 * parts[0] + 49 / 90 * (parts[1] + parts[2])))
         conditions.append(check("collocation", rms, mid))

@@ -920,9 +920,8 @@ def costate_difference(solution, result) -> np.ndarray:
     if result.costate is None:
         raise ValueError(f"the {result.scheme} result has no costate estimates (Hermite–Simpson only)")
     t = np.asarray(result.costate_t, float)
-    spline = getattr(getattr(solution.sol, "bvp", solution.sol), "sol", None)
     h = solution.x.shape[0]
-    if spline is not None and solution.sol is not None and callable(getattr(solution.sol, "sol", None)):
+    if getattr(solution.sol, "sol", None) is not None:   # its collocation spline, where it has one
         psi = solution.sol.sol(t)[h:]
     else:
         psi = np.vstack([np.interp(t, solution.t, row) for row in solution.costate])
